@@ -1,0 +1,211 @@
+//! Assembly of the linear part: inertia `A`, damping `B`, stiffness `C`,
+//! so that the free motion obeys
+//!
+//! $$ A \ddot q + B \dot q + C q = f(t). $$
+//!
+//! A body's coordinates are its translation $t$ and small rotation $\theta$;
+//! a point at offset $r$ from the centre of mass moves by $u = t + \theta \times r$.
+//! A link with per-axis stiffness $K = \mathrm{diag}(k_x, k_y, k_z)$ and
+//! relative attachment displacement $\Delta u = J q$ adds $J^T K J$ to $C$
+//! (likewise for damping). A nonlinear law adds its slope at zero deformation.
+//!
+//! The per-link terms are kept as [`Element`]s, so that quadratic forms
+//! $x^T C x = \sum_l (J_l x)^T K_l (J_l x)$ can be evaluated without the
+//! cancellation that the assembled matrix suffers when a stiffness of 1e9 sits
+//! beside one of 1.
+
+use nalgebra::{Cholesky, DMatrix, DVector, Matrix3, Vector3};
+
+use crate::error::AnalysisError;
+use crate::linalg::C64;
+use crate::model::{End, Model, Structure};
+
+/// One link's contribution: its Jacobian (relative attachment displacement per
+/// coordinate) and its per-axis linear coefficients.
+#[derive(Debug, Clone)]
+pub struct Element {
+    /// The link's name.
+    pub name: String,
+    /// Sparse Jacobian: `(axis, coordinate, value)`; `dz_axis = sum value * q_coordinate`.
+    pub jacobian: Vec<(usize, usize, f64)>,
+    /// Linear stiffness per global axis, law slopes included.
+    pub stiffness: Vector3<f64>,
+    /// Linear damping per global axis, law slopes included.
+    pub damping: Vector3<f64>,
+}
+
+impl Element {
+    /// The relative displacement `J x` (three axes).
+    pub fn deformation<T>(&self, x: &DVector<T>) -> [T; 3]
+    where
+        T: nalgebra::ComplexField<RealField = f64> + Copy,
+    {
+        let mut z = [T::zero(); 3];
+        for &(a, c, v) in &self.jacobian {
+            z[a] += x[c] * T::from_real(v);
+        }
+        z
+    }
+}
+
+/// The assembled linear part of a model.
+#[derive(Debug, Clone)]
+pub struct LinearSystem {
+    /// Coordinate names, `<body>.<dof>`.
+    pub coordinates: Vec<String>,
+    /// Inertia matrix `A` (symmetric positive definite).
+    pub mass: DMatrix<f64>,
+    /// Damping matrix `B` (symmetric).
+    pub damping: DMatrix<f64>,
+    /// Stiffness matrix `C` (symmetric).
+    pub stiffness: DMatrix<f64>,
+    /// Per-link terms of `B` and `C`.
+    pub elements: Vec<Element>,
+}
+
+/// The map from a body's coordinates to the displacement of a point at offset
+/// `r` from its centre of mass: a `dim x ndof` matrix, `u = G q_body`.
+pub fn point_map(structure: Structure, r: &Vector3<f64>) -> DMatrix<f64> {
+    match structure {
+        Structure::Chain => DMatrix::from_element(1, 1, 1.0),
+        Structure::Planar => DMatrix::from_row_slice(2, 3, &[1.0, 0.0, -r.y, 0.0, 1.0, r.x]),
+        Structure::Spatial => {
+            // u = t + theta x r = t - [r]x theta
+            #[rustfmt::skip]
+            let g = DMatrix::from_row_slice(3, 6, &[
+                1.0, 0.0, 0.0, 0.0, r.z, -r.y,
+                0.0, 1.0, 0.0, -r.z, 0.0, r.x,
+                0.0, 0.0, 1.0, r.y, -r.x, 0.0,
+            ]);
+            g
+        }
+    }
+}
+
+/// The sparse Jacobian of link `l`: relative displacement of its attachment point.
+pub fn link_jacobian(model: &Model, l: usize) -> Vec<(usize, usize, f64)> {
+    let link = &model.links[l];
+    let s = model.structure;
+    let mut out = Vec::new();
+    let mut add = |body: usize, sign: f64| {
+        let g = point_map(s, &(link.at - model.bodies[body].position));
+        for a in 0..s.dim() {
+            for d in 0..s.ndof() {
+                let v = g[(a, d)];
+                if v != 0.0 {
+                    out.push((a, model.coordinate(body, d), sign * v));
+                }
+            }
+        }
+    };
+    add(link.first, 1.0);
+    if let End::Body(b) = link.second {
+        add(b, -1.0);
+    }
+    out
+}
+
+fn body_mass(structure: Structure, mass: f64, inertia: &Matrix3<f64>) -> DMatrix<f64> {
+    match structure {
+        Structure::Chain => DMatrix::from_element(1, 1, mass),
+        Structure::Planar => DMatrix::from_diagonal(&DVector::from_vec(vec![mass, mass, inertia[(2, 2)]])),
+        Structure::Spatial => {
+            let mut m = DMatrix::zeros(6, 6);
+            for i in 0..3 {
+                m[(i, i)] = mass;
+                for j in 0..3 {
+                    m[(3 + i, 3 + j)] = inertia[(i, j)];
+                }
+            }
+            m
+        }
+    }
+}
+
+/// Assemble `A`, `B`, `C` of the model's linear part.
+pub fn assemble(model: &Model) -> Result<LinearSystem, AnalysisError> {
+    let s = model.structure;
+    let n = model.n();
+    let nd = s.ndof();
+    let mut mass = DMatrix::zeros(n, n);
+    for (i, b) in model.bodies.iter().enumerate() {
+        let m = body_mass(s, b.mass, &b.inertia);
+        mass.view_mut((i * nd, i * nd), (nd, nd)).copy_from(&m);
+    }
+    let mut elements = Vec::new();
+    for (l, link) in model.links.iter().enumerate() {
+        let mut k = link.stiffness;
+        let mut c = link.damping;
+        if let Some(law) = &link.characteristic {
+            k[law.axis] += law.law.slope_at_zero();
+        }
+        if let Some(law) = &link.damping_characteristic {
+            c[law.axis] += law.law.slope_at_zero();
+        }
+        elements.push(Element { name: link.name.clone(), jacobian: link_jacobian(model, l), stiffness: k, damping: c });
+    }
+    let mut damping = DMatrix::zeros(n, n);
+    let mut stiffness = DMatrix::zeros(n, n);
+    for e in &elements {
+        for &(a, i, vi) in &e.jacobian {
+            for &(b, j, vj) in &e.jacobian {
+                if a == b {
+                    stiffness[(i, j)] += e.stiffness[a] * vi * vj;
+                    damping[(i, j)] += e.damping[a] * vi * vj;
+                }
+            }
+        }
+    }
+    if Cholesky::new(mass.clone()).is_none() {
+        return Err(AnalysisError::Singular { what: "the mass matrix is not positive definite".into() });
+    }
+    Ok(LinearSystem { coordinates: model.coordinates(), mass, damping, stiffness, elements })
+}
+
+impl LinearSystem {
+    /// Degrees of freedom.
+    pub fn n(&self) -> usize {
+        self.coordinates.len()
+    }
+
+    /// $x^T C x$ (no conjugation) summed link by link.
+    pub fn stiffness_form(&self, x: &DVector<C64>) -> C64 {
+        self.elements
+            .iter()
+            .map(|e| {
+                let z = e.deformation(x);
+                (0..3).map(|a| z[a] * z[a] * e.stiffness[a]).sum::<C64>()
+            })
+            .sum()
+    }
+
+    /// $x^T B x$ (no conjugation) summed link by link.
+    pub fn damping_form(&self, x: &DVector<C64>) -> C64 {
+        self.elements
+            .iter()
+            .map(|e| {
+                let z = e.deformation(x);
+                (0..3).map(|a| z[a] * z[a] * e.damping[a]).sum::<C64>()
+            })
+            .sum()
+    }
+
+    /// $x^T A x$ (no conjugation).
+    pub fn mass_form(&self, x: &DVector<C64>) -> C64 {
+        let ax = self.mass.map(|v| C64::new(v, 0.0)) * x;
+        x.iter().zip(ax.iter()).map(|(a, b)| a * b).sum()
+    }
+
+    /// The state matrix $W = \begin{bmatrix} -A^{-1}B & -A^{-1}C \\ I & 0 \end{bmatrix}$ of order 2n,
+    /// acting on $z = (\dot q, q)$, given $A^{-1}B$ and $A^{-1}C$.
+    pub fn state_matrix(a_inv_b: &DMatrix<f64>, a_inv_c: &DMatrix<f64>) -> DMatrix<f64> {
+        let n = a_inv_b.nrows();
+        let mut w = DMatrix::zeros(2 * n, 2 * n);
+        w.view_mut((0, 0), (n, n)).copy_from(&(-a_inv_b));
+        w.view_mut((0, n), (n, n)).copy_from(&(-a_inv_c));
+        for i in 0..n {
+            w[(n + i, i)] = 1.0;
+        }
+        w
+    }
+}

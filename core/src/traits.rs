@@ -1,0 +1,203 @@
+//! The four extension points of the engine, plus the [`Catalog`] through which
+//! the model parser finds link and excitation laws.
+//!
+//! Core defines these traits and knows no implementation: every concrete law,
+//! solver and searcher lives in a plugin crate and is found through the registry.
+
+use std::fmt;
+use std::sync::Arc;
+
+use crate::error::{AnalysisError, ModelError, Unsupported};
+use crate::linalg::DenseLinalg;
+use crate::reader::Table;
+
+/// The kinds of registered method.
+#[non_exhaustive]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum MethodKind {
+    /// A nonlinear link characteristic ([`Link`]).
+    LinkLaw,
+    /// An excitation law ([`Excitation`]).
+    ExcitationLaw,
+    /// Dense linear algebra ([`DenseLinalg`]).
+    Linalg,
+    /// Eigen analysis of the linear part ([`Solver`] of [`crate::eigen::EigenProblem`]).
+    Eigen,
+    /// Transient integration.
+    Transient,
+    /// Stationary random response.
+    Random,
+    /// Global or local search ([`Searcher`]).
+    Searcher,
+}
+
+impl MethodKind {
+    /// Every kind, in display order.
+    pub const ALL: [MethodKind; 7] = [
+        MethodKind::LinkLaw,
+        MethodKind::ExcitationLaw,
+        MethodKind::Linalg,
+        MethodKind::Eigen,
+        MethodKind::Transient,
+        MethodKind::Random,
+        MethodKind::Searcher,
+    ];
+
+    /// The name used on the command line and in JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MethodKind::LinkLaw => "link-law",
+            MethodKind::ExcitationLaw => "excitation-law",
+            MethodKind::Linalg => "linalg",
+            MethodKind::Eigen => "eigen",
+            MethodKind::Transient => "transient",
+            MethodKind::Random => "random",
+            MethodKind::Searcher => "searcher",
+        }
+    }
+
+    /// Parse a kind name.
+    pub fn parse(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.as_str() == s)
+    }
+}
+
+impl fmt::Display for MethodKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// An instantaneous impact across a closing gap.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Impact {
+    /// The gap (m) at zero deformation; contact when the deformation reaches it.
+    pub gap: f64,
+    /// Coefficient of restitution in [0, 1].
+    pub restitution: f64,
+}
+
+/// A nonlinear characteristic of a link, in deformation `z` (elastic) or relative
+/// velocity (dissipative). Its force is added to the link's linear part.
+pub trait Link: Send + Sync + fmt::Debug {
+    /// The registered law name (`piecewise`, `cubic`, ...).
+    fn kind(&self) -> &str;
+    /// Force of the law at `z`.
+    fn force(&self, z: f64) -> f64;
+    /// Slope dF/dz at `z` (the right-hand slope at a breakpoint).
+    fn slope(&self, z: f64) -> f64;
+    /// The slope that the linear part takes for this law at zero deformation.
+    fn slope_at_zero(&self) -> f64 {
+        self.slope(0.0)
+    }
+    /// The values of `z` where the slope jumps, ascending.
+    fn breakpoints(&self) -> Vec<f64>;
+    /// Whether the law is linear between its breakpoints.
+    fn is_piecewise_linear(&self) -> bool;
+    /// The impact law, for laws that act by impact rather than by force.
+    fn impact(&self) -> Option<Impact> {
+        None
+    }
+}
+
+/// An excitation law: a deterministic time history or a stationary random process.
+pub trait Excitation: Send + Sync + fmt::Debug {
+    /// The registered law name (`polyharmonic`, `correlation`, `white`, `road`, ...).
+    fn kind(&self) -> &str;
+    /// Whether the law is a stationary random process.
+    fn is_random(&self) -> bool;
+    /// The value at time `t` for a deterministic law.
+    fn value(&self, t: f64) -> Option<f64>;
+    /// The two-sided spectral density S(omega) over (-inf, inf) of a random law.
+    fn spectral_density(&self, omega: f64) -> Option<f64>;
+    /// The correlation function K(tau) of a random law, where it is an ordinary function.
+    fn correlation(&self, tau: f64) -> Option<f64>;
+}
+
+/// How the model parser finds laws by name. The registry implements it.
+pub trait Catalog {
+    /// Build the link law `kind` from its parameter table; `None` if no such law is registered.
+    fn link_law(&self, kind: &str, params: &Table<'_>) -> Option<Result<Arc<dyn Link>, ModelError>>;
+    /// Build the excitation law `kind` from its parameter table; `None` if not registered.
+    fn excitation_law(&self, kind: &str, params: &Table<'_>) -> Option<Result<Arc<dyn Excitation>, ModelError>>;
+    /// Registered names of a kind, for error messages.
+    fn names(&self, kind: MethodKind) -> Vec<String>;
+}
+
+/// The problem features on which methods are chosen: `(n, n_h, n_p)` and more.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize)]
+pub struct Features {
+    /// Degrees of freedom.
+    pub n: usize,
+    /// Excitation count.
+    pub n_h: usize,
+    /// Output count.
+    pub n_p: usize,
+    /// Links with a nonlinear characteristic.
+    pub n_nonlinear: usize,
+}
+
+/// A problem a [`Solver`] solves: it names its kind and its solution type.
+pub trait Problem {
+    /// What a solver returns.
+    type Solution;
+    /// The method kind that solves it.
+    const KIND: MethodKind;
+    /// Features for method choice.
+    fn features(&self) -> Features;
+}
+
+/// What a solver may use besides the problem: the chosen linear algebra backend.
+pub struct Context<'a> {
+    /// Dense linear algebra, chosen by the registry for the problem's size.
+    pub linalg: &'a dyn DenseLinalg,
+}
+
+/// An analysis method of one kind.
+pub trait Solver<P: Problem>: Send + Sync {
+    /// The registered name.
+    fn name(&self) -> &'static str;
+    /// Whether the method can solve `problem`; the reason if not.
+    fn supports(&self, problem: &P) -> Result<(), Unsupported>;
+    /// Solve.
+    fn solve(&self, problem: &P, ctx: &Context<'_>) -> Result<P::Solution, AnalysisError>;
+}
+
+/// A box in parameter space.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Bounds {
+    /// Lower bounds.
+    pub lower: Vec<f64>,
+    /// Upper bounds.
+    pub upper: Vec<f64>,
+}
+
+/// An extreme found by a search.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Extreme {
+    /// The point.
+    pub x: Vec<f64>,
+    /// The objective there.
+    pub f: f64,
+}
+
+/// The running state of a search, driven in series by ask/tell.
+///
+/// The driver (not the searcher) owns budgets, parallel evaluation,
+/// observers and checkpoints; a state only proposes points and learns values.
+pub trait SearchState: Send {
+    /// The next series of trial points; empty when the search has finished.
+    fn ask(&mut self) -> Vec<Vec<f64>>;
+    /// The objective values of the last series (NaN or infinite: undefined there).
+    fn tell(&mut self, points: &[Vec<f64>], values: &[f64]);
+    /// The distinct extremes found so far, best first.
+    fn extremes(&self) -> Vec<Extreme>;
+}
+
+/// A search method (global or local) over a box.
+pub trait Searcher: Send + Sync {
+    /// The registered name.
+    fn name(&self) -> &'static str;
+    /// Start a search over `bounds` wanting `extremes` extremes; every random choice comes from `seed`.
+    fn start(&self, bounds: &Bounds, extremes: usize, seed: u64) -> Result<Box<dyn SearchState>, AnalysisError>;
+}

@@ -1,0 +1,339 @@
+//! # imita-linalg
+//!
+//! The two dense linear algebra backends behind [`imita_core::DenseLinalg`]:
+//!
+//! - `nalgebra`: LU, Cholesky and a real Schur form, with eigenvectors by
+//!   back-substitution on the quasi-triangular factor (as LAPACK's `trevc`);
+//!   little overhead, best for small orders;
+//! - `faer`: faer's blocked LU, Cholesky and eigendecomposition; best for large orders.
+//!
+//! Both compute the same quantities; the tests hold them to each other. The
+//! registry chooses between them by the cost priors registered here (and, once
+//! timings exist, by measurement).
+//!
+//! ```
+//! use imita_core::DenseLinalg;
+//! use nalgebra::DMatrix;
+//! let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -4.0, 0.0]);
+//! let e = imita_linalg::Nalgebra.eigen(&a).unwrap();
+//! assert!(e.values.iter().all(|l| (l.im.abs() - 2.0).abs() < 1e-12));
+//! ```
+
+use imita_core::{AnalysisError, DenseLinalg, Eigen, Features, C64};
+use imita_registry::{submit, Entry, Factory};
+use nalgebra::{Cholesky, DMatrix, DVector, Schur};
+
+/// The nalgebra backend.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Nalgebra;
+
+/// The faer backend.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Faer;
+
+fn singular(what: &str) -> AnalysisError {
+    AnalysisError::Singular { what: what.to_string() }
+}
+
+fn check_finite(a: &DMatrix<f64>) -> Result<(), AnalysisError> {
+    if a.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(AnalysisError::Numerical("matrix has a NaN or infinite entry".into()))
+    }
+}
+
+impl DenseLinalg for Nalgebra {
+    fn name(&self) -> &'static str {
+        "nalgebra"
+    }
+
+    fn solve(&self, a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        check_finite(a)?;
+        a.clone().lu().solve(b).ok_or_else(|| singular("LU found a zero pivot"))
+    }
+
+    fn solve_spd(&self, a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        check_finite(a)?;
+        Cholesky::new(a.clone()).map(|c| c.solve(b)).ok_or_else(|| singular("matrix is not positive definite"))
+    }
+
+    fn eigen(&self, a: &DMatrix<f64>) -> Result<Eigen, AnalysisError> {
+        check_finite(a)?;
+        let n = a.nrows();
+        if n == 0 {
+            return Ok(Eigen { values: vec![], vectors: DMatrix::zeros(0, 0) });
+        }
+        let schur = Schur::try_new(a.clone(), f64::EPSILON, 100 * n.max(10))
+            .ok_or_else(|| AnalysisError::NoConvergence { what: "real Schur form (QR iteration)".into() })?;
+        let values: Vec<C64> = schur.complex_eigenvalues().iter().copied().collect();
+        let (q, t) = schur.unpack();
+        let vectors = quasi_triangular_eigenvectors(&t, &values);
+        let qc = q.map(|x| C64::new(x, 0.0));
+        let mut v = qc * vectors;
+        for mut col in v.column_iter_mut() {
+            let norm = col.norm();
+            if norm > 0.0 {
+                col /= C64::new(norm, 0.0);
+            }
+        }
+        Ok(Eigen { values, vectors: v })
+    }
+
+    fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
+        check_finite(a)?;
+        let n = a.nrows();
+        let sym = DMatrix::from_fn(n, n, |i, j| if i >= j { a[(i, j)] } else { a[(j, i)] });
+        let e = nalgebra::SymmetricEigen::try_new(sym, f64::EPSILON, 100 * n.max(10))
+            .ok_or_else(|| AnalysisError::NoConvergence { what: "symmetric QR iteration".into() })?;
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&i, &j| e.eigenvalues[i].total_cmp(&e.eigenvalues[j]));
+        let values = order.iter().map(|&i| e.eigenvalues[i]).collect();
+        let vectors = DMatrix::from_fn(n, n, |r, c| e.eigenvectors[(r, order[c])]);
+        Ok((values, vectors))
+    }
+}
+
+/// Blocks of a quasi-triangular matrix: `(start, size)` with size 1 or 2.
+fn blocks(t: &DMatrix<f64>) -> Vec<(usize, usize)> {
+    let n = t.nrows();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < n {
+        if i + 1 < n && t[(i + 1, i)] != 0.0 {
+            out.push((i, 2));
+            i += 2;
+        } else {
+            out.push((i, 1));
+            i += 1;
+        }
+    }
+    out
+}
+
+/// Solve `(M - lambda I) x = r` for a 1x1 or 2x2 diagonal block `M`, perturbing
+/// an exactly singular pivot to `small`.
+fn block_solve(t: &DMatrix<f64>, (s, size): (usize, usize), lambda: C64, r: &[C64], small: f64) -> [C64; 2] {
+    let guard = |d: C64| if d.norm() < small { C64::new(small, 0.0) } else { d };
+    if size == 1 {
+        let d = guard(C64::new(t[(s, s)], 0.0) - lambda);
+        [r[0] / d, C64::new(0.0, 0.0)]
+    } else {
+        let a = C64::new(t[(s, s)], 0.0) - lambda;
+        let b = C64::new(t[(s, s + 1)], 0.0);
+        let c = C64::new(t[(s + 1, s)], 0.0);
+        let d = C64::new(t[(s + 1, s + 1)], 0.0) - lambda;
+        let det = guard(a * d - b * c);
+        [(r[0] * d - b * r[1]) / det, (a * r[1] - c * r[0]) / det]
+    }
+}
+
+/// Eigenvectors of a real quasi-upper-triangular `t` for its eigenvalues
+/// `values` (in block order), by back-substitution in complex arithmetic.
+fn quasi_triangular_eigenvectors(t: &DMatrix<f64>, values: &[C64]) -> DMatrix<C64> {
+    let n = t.nrows();
+    let small = f64::EPSILON * t.amax().max(f64::MIN_POSITIVE);
+    let bl = blocks(t);
+    let mut out = DMatrix::<C64>::zeros(n, n);
+    let mut col = 0;
+    for (bi, &(s, size)) in bl.iter().enumerate() {
+        for k in 0..size {
+            let lambda = values[s + k];
+            let mut y = DVector::<C64>::zeros(n);
+            if size == 1 {
+                y[s] = C64::new(1.0, 0.0);
+            } else {
+                // null vector of the 2x2 block [[a, b], [c, d]] - lambda I
+                let (a, b) = (t[(s, s)], t[(s, s + 1)]);
+                let (c, d) = (t[(s + 1, s)], t[(s + 1, s + 1)]);
+                let v1 = [C64::new(b, 0.0), lambda - a];
+                let v2 = [lambda - d, C64::new(c, 0.0)];
+                let (p, q) = if v1[0].norm() + v1[1].norm() >= v2[0].norm() + v2[1].norm() {
+                    (v1[0], v1[1])
+                } else {
+                    (v2[0], v2[1])
+                };
+                y[s] = p;
+                y[s + 1] = q;
+            }
+            let end = s + size;
+            for &(js, jsize) in bl[..bi].iter().rev() {
+                let mut r = [C64::new(0.0, 0.0); 2];
+                for (m, rm) in r.iter_mut().enumerate().take(jsize) {
+                    let row = js + m;
+                    let mut acc = C64::new(0.0, 0.0);
+                    for l in js + jsize..end {
+                        acc += y[l] * t[(row, l)];
+                    }
+                    *rm = -acc;
+                }
+                let x = block_solve(t, (js, jsize), lambda, &r, small);
+                for m in 0..jsize {
+                    y[js + m] = x[m];
+                }
+                // rescale to avoid overflow in long back-substitutions
+                let big = y.camax();
+                if big > 1e100 {
+                    y /= C64::new(big, 0.0);
+                }
+            }
+            out.set_column(col, &y);
+            col += 1;
+        }
+    }
+    out
+}
+
+fn to_faer(a: &DMatrix<f64>) -> faer::Mat<f64> {
+    faer::Mat::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)])
+}
+
+fn from_faer(a: faer::MatRef<'_, f64>) -> DMatrix<f64> {
+    DMatrix::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)])
+}
+
+impl DenseLinalg for Faer {
+    fn name(&self) -> &'static str {
+        "faer"
+    }
+
+    fn solve(&self, a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        use faer::linalg::solvers::Solve;
+        check_finite(a)?;
+        let lu = to_faer(a).partial_piv_lu();
+        let x = lu.solve(to_faer(b));
+        let out = from_faer(x.as_ref());
+        if out.iter().all(|v| v.is_finite()) {
+            Ok(out)
+        } else {
+            Err(singular("LU found a zero pivot"))
+        }
+    }
+
+    fn solve_spd(&self, a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        use faer::linalg::solvers::Solve;
+        check_finite(a)?;
+        let llt = to_faer(a).llt(faer::Side::Lower).map_err(|_| singular("matrix is not positive definite"))?;
+        Ok(from_faer(llt.solve(to_faer(b)).as_ref()))
+    }
+
+    fn eigen(&self, a: &DMatrix<f64>) -> Result<Eigen, AnalysisError> {
+        check_finite(a)?;
+        let n = a.nrows();
+        if n == 0 {
+            return Ok(Eigen { values: vec![], vectors: DMatrix::zeros(0, 0) });
+        }
+        let e = to_faer(a)
+            .eigen()
+            .map_err(|e| AnalysisError::NoConvergence { what: format!("faer eigendecomposition: {e:?}") })?;
+        let s = e.S();
+        let u = e.U();
+        let values: Vec<C64> = (0..n).map(|i| s[i]).collect();
+        let vectors = DMatrix::from_fn(n, n, |i, j| u[(i, j)]);
+        Ok(Eigen { values, vectors })
+    }
+
+    fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
+        check_finite(a)?;
+        let n = a.nrows();
+        let e = to_faer(a)
+            .self_adjoint_eigen(faer::Side::Lower)
+            .map_err(|e| AnalysisError::NoConvergence { what: format!("faer symmetric eigendecomposition: {e:?}") })?;
+        let s = e.S();
+        let u = e.U();
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&i, &j| s[i].total_cmp(&s[j]));
+        let values = order.iter().map(|&i| s[i]).collect();
+        let vectors = DMatrix::from_fn(n, n, |r, c| u[(r, order[c])]);
+        Ok((values, vectors))
+    }
+}
+
+/// Prior for the nalgebra backend: seconds for the eigendecomposition of
+/// order `features.n` (measured on the development machine, `benches/eigen.rs`).
+pub fn nalgebra_cost(f: &Features) -> f64 {
+    let n = f.n as f64;
+    2e-7 + 6.0e-9 * n * n * n
+}
+
+/// Prior for the faer backend.
+pub fn faer_cost(f: &Features) -> f64 {
+    let n = f.n as f64;
+    3e-5 + 1.5e-9 * n * n * n
+}
+
+fn make_nalgebra() -> Box<dyn DenseLinalg> {
+    Box::new(Nalgebra)
+}
+
+fn make_faer() -> Box<dyn DenseLinalg> {
+    Box::new(Faer)
+}
+
+submit! { Entry { name: "nalgebra", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
+    description: "nalgebra LU / Cholesky / real Schur with back-substituted eigenvectors",
+    handles: "dense general and symmetric positive definite; small orders",
+    prior_cost: nalgebra_cost, factory: Factory::Linalg(make_nalgebra) } }
+submit! { Entry { name: "faer", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
+    description: "faer blocked LU / Cholesky / eigendecomposition",
+    handles: "dense general and symmetric positive definite; large orders",
+    prior_cost: faer_cost, factory: Factory::Linalg(make_faer) } }
+
+/// Referenced by the binary so the linker keeps this crate's registrations.
+pub fn linked() {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn residual(a: &DMatrix<f64>, e: &Eigen) -> f64 {
+        let ac = a.map(|x| C64::new(x, 0.0));
+        let mut worst: f64 = 0.0;
+        for (j, l) in e.values.iter().enumerate() {
+            let v = e.vectors.column(j);
+            let r = &ac * v - v * *l;
+            worst = worst.max(r.norm() / (v.norm() * a.norm()));
+        }
+        worst
+    }
+
+    /// Both backends, on seeded random matrices: small residuals, and the same eigenvalues.
+    #[test]
+    fn backends_agree_on_seeded_random_matrices() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for &n in &[1usize, 2, 3, 7, 20, 41] {
+            let a = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+            let en = Nalgebra.eigen(&a).unwrap();
+            let ef = Faer.eigen(&a).unwrap();
+            assert!(residual(&a, &en) < 1e-12, "nalgebra n={n}: {}", residual(&a, &en));
+            assert!(residual(&a, &ef) < 1e-12, "faer n={n}: {}", residual(&a, &ef));
+            let mut x: Vec<C64> = en.values.clone();
+            let mut y: Vec<C64> = ef.values.clone();
+            let key = |c: &C64| (c.re, c.im);
+            x.sort_by(|a, b| key(a).partial_cmp(&key(b)).unwrap());
+            y.sort_by(|a, b| key(a).partial_cmp(&key(b)).unwrap());
+            for (p, q) in x.iter().zip(&y) {
+                assert!((p - q).norm() < 1e-10, "n={n}: {p} vs {q}");
+            }
+        }
+    }
+
+    #[test]
+    fn solvers_agree_and_refuse_singular_matrices() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let n = 12;
+        let m = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+        let spd = &m * m.transpose() + DMatrix::identity(n, n);
+        let b = DMatrix::from_fn(n, 2, |_, _| rng.random_range(-1.0..1.0));
+        for be in [&Nalgebra as &dyn DenseLinalg, &Faer] {
+            let x = be.solve(&m, &b).unwrap();
+            assert!((&m * &x - &b).amax() < 1e-10);
+            let y = be.solve_spd(&spd, &b).unwrap();
+            assert!((&spd * &y - &b).amax() < 1e-10);
+            let zero = DMatrix::zeros(3, 3);
+            assert!(be.solve(&zero, &DMatrix::identity(3, 3)).is_err(), "{}", be.name());
+            assert!(be.solve_spd(&(-DMatrix::<f64>::identity(3, 3)), &DMatrix::identity(3, 3)).is_err());
+        }
+    }
+}

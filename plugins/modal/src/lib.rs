@@ -1,0 +1,200 @@
+//! # imita-modal
+//!
+//! Eigen solvers of the linear part, registered as methods of kind `eigen`.
+//! Both return the roots $\lambda = -\mu \pm i\nu$ of
+//! $\det(\lambda^2 A + \lambda B + C) = 0$ and must agree wherever both apply.
+//!
+//! - `state-space`: any damping. Forms the state matrix
+//!   $W = \begin{bmatrix} -A^{-1}B & -A^{-1}C \\ I & 0 \end{bmatrix}$ of order $2n$,
+//!   balances it (faer's eigensolver does not), takes its eigendecomposition
+//!   from the chosen backend, and refines every eigenvalue with the two-sided
+//!   Rayleigh functional of the quadratic problem: the root nearest $\lambda$ of
+//!   $(x^T A x)\lambda^2 + (x^T B x)\lambda + x^T C x = 0$, with the forms summed
+//!   link by link so that a contact stiffness of 1e9 beside 1 costs no digits.
+//! - `classical`: classically damped systems ($B A^{-1} C = C A^{-1} B$, the
+//!   Caughey-O'Kelly condition; undamped ones included). Solves the symmetric
+//!   problem $C\varphi = \omega^2 A \varphi$ of order $n$, then each mode's
+//!   $\lambda^2 + b_j \lambda + \omega_j^2 = 0$ with $b_j = \varphi_j^T B \varphi_j$.
+//!
+//! ```no_run
+//! // used through the registry: imita_registry::Registry::builtin()?.choose_eigen(None, &problem)
+//! ```
+
+use imita_core::assemble::LinearSystem;
+use imita_core::eigen::{sort_modes, EigenProblem, EigenSolution, Mode};
+use imita_core::linalg::balance;
+use imita_core::{AnalysisError, Context, Features, Solver, Unsupported, C64};
+use imita_registry::{submit, Entry, Factory};
+use nalgebra::{DMatrix, DVector};
+
+/// The general state-space eigen solver.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StateSpace;
+
+/// The eigen solver for classically damped systems.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Classical;
+
+/// Roots of `a x^2 + b x + c = 0`, computed without cancellation.
+pub fn quadratic_roots(a: C64, b: C64, c: C64) -> [C64; 2] {
+    let disc = (b * b - a * c * 4.0).sqrt();
+    // choose the sign that avoids cancellation in b + sqrt(disc)
+    let s = if (b.conj() * disc).re >= 0.0 { disc } else { -disc };
+    let q = -(b + s) * 0.5;
+    if q.norm() == 0.0 {
+        return [C64::new(0.0, 0.0); 2];
+    }
+    [q / a, c / q]
+}
+
+/// Refine `lambda` with the Rayleigh functional of the quadratic problem for
+/// the shape `x`; returns `lambda` unchanged when the refinement is not a small
+/// correction (a poor shape, a zero eigenvalue).
+pub fn refine(sys: &LinearSystem, lambda: C64, x: &DVector<C64>) -> C64 {
+    if lambda.norm() == 0.0 {
+        return lambda;
+    }
+    let (a, b, c) = (sys.mass_form(x), sys.damping_form(x), sys.stiffness_form(x));
+    if a.norm() == 0.0 || !(a.re.is_finite() && b.re.is_finite() && c.re.is_finite()) {
+        return lambda;
+    }
+    let roots = quadratic_roots(a, b, c);
+    let best = if (roots[0] - lambda).norm() <= (roots[1] - lambda).norm() { roots[0] } else { roots[1] };
+    let best = if lambda.im == 0.0 {
+        if best.im.abs() > 1e-9 * best.norm() {
+            return lambda;
+        }
+        C64::new(best.re, 0.0)
+    } else {
+        best
+    };
+    if best.re.is_finite() && best.im.is_finite() && (best - lambda).norm() <= 1e-6 * lambda.norm() {
+        best
+    } else {
+        lambda
+    }
+}
+
+impl Solver<EigenProblem> for StateSpace {
+    fn name(&self) -> &'static str {
+        "state-space"
+    }
+
+    fn supports(&self, _problem: &EigenProblem) -> Result<(), Unsupported> {
+        Ok(())
+    }
+
+    fn solve(&self, problem: &EigenProblem, ctx: &Context<'_>) -> Result<EigenSolution, AnalysisError> {
+        let sys = &problem.system;
+        let n = sys.n();
+        let ab = ctx.linalg.solve_spd(&sys.mass, &sys.damping)?;
+        let ac = ctx.linalg.solve_spd(&sys.mass, &sys.stiffness)?;
+        let mut w = LinearSystem::state_matrix(&ab, &ac);
+        let d = balance(&mut w);
+        let e = ctx.linalg.eigen(&w)?;
+        let mut modes = Vec::new();
+        for (j, &lambda) in e.values.iter().enumerate() {
+            if lambda.im < 0.0 {
+                continue;
+            }
+            let x = DVector::from_fn(n, |i, _| e.vectors[(n + i, j)] * d[n + i]);
+            let lambda = refine(sys, lambda, &x);
+            modes.push(Mode::from_eigenvalue(lambda, problem.shapes.then_some(&x)));
+        }
+        sort_modes(&mut modes);
+        Ok(EigenSolution { method: self.name().into(), modes })
+    }
+}
+
+fn commutator_defect(sys: &LinearSystem) -> Option<f64> {
+    let chol = nalgebra::Cholesky::new(sys.mass.clone())?;
+    let aic = chol.solve(&sys.stiffness);
+    let aib = chol.solve(&sys.damping);
+    let lhs = &sys.damping * &aic;
+    let rhs = &sys.stiffness * &aib;
+    let scale = sys.damping.norm() * aic.norm();
+    if scale == 0.0 {
+        return Some(0.0);
+    }
+    Some((lhs - rhs).norm() / scale)
+}
+
+impl Solver<EigenProblem> for Classical {
+    fn name(&self) -> &'static str {
+        "classical"
+    }
+
+    fn supports(&self, problem: &EigenProblem) -> Result<(), Unsupported> {
+        match commutator_defect(&problem.system) {
+            Some(d) if d <= 1e-10 => Ok(()),
+            Some(d) => Err(Unsupported(format!(
+                "damping is not classical (|B A^-1 C - C A^-1 B| / |B||A^-1 C| = {d:.1e} > 1e-10)"
+            ))),
+            None => Err(Unsupported("the mass matrix is not positive definite".into())),
+        }
+    }
+
+    fn solve(&self, problem: &EigenProblem, ctx: &Context<'_>) -> Result<EigenSolution, AnalysisError> {
+        let sys = &problem.system;
+        let n = sys.n();
+        let chol = nalgebra::Cholesky::new(sys.mass.clone())
+            .ok_or_else(|| AnalysisError::Singular { what: "the mass matrix is not positive definite".into() })?;
+        let l = chol.l();
+        let linv = l
+            .clone()
+            .solve_lower_triangular(&DMatrix::identity(n, n))
+            .ok_or_else(|| AnalysisError::Singular { what: "Cholesky factor of the mass matrix".into() })?;
+        let kt = &linv * &sys.stiffness * linv.transpose();
+        let (_, phit) = ctx.linalg.eigen_symmetric(&kt)?;
+        let phi = linv.transpose() * phit;
+        let mut modes = Vec::new();
+        for j in 0..n {
+            let x = phi.column(j).map(|v| C64::new(v, 0.0));
+            let m = sys.mass_form(&x).re;
+            let w2 = (sys.stiffness_form(&x).re / m).max(0.0);
+            let b = sys.damping_form(&x).re / m;
+            let disc = b * b - 4.0 * w2;
+            let shape = problem.shapes.then_some(&x);
+            if disc < 0.0 {
+                modes.push(Mode::from_eigenvalue(C64::new(-0.5 * b, 0.5 * (-disc).sqrt()), shape));
+            } else {
+                let roots = quadratic_roots(C64::new(1.0, 0.0), C64::new(b, 0.0), C64::new(w2, 0.0));
+                for r in roots {
+                    modes.push(Mode::from_eigenvalue(C64::new(r.re, 0.0), shape));
+                }
+            }
+        }
+        sort_modes(&mut modes);
+        Ok(EigenSolution { method: self.name().into(), modes })
+    }
+}
+
+/// Prior: seconds for `state-space` at `n` degrees of freedom (order-2n eigenproblem).
+pub fn state_space_cost(f: &Features) -> f64 {
+    let m = 2.0 * f.n as f64;
+    5e-6 + 3e-9 * m * m * m
+}
+
+/// Prior: seconds for `classical` (order-n symmetric problem plus the commutator check).
+pub fn classical_cost(f: &Features) -> f64 {
+    let n = f.n as f64;
+    5e-6 + 4e-9 * n * n * n
+}
+
+fn make_state_space() -> Box<dyn Solver<EigenProblem>> {
+    Box::new(StateSpace)
+}
+
+fn make_classical() -> Box<dyn Solver<EigenProblem>> {
+    Box::new(Classical)
+}
+
+submit! { Entry { name: "state-space", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
+    description: "balanced eigendecomposition of W (order 2n) with Rayleigh-functional refinement",
+    handles: "any damping, free rigid-body modes", prior_cost: state_space_cost, factory: Factory::Eigen(make_state_space) } }
+submit! { Entry { name: "classical", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
+    description: "symmetric eigenproblem C phi = w^2 A phi (order n) and modal damping",
+    handles: "undamped or classically damped systems only", prior_cost: classical_cost, factory: Factory::Eigen(make_classical) } }
+
+/// Referenced by the binary so the linker keeps this crate's registrations.
+pub fn linked() {}

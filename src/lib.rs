@@ -1,0 +1,92 @@
+//! # imita
+//!
+//! An engine for the dynamics of mechanical systems made of rigid bodies joined
+//! by massless elastic and damping links with nonlinear characteristics.
+//!
+//! This crate is the embedding facade: [`Engine`] owns the method registry
+//! (every built-in plugin crate is linked here) and runs the pipeline
+//! **parse -> validate -> assemble -> registry picks a method -> solve**.
+//! The `imita` binary is a thin command line over it.
+//!
+//! ```no_run
+//! let engine = imita::Engine::new()?;
+//! let model = engine.load_model("examples/crumbling/model.toml")?;
+//! let modes = engine.eigen(&model, &imita::EigenOptions::default())?;
+//! for m in &modes.modes {
+//!     println!("{:.3} {:.3}", m.mu, m.nu);
+//! }
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+pub use imita_core as core;
+pub use imita_core::eigen::{EigenProblem, EigenSolution, Mode};
+pub use imita_core::model::Model;
+pub use imita_core::{AnalysisError, ModelError};
+pub use imita_registry as registry;
+pub use imita_registry::{Registry, RegistryError};
+
+use imita_core::assemble::{assemble, LinearSystem};
+use imita_core::{Context, Problem};
+
+/// Force the linker to keep every built-in plugin crate (and so its registrations).
+fn link_builtin_plugins() {
+    imita_links::linked();
+    imita_excitations::linked();
+    imita_linalg::linked();
+    imita_modal::linked();
+}
+
+/// Options of an eigen analysis.
+#[derive(Debug, Clone, Default)]
+pub struct EigenOptions {
+    /// The eigen solver; `None` lets the registry choose.
+    pub method: Option<String>,
+    /// The linear algebra backend; `None` lets the registry choose by size.
+    pub linalg: Option<String>,
+    /// Whether to return mode shapes.
+    pub shapes: bool,
+}
+
+/// The engine: a registry of methods and the pipeline that uses them.
+pub struct Engine {
+    registry: Registry,
+}
+
+impl Engine {
+    /// An engine with every built-in method.
+    pub fn new() -> Result<Engine, RegistryError> {
+        link_builtin_plugins();
+        Ok(Engine { registry: Registry::builtin()? })
+    }
+
+    /// The registry.
+    pub fn registry(&self) -> &Registry {
+        &self.registry
+    }
+
+    /// Read and validate a model file.
+    pub fn load_model(&self, path: &str) -> Result<Model, ModelError> {
+        imita_core::parse::read_model(path, &self.registry)
+    }
+
+    /// Validate model text known to the user as `file`.
+    pub fn parse_model(&self, file: &str, text: &str) -> Result<Model, ModelError> {
+        imita_core::parse::parse_model(file, text, &self.registry)
+    }
+
+    /// Assemble the linear part.
+    pub fn assemble(&self, model: &Model) -> Result<LinearSystem, AnalysisError> {
+        assemble(model)
+    }
+
+    /// Eigen analysis of the model's linear part.
+    pub fn eigen(&self, model: &Model, opts: &EigenOptions) -> Result<EigenSolution, AnalysisError> {
+        let problem = EigenProblem { system: assemble(model)?, features: model.features(), shapes: opts.shapes };
+        let solver = self.registry.choose_eigen(opts.method.as_deref(), &problem)?;
+        let linalg = match &opts.linalg {
+            Some(name) => self.registry.linalg(name)?,
+            None => self.registry.linalg_for(2 * problem.features().n)?,
+        };
+        solver.solve(&problem, &Context { linalg: linalg.as_ref() })
+    }
+}

@@ -1,0 +1,242 @@
+//! The `imita` command line: a thin layer over the `imita` library.
+//! Exit status: 0 success, 1 failed analysis, 2 bad input.
+
+use std::process::ExitCode;
+
+use anyhow::{Context as _, Result};
+use clap::{Parser, Subcommand};
+use imita::core::model::{End, Model, OutputOf, Target};
+use imita::core::MethodKind;
+use imita::{EigenOptions, Engine, ModelError};
+use serde_json::json;
+
+#[derive(Parser)]
+#[command(name = "imita", version, about = "Dynamics of rigid bodies joined by nonlinear massless links")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Validate a model and print a summary.
+    Check {
+        /// The model file (TOML).
+        model: String,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Eigenvalues lambda = -mu +- i nu of the linear part.
+    Eigen {
+        /// The model file (TOML).
+        model: String,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// An excitation frequency (rad/s): also print nu / omega.
+        #[arg(long)]
+        omega: Option<f64>,
+        /// Print mode shapes.
+        #[arg(long)]
+        shapes: bool,
+        /// Eigen solver: auto, or a registered name (see `imita methods`).
+        #[arg(long, default_value = "auto")]
+        method: String,
+        /// Linear algebra backend: auto, nalgebra or faer.
+        #[arg(long, default_value = "auto")]
+        linalg: String,
+    },
+    /// List every registered method.
+    Methods {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if e.chain().any(|c| c.downcast_ref::<ModelError>().is_some() || c.downcast_ref::<BadArgument>().is_some()) {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}
+
+/// A command-line argument with a bad value (exit status 2).
+#[derive(Debug)]
+struct BadArgument(String);
+
+impl std::fmt::Display for BadArgument {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BadArgument {}
+
+fn auto(s: &str) -> Option<String> {
+    (s != "auto").then(|| s.to_string())
+}
+
+fn run(cli: Cli) -> Result<()> {
+    let engine = Engine::new().context("registering methods")?;
+    match cli.command {
+        Command::Check { model, json } => {
+            let m = engine.load_model(&model)?;
+            check(&m, json)
+        }
+        Command::Eigen { model, json, omega, shapes, method, linalg } => {
+            if let Some(w) = omega {
+                if !(w.is_finite() && w > 0.0) {
+                    return Err(BadArgument(format!("--omega: expected a positive angular frequency (rad/s), found {w}")).into());
+                }
+            }
+            let m = engine.load_model(&model)?;
+            let opts = EigenOptions { method: auto(&method), linalg: auto(&linalg), shapes };
+            let sol = engine.eigen(&m, &opts).with_context(|| format!("eigen analysis of {model}"))?;
+            print_eigen(&m, &sol, omega, json);
+            Ok(())
+        }
+        Command::Methods { json } => {
+            methods(engine.registry(), json);
+            Ok(())
+        }
+    }
+}
+
+fn end_name(m: &Model, e: End) -> String {
+    match e {
+        End::Body(b) => m.bodies[b].name.clone(),
+        End::Ground => "ground".into(),
+    }
+}
+
+fn check(m: &Model, json: bool) -> Result<()> {
+    let f = m.features();
+    let coords = m.coordinates();
+    let free = m.unattached_bodies();
+    if json {
+        let links: Vec<_> = m
+            .links
+            .iter()
+            .map(|l| {
+                json!({"name": l.name, "bodies": [m.bodies[l.first].name, end_name(m, l.second)],
+                       "characteristic": l.characteristic.as_ref().map(|c| c.law.kind().to_string()),
+                       "damping_characteristic": l.damping_characteristic.as_ref().map(|c| c.law.kind().to_string())})
+            })
+            .collect();
+        let exc: Vec<_> = m.excitations.iter().map(|e| json!({"name": e.name, "law": e.law.kind()})).collect();
+        let outs: Vec<_> = m.outputs.iter().map(|o| json!({"name": o.name, "kind": o.kind.as_str()})).collect();
+        let v = json!({"model": m.name, "structure": m.structure.as_str(), "coordinates": coords,
+            "links": links, "excitations": exc, "outputs": outs,
+            "features": {"n": f.n, "n_h": f.n_h, "n_p": f.n_p, "n_nonlinear": f.n_nonlinear},
+            "unattached_bodies": free});
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!("model \"{}\" ({}): valid", m.name, m.structure.as_str());
+    println!("coordinates ({}): {}", coords.len(), coords.join(", "));
+    println!("links ({}):", m.links.len());
+    for l in &m.links {
+        let mut laws = Vec::new();
+        if let Some(c) = &l.characteristic {
+            laws.push(format!("elastic law {}", c.law.kind()));
+        }
+        if let Some(c) = &l.damping_characteristic {
+            laws.push(format!("dissipative law {}", c.law.kind()));
+        }
+        let laws = if laws.is_empty() { "linear".to_string() } else { laws.join(", ") };
+        println!("  {}: {} - {} ({laws})", l.name, m.bodies[l.first].name, end_name(m, l.second));
+    }
+    println!("excitations ({}):", m.excitations.len());
+    for e in &m.excitations {
+        let at = match e.target {
+            Target::Body { body, dof } => format!("{}.{}", m.bodies[body].name, m.structure.dofs()[dof]),
+            Target::Ground { link, axis } => format!("ground end of {} along {}", m.links[link].name, m.structure.axes()[axis]),
+        };
+        println!("  {}: {} on {at}", e.name, e.law.kind());
+    }
+    println!("outputs ({}):", m.outputs.len());
+    for o in &m.outputs {
+        let of = match o.of {
+            OutputOf::Body { body, dof, .. } => format!("{}.{}", m.bodies[body].name, m.structure.dofs()[dof]),
+            OutputOf::Link { link, axis } => format!("link {} along {}", m.links[link].name, m.structure.axes()[axis]),
+        };
+        println!("  {}: {} of {of}", o.name, o.kind.as_str());
+    }
+    println!("features: n = {}, n_h = {}, n_p = {}, nonlinear links = {}", f.n, f.n_h, f.n_p, f.n_nonlinear);
+    for b in free {
+        println!("warning: body \"{b}\" is attached to nothing: it has free rigid-body modes (random analyses will refuse them)");
+    }
+    Ok(())
+}
+
+fn print_eigen(m: &Model, sol: &imita::EigenSolution, omega: Option<f64>, json: bool) {
+    let coords = m.coordinates();
+    if json {
+        let modes: Vec<_> = sol
+            .modes
+            .iter()
+            .map(|md| {
+                let mut v = json!({"mu": md.mu, "nu": md.nu, "frequency_hz": md.frequency_hz,
+                    "natural_frequency_hz": md.natural_frequency_hz, "damping_ratio": md.damping_ratio});
+                if let Some(w) = omega {
+                    v["nu_over_omega"] = json!(md.nu / w);
+                }
+                if let Some(s) = &md.shape {
+                    let shape: serde_json::Map<String, serde_json::Value> =
+                        coords.iter().zip(s).map(|(c, z)| (c.clone(), json!([z.re, z.im]))).collect();
+                    v["shape"] = serde_json::Value::Object(shape);
+                }
+                v
+            })
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&json!({"method": sol.method, "modes": modes})).unwrap());
+        return;
+    }
+    println!("eigenvalues lambda = -mu +- i nu of \"{}\" (method {})", m.name, sol.method);
+    let ratio = if omega.is_some() { "   nu/omega" } else { "" };
+    println!("{:>4} {:>14} {:>14} {:>12} {:>12}{ratio}", "mode", "mu [1/s]", "nu [rad/s]", "f [Hz]", "zeta");
+    for (i, md) in sol.modes.iter().enumerate() {
+        let zeta = md.damping_ratio.map(|z| format!("{z:12.6}")).unwrap_or_else(|| format!("{:>12}", "rigid"));
+        let r = omega.map(|w| format!(" {:10.4}", md.nu / w)).unwrap_or_default();
+        println!("{:>4} {:>14.6} {:>14.6} {:>12.6} {zeta}{r}", i + 1, md.mu, md.nu, md.frequency_hz);
+    }
+    for (i, md) in sol.modes.iter().enumerate() {
+        if let Some(s) = &md.shape {
+            let parts: Vec<String> = coords.iter().zip(s).map(|(c, z)| format!("{c} = {:.6}{:+.6}i", z.re, z.im)).collect();
+            println!("shape {}: {}", i + 1, parts.join(", "));
+        }
+    }
+}
+
+fn methods(r: &imita::Registry, json: bool) {
+    if json {
+        let list: Vec<_> = r
+            .methods()
+            .iter()
+            .map(|m| json!({"name": m.name, "kind": m.kind.as_str(), "origin": m.origin.to_string(),
+                "version": m.version, "description": m.description, "handles": m.handles}))
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&json!({"methods": list})).unwrap());
+        return;
+    }
+    for kind in MethodKind::ALL {
+        let of: Vec<_> = r.of_kind(kind).collect();
+        if of.is_empty() {
+            continue;
+        }
+        println!("{kind}:");
+        for m in of {
+            println!("  {:<14} {} [{}; {}]", m.name, m.description, m.handles, m.origin);
+        }
+    }
+}
