@@ -92,3 +92,24 @@ pub fn normalize_shape(x: &DVector<C64>) -> Vec<C64> {
 pub fn sort_modes(modes: &mut [Mode]) {
     modes.sort_by(|a, b| a.nu.total_cmp(&b.nu).then(a.mu.total_cmp(&b.mu)));
 }
+
+/// Below this fraction of the largest `|lambda|` an eigenvalue is a free
+/// rigid-body mode and is reported as exactly zero. A rigid mode is a defective
+/// zero eigenvalue of `W`, which double precision only resolves to about
+/// `sqrt(eps)` of the spectrum's scale.
+pub const RIGID_FRACTION: f64 = 1e-8;
+
+/// Modes of the eigenvalues `(lambda, shape)` (one per pair, `Im >= 0`):
+/// rigid ones snapped to zero, sorted by `nu` then `mu`.
+pub fn modes_from(eigen: Vec<(C64, Option<DVector<C64>>)>) -> Vec<Mode> {
+    let scale = eigen.iter().map(|(l, _)| l.norm()).fold(0.0, f64::max);
+    let mut modes: Vec<Mode> = eigen
+        .into_iter()
+        .map(|(l, x)| {
+            let l = if l.norm() <= RIGID_FRACTION * scale { C64::new(0.0, 0.0) } else { l };
+            Mode::from_eigenvalue(l, x.as_ref())
+        })
+        .collect();
+    sort_modes(&mut modes);
+    modes
+}

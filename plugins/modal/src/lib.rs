@@ -21,7 +21,7 @@
 //! ```
 
 use imita_core::assemble::LinearSystem;
-use imita_core::eigen::{sort_modes, EigenProblem, EigenSolution, Mode};
+use imita_core::eigen::{modes_from, EigenProblem, EigenSolution};
 use imita_core::linalg::balance;
 use imita_core::{AnalysisError, Context, Features, Solver, Unsupported, C64};
 use imita_registry::{submit, Entry, Factory};
@@ -99,10 +99,9 @@ impl Solver<EigenProblem> for StateSpace {
             }
             let x = DVector::from_fn(n, |i, _| e.vectors[(n + i, j)] * d[n + i]);
             let lambda = refine(sys, lambda, &x);
-            modes.push(Mode::from_eigenvalue(lambda, problem.shapes.then_some(&x)));
+            modes.push((lambda, problem.shapes.then_some(x)));
         }
-        sort_modes(&mut modes);
-        Ok(EigenSolution { method: self.name().into(), modes })
+        Ok(EigenSolution { method: self.name().into(), modes: modes_from(modes) })
     }
 }
 
@@ -154,18 +153,17 @@ impl Solver<EigenProblem> for Classical {
             let w2 = (sys.stiffness_form(&x).re / m).max(0.0);
             let b = sys.damping_form(&x).re / m;
             let disc = b * b - 4.0 * w2;
-            let shape = problem.shapes.then_some(&x);
+            let shape = problem.shapes.then_some(x);
             if disc < 0.0 {
-                modes.push(Mode::from_eigenvalue(C64::new(-0.5 * b, 0.5 * (-disc).sqrt()), shape));
+                modes.push((C64::new(-0.5 * b, 0.5 * (-disc).sqrt()), shape));
             } else {
                 let roots = quadratic_roots(C64::new(1.0, 0.0), C64::new(b, 0.0), C64::new(w2, 0.0));
                 for r in roots {
-                    modes.push(Mode::from_eigenvalue(C64::new(r.re, 0.0), shape));
+                    modes.push((C64::new(r.re, 0.0), shape.clone()));
                 }
             }
         }
-        sort_modes(&mut modes);
-        Ok(EigenSolution { method: self.name().into(), modes })
+        Ok(EigenSolution { method: self.name().into(), modes: modes_from(modes) })
     }
 }
 

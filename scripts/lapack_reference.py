@@ -1,0 +1,18 @@
+"""Reference eigenvalues from LAPACK (dgeev through numpy) for tests/eigen_reference.rs.
+
+Run: python3 scripts/lapack_reference.py  (needs numpy)
+"""
+import numpy as np
+
+m1, m2 = 210.0, 1870.0
+m3 = 9.9 * m2
+c, b, c0, c2, b2 = 100e3, 2e3, 9614e3, 1094e3, 2e3
+A = np.diag([m1, m2, m3])
+C = np.array([[c2, -c2, 0], [-c2, c2 + c0, -c0], [0, -c0, c0 + c]])
+B = np.array([[b2, -b2, 0], [-b2, b2, 0], [0, 0, b]])
+Ai = np.linalg.inv(A)
+W = np.block([[-Ai @ B, -Ai @ C], [np.eye(3), np.zeros((3, 3))]])
+ev = np.linalg.eigvals(W)
+ev = ev[ev.imag >= 0]
+for e in sorted(ev, key=lambda z: z.imag):
+    print(f"({e.real:.15f}, {e.imag:.15f})")
