@@ -21,6 +21,7 @@
 pub use imita_core as core;
 pub use imita_core::eigen::{EigenProblem, EigenSolution, Mode};
 pub use imita_core::model::Model;
+pub use imita_core::transient::{OutputStats, TransientProblem, TransientSettings, TransientSolution};
 pub use imita_core::{AnalysisError, ModelError};
 pub use imita_registry as registry;
 pub use imita_registry::{Registry, RegistryError};
@@ -34,6 +35,7 @@ fn link_builtin_plugins() {
     imita_excitations::linked();
     imita_linalg::linked();
     imita_modal::linked();
+    imita_transient::linked();
 }
 
 /// Options of an eigen analysis.
@@ -45,6 +47,15 @@ pub struct EigenOptions {
     pub linalg: Option<String>,
     /// Whether to return mode shapes.
     pub shapes: bool,
+}
+
+/// Options of a transient run.
+#[derive(Debug, Clone, Default)]
+pub struct TransientOptions {
+    /// The method; `None` lets the registry choose.
+    pub method: Option<String>,
+    /// Settings (end time, step, tolerance, seed, ...).
+    pub settings: TransientSettings,
 }
 
 /// The engine: a registry of methods and the pipeline that uses them.
@@ -88,5 +99,25 @@ impl Engine {
             None => self.registry.linalg_for(2 * problem.features().n)?,
         };
         solver.solve(&problem, &Context { linalg: linalg.as_ref() })
+    }
+
+    /// The transient problem of a model (its equations of motion, random excitations realized).
+    pub fn transient_problem(&self, model: &Model, settings: TransientSettings) -> Result<TransientProblem, AnalysisError> {
+        let s = settings;
+        if !(s.t_end.is_finite() && s.t_end > 0.0 && s.dt.is_finite() && s.dt > 0.0 && s.dt <= s.t_end) {
+            return Err(AnalysisError::Numerical(format!("need 0 < dt <= t_end, finite; got dt = {}, t_end = {}", s.dt, s.t_end)));
+        }
+        let dynamics = imita_core::dynamics::Dynamics::new(model, assemble(model)?, s.seed, s.terms)?;
+        Ok(TransientProblem { model: model.clone(), dynamics, settings })
+    }
+
+    /// Simulate; returns the chosen method's solution and the output statistics.
+    pub fn simulate(&self, model: &Model, opts: &TransientOptions) -> Result<(TransientSolution, Vec<(String, OutputStats)>), AnalysisError> {
+        let problem = self.transient_problem(model, opts.settings)?;
+        let solver = self.registry.choose_transient(opts.method.as_deref(), &problem)?;
+        let linalg = self.registry.linalg_for(2 * problem.features().n + 1)?;
+        let sol = solver.solve(&problem, &Context { linalg: linalg.as_ref() })?;
+        let stats = imita_core::transient::output_stats(&problem, &sol);
+        Ok((sol, stats))
     }
 }

@@ -47,6 +47,35 @@ enum Command {
         #[arg(long, default_value = "auto")]
         linalg: String,
     },
+    /// Time history from rest (or the model's [initial] values) to --t-end.
+    Simulate {
+        /// The model file (TOML).
+        model: String,
+        /// Transient method: auto, stitching, rk45, newmark (see `imita methods`).
+        #[arg(long, default_value = "auto")]
+        method: String,
+        /// End time (s).
+        #[arg(long)]
+        t_end: f64,
+        /// Output interval (s); also newmark's step.
+        #[arg(long)]
+        dt: f64,
+        /// Relative tolerance of adaptive methods.
+        #[arg(long, default_value_t = 1e-8)]
+        tolerance: f64,
+        /// Seed of every random choice.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Statistics over [skip, t_end] (skip the start-up).
+        #[arg(long, default_value_t = 0.0)]
+        skip: f64,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Write the history as CSV (t, q:<coord>, v:<coord>).
+        #[arg(long)]
+        out: Option<String>,
+    },
     /// List every registered method.
     Methods {
         /// Print JSON.
@@ -103,6 +132,28 @@ fn run(cli: Cli) -> Result<()> {
             let opts = EigenOptions { method: auto(&method), linalg: auto(&linalg), shapes };
             let sol = engine.eigen(&m, &opts).with_context(|| format!("eigen analysis of {model}"))?;
             print_eigen(&m, &sol, omega, json);
+            Ok(())
+        }
+        Command::Simulate { model, method, t_end, dt, tolerance, seed, skip, json, out } => {
+            for (name, x) in [("--t-end", t_end), ("--dt", dt), ("--tolerance", tolerance)] {
+                if !(x.is_finite() && x > 0.0) {
+                    return Err(BadArgument(format!("{name}: expected a positive number, found {x}")).into());
+                }
+            }
+            if dt > t_end {
+                return Err(BadArgument(format!("--dt {dt} exceeds --t-end {t_end}")).into());
+            }
+            if !(skip.is_finite() && (0.0..t_end).contains(&skip)) {
+                return Err(BadArgument(format!("--skip: expected 0 <= skip < t_end, found {skip}")).into());
+            }
+            let m = engine.load_model(&model)?;
+            let settings = imita::TransientSettings { t_end, dt, tolerance, seed, skip, ..Default::default() };
+            let opts = imita::TransientOptions { method: auto(&method), settings };
+            let (sol, stats) = engine.simulate(&m, &opts).with_context(|| format!("transient analysis of {model}"))?;
+            if let Some(path) = &out {
+                write_csv(path, &m, &sol).with_context(|| format!("writing {path}"))?;
+            }
+            print_transient(&m, &sol, &stats, skip, t_end, json);
             Ok(())
         }
         Command::Methods { json } => {
@@ -215,6 +266,55 @@ fn print_eigen(m: &Model, sol: &imita::EigenSolution, omega: Option<f64>, json: 
             let parts: Vec<String> = coords.iter().zip(s).map(|(c, z)| format!("{c} = {:.6}{:+.6}i", z.re, z.im)).collect();
             println!("shape {}: {}", i + 1, parts.join(", "));
         }
+    }
+}
+
+fn write_csv(path: &str, m: &Model, sol: &imita::TransientSolution) -> Result<()> {
+    use std::io::Write;
+    let coords = m.coordinates();
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let mut head = vec!["t".to_string()];
+    head.extend(coords.iter().map(|c| format!("q:{c}")));
+    head.extend(coords.iter().map(|c| format!("v:{c}")));
+    writeln!(f, "{}", head.join(","))?;
+    for k in 0..sol.t.len() {
+        let mut row = vec![format!("{:e}", sol.t[k])];
+        row.extend(sol.q[k].iter().map(|x| format!("{x:e}")));
+        row.extend(sol.v[k].iter().map(|x| format!("{x:e}")));
+        writeln!(f, "{}", row.join(","))?;
+    }
+    f.flush()?;
+    Ok(())
+}
+
+fn print_transient(m: &Model, sol: &imita::TransientSolution, stats: &[(String, imita::OutputStats)], skip: f64, t_end: f64, json: bool) {
+    let coords = m.coordinates();
+    let window: Vec<_> = sol.impacts.iter().filter(|i| i.t >= skip).collect();
+    let energy: f64 = window.iter().map(|i| i.energy_lost).sum();
+    let power = energy / (t_end - skip);
+    if json {
+        let series = |x: &Vec<nalgebra::DVector<f64>>| -> serde_json::Map<String, serde_json::Value> {
+            coords.iter().enumerate().map(|(i, c)| (c.clone(), json!(x.iter().map(|v| v[i]).collect::<Vec<_>>()))).collect()
+        };
+        let outs: serde_json::Map<String, serde_json::Value> = stats.iter().map(|(n, s)| (n.clone(), json!(s))).collect();
+        let v = json!({"method": sol.method, "t": sol.t, "q": series(&sol.q), "v": series(&sol.v),
+            "switches": sol.switches, "outputs": outs,
+            "impacts": {"count": sol.impacts.len(), "in_window": window.len(), "energy_lost": energy, "power_lost": power,
+                        "list": sol.impacts}});
+        println!("{}", serde_json::to_string(&v).unwrap());
+        return;
+    }
+    println!("transient of \"{}\" by {}: {} samples, {} switches, {} impacts", m.name, sol.method, sol.t.len(), sol.switches, sol.impacts.len());
+    if !sol.impacts.is_empty() {
+        println!("impacts in [{skip}, {t_end}] s: {}, energy lost {energy:.6e} J, power lost {power:.6e} W", window.len());
+    }
+    println!("{:<24} {:>14} {:>14} {:>14} {:>14}", "output", "min", "max", "swing", "rms");
+    for (name, s) in stats {
+        println!("{name:<24} {:>14.6e} {:>14.6e} {:>14.6e} {:>14.6e}", s.min, s.max, s.swing, s.rms);
+    }
+    if let (Some(q), Some(t)) = (sol.q.last(), sol.t.last()) {
+        let parts: Vec<String> = coords.iter().zip(q.iter()).map(|(c, x)| format!("{c} = {x:.6e}")).collect();
+        println!("at t = {t}: {}", parts.join(", "));
     }
 }
 

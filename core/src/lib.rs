@@ -18,6 +18,8 @@
 //! - [`linalg`]: the small dense linear algebra interface [`DenseLinalg`] that
 //!   methods call, so one method runs on nalgebra or faer;
 //! - [`eigen`]: the eigen analysis problem and its modes;
+//! - [`dynamics`]: the equations of motion with nonlinear laws and excitations;
+//! - [`transient`]: the transient problem, its solution and output statistics;
 //! - [`error`]: [`ModelError`] (bad input) and [`AnalysisError`] (failed analysis).
 //!
 //! Core knows no concrete method: laws, solvers, backends and searchers are
@@ -33,6 +35,7 @@
 #![warn(missing_docs)]
 
 pub mod assemble;
+pub mod dynamics;
 pub mod eigen;
 pub mod error;
 pub mod linalg;
@@ -40,6 +43,7 @@ pub mod model;
 pub mod parse;
 pub mod reader;
 pub mod traits;
+pub mod transient;
 
 pub use error::{AnalysisError, Location, ModelError, Unsupported};
 pub use linalg::{DenseLinalg, Eigen, C64};

@@ -112,6 +112,16 @@ pub trait Excitation: Send + Sync + fmt::Debug {
     fn spectral_density(&self, omega: f64) -> Option<f64>;
     /// The correlation function K(tau) of a random law, where it is an ordinary function.
     fn correlation(&self, tau: f64) -> Option<f64>;
+    /// A deterministic law's harmonics `(amplitude, frequency, phase)`, when it is polyharmonic.
+    fn harmonics(&self) -> Option<Vec<(f64, f64, f64)>> {
+        None
+    }
+    /// The band `(omega_lo, omega_hi)` (rad/s) that holds practically all of a random
+    /// law's variance, for realizations as polyharmonic series; `None` if it has none
+    /// (white noise).
+    fn band(&self) -> Option<(f64, f64)> {
+        None
+    }
 }
 
 /// How the model parser finds laws by name. The registry implements it.

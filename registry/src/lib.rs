@@ -29,6 +29,7 @@ use std::fmt;
 use std::sync::Arc;
 
 use imita_core::eigen::EigenProblem;
+use imita_core::transient::TransientProblem;
 use imita_core::reader::Table;
 use imita_core::{
     AnalysisError, Catalog, DenseLinalg, Excitation, Features, Link, MethodKind, ModelError, Problem, Searcher,
@@ -49,6 +50,8 @@ pub enum Factory {
     Linalg(fn() -> Box<dyn DenseLinalg>),
     /// An eigen solver.
     Eigen(fn() -> Box<dyn Solver<EigenProblem>>),
+    /// A transient integration method.
+    Transient(fn() -> Box<dyn Solver<TransientProblem>>),
     /// A searcher.
     Searcher(fn() -> Box<dyn Searcher>),
 }
@@ -61,6 +64,7 @@ impl Factory {
             Factory::ExcitationLaw(_) => MethodKind::ExcitationLaw,
             Factory::Linalg(_) => MethodKind::Linalg,
             Factory::Eigen(_) => MethodKind::Eigen,
+            Factory::Transient(_) => MethodKind::Transient,
             Factory::Searcher(_) => MethodKind::Searcher,
         }
     }
@@ -252,6 +256,20 @@ impl Registry {
             _ => None,
         };
         self.choose(MethodKind::Eigen, name, problem, build)
+    }
+
+    /// The transient method `name` (checked to support the problem), or with
+    /// `None` the applicable one of lowest predicted cost.
+    pub fn choose_transient(
+        &self,
+        name: Option<&str>,
+        problem: &TransientProblem,
+    ) -> Result<Box<dyn Solver<TransientProblem>>, AnalysisError> {
+        let build = |m: &Registered| match m.factory {
+            Factory::Transient(f) => Some(f()),
+            _ => None,
+        };
+        self.choose(MethodKind::Transient, name, problem, build)
     }
 
     fn choose<P: Problem>(

@@ -55,6 +55,9 @@ impl Excitation for Polyharmonic {
     fn value(&self, t: f64) -> Option<f64> {
         Some(self.harmonics.iter().map(|h| h.amplitude * (h.frequency * t + h.phase).cos()).sum())
     }
+    fn harmonics(&self) -> Option<Vec<(f64, f64, f64)>> {
+        Some(self.harmonics.iter().map(|h| (h.amplitude, h.frequency, h.phase)).collect())
+    }
     fn spectral_density(&self, _omega: f64) -> Option<f64> {
         None
     }
@@ -95,6 +98,10 @@ impl Excitation for Correlated {
         let t = tau.abs();
         let osc = if b == 0.0 { 1.0 + a * t } else { (b * t).cos() + a / b * (b * t).sin() };
         Some(d * (-a * t).exp() * osc)
+    }
+    fn band(&self) -> Option<(f64, f64)> {
+        // the density decays as omega^-4: beyond 20 |alpha + i beta| lies < 1e-4 of the variance
+        Some((0.0, 20.0 * self.alpha.hypot(self.beta)))
     }
 }
 
@@ -152,6 +159,12 @@ impl Excitation for Road {
             return Some(0.0);
         }
         Some(self.d * big_omega.powf(-self.u) / (2.0 * self.velocity))
+    }
+    fn band(&self) -> Option<(f64, f64)> {
+        // from the longest wavelength up to where the tail (omega_hi / omega_lo)^(1-u) holds 1% of the variance
+        let lo = 2.0 * PI * self.velocity / self.wavelength;
+        let hi = if self.u > 1.0 { lo * 100f64.powf(1.0 / (self.u - 1.0)) } else { lo * 1e3 };
+        Some((lo, hi.min(lo * 1e3)))
     }
     fn correlation(&self, _tau: f64) -> Option<f64> {
         None

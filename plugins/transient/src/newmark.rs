@@ -1,0 +1,134 @@
+//! `newmark`: the average-acceleration Newmark method ($\gamma = 1/2$,
+//! $\beta = 1/4$) with a fixed step `dt`, Newton iterations on the tangent of
+//! the nonlinear laws, and impacts located by linear interpolation inside the
+//! step. The structural-dynamics baseline: second order, unconditionally
+//! stable, no event location at breakpoints.
+
+use imita_core::transient::{sample_times, TransientProblem, TransientSolution};
+use imita_core::{AnalysisError, Context, Solver, Unsupported};
+use nalgebra::DVector;
+
+use crate::events::{apply_impact, breakpoints, switching_value, too_many_events, Watch};
+
+/// The Newmark method.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Newmark;
+
+const BETA: f64 = 0.25;
+const GAMMA: f64 = 0.5;
+
+struct State {
+    q: DVector<f64>,
+    v: DVector<f64>,
+    a: DVector<f64>,
+}
+
+fn step(p: &TransientProblem, st: &State, t: f64, h: f64) -> Result<State, AnalysisError> {
+    let d = &p.dynamics;
+    let sys = &d.system;
+    let mut q = &st.q + &st.v * h + &st.a * (0.5 * h * h);
+    let kin = |q: &DVector<f64>| {
+        let a = (q - &st.q - &st.v * h) / (BETA * h * h) - &st.a * (0.5 / BETA - 1.0);
+        let v = &st.v + (&st.a * (1.0 - GAMMA) + &a * GAMMA) * h;
+        (v, a)
+    };
+    let scale = st.q.amax().max(q.amax()).max(1e-300);
+    for _ in 0..50 {
+        let (v, a) = kin(&q);
+        let r = &sys.mass * &a - d.force(t + h, &q, &v);
+        // tangent: A / (beta h^2) + gamma / (beta h) B_t + K_t
+        let mut kt = &sys.stiffness + &sys.damping * (GAMMA / (BETA * h)) + &sys.mass / (BETA * h * h);
+        for (i, l) in d.laws.iter().enumerate() {
+            let x = d.law_argument(i, t + h, &q, &v);
+            let ds = l.law.slope(x) - l.slope0;
+            let w = if l.on_rate { ds * GAMMA / (BETA * h) } else { ds };
+            for &(c1, a1) in &l.row {
+                for &(c2, a2) in &l.row {
+                    kt[(c1, c2)] += w * a1 * a2;
+                }
+            }
+        }
+        let dq = kt.lu().solve(&(-r)).ok_or_else(|| AnalysisError::Singular { what: "newmark tangent matrix".into() })?;
+        q += &dq;
+        if dq.amax() <= 1e-13 * scale.max(q.amax()) {
+            let (v, a) = kin(&q);
+            return Ok(State { q, v, a });
+        }
+    }
+    Err(AnalysisError::NoConvergence { what: format!("newmark: Newton iterations at t = {t}") })
+}
+
+impl Solver<TransientProblem> for Newmark {
+    fn name(&self) -> &'static str {
+        "newmark"
+    }
+
+    fn supports(&self, _p: &TransientProblem) -> Result<(), Unsupported> {
+        Ok(())
+    }
+
+    fn solve(&self, p: &TransientProblem, _ctx: &Context<'_>) -> Result<TransientSolution, AnalysisError> {
+        let d = &p.dynamics;
+        let s = &p.settings;
+        let bps = breakpoints(d);
+        let samples = sample_times(s);
+        let a0 = d.acceleration(0.0, &d.q0, &d.v0);
+        let mut st = State { q: d.q0.clone(), v: d.v0.clone(), a: a0 };
+        let mut sol = TransientSolution { method: self.name().into(), t: vec![0.0], q: vec![st.q.clone()], v: vec![st.v.clone()], switches: 0, impacts: vec![] };
+        let mut events = 0usize;
+        let mut segs: Vec<usize> = (0..d.laws.len())
+            .map(|i| crate::events::segment(&bps[i], d.law_argument(i, 0.0, &st.q, &st.v), 0.0))
+            .collect();
+        for k in 1..samples.len() {
+            let (t_a, t_b) = (samples[k - 1], samples[k]);
+            let mut t = t_a;
+            while t < t_b - 1e-12 * t_b {
+                let h = t_b - t;
+                let mut next = step(p, &st, t, h)?;
+                // impacts: locate by linear interpolation of the gap function, step to it, jump
+                let mut hit: Option<(f64, usize)> = None;
+                for term in 0..d.impacts.len() {
+                    let w = Watch::Impact { term };
+                    let g0 = switching_value(d, &bps, w, t, &st.q, &st.v);
+                    let g1 = switching_value(d, &bps, w, t + h, &next.q, &next.v);
+                    if g0 < 0.0 && g1 >= 0.0 {
+                        let th = g0 / (g0 - g1);
+                        if hit.is_none_or(|(x, _)| th < x) {
+                            hit = Some((th, term));
+                        }
+                    }
+                }
+                if let Some((th, term)) = hit {
+                    let he = (th * h).max(1e-12 * h);
+                    let mut at = step(p, &st, t, he)?;
+                    t += he;
+                    let rec = apply_impact(d, term, t, &at.q, &mut at.v)?;
+                    sol.impacts.push(rec);
+                    // nudge the state back to the open side of the gap
+                    at.a = d.acceleration(t, &at.q, &at.v);
+                    st = at;
+                    events += 1;
+                    if events > s.max_events {
+                        return Err(too_many_events(s.max_events, t));
+                    }
+                    continue;
+                }
+                for (i, seg) in segs.iter_mut().enumerate() {
+                    let x = d.law_argument(i, t + h, &next.q, &next.v);
+                    let now = crate::events::segment(&bps[i], x, 0.0);
+                    if now != *seg {
+                        sol.switches += now.abs_diff(*seg);
+                        *seg = now;
+                    }
+                }
+                next.a = d.acceleration(t + h, &next.q, &next.v);
+                st = next;
+                t = t_b;
+            }
+            sol.t.push(t_b);
+            sol.q.push(st.q.clone());
+            sol.v.push(st.v.clone());
+        }
+        Ok(sol)
+    }
+}

@@ -1,0 +1,451 @@
+//! `stitching`: exact solutions of each linear region, stitched at the switches.
+//!
+//! Between switches a piecewise-linear system is linear. With the excitation
+//! harmonics carried as oscillator states, each region is the autonomous system
+//! $\dot Y = M_S Y$ on $Y = (\dot q, q, 1, \cos(\omega_k t + \varphi_k), \sin(\omega_k t + \varphi_k), \dots)$:
+//! the homogeneous part comes from the eigenvalues of $W$, the particular part
+//! of each harmonic and of the constant offsets from the oscillator and
+//! constant states. Its exact solution is
+//! $Y(t_0 + h) = V e^{\Lambda h} V^{-1} Y(t_0)$ from one eigendecomposition of
+//! $M_S$, computed once per linear state and reused whenever the state recurs.
+//! Every switching function is then a sum of exponentials in $h$, evaluated in
+//! $O(\dim)$; switching instants are found by bracketing it (and its
+//! derivative, so a double crossing inside a quarter of the fastest period is
+//! not missed) and Brent's method on the analytic solution.
+//!
+//! States whose $M_S$ is defective (a free body in a clearance: a double zero
+//! eigenvalue; a harmonic at an undamped resonance) use the matrix exponential
+//! instead, still exact to rounding.
+
+use std::collections::HashMap;
+
+use imita_core::dynamics::Dynamics;
+use imita_core::linalg::balance;
+use imita_core::transient::{sample_times, TransientProblem, TransientSolution};
+use imita_core::{AnalysisError, Context, Solver, Unsupported, C64};
+use nalgebra::{DMatrix, DVector};
+
+use crate::events::{apply_impact, breakpoints, brent, initial_segments, same_switch, too_many_events, watches, Watch};
+
+/// The stitching method.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Stitching;
+
+/// The augmented state layout and the pieces of every generator.
+struct Layout {
+    dim: usize,
+    /// `(omega, phase)` of each harmonic slot.
+    slots: Vec<(f64, f64)>,
+    /// Generator without nonlinear laws.
+    m0: DMatrix<f64>,
+    /// Functionals: one row per law argument, then one per impact (oriented).
+    funcs: DMatrix<f64>,
+    /// `A^-1 row^T` of each law.
+    push: Vec<DVector<f64>>,
+}
+
+fn c_slot(n: usize, s: usize) -> usize {
+    2 * n + 1 + 2 * s
+}
+
+fn layout(d: &Dynamics) -> Layout {
+    let n = d.n;
+    let mut slots = Vec::new();
+    for f in &d.forcings {
+        slots.extend(f.harmonics.iter().map(|h| (h.frequency, h.phase)));
+    }
+    for g in &d.grounds {
+        slots.extend(g.harmonics.iter().map(|h| (h.frequency, h.phase)));
+    }
+    let dim = 2 * n + 1 + 2 * slots.len();
+    let sys = &d.system;
+    let aib = &d.mass_inv * &sys.damping;
+    let aic = &d.mass_inv * &sys.stiffness;
+    let mut m0 = DMatrix::zeros(dim, dim);
+    m0.view_mut((0, 0), (n, n)).copy_from(&(-aib));
+    m0.view_mut((0, n), (n, n)).copy_from(&(-aic));
+    for i in 0..n {
+        m0[(n + i, i)] = 1.0;
+    }
+    let mut s = 0;
+    for f in &d.forcings {
+        let u = &d.mass_inv * &f.pattern;
+        for h in &f.harmonics {
+            for i in 0..n {
+                m0[(i, c_slot(n, s))] += u[i] * h.amplitude;
+            }
+            s += 1;
+        }
+    }
+    let row_vec = |row: &[(usize, f64)]| {
+        let mut r = DVector::zeros(n);
+        for &(c, a) in row {
+            r[c] += a;
+        }
+        r
+    };
+    let ground_rows: Vec<Vec<(usize, f64)>> = d
+        .grounds
+        .iter()
+        .map(|g| sys.elements[g.link].jacobian.iter().filter(|(a, _, _)| *a == g.axis).map(|&(_, c, v)| (c, v)).collect())
+        .collect();
+    let mut ground_slot = Vec::new();
+    for (gi, g) in d.grounds.iter().enumerate() {
+        ground_slot.push(s);
+        let e = &sys.elements[g.link];
+        let u = &d.mass_inv * row_vec(&ground_rows[gi]);
+        for h in &g.harmonics {
+            for i in 0..n {
+                m0[(i, c_slot(n, s))] += u[i] * e.stiffness[g.axis] * h.amplitude;
+                m0[(i, c_slot(n, s) + 1)] -= u[i] * e.damping[g.axis] * h.amplitude * h.frequency;
+            }
+            s += 1;
+        }
+    }
+    for (k, &(w, _)) in slots.iter().enumerate() {
+        let c = c_slot(n, k);
+        m0[(c, c + 1)] = -w;
+        m0[(c + 1, c)] = w;
+    }
+    let nf = d.laws.len() + d.impacts.len();
+    let mut funcs = DMatrix::zeros(nf, dim);
+    let mut put = |f: usize, row: &[(usize, f64)], ground: Option<usize>, on_rate: bool, sign: f64| {
+        for &(c, a) in row {
+            funcs[(f, if on_rate { c } else { n + c })] += sign * a;
+        }
+        if let Some(g) = ground {
+            for (k, h) in d.grounds[g].harmonics.iter().enumerate() {
+                let slot = c_slot(n, ground_slot[g] + k);
+                if on_rate {
+                    funcs[(f, slot + 1)] += sign * h.amplitude * h.frequency;
+                } else {
+                    funcs[(f, slot)] -= sign * h.amplitude;
+                }
+            }
+        }
+    };
+    for (i, l) in d.laws.iter().enumerate() {
+        put(i, &l.row, l.ground, l.on_rate, 1.0);
+    }
+    for (k, im) in d.impacts.iter().enumerate() {
+        put(d.laws.len() + k, &im.row, im.ground, false, im.impact.gap.signum());
+    }
+    let push = d.laws.iter().map(|l| &d.mass_inv * row_vec(&l.row)).collect();
+    Layout { dim, slots, m0, funcs, push }
+}
+
+/// Slope and intercept of a law on segment `j` of its sorted breakpoints.
+fn segment_line(law: &dyn imita_core::Link, bp: &[f64], j: usize) -> (f64, f64) {
+    let x = if bp.is_empty() {
+        0.0
+    } else if j == 0 {
+        bp[0] - 1.0f64.max(bp[0].abs())
+    } else if j == bp.len() {
+        bp[j - 1] + 1.0f64.max(bp[j - 1].abs())
+    } else {
+        0.5 * (bp[j - 1] + bp[j])
+    };
+    let s = law.slope(x);
+    (s, law.force(x) - s * x)
+}
+
+/// The exact propagator of one linear state.
+enum Propagator {
+    Modal { lam: Vec<C64>, v: DMatrix<C64>, vinv: DMatrix<C64>, p: DMatrix<C64>, nu: f64 },
+    Expm { m: DMatrix<f64>, nu: f64 },
+}
+
+fn expm_times(m: &DMatrix<f64>, h: f64, y: &DVector<f64>) -> DVector<f64> {
+    let norm = m.column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max) * h.abs();
+    let steps = (norm / 0.5).ceil().max(1.0) as usize;
+    let mh = m * (h / steps as f64);
+    let mut out = y.clone();
+    for _ in 0..steps {
+        let mut term = out.clone();
+        let mut sum = out.clone();
+        for k in 1..60 {
+            term = &mh * term / k as f64;
+            sum += &term;
+            if term.amax() <= 1e-18 * sum.amax() {
+                break;
+            }
+        }
+        out = sum;
+    }
+    out
+}
+
+impl Propagator {
+    fn build(mut m: DMatrix<f64>, lay: &Layout, ctx: &Context<'_>) -> Result<Propagator, AnalysisError> {
+        let original = m.clone();
+        let d = balance(&mut m);
+        let e = ctx.linalg.eigen(&m)?;
+        let nu = e.values.iter().map(|l| l.im.abs()).fold(0.0, f64::max);
+        let dim = lay.dim;
+        let v = DMatrix::from_fn(dim, dim, |i, j| e.vectors[(i, j)] * d[i]);
+        if let Some(vinv) = v.clone().try_inverse() {
+            let cond = v.iter().map(|x| x.norm()).fold(0.0, f64::max) * vinv.iter().map(|x| x.norm()).fold(0.0, f64::max) * dim as f64;
+            if cond.is_finite() && cond < 1e6 {
+                let p = lay.funcs.map(|x| C64::new(x, 0.0)) * &v;
+                return Ok(Propagator::Modal { lam: e.values, v, vinv, p, nu });
+            }
+        }
+        Ok(Propagator::Expm { m: original, nu })
+    }
+
+    fn nu(&self) -> f64 {
+        match self {
+            Propagator::Modal { nu, .. } | Propagator::Expm { nu, .. } => *nu,
+        }
+    }
+}
+
+/// A stretch of motion in one state from an anchor `Y0`.
+struct Segment<'a> {
+    prop: &'a Propagator,
+    y0: DVector<f64>,
+    a: DVector<C64>,
+}
+
+impl<'a> Segment<'a> {
+    fn new(prop: &'a Propagator, y0: DVector<f64>) -> Self {
+        let a = match prop {
+            Propagator::Modal { vinv, .. } => vinv * y0.map(|x| C64::new(x, 0.0)),
+            Propagator::Expm { .. } => DVector::zeros(0),
+        };
+        Segment { prop, y0, a }
+    }
+
+    fn y(&self, h: f64) -> DVector<f64> {
+        match self.prop {
+            Propagator::Modal { lam, v, .. } => {
+                let ea = DVector::from_fn(lam.len(), |j, _| (lam[j] * h).exp() * self.a[j]);
+                (v * ea).map(|z| z.re)
+            }
+            Propagator::Expm { m, .. } => expm_times(m, h, &self.y0),
+        }
+    }
+
+    /// Values and rates of every functional at `h`.
+    fn functionals(&self, h: f64, lay: &Layout) -> (DVector<f64>, DVector<f64>) {
+        match self.prop {
+            Propagator::Modal { lam, p, .. } => {
+                let e = DVector::from_fn(lam.len(), |j, _| (lam[j] * h).exp() * self.a[j]);
+                let el = DVector::from_fn(lam.len(), |j, _| e[j] * lam[j]);
+                ((p * e).map(|z| z.re), (p * el).map(|z| z.re))
+            }
+            Propagator::Expm { m, .. } => {
+                let y = self.y(h);
+                let yd = m * &y;
+                (&lay.funcs * y, &lay.funcs * yd)
+            }
+        }
+    }
+}
+
+fn watch_value(w: Watch, vals: &DVector<f64>, rates: &DVector<f64>, bps: &[Vec<f64>], nlaws: usize, gaps: &[f64]) -> (f64, f64) {
+    match w {
+        Watch::Breakpoint { law, index, up } => {
+            let b = bps[law][index];
+            if up {
+                (vals[law] - b, rates[law])
+            } else {
+                (b - vals[law], -rates[law])
+            }
+        }
+        Watch::Impact { term } => (vals[nlaws + term] - gaps[term], rates[nlaws + term]),
+    }
+}
+
+impl Solver<TransientProblem> for Stitching {
+    fn name(&self) -> &'static str {
+        "stitching"
+    }
+
+    fn supports(&self, p: &TransientProblem) -> Result<(), Unsupported> {
+        for l in &p.dynamics.laws {
+            if !l.law.is_piecewise_linear() {
+                return Err(Unsupported(format!(
+                    "link {}: law `{}` is not piecewise linear (use rk45 or newmark)",
+                    p.model.links[l.link].name,
+                    l.law.kind()
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    fn solve(&self, p: &TransientProblem, ctx: &Context<'_>) -> Result<TransientSolution, AnalysisError> {
+        self.supports(p).map_err(|r| AnalysisError::Unsupported { method: self.name().into(), reason: r.0 })?;
+        let d = &p.dynamics;
+        let s = &p.settings;
+        let n = d.n;
+        let lay = layout(d);
+        let bps = breakpoints(d);
+        let gaps: Vec<f64> = d.impacts.iter().map(|i| i.impact.gap.abs()).collect();
+        let nlaws = d.laws.len();
+        let samples = sample_times(s);
+        let mut y = DVector::zeros(lay.dim);
+        y.rows_mut(0, n).copy_from(&d.v0);
+        y.rows_mut(n, n).copy_from(&d.q0);
+        y[2 * n] = 1.0;
+        for (k, &(_, ph)) in lay.slots.iter().enumerate() {
+            y[c_slot(n, k)] = ph.cos();
+            y[c_slot(n, k) + 1] = ph.sin();
+        }
+        let mut segs = initial_segments(d, &bps, 0.0, &d.q0, &d.v0);
+        let mut cache: HashMap<Vec<usize>, Propagator> = HashMap::new();
+        let mut sol = TransientSolution { method: self.name().into(), t: vec![], q: vec![], v: vec![], switches: 0, impacts: vec![] };
+        let mut next_sample = 0;
+        let mut t0 = 0.0;
+        let mut fired: Option<Watch> = None;
+        let mut events = 0usize;
+        let emit = |sol: &mut TransientSolution, t: f64, yy: &DVector<f64>| {
+            sol.t.push(t);
+            sol.v.push(yy.rows(0, n).into_owned());
+            sol.q.push(yy.rows(n, n).into_owned());
+        };
+        'segments: loop {
+            if !cache.contains_key(&segs) {
+                let mut m = lay.m0.clone();
+                for (i, l) in d.laws.iter().enumerate() {
+                    let (sigma, kappa) = segment_line(l.law.as_ref(), &bps[i], segs[i]);
+                    let ds = sigma - l.slope0;
+                    for r in 0..n {
+                        let u = lay.push[i][r];
+                        if u == 0.0 {
+                            continue;
+                        }
+                        for c in 0..lay.dim {
+                            m[(r, c)] -= u * ds * lay.funcs[(i, c)];
+                        }
+                        m[(r, 2 * n)] -= u * kappa;
+                    }
+                }
+                cache.insert(segs.clone(), Propagator::build(m, &lay, ctx)?);
+            }
+            let prop = &cache[&segs];
+            let ws = watches(d, &bps, &segs);
+            let nu = prop.nu();
+            let horizon = s.t_end - t0;
+            let hsub = if nu > 0.0 { (std::f64::consts::FRAC_PI_4 / nu).min(horizon.max(0.0)) } else { horizon / 64.0 };
+            let mut seg = Segment::new(prop, y.clone());
+            let mut anchor = 0.0; // segment time of the current anchor, relative to t0
+            let (v0, r0) = seg.functionals(0.0, &lay);
+            // the twin of the switch that just fired starts disarmed: it sits at zero, heading away
+            // (so does a function that sits exactly on zero heading away)
+            let mut armed: Vec<bool> = ws
+                .iter()
+                .map(|&w| {
+                    let (g, gd) = watch_value(w, &v0, &r0, &bps, nlaws, &gaps);
+                    fired.is_none_or(|f| !same_switch(w, f)) && !(g == 0.0 && gd <= 0.0)
+                })
+                .collect();
+            let mut ga: Vec<(f64, f64)> = ws.iter().map(|&w| watch_value(w, &v0, &r0, &bps, nlaws, &gaps)).collect();
+            let mut h = 0.0;
+            let mut substeps = 0usize;
+            if next_sample < samples.len() && samples[next_sample] <= t0 {
+                emit(&mut sol, samples[next_sample], &y);
+                next_sample += 1;
+            }
+            loop {
+                if h >= horizon {
+                    y = seg.y(h - anchor);
+                    break 'segments;
+                }
+                let hb = (h + hsub.max(1e-300)).min(horizon);
+                let (vb, rb) = seg.functionals(hb - anchor, &lay);
+                let mut first: Option<(f64, usize)> = None;
+                for (wi, &w) in ws.iter().enumerate() {
+                    let gb = watch_value(w, &vb, &rb, &bps, nlaws, &gaps);
+                    let (g_a, gd_a) = ga[wi];
+                    let value = |x: f64| {
+                        let (fv, fr) = seg.functionals(x - anchor, &lay);
+                        watch_value(w, &fv, &fr, &bps, nlaws, &gaps)
+                    };
+                    let tol = 1e-15 * (t0 + hb).max(1e-300);
+                    let mut root = None;
+                    if !armed[wi] {
+                        if gb.0 < 0.0 {
+                            armed[wi] = true;
+                        } else if gd_a < 0.0 && gb.1 > 0.0 {
+                            // it left and came back within this substep: a minimum inside
+                            let hstar = brent(|x| value(x).1, h, hb, gd_a, gb.1, tol);
+                            let gstar = value(hstar).0;
+                            if gstar < 0.0 {
+                                armed[wi] = true;
+                                root = Some(brent(|x| value(x).0, hstar, hb, gstar, gb.0, tol));
+                            }
+                        }
+                    } else if g_a >= 0.0 {
+                        // already across at the start of a segment: an event now (simultaneous switches)
+                        root = Some(h);
+                    } else if gb.0 >= 0.0 {
+                        root = Some(brent(|x| value(x).0, h, hb, g_a, gb.0, tol));
+                    } else if gd_a > 0.0 && gb.1 < 0.0 {
+                        let hstar = brent(|x| value(x).1, h, hb, gd_a, gb.1, tol);
+                        let gstar = value(hstar).0;
+                        if gstar >= 0.0 {
+                            root = Some(brent(|x| value(x).0, h, hstar, g_a, gstar, tol));
+                        }
+                    }
+                    if let Some(r) = root {
+                        if first.is_none_or(|(f, _)| r < f) {
+                            first = Some((r, wi));
+                        }
+                    }
+                    ga[wi] = gb;
+                }
+                let h_stop = first.map(|(r, _)| r).unwrap_or(hb);
+                while next_sample < samples.len() && samples[next_sample] <= t0 + h_stop + 1e-12 * (t0 + h_stop).abs() {
+                    let yy = seg.y(samples[next_sample] - t0 - anchor);
+                    emit(&mut sol, samples[next_sample], &yy);
+                    next_sample += 1;
+                }
+                if let Some((he, wi)) = first {
+                    events += 1;
+                    if events > s.max_events {
+                        return Err(too_many_events(s.max_events, t0 + he));
+                    }
+                    let mut ye = seg.y(he - anchor);
+                    let te = t0 + he;
+                    if std::env::var("IMITA_DEBUG").is_ok() { eprintln!("st event {:?} at {te:.12}", ws[wi]); }
+                    match ws[wi] {
+                        Watch::Breakpoint { law, up, .. } => {
+                            sol.switches += 1;
+                            if up {
+                                segs[law] += 1;
+                            } else {
+                                segs[law] -= 1;
+                            }
+                        }
+                        Watch::Impact { term } => {
+                            let q = ye.rows(n, n).into_owned();
+                            let mut v = ye.rows(0, n).into_owned();
+                            sol.impacts.push(apply_impact(d, term, te, &q, &mut v)?);
+                            ye.rows_mut(0, n).copy_from(&v);
+                        }
+                    }
+                    fired = Some(ws[wi]);
+                    y = ye;
+                    t0 = te;
+                    continue 'segments;
+                }
+                h = hb;
+                substeps += 1;
+                if substeps % 64 == 0 {
+                    // re-anchor so that long event-free stretches keep full precision
+                    let yy = seg.y(h - anchor);
+                    seg = Segment::new(prop, yy);
+                    anchor = h;
+                }
+            }
+        }
+        while next_sample < samples.len() {
+            let yy = y.clone();
+            emit(&mut sol, samples[next_sample], &yy);
+            next_sample += 1;
+        }
+        Ok(sol)
+    }
+}

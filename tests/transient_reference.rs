@@ -1,0 +1,160 @@
+//! Transient methods against closed forms (bilinear and dead-zone periods, the
+//! rigid-stop impact oscillator) and against each other (stitching and rk45 to
+//! 1e-8 on piecewise-linear chains of 1, 3 and 10 DOF).
+
+use imita::{Engine, TransientOptions, TransientSettings};
+use std::f64::consts::PI;
+
+fn run(e: &Engine, text: &str, method: &str, t_end: f64, dt: f64, tol: f64) -> imita::TransientSolution {
+    let model = e.parse_model("t.toml", text).unwrap();
+    let settings = TransientSettings { t_end, dt, tolerance: tol, ..Default::default() };
+    e.simulate(&model, &TransientOptions { method: Some(method.into()), settings })
+        .unwrap_or_else(|err| panic!("{method}: {err}"))
+        .0
+}
+
+fn one_mass(law: &str, v0: f64) -> String {
+    format!(
+        "[model]\nname = \"m\"\nstructure = \"chain\"\n[[bodies]]\nname = \"m\"\nmass = 1.0\n[[links]]\nname = \"s\"\nbodies = [\"m\", \"ground\"]\ncharacteristic = {law}\n[initial]\nvelocity = {{ \"m.x\" = {v0} }}\n"
+    )
+}
+
+/// Free bilinear oscillator (k = 16 for z > 0, 4 for z < 0): period pi/w1 + pi/w2.
+#[test]
+fn bilinear_oscillator_period() {
+    let e = Engine::new().unwrap();
+    let text = one_mass("{ kind = \"piecewise\", switch = 0.0, stiffness = [4.0, 16.0] }", 1.0);
+    let period = PI / 4.0 + PI / 2.0;
+    for (method, tol, err) in [("stitching", 1e-8, 1e-12), ("rk45", 1e-11, 1e-8), ("newmark", 0.0, 2e-3)] {
+        let dt = period / 400.0;
+        let s = run(&e, &text, method, 2.0 * period, dt, if tol > 0.0 { tol } else { 1e-8 });
+        for k in [400, 800] {
+            let (q, v) = (s.q[k][0], s.v[k][0]);
+            assert!((s.t[k] - k as f64 * dt).abs() < 1e-12);
+            assert!(q.abs() <= err && (v - 1.0).abs() <= err, "{method}: after {} periods q = {q:e}, v = {v}", k / 400);
+        }
+        if method != "newmark" {
+            // crossings at T/3, T, 4T/3 and (at the very end) 2T
+            assert!((3..=4).contains(&s.switches), "{method}: {} switches", s.switches);
+        }
+    }
+}
+
+/// Dead zone of half-width d between springs k: period 4 d / v0 + 2 pi / w.
+/// (Inside the clearance the generator is defective: stitching's exponential path.)
+#[test]
+fn dead_zone_period() {
+    let e = Engine::new().unwrap();
+    let (d, k, v0) = (0.05_f64, 25.0_f64, 0.4_f64);
+    let law = format!("{{ kind = \"table\", points = [[{}, {}], [{}, 0.0], [{d}, 0.0], [{}, {k}]] }}", -d - 1.0, -k, -d, d + 1.0);
+    let text = one_mass(&law, v0);
+    let period = 4.0 * d / v0 + 2.0 * PI / k.sqrt();
+    for (method, err) in [("stitching", 1e-12), ("rk45", 1e-8)] {
+        let dt = period / 500.0;
+        let s = run(&e, &text, method, period, dt, 1e-11);
+        let last = s.t.len() - 1;
+        assert!((s.t[last] - period).abs() < 1e-12);
+        let (q, v) = (s.q[last][0], s.v[last][0]);
+        assert!(q.abs() <= err * d && (v - v0).abs() <= err * v0 * 10.0, "{method}: q = {q:e}, v = {v}");
+        assert_eq!(s.switches, 4, "{method}");
+        // half a period: at -0 moving left with -v0
+        let (qh, vh) = (s.q[250][0], s.v[250][0]);
+        assert!(qh.abs() <= 1e3 * err && (vh + v0).abs() <= 1e3 * err, "{method}: half period q = {qh:e}, v = {vh}");
+    }
+}
+
+/// The periodic one-impact-per-period orbit of m x'' + k x = F cos(w t) against
+/// a rigid stop at d with restitution e: the impact velocity v solves
+/// (r^2 + ((1-e)/(2w))^2) v^2 + 2 d r v + d^2 - X^2 = 0, r = (1+e) / (2 w0 tan(w0 T / 2)),
+/// X = F / (k - m w^2); the impact phase from cos(w t0) = (d + r v) / X, sin(w t0) = -(1-e) v / (2 X w).
+#[test]
+fn rigid_stop_impact_oscillator_one_impact_per_period() {
+    let e = Engine::new().unwrap();
+    let (w0, w, f, d, rest) = (1.0_f64, 1.5_f64, 1.0_f64, 0.1_f64, 0.8_f64);
+    let period = 2.0 * PI / w;
+    let x = f / (w0 * w0 - w * w);
+    let r = (1.0 + rest) / (2.0 * w0 * (w0 * period / 2.0).tan());
+    let qa = r * r + ((1.0 - rest) / (2.0 * w)).powi(2);
+    let (qb, qc) = (2.0 * d * r, d * d - x * x);
+    let vi = (-qb + (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
+    assert!(vi > 0.0);
+    let cos_t0 = (d + r * vi) / x;
+    let sin_t0 = -(1.0 - rest) * vi / (2.0 * x * w);
+    assert!((cos_t0.hypot(sin_t0) - 1.0).abs() < 1e-12, "orbit exists");
+    let phase = sin_t0.atan2(cos_t0);
+    let text = format!(
+        r#"[model]
+name = "impact oscillator"
+structure = "chain"
+[[bodies]]
+name = "m"
+mass = 1.0
+[[links]]
+name = "spring"
+bodies = ["m", "ground"]
+stiffness = {k}
+[[links]]
+name = "stop"
+bodies = ["m", "ground"]
+characteristic = {{ kind = "impact", gap = {d}, restitution = {rest} }}
+[[excitations]]
+name = "drive"
+kind = "polyharmonic"
+body = "m"
+harmonics = [{{ amplitude = {f}, frequency = {w}, phase = {phase} }}]
+[initial]
+displacement = {{ "m.x" = {d} }}
+velocity = {{ "m.x" = {v} }}
+"#,
+        k = w0 * w0,
+        v = -rest * vi
+    );
+    for (method, tol, err) in [("stitching", 1e-8, 1e-9), ("rk45", 1e-11, 1e-7)] {
+        let s = run(&e, &text, method, 3.0 * period + 0.1, 0.01, tol);
+        assert_eq!(s.impacts.len(), 3, "{method}: {:?}", s.impacts);
+        for (k, im) in s.impacts.iter().enumerate() {
+            assert!((im.t - (k + 1) as f64 * period).abs() <= err * 10.0, "{method}: impact {k} at {} vs {}", im.t, (k + 1) as f64 * period);
+            assert!((im.velocity - vi).abs() <= err * vi * 10.0, "{method}: impact {k} velocity {} vs {vi}", im.velocity);
+            let lost = 0.5 * (1.0 - rest * rest) * vi * vi;
+            assert!((im.energy_lost - lost).abs() <= 1e-6 * lost);
+        }
+    }
+}
+
+/// A forced chain of n bodies with stiffening piecewise links (switches at +-1 cm).
+fn pwl_chain(n: usize) -> String {
+    let mut s = String::from("[model]\nname = \"pwl chain\"\nstructure = \"chain\"\n");
+    for i in 0..n {
+        s += &format!("[[bodies]]\nname = \"b{i}\"\nmass = {}\n", 1.0 + 0.3 * i as f64);
+    }
+    for i in 0..n {
+        let other = if i == 0 { "ground".to_string() } else { format!("b{}", i - 1) };
+        let sw = if i % 2 == 0 { 0.01 } else { -0.01 };
+        s += &format!(
+            "[[links]]\nname = \"k{i}\"\nbodies = [\"b{i}\", \"{other}\"]\nstiffness = {}\ndamping = {}\ncharacteristic = {{ kind = \"piecewise\", switch = {sw}, stiffness = [0.0, {}] }}\n",
+            400.0 + 50.0 * i as f64,
+            0.8 + 0.1 * i as f64,
+            1200.0 + 30.0 * i as f64
+        );
+    }
+    s += &format!(
+        "[[excitations]]\nname = \"f\"\nkind = \"polyharmonic\"\nbody = \"b{}\"\nharmonics = [{{ amplitude = 15.0, frequency = 9.0 }}, {{ amplitude = 4.0, frequency = 23.0, phase = 0.4 }}]\n",
+        n - 1
+    );
+    s
+}
+
+#[test]
+fn stitching_and_rk45_agree_to_1e_8_on_piecewise_linear_chains() {
+    let e = Engine::new().unwrap();
+    for n in [1usize, 3, 10] {
+        let text = pwl_chain(n);
+        let a = run(&e, &text, "stitching", 3.0, 0.01, 1e-8);
+        let b = run(&e, &text, "rk45", 3.0, 0.01, 1e-12);
+        assert!(a.switches > 4 * n, "n = {n}: only {} switches", a.switches);
+        let scale = a.q.iter().map(|q| q.amax()).fold(0.0, f64::max);
+        let diff = a.q.iter().zip(&b.q).map(|(x, y)| (x - y).amax()).fold(0.0, f64::max);
+        assert!(diff <= 1e-8 * scale, "n = {n}: max |stitching - rk45| = {diff:e} over max |q| = {scale:e}");
+        assert_eq!(a.switches, b.switches, "n = {n}");
+    }
+}
