@@ -76,6 +76,23 @@ enum Command {
         #[arg(long)]
         out: Option<String>,
     },
+    /// Side by side: stitching against rk45 at equal accuracy on one model (timings in-process).
+    CompareTransient {
+        /// The model file (TOML); its laws must be piecewise linear.
+        model: String,
+        /// End time (s).
+        #[arg(long)]
+        t_end: f64,
+        /// Output interval (s).
+        #[arg(long)]
+        dt: f64,
+        /// Accuracy both must reach: max |q - q_ref| / max |q_ref|.
+        #[arg(long, default_value_t = 1e-8)]
+        accuracy: f64,
+        /// Timing repeats (the median is reported).
+        #[arg(long, default_value_t = 5)]
+        repeats: usize,
+    },
     /// List every registered method.
     Methods {
         /// Print JSON.
@@ -155,6 +172,10 @@ fn run(cli: Cli) -> Result<()> {
             }
             print_transient(&m, &sol, &stats, skip, t_end, json);
             Ok(())
+        }
+        Command::CompareTransient { model, t_end, dt, accuracy, repeats } => {
+            let m = engine.load_model(&model)?;
+            compare_transient(&engine, &m, t_end, dt, accuracy, repeats.max(1))
         }
         Command::Methods { json } => {
             methods(engine.registry(), json);
@@ -267,6 +288,46 @@ fn print_eigen(m: &Model, sol: &imita::EigenSolution, omega: Option<f64>, json: 
             println!("shape {}: {}", i + 1, parts.join(", "));
         }
     }
+}
+
+fn deviation(a: &imita::TransientSolution, b: &imita::TransientSolution) -> f64 {
+    let scale = b.q.iter().map(|q| q.amax()).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+    a.q.iter().zip(&b.q).map(|(x, y)| (x - y).amax()).fold(0.0, f64::max) / scale
+}
+
+fn timed(engine: &Engine, m: &Model, method: &str, settings: imita::TransientSettings, repeats: usize) -> Result<(f64, imita::TransientSolution)> {
+    let opts = imita::TransientOptions { method: Some(method.into()), settings };
+    let mut times = Vec::new();
+    let mut last = None;
+    for _ in 0..repeats {
+        let start = std::time::Instant::now();
+        let (sol, _) = engine.simulate(m, &opts)?;
+        times.push(start.elapsed().as_secs_f64());
+        last = Some(sol);
+    }
+    times.sort_by(f64::total_cmp);
+    Ok((times[times.len() / 2], last.expect("repeats >= 1")))
+}
+
+fn compare_transient(engine: &Engine, m: &Model, t_end: f64, dt: f64, accuracy: f64, repeats: usize) -> Result<()> {
+    let base = imita::TransientSettings { t_end, dt, ..Default::default() };
+    let (t_st, st) = timed(engine, m, "stitching", base, repeats)?;
+    let (_, tight) = timed(engine, m, "rk45", imita::TransientSettings { tolerance: 1e-13, ..base }, 1)?;
+    let st_err = deviation(&st, &tight);
+    println!("model \"{}\": n = {}, t_end = {t_end} s, dt = {dt} s, {} switches, {} impacts", m.name, m.n(), st.switches, st.impacts.len());
+    println!("stitching: {:.3e} s (median of {repeats}), deviation from rk45 at tol 1e-13: {st_err:.2e}", t_st);
+    let mut tol = 1e-5;
+    while tol >= 1e-13 {
+        let (t_rk, rk) = timed(engine, m, "rk45", imita::TransientSettings { tolerance: tol, ..base }, repeats)?;
+        let err = deviation(&rk, &st);
+        println!("rk45 tol {tol:.0e}: {t_rk:.3e} s, deviation from stitching {err:.2e}");
+        if err <= accuracy {
+            println!("at accuracy {accuracy:.0e}: stitching is {:.1}x faster than rk45", t_rk / t_st);
+            return Ok(());
+        }
+        tol /= 10.0;
+    }
+    anyhow::bail!("rk45 did not reach accuracy {accuracy:e} down to tolerance 1e-13")
 }
 
 fn write_csv(path: &str, m: &Model, sol: &imita::TransientSolution) -> Result<()> {

@@ -151,7 +151,8 @@ fn segment_line(law: &dyn imita_core::Link, bp: &[f64], j: usize) -> (f64, f64) 
 
 /// The exact propagator of one linear state.
 enum Propagator {
-    Modal { lam: Vec<C64>, v: DMatrix<C64>, vinv: DMatrix<C64>, p: DMatrix<C64>, nu: f64 },
+    /// `terms`: the eigenvalue indices summed, with weight 2 for one of each conjugate pair.
+    Modal { lam: Vec<C64>, v: DMatrix<C64>, vinv: DMatrix<C64>, p: DMatrix<C64>, nu: f64, terms: Vec<(usize, f64)> },
     Expm { m: DMatrix<f64>, nu: f64 },
 }
 
@@ -175,6 +176,32 @@ fn expm_times(m: &DMatrix<f64>, h: f64, y: &DVector<f64>) -> DVector<f64> {
     out
 }
 
+/// One index of each conjugate pair (weight 2) and every real eigenvalue (weight 1);
+/// falls back to all indices (weight 1) if the spectrum does not pair up exactly.
+fn conjugate_terms(lam: &[C64]) -> Vec<(usize, f64)> {
+    let mut used = vec![false; lam.len()];
+    let mut out = Vec::new();
+    for i in 0..lam.len() {
+        if used[i] {
+            continue;
+        }
+        used[i] = true;
+        if lam[i].im == 0.0 {
+            out.push((i, 1.0));
+            continue;
+        }
+        let partner = (0..lam.len()).find(|&j| !used[j] && lam[j] == lam[i].conj());
+        match partner {
+            Some(j) => {
+                used[j] = true;
+                out.push((i, 2.0));
+            }
+            None => return (0..lam.len()).map(|k| (k, 1.0)).collect(),
+        }
+    }
+    out
+}
+
 impl Propagator {
     fn build(mut m: DMatrix<f64>, lay: &Layout, ctx: &Context<'_>) -> Result<Propagator, AnalysisError> {
         let original = m.clone();
@@ -187,7 +214,8 @@ impl Propagator {
             let cond = v.iter().map(|x| x.norm()).fold(0.0, f64::max) * vinv.iter().map(|x| x.norm()).fold(0.0, f64::max) * dim as f64;
             if cond.is_finite() && cond < 1e6 {
                 let p = lay.funcs.map(|x| C64::new(x, 0.0)) * &v;
-                return Ok(Propagator::Modal { lam: e.values, v, vinv, p, nu });
+                let terms = conjugate_terms(&e.values);
+                return Ok(Propagator::Modal { lam: e.values, v, vinv, p, nu, terms });
             }
         }
         Ok(Propagator::Expm { m: original, nu })
@@ -201,38 +229,112 @@ impl Propagator {
 }
 
 /// A stretch of motion in one state from an anchor `Y0`.
+///
+/// For the modal propagator, the coefficients of every functional,
+/// `c_fj = (w_f^T V)_j (V^-1 Y0)_j`, are kept as flat real and imaginary parts,
+/// so that a functional costs `O(dim)` at any `h`.
 struct Segment<'a> {
     prop: &'a Propagator,
     y0: DVector<f64>,
     a: DVector<C64>,
+    cre: Vec<f64>,
+    cim: Vec<f64>,
 }
 
 impl<'a> Segment<'a> {
     fn new(prop: &'a Propagator, y0: DVector<f64>) -> Self {
-        let a = match prop {
-            Propagator::Modal { vinv, .. } => vinv * y0.map(|x| C64::new(x, 0.0)),
-            Propagator::Expm { .. } => DVector::zeros(0),
-        };
-        Segment { prop, y0, a }
+        match prop {
+            Propagator::Modal { vinv, p, .. } => {
+                let a = vinv * y0.map(|x| C64::new(x, 0.0));
+                let (nf, dim) = (p.nrows(), p.ncols());
+                let mut cre = vec![0.0; nf * dim];
+                let mut cim = vec![0.0; nf * dim];
+                for f in 0..nf {
+                    for j in 0..dim {
+                        let c = p[(f, j)] * a[j];
+                        cre[f * dim + j] = c.re;
+                        cim[f * dim + j] = c.im;
+                    }
+                }
+                Segment { prop, y0, a, cre, cim }
+            }
+            Propagator::Expm { .. } => Segment { prop, y0, a: DVector::zeros(0), cre: vec![], cim: vec![] },
+        }
     }
 
     fn y(&self, h: f64) -> DVector<f64> {
         match self.prop {
-            Propagator::Modal { lam, v, .. } => {
-                let ea = DVector::from_fn(lam.len(), |j, _| (lam[j] * h).exp() * self.a[j]);
-                (v * ea).map(|z| z.re)
+            Propagator::Modal { lam, v, terms, .. } => {
+                let dim = lam.len();
+                let mut out = DVector::zeros(dim);
+                for &(j, w) in terms {
+                    let z = (lam[j] * h).exp() * self.a[j] * w;
+                    for i in 0..dim {
+                        let vij = v[(i, j)];
+                        out[i] += vij.re * z.re - vij.im * z.im;
+                    }
+                }
+                out
             }
             Propagator::Expm { m, .. } => expm_times(m, h, &self.y0),
+        }
+    }
+
+    /// Value and rate of functional `f` at `h`.
+    fn functional(&self, f: usize, h: f64, lay: &Layout) -> (f64, f64) {
+        match self.prop {
+            Propagator::Modal { lam, terms, .. } => {
+                let dim = lam.len();
+                let (cr, ci) = (&self.cre[f * dim..(f + 1) * dim], &self.cim[f * dim..(f + 1) * dim]);
+                let (mut val, mut rate) = (0.0, 0.0);
+                for &(j, w) in terms {
+                    let m = (lam[j].re * h).exp() * w;
+                    let (sn, cs) = (lam[j].im * h).sin_cos();
+                    let (er, ei) = (m * cs, m * sn);
+                    let zr = cr[j] * er - ci[j] * ei;
+                    let zi = cr[j] * ei + ci[j] * er;
+                    val += zr;
+                    rate += zr * lam[j].re - zi * lam[j].im;
+                }
+                (val, rate)
+            }
+            Propagator::Expm { m, .. } => {
+                let y = self.y(h);
+                let yd = m * &y;
+                ((lay.funcs.row(f) * &y)[0], (lay.funcs.row(f) * yd)[0])
+            }
         }
     }
 
     /// Values and rates of every functional at `h`.
     fn functionals(&self, h: f64, lay: &Layout) -> (DVector<f64>, DVector<f64>) {
         match self.prop {
-            Propagator::Modal { lam, p, .. } => {
-                let e = DVector::from_fn(lam.len(), |j, _| (lam[j] * h).exp() * self.a[j]);
-                let el = DVector::from_fn(lam.len(), |j, _| e[j] * lam[j]);
-                ((p * e).map(|z| z.re), (p * el).map(|z| z.re))
+            Propagator::Modal { lam, terms, .. } => {
+                let dim = lam.len();
+                let nf = lay.funcs.nrows();
+                let e: Vec<(usize, f64, f64, f64, f64)> = terms
+                    .iter()
+                    .map(|&(j, w)| {
+                        let m = (lam[j].re * h).exp() * w;
+                        let (sn, cs) = (lam[j].im * h).sin_cos();
+                        (j, m * cs, m * sn, lam[j].re, lam[j].im)
+                    })
+                    .collect();
+                let mut vals = DVector::zeros(nf);
+                let mut rates = DVector::zeros(nf);
+                for f in 0..nf {
+                    let (cr, ci) = (&self.cre[f * dim..(f + 1) * dim], &self.cim[f * dim..(f + 1) * dim]);
+                    let (mut val, mut rate) = (0.0, 0.0);
+                    for &(j, er, ei, lr, li) in &e {
+                        let zr = cr[j] * er - ci[j] * ei;
+                        let zi = cr[j] * ei + ci[j] * er;
+                        val += zr;
+                        rate += zr * lr - zi * li;
+                    }
+                    vals[f] = val;
+                    rates[f] = rate;
+                }
+                (vals, rates)
             }
             Propagator::Expm { m, .. } => {
                 let y = self.y(h);
@@ -240,6 +342,21 @@ impl<'a> Segment<'a> {
                 (&lay.funcs * y, &lay.funcs * yd)
             }
         }
+    }
+}
+
+/// The functional index and orientation of a watch: `(f, sign, offset)`, value = sign * w_f Y - offset.
+fn watch_functional(w: Watch, bps: &[Vec<f64>], nlaws: usize, gaps: &[f64]) -> (usize, f64, f64) {
+    match w {
+        Watch::Breakpoint { law, index, up } => {
+            let b = bps[law][index];
+            if up {
+                (law, 1.0, b)
+            } else {
+                (law, -1.0, -b)
+            }
+        }
+        Watch::Impact { term } => (nlaws + term, 1.0, gaps[term]),
     }
 }
 
@@ -359,9 +476,10 @@ impl Solver<TransientProblem> for Stitching {
                 for (wi, &w) in ws.iter().enumerate() {
                     let gb = watch_value(w, &vb, &rb, &bps, nlaws, &gaps);
                     let (g_a, gd_a) = ga[wi];
+                    let (wf, wsign, woff) = watch_functional(w, &bps, nlaws, &gaps);
                     let value = |x: f64| {
-                        let (fv, fr) = seg.functionals(x - anchor, &lay);
-                        watch_value(w, &fv, &fr, &bps, nlaws, &gaps)
+                        let (fv, fr) = seg.functional(wf, x - anchor, &lay);
+                        (wsign * fv - woff, wsign * fr)
                     };
                     let tol = 1e-15 * (t0 + hb).max(1e-300);
                     let mut root = None;
