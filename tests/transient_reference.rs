@@ -158,3 +158,65 @@ fn stitching_and_rk45_agree_to_1e_8_on_piecewise_linear_chains() {
         assert_eq!(a.switches, b.switches, "n = {n}");
     }
 }
+
+fn bouncing_ball(extra: &str) -> String {
+    format!(
+        r#"[model]
+name = "ball"
+structure = "chain"
+[[bodies]]
+name = "ball"
+mass = 0.5
+[[links]]
+name = "floor"
+bodies = ["ball", "ground"]
+characteristic = {{ kind = "impact", gap = -1.0, restitution = 0.5 }}
+[[excitations]]
+name = "weight"
+kind = "polyharmonic"
+body = "ball"
+harmonics = [{{ amplitude = -4.905, frequency = 0.0 }}{extra}]
+"#
+    )
+}
+
+/// A ball dropped 1 m with restitution 0.5: impacts accumulate (a Zeno sequence)
+/// at t = sqrt(2/g) (1 + 2 e / (1 - e)); the contact then holds, at rest on the floor.
+#[test]
+fn chattering_impacts_come_to_rest_in_a_holding_contact() {
+    let e = Engine::new().unwrap();
+    let g = 9.81_f64;
+    let t_rest = (2.0 / g).sqrt() * (1.0 + 2.0 * 0.5 / (1.0 - 0.5));
+    for method in ["stitching", "rk45"] {
+        let s = run(&e, &bouncing_ball(""), method, 3.0, 0.01, 1e-10);
+        let last = s.impacts.last().unwrap();
+        assert!(s.impacts.len() > 10 && s.impacts.len() < 200, "{method}: {} impacts", s.impacts.len());
+        // the last rebounds, shorter than the stick threshold (rise < 1e-10 of the gap), are skipped: 2e-5 s
+        assert!((last.t - t_rest).abs() < 5e-5, "{method}: at rest from {} vs {t_rest}", last.t);
+        let first = s.impacts[0];
+        assert!((first.t - (2.0 / g).sqrt()).abs() < 1e-9 && (first.velocity - (2.0 * g).sqrt()).abs() < 1e-8, "{method}: {first:?}");
+        let (q, v) = (s.q.last().unwrap()[0], s.v.last().unwrap()[0]);
+        assert!((q + 1.0).abs() < 1e-9 && v.abs() < 1e-9, "{method}: q = {q}, v = {v}");
+        let lost: f64 = s.impacts.iter().map(|i| i.energy_lost).sum();
+        assert!((lost - 0.5 * g * 1.0).abs() < 1e-6, "{method}: all potential energy is lost: {lost}");
+    }
+    // newmark refuses the holding contact with a clear reason
+    let model = e.parse_model("ball.toml", &bouncing_ball("")).unwrap();
+    let settings = TransientSettings { t_end: 3.0, dt: 0.001, ..Default::default() };
+    let err = e.simulate(&model, &TransientOptions { method: Some("newmark".into()), settings }).unwrap_err().to_string();
+    assert!(err.contains("chatter to rest"), "{err}");
+}
+
+/// The ball at rest is lifted off when an upward force exceeds its weight, and
+/// both methods agree on the whole history of landings and lift-offs.
+#[test]
+fn holding_contact_releases_when_the_stop_would_pull() {
+    let e = Engine::new().unwrap();
+    let text = bouncing_ball(", { amplitude = 8.0, frequency = 3.0, phase = 1.5 }");
+    let a = run(&e, &text, "stitching", 6.0, 0.01, 1e-8);
+    let b = run(&e, &text, "rk45", 6.0, 0.01, 1e-12);
+    let diff = a.q.iter().zip(&b.q).map(|(x, y)| (x - y).amax()).fold(0.0, f64::max);
+    assert!(diff < 1e-6, "stitching vs rk45: {diff:e}");
+    // it lifts off: some sample is well above the floor after the first rest
+    assert!(a.t.iter().zip(&a.q).any(|(t, q)| *t > 3.0 && q[0] > -0.99), "never lifted off");
+}

@@ -282,3 +282,170 @@ impl Dynamics {
         self.forcings.iter().flat_map(|f| f.harmonics.iter()).chain(self.grounds.iter().flat_map(|g| g.harmonics.iter())).map(|h| h.frequency)
     }
 }
+
+/// Below this fraction of the run's length, a rebound's flight time ends a
+/// chattering sequence of impacts (Zeno): the contact sticks.
+pub const STICK_TIME_FRACTION: f64 = 1e-9;
+
+/// A rebound that would rise less than this fraction of the gap also ends the
+/// sequence: double precision cannot follow it beside the gap.
+pub const STICK_HEIGHT_FRACTION: f64 = 1e-10;
+
+/// What a contact event did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContactOutcome {
+    /// An impact with restitution.
+    Bounce(crate::transient::ImpactRecord),
+    /// A final plastic impact: the contact holds from now on.
+    Stick(crate::transient::ImpactRecord),
+    /// A touch with no approach velocity and no force into the stop: nothing happens.
+    Graze,
+}
+
+/// The running state of the impact terms: current restitution and contact
+/// offset (drawn per impact for random laws), and which contacts stick.
+#[derive(Debug, Clone)]
+pub struct Contacts {
+    rng: rand_chacha::ChaCha8Rng,
+    /// Contact offset `|gap| - layer` of each term (the watch is `sign(gap) z - offset`).
+    pub offset: Vec<f64>,
+    /// Current restitution of each term.
+    pub restitution: Vec<f64>,
+    /// Whether each contact is holding.
+    pub stuck: Vec<bool>,
+}
+
+impl Contacts {
+    /// Initial values; random laws draw their first restitution and layer from `seed`.
+    pub fn new(d: &Dynamics, seed: u64) -> Contacts {
+        let mut c = Contacts {
+            rng: rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9_7f4a_7c15),
+            offset: d.impacts.iter().map(|i| i.impact.gap.abs() - i.impact.layer).collect(),
+            restitution: d.impacts.iter().map(|i| i.impact.restitution).collect(),
+            stuck: vec![false; d.impacts.len()],
+        };
+        for term in 0..d.impacts.len() {
+            c.draw(d, term);
+        }
+        c
+    }
+
+    fn draw(&mut self, d: &Dynamics, term: usize) {
+        let im = d.impacts[term].impact;
+        if im.random {
+            // triangular on [0.5 e, 1.5 e]: the mean of two uniforms
+            let u = 0.5 * (self.rng.random::<f64>() + self.rng.random::<f64>());
+            self.restitution[term] = im.restitution * (0.5 + u);
+            self.offset[term] = im.gap.abs() - im.layer * (0.5 + self.rng.random::<f64>());
+        }
+    }
+
+    /// Free accelerations and the multipliers `mu` of the holding contacts
+    /// (the generalized contact force is `sum row^T mu`).
+    pub fn multipliers(&self, d: &Dynamics, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> (DVector<f64>, Vec<f64>) {
+        let a = d.acceleration(t, q, v);
+        let held: Vec<usize> = (0..d.impacts.len()).filter(|&k| self.stuck[k]).collect();
+        let mut mu = vec![0.0; d.impacts.len()];
+        if held.is_empty() {
+            return (a, mu);
+        }
+        let k = held.len();
+        let mut g = DMatrix::zeros(k, k);
+        let mut rhs = DVector::zeros(k);
+        for (i, &ti) in held.iter().enumerate() {
+            let ri = &d.impacts[ti].row;
+            let ag = d.impacts[ti].ground.map(|gr| d.ground(gr, t).2).unwrap_or(0.0);
+            rhs[i] = ag - ri.iter().map(|&(c, x)| x * a[c]).sum::<f64>();
+            for (j, &tj) in held.iter().enumerate() {
+                let rj = &d.impacts[tj].row;
+                g[(i, j)] = ri.iter().map(|&(c1, x1)| rj.iter().map(|&(c2, x2)| x1 * d.mass_inv[(c1, c2)] * x2).sum::<f64>()).sum();
+            }
+        }
+        if let Some(sol) = g.lu().solve(&rhs) {
+            for (i, &ti) in held.iter().enumerate() {
+                mu[ti] = sol[i];
+            }
+        }
+        (a, mu)
+    }
+
+    /// Accelerations with the holding contacts enforced.
+    pub fn acceleration(&self, d: &Dynamics, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> DVector<f64> {
+        let (mut a, mu) = self.multipliers(d, t, q, v);
+        for (k, m) in mu.iter().enumerate() {
+            if *m != 0.0 {
+                for &(c, x) in &d.impacts[k].row {
+                    for i in 0..d.n {
+                        a[i] += d.mass_inv[(i, c)] * x * m;
+                    }
+                }
+            }
+        }
+        a
+    }
+
+    /// The release function of a holding contact: `sign(gap) mu`, negative while the stop pushes.
+    pub fn release_value(&self, d: &Dynamics, term: usize, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> f64 {
+        let (_, mu) = self.multipliers(d, t, q, v);
+        d.impacts[term].impact.gap.signum() * mu[term]
+    }
+
+    /// The contact of `term` at `t`: an impact with the current restitution, or,
+    /// when the rebound would fly for less than [`STICK_TIME_FRACTION`] of
+    /// `horizon` (a chattering, Zeno sequence), a plastic impact after which the contact holds.
+    pub fn contact(
+        &mut self,
+        d: &Dynamics,
+        term: usize,
+        t: f64,
+        q: &DVector<f64>,
+        v: &mut DVector<f64>,
+        horizon: f64,
+    ) -> ContactOutcome {
+        let im = &d.impacts[term];
+        let sign = im.impact.gap.signum();
+        let (_, zd) = d.deformation(&im.row, im.ground, t, q, v);
+        let approach = sign * zd;
+        let a = d.acceleration(t, q, v);
+        let ag = im.ground.map(|g| d.ground(g, t).2).unwrap_or(0.0);
+        let push = sign * (im.row.iter().map(|&(c, x)| x * a[c]).sum::<f64>() - ag);
+        let e = self.restitution[term];
+        // stick when the rebound would last less than a tiny fraction of the run, or
+        // rise less than double precision can resolve beside the gap (1e-10 of it)
+        let rebound = e * approach;
+        let stick = push > 0.0
+            && (approach <= 0.0
+                || 2.0 * rebound / push < STICK_TIME_FRACTION * horizon
+                || rebound * rebound / (2.0 * push) < STICK_HEIGHT_FRACTION * self.offset[term].abs().max(im.impact.gap.abs()));
+        if approach <= 0.0 && !stick {
+            return ContactOutcome::Graze;
+        }
+        let factor = if stick { 1.0 } else { 1.0 + e };
+        let p = -factor * zd / im.inverse_mass;
+        for &(c, x) in &im.row {
+            for i in 0..d.n {
+                v[i] += d.mass_inv[(i, c)] * x * p;
+            }
+        }
+        let kept = if stick { 0.0 } else { e * e };
+        let rec = crate::transient::ImpactRecord {
+            t,
+            link: im.link,
+            velocity: approach.max(0.0),
+            energy_lost: 0.5 * (1.0 - kept) * zd * zd / im.inverse_mass,
+        };
+        if stick {
+            self.stuck[term] = true;
+            ContactOutcome::Stick(rec)
+        } else {
+            self.draw(d, term);
+            ContactOutcome::Bounce(rec)
+        }
+    }
+
+    /// The contact of `term` lets go.
+    pub fn release(&mut self, d: &Dynamics, term: usize) {
+        self.stuck[term] = false;
+        self.draw(d, term);
+    }
+}

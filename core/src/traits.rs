@@ -71,10 +71,17 @@ impl fmt::Display for MethodKind {
 /// An instantaneous impact across a closing gap.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Impact {
-    /// The gap (m) at zero deformation; contact when the deformation reaches it.
+    /// The gap (m) at zero deformation; contact when the deformation reaches it
+    /// (less the layer). Its sign gives the side.
     pub gap: f64,
-    /// Coefficient of restitution in [0, 1].
+    /// Coefficient of restitution in [0, 1] (nominal when random).
     pub restitution: f64,
+    /// Thickness of a layer of material on the stop (m, >= 0, nominal when random):
+    /// contact occurs at `|gap| - layer`.
+    pub layer: f64,
+    /// Whether restitution and layer vary from impact to impact: restitution by a
+    /// triangular law, layer by a rectangular law, both over +-50% of nominal (seeded).
+    pub random: bool,
 }
 
 /// A nonlinear characteristic of a link, in deformation `z` (elastic) or relative

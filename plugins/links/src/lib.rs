@@ -7,7 +7,7 @@
 //! | `piecewise` | $k_{in} z$ on the side of the switch $s$ that holds zero, slope $k_{out}$ beyond; continuous | `switch`, `stiffness = [k_in, k_out]` (elastic) or `damping = [b_in, b_out]` (in relative velocity) |
 //! | `cubic` | $c z + e z^3$ | `linear`, `cubic` |
 //! | `table` | piecewise linear through `points = [[z, F], ...]`, end slopes extended | `points` |
-//! | `impact` | no force; an instantaneous impact when the deformation reaches the gap | `gap`, `restitution` |
+//! | `impact` | no force; an instantaneous impact when the deformation reaches the gap (less a layer) | `gap`, `restitution`, `layer` (default 0), `random` (default false: +-50% per impact, restitution triangular, layer rectangular) |
 //!
 //! `switch = 0` puts the change at zero: the slope changes for $z > 0$;
 //! write `switch = -0.0` for $z < 0$. A law's slope at zero joins the linear part.
@@ -222,7 +222,7 @@ fn build_table(t: &Table<'_>) -> Result<Arc<dyn Link>, ModelError> {
 }
 
 fn build_impact(t: &Table<'_>) -> Result<Arc<dyn Link>, ModelError> {
-    t.finish(&["kind", "axis", "gap", "restitution"])?;
+    t.finish(&["kind", "axis", "gap", "restitution", "layer", "random"])?;
     let gv = t.req("gap", "the gap (m) at which the impact occurs")?;
     let gap = gv.as_f64()?;
     if gap == 0.0 {
@@ -233,7 +233,24 @@ fn build_impact(t: &Table<'_>) -> Result<Arc<dyn Link>, ModelError> {
     if !(0.0..=1.0).contains(&restitution) {
         return Err(rv.error(format!("expected a coefficient of restitution in [0, 1], found {restitution}")));
     }
-    Ok(Arc::new(ImpactLaw(Impact { gap, restitution })))
+    let layer = match t.get("layer") {
+        Some(v) => {
+            let x = v.as_nonnegative()?;
+            if 1.5 * x >= gap.abs() {
+                return Err(v.error(format!("expected a layer thinner than 2/3 of the gap ({}), found {x}", gap.abs())));
+            }
+            x
+        }
+        None => 0.0,
+    };
+    let random = match t.get("random") {
+        Some(v) => v.as_bool()?,
+        None => false,
+    };
+    if random && 1.5 * restitution > 1.0 {
+        return Err(t.error("restitution", format!("a random restitution spans +-50%: the nominal must be <= 2/3, found {restitution}")));
+    }
+    Ok(Arc::new(ImpactLaw(Impact { gap, restitution, layer, random })))
 }
 
 submit! { Entry { name: "piecewise", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),

@@ -6,8 +6,7 @@
 //! *disarmed* until it is seen strictly negative again, so an event exactly at
 //! a restart is never found twice.
 
-use imita_core::dynamics::Dynamics;
-use imita_core::transient::ImpactRecord;
+use imita_core::dynamics::{Contacts, Dynamics};
 use imita_core::AnalysisError;
 use nalgebra::DVector;
 
@@ -94,6 +93,11 @@ pub enum Watch {
         /// Index into `Dynamics::impacts`.
         term: usize,
     },
+    /// A holding contact `term` whose stop would have to pull: it lets go.
+    Release {
+        /// Index into `Dynamics::impacts`.
+        term: usize,
+    },
 }
 
 /// Sorted breakpoints of every law.
@@ -117,7 +121,7 @@ pub fn segment(bp: &[f64], x: f64, rate: f64) -> usize {
 pub fn same_switch(a: Watch, b: Watch) -> bool {
     match (a, b) {
         (Watch::Breakpoint { law: l1, index: i1, .. }, Watch::Breakpoint { law: l2, index: i2, .. }) => l1 == l2 && i1 == i2,
-        (Watch::Impact { term: a }, Watch::Impact { term: b }) => a == b,
+        (Watch::Impact { term: a } | Watch::Release { term: a }, Watch::Impact { term: b } | Watch::Release { term: b }) => a == b,
         _ => false,
     }
 }
@@ -141,8 +145,8 @@ pub fn initial_segments(d: &Dynamics, bps: &[Vec<f64>], t: f64, q: &DVector<f64>
     (0..d.laws.len()).map(|i| segment(&bps[i], d.law_argument(i, t, q, v), argument_trend(d, i, t, q, v))).collect()
 }
 
-/// The switching functions active while each law is in `segments`.
-pub fn watches(d: &Dynamics, bps: &[Vec<f64>], segments: &[usize]) -> Vec<Watch> {
+/// The switching functions active while each law is in `segments` and the contacts are as in `stuck`.
+pub fn watches(d: &Dynamics, bps: &[Vec<f64>], segments: &[usize], stuck: &[bool]) -> Vec<Watch> {
     let mut out = Vec::new();
     for (law, (bp, &j)) in bps.iter().zip(segments).enumerate() {
         if j > 0 {
@@ -153,13 +157,13 @@ pub fn watches(d: &Dynamics, bps: &[Vec<f64>], segments: &[usize]) -> Vec<Watch>
         }
     }
     for term in 0..d.impacts.len() {
-        out.push(Watch::Impact { term });
+        out.push(if stuck[term] { Watch::Release { term } } else { Watch::Impact { term } });
     }
     out
 }
 
 /// The value of a switching function at a state (allowed side negative).
-pub fn switching_value(d: &Dynamics, bps: &[Vec<f64>], w: Watch, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> f64 {
+pub fn switching_value(d: &Dynamics, bps: &[Vec<f64>], contacts: &Contacts, w: Watch, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> f64 {
     match w {
         Watch::Breakpoint { law, index, up } => {
             let x = d.law_argument(law, t, q, v);
@@ -173,34 +177,10 @@ pub fn switching_value(d: &Dynamics, bps: &[Vec<f64>], w: Watch, t: f64, q: &DVe
         Watch::Impact { term } => {
             let im = &d.impacts[term];
             let (z, _) = d.deformation(&im.row, im.ground, t, q, v);
-            im.impact.gap.signum() * (z - im.impact.gap)
+            im.impact.gap.signum() * z - contacts.offset[term]
         }
+        Watch::Release { term } => contacts.release_value(d, term, t, q, v),
     }
-}
-
-/// Apply the impact of `term` at `t`: the relative velocity is reversed and
-/// scaled by the restitution, through an impulse along the link's row.
-pub fn apply_impact(d: &Dynamics, term: usize, t: f64, q: &DVector<f64>, v: &mut DVector<f64>) -> Result<ImpactRecord, AnalysisError> {
-    let im = &d.impacts[term];
-    let (_, zd) = d.deformation(&im.row, im.ground, t, q, v);
-    let approach = im.impact.gap.signum() * zd;
-    if approach <= 0.0 {
-        return Err(AnalysisError::Unsupported {
-            method: "transient".into(),
-            reason: format!(
-                "link {} touches its stop with zero approach velocity at t = {t:.9} s (sticking contact is not supported yet)",
-                im.link
-            ),
-        });
-    }
-    let e = im.impact.restitution;
-    let p = -(1.0 + e) * zd / im.inverse_mass;
-    for &(c, a) in &im.row {
-        for i in 0..d.n {
-            v[i] += d.mass_inv[(i, c)] * a * p;
-        }
-    }
-    Ok(ImpactRecord { t, link: im.link, velocity: approach, energy_lost: 0.5 * (1.0 - e * e) * zd * zd / im.inverse_mass })
 }
 
 /// Error for too many events.

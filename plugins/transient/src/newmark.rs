@@ -8,7 +8,8 @@ use imita_core::transient::{sample_times, TransientProblem, TransientSolution};
 use imita_core::{AnalysisError, Context, Solver, Unsupported};
 use nalgebra::DVector;
 
-use crate::events::{apply_impact, breakpoints, switching_value, too_many_events, Watch};
+use crate::events::{breakpoints, switching_value, too_many_events, Watch};
+use imita_core::dynamics::{ContactOutcome, Contacts};
 
 /// The Newmark method.
 #[derive(Debug, Clone, Copy, Default)]
@@ -76,6 +77,7 @@ impl Solver<TransientProblem> for Newmark {
         let mut st = State { q: d.q0.clone(), v: d.v0.clone(), a: a0 };
         let mut sol = TransientSolution { method: self.name().into(), t: vec![0.0], q: vec![st.q.clone()], v: vec![st.v.clone()], switches: 0, impacts: vec![] };
         let mut events = 0usize;
+        let mut contacts = Contacts::new(d, s.seed);
         let mut segs: Vec<usize> = (0..d.laws.len())
             .map(|i| crate::events::segment(&bps[i], d.law_argument(i, 0.0, &st.q, &st.v), 0.0))
             .collect();
@@ -89,8 +91,8 @@ impl Solver<TransientProblem> for Newmark {
                 let mut hit: Option<(f64, usize)> = None;
                 for term in 0..d.impacts.len() {
                     let w = Watch::Impact { term };
-                    let g0 = switching_value(d, &bps, w, t, &st.q, &st.v);
-                    let g1 = switching_value(d, &bps, w, t + h, &next.q, &next.v);
+                    let g0 = switching_value(d, &bps, &contacts, w, t, &st.q, &st.v);
+                    let g1 = switching_value(d, &bps, &contacts, w, t + h, &next.q, &next.v);
                     if g0 < 0.0 && g1 >= 0.0 {
                         let th = g0 / (g0 - g1);
                         if hit.is_none_or(|(x, _)| th < x) {
@@ -102,8 +104,16 @@ impl Solver<TransientProblem> for Newmark {
                     let he = (th * h).max(1e-12 * h);
                     let mut at = step(p, &st, t, he)?;
                     t += he;
-                    let rec = apply_impact(d, term, t, &at.q, &mut at.v)?;
-                    sol.impacts.push(rec);
+                    match contacts.contact(d, term, t, &at.q, &mut at.v, s.t_end) {
+                        ContactOutcome::Bounce(r) => sol.impacts.push(r),
+                        ContactOutcome::Graze => {}
+                        ContactOutcome::Stick(_) => {
+                            return Err(AnalysisError::Unsupported {
+                                method: "newmark".into(),
+                                reason: format!("impacts chatter to rest at t = {t:.9} s: a holding contact needs stitching or rk45"),
+                            })
+                        }
+                    }
                     // nudge the state back to the open side of the gap
                     at.a = d.acceleration(t, &at.q, &at.v);
                     st = at;

@@ -3,12 +3,12 @@
 //! checked at interior points of each step so that two sign changes inside one
 //! step are not missed.
 
-use imita_core::dynamics::Dynamics;
+use imita_core::dynamics::{ContactOutcome, Contacts, Dynamics};
 use imita_core::transient::{sample_times, TransientProblem, TransientSolution};
 use imita_core::{AnalysisError, Context, Solver, Unsupported};
 use nalgebra::DVector;
 
-use crate::events::{apply_impact, breakpoints, brent, initial_segments, same_switch, switching_value, too_many_events, watches, Watch};
+use crate::events::{breakpoints, brent, initial_segments, same_switch, switching_value, too_many_events, watches, Watch};
 
 /// The Dormand-Prince integrator.
 #[derive(Debug, Clone, Copy, Default)]
@@ -35,11 +35,11 @@ const D: [f64; 7] = [
     69997945.0 / 29380423.0,
 ];
 
-fn rhs(d: &Dynamics, t: f64, y: &DVector<f64>) -> DVector<f64> {
+fn rhs(d: &Dynamics, contacts: &Contacts, t: f64, y: &DVector<f64>) -> DVector<f64> {
     let n = d.n;
     let q = y.rows(0, n).into_owned();
     let v = y.rows(n, n).into_owned();
-    let a = d.acceleration(t, &q, &v);
+    let a = contacts.acceleration(d, t, &q, &v);
     let mut out = DVector::zeros(2 * n);
     out.rows_mut(0, n).copy_from(&v);
     out.rows_mut(n, n).copy_from(&a);
@@ -84,10 +84,11 @@ impl Solver<TransientProblem> for Rk45 {
         y.rows_mut(n, n).copy_from(&d.v0);
         let mut t = 0.0;
         let (q, v) = split(&y, n);
-        let f0 = rhs(d, t, &y);
+        let mut contacts = Contacts::new(d, s.seed);
+        let f0 = rhs(d, &contacts, t, &y);
         let mut segs = initial_segments(d, &bps, t, &q, &v);
-        let mut ws = watches(d, &bps, &segs);
-        let mut armed: Vec<bool> = ws.iter().map(|&w| switching_value(d, &bps, w, t, &q, &v) < 0.0).collect();
+        let mut ws = watches(d, &bps, &segs, &contacts.stuck);
+        let mut armed: Vec<bool> = ws.iter().map(|&w| switching_value(d, &bps, &contacts, w, t, &q, &v) < 0.0).collect();
         let mut sol = TransientSolution { method: "rk45".into(), t: vec![], q: vec![], v: vec![], switches: 0, impacts: vec![] };
         let mut next_sample = 0;
         while next_sample < samples.len() && samples[next_sample] <= 0.0 {
@@ -116,7 +117,7 @@ impl Solver<TransientProblem> for Rk45 {
                         yi.axpy(h * A[st][j], kj, 1.0);
                     }
                 }
-                k.push(rhs(d, t + C[st] * h, &yi));
+                k.push(rhs(d, &contacts, t + C[st] * h, &yi));
             }
             let mut y1 = y.clone();
             for (j, kj) in k.iter().enumerate().take(6) {
@@ -156,7 +157,7 @@ impl Solver<TransientProblem> for Rk45 {
             let g_at = |w: Watch, th: f64| {
                 let yy = dense.at(th);
                 let (q, v) = split(&yy, n);
-                switching_value(d, &bps, w, tt + th * h, &q, &v)
+                switching_value(d, &bps, &contacts, w, tt + th * h, &q, &v)
             };
             let mut first: Option<(f64, usize)> = None;
             for (wi, &w) in ws.iter().enumerate() {
@@ -205,9 +206,9 @@ impl Solver<TransientProblem> for Rk45 {
                     }
                     t = t_stop;
                     y = dense.at(th);
-                    if std::env::var("IMITA_DEBUG").is_ok() { eprintln!("rk event {:?} at {t_stop:.12}", ws[wi]); }
                     let (q, mut v) = split(&y, n);
-                    match ws[wi] {
+                    let fired = ws[wi];
+                    match fired {
                         Watch::Breakpoint { law, up, .. } => {
                             sol.switches += 1;
                             if up {
@@ -217,18 +218,22 @@ impl Solver<TransientProblem> for Rk45 {
                             }
                         }
                         Watch::Impact { term } => {
-                            sol.impacts.push(apply_impact(d, term, t, &q, &mut v)?);
+                            match contacts.contact(d, term, t, &q, &mut v, t_end) {
+                                ContactOutcome::Bounce(r) | ContactOutcome::Stick(r) => sol.impacts.push(r),
+                                ContactOutcome::Graze => {}
+                            }
                             y.rows_mut(n, n).copy_from(&v);
                         }
+                        Watch::Release { term } => contacts.release(d, term),
                     }
-                    let fired = ws[wi];
-                    ws = watches(d, &bps, &segs);
+                    let (q, v) = split(&y, n);
+                    ws = watches(d, &bps, &segs, &contacts.stuck);
                     // the function that fired (or its twin across the breakpoint) starts disarmed
                     armed = ws
                         .iter()
-                        .map(|&w| !same_switch(w, fired) && switching_value(d, &bps, w, t, &q, &v) < 0.0)
+                        .map(|&w| !same_switch(w, fired) && switching_value(d, &bps, &contacts, w, t, &q, &v) < 0.0)
                         .collect();
-                    k1 = rhs(d, t, &y);
+                    k1 = rhs(d, &contacts, t, &y);
                 }
             }
             // restart small after an event, so that a quick return across the same switch is seen

@@ -19,13 +19,13 @@
 
 use std::collections::HashMap;
 
-use imita_core::dynamics::Dynamics;
+use imita_core::dynamics::{ContactOutcome, Contacts, Dynamics};
 use imita_core::linalg::balance;
 use imita_core::transient::{sample_times, TransientProblem, TransientSolution};
 use imita_core::{AnalysisError, Context, Solver, Unsupported, C64};
 use nalgebra::{DMatrix, DVector};
 
-use crate::events::{apply_impact, breakpoints, brent, initial_segments, same_switch, too_many_events, watches, Watch};
+use crate::events::{breakpoints, brent, initial_segments, same_switch, too_many_events, watches, Watch};
 
 /// The stitching method.
 #[derive(Debug, Clone, Copy, Default)]
@@ -107,7 +107,8 @@ fn layout(d: &Dynamics) -> Layout {
         m0[(c, c + 1)] = -w;
         m0[(c + 1, c)] = w;
     }
-    let nf = d.laws.len() + d.impacts.len();
+    // rows: law arguments, impact gaps, then release functions (filled per state)
+    let nf = d.laws.len() + 2 * d.impacts.len();
     let mut funcs = DMatrix::zeros(nf, dim);
     let mut put = |f: usize, row: &[(usize, f64)], ground: Option<usize>, on_rate: bool, sign: f64| {
         for &(c, a) in row {
@@ -134,6 +135,52 @@ fn layout(d: &Dynamics) -> Layout {
     Layout { dim, slots, m0, funcs, push }
 }
 
+/// Enforce the holding contacts in a generator: with rows `R` of the held
+/// terms, `G = R A^-1 R^T`, the multipliers are `mu = G^-1 (u_g'' - R qdd_free)`,
+/// linear in `Y`; the accelerations become `qdd_free + A^-1 R^T mu`, and each
+/// held term's release function `sign(gap) mu` fills its functional row.
+fn hold_contacts(d: &Dynamics, stuck: &[bool], lay: &Layout, nlaws: usize, m: &mut DMatrix<f64>, funcs: &mut DMatrix<f64>) -> Result<(), AnalysisError> {
+    let held: Vec<usize> = (0..stuck.len()).filter(|&k| stuck[k]).collect();
+    if held.is_empty() {
+        return Ok(());
+    }
+    let n = d.n;
+    let k = held.len();
+    let mut r = DMatrix::zeros(k, n);
+    let mut ug = DMatrix::zeros(k, lay.dim);
+    for (i, &t) in held.iter().enumerate() {
+        let im = &d.impacts[t];
+        for &(c, x) in &im.row {
+            r[(i, c)] += x;
+        }
+        if let Some(g) = im.ground {
+            // the slots of that ground motion follow the forcing slots, in order
+            let first: usize = d.forcings.iter().map(|f| f.harmonics.len()).sum::<usize>()
+                + d.grounds[..g].iter().map(|gm| gm.harmonics.len()).sum::<usize>();
+            for (h, hm) in d.grounds[g].harmonics.iter().enumerate() {
+                ug[(i, c_slot(n, first + h))] -= hm.amplitude * hm.frequency * hm.frequency;
+            }
+        }
+    }
+    let ainv_rt = &d.mass_inv * r.transpose();
+    let g = &r * &ainv_rt;
+    let mv = m.rows(0, n).into_owned();
+    let mu = g
+        .lu()
+        .solve(&(ug - &r * &mv))
+        .ok_or_else(|| AnalysisError::Singular { what: "holding contacts are redundant (R A^-1 R^T singular)".into() })?;
+    let new_v = mv + &ainv_rt * &mu;
+    m.rows_mut(0, n).copy_from(&new_v);
+    for (i, &t) in held.iter().enumerate() {
+        let sign = d.impacts[t].impact.gap.signum();
+        let row = nlaws + d.impacts.len() + t;
+        for c in 0..lay.dim {
+            funcs[(row, c)] = sign * mu[(i, c)];
+        }
+    }
+    Ok(())
+}
+
 /// Slope and intercept of a law on segment `j` of its sorted breakpoints.
 fn segment_line(law: &dyn imita_core::Link, bp: &[f64], j: usize) -> (f64, f64) {
     let x = if bp.is_empty() {
@@ -153,7 +200,7 @@ fn segment_line(law: &dyn imita_core::Link, bp: &[f64], j: usize) -> (f64, f64) 
 enum Propagator {
     /// `terms`: the eigenvalue indices summed, with weight 2 for one of each conjugate pair.
     Modal { lam: Vec<C64>, v: DMatrix<C64>, vinv: DMatrix<C64>, p: DMatrix<C64>, nu: f64, terms: Vec<(usize, f64)> },
-    Expm { m: DMatrix<f64>, nu: f64 },
+    Expm { m: DMatrix<f64>, nu: f64, funcs: DMatrix<f64> },
 }
 
 fn expm_times(m: &DMatrix<f64>, h: f64, y: &DVector<f64>) -> DVector<f64> {
@@ -203,7 +250,7 @@ fn conjugate_terms(lam: &[C64]) -> Vec<(usize, f64)> {
 }
 
 impl Propagator {
-    fn build(mut m: DMatrix<f64>, lay: &Layout, ctx: &Context<'_>) -> Result<Propagator, AnalysisError> {
+    fn build(mut m: DMatrix<f64>, funcs: DMatrix<f64>, lay: &Layout, ctx: &Context<'_>) -> Result<Propagator, AnalysisError> {
         let original = m.clone();
         let d = balance(&mut m);
         let e = ctx.linalg.eigen(&m)?;
@@ -213,12 +260,12 @@ impl Propagator {
         if let Some(vinv) = v.clone().try_inverse() {
             let cond = v.iter().map(|x| x.norm()).fold(0.0, f64::max) * vinv.iter().map(|x| x.norm()).fold(0.0, f64::max) * dim as f64;
             if cond.is_finite() && cond < 1e6 {
-                let p = lay.funcs.map(|x| C64::new(x, 0.0)) * &v;
+                let p = funcs.map(|x| C64::new(x, 0.0)) * &v;
                 let terms = conjugate_terms(&e.values);
                 return Ok(Propagator::Modal { lam: e.values, v, vinv, p, nu, terms });
             }
         }
-        Ok(Propagator::Expm { m: original, nu })
+        Ok(Propagator::Expm { m: original, nu, funcs })
     }
 
     fn nu(&self) -> f64 {
@@ -281,7 +328,7 @@ impl<'a> Segment<'a> {
     }
 
     /// Value and rate of functional `f` at `h`.
-    fn functional(&self, f: usize, h: f64, lay: &Layout) -> (f64, f64) {
+    fn functional(&self, f: usize, h: f64) -> (f64, f64) {
         match self.prop {
             Propagator::Modal { lam, terms, .. } => {
                 let dim = lam.len();
@@ -298,10 +345,10 @@ impl<'a> Segment<'a> {
                 }
                 (val, rate)
             }
-            Propagator::Expm { m, .. } => {
+            Propagator::Expm { m, funcs, .. } => {
                 let y = self.y(h);
                 let yd = m * &y;
-                ((lay.funcs.row(f) * &y)[0], (lay.funcs.row(f) * yd)[0])
+                ((funcs.row(f) * &y)[0], (funcs.row(f) * yd)[0])
             }
         }
     }
@@ -336,10 +383,10 @@ impl<'a> Segment<'a> {
                 }
                 (vals, rates)
             }
-            Propagator::Expm { m, .. } => {
+            Propagator::Expm { m, funcs, .. } => {
                 let y = self.y(h);
                 let yd = m * &y;
-                (&lay.funcs * y, &lay.funcs * yd)
+                (funcs * y, funcs * yd)
             }
         }
     }
@@ -357,6 +404,7 @@ fn watch_functional(w: Watch, bps: &[Vec<f64>], nlaws: usize, gaps: &[f64]) -> (
             }
         }
         Watch::Impact { term } => (nlaws + term, 1.0, gaps[term]),
+        Watch::Release { term } => (nlaws + gaps.len() + term, 1.0, 0.0),
     }
 }
 
@@ -371,6 +419,7 @@ fn watch_value(w: Watch, vals: &DVector<f64>, rates: &DVector<f64>, bps: &[Vec<f
             }
         }
         Watch::Impact { term } => (vals[nlaws + term] - gaps[term], rates[nlaws + term]),
+        Watch::Release { term } => (vals[nlaws + gaps.len() + term], rates[nlaws + gaps.len() + term]),
     }
 }
 
@@ -399,7 +448,7 @@ impl Solver<TransientProblem> for Stitching {
         let n = d.n;
         let lay = layout(d);
         let bps = breakpoints(d);
-        let gaps: Vec<f64> = d.impacts.iter().map(|i| i.impact.gap.abs()).collect();
+        let mut contacts = Contacts::new(d, s.seed);
         let nlaws = d.laws.len();
         let samples = sample_times(s);
         let mut y = DVector::zeros(lay.dim);
@@ -423,7 +472,9 @@ impl Solver<TransientProblem> for Stitching {
             sol.q.push(yy.rows(n, n).into_owned());
         };
         'segments: loop {
-            if !cache.contains_key(&segs) {
+            let gaps = contacts.offset.clone();
+            let key: Vec<usize> = segs.iter().copied().chain(contacts.stuck.iter().map(|&b| b as usize)).collect();
+            if !cache.contains_key(&key) {
                 let mut m = lay.m0.clone();
                 for (i, l) in d.laws.iter().enumerate() {
                     let (sigma, kappa) = segment_line(l.law.as_ref(), &bps[i], segs[i]);
@@ -439,13 +490,17 @@ impl Solver<TransientProblem> for Stitching {
                         m[(r, 2 * n)] -= u * kappa;
                     }
                 }
-                cache.insert(segs.clone(), Propagator::build(m, &lay, ctx)?);
+                let mut funcs = lay.funcs.clone();
+                hold_contacts(d, &contacts.stuck, &lay, nlaws, &mut m, &mut funcs)?;
+                cache.insert(key.clone(), Propagator::build(m, funcs, &lay, ctx)?);
             }
-            let prop = &cache[&segs];
-            let ws = watches(d, &bps, &segs);
+            let prop = &cache[&key];
+            let ws = watches(d, &bps, &segs, &contacts.stuck);
             let nu = prop.nu();
             let horizon = s.t_end - t0;
-            let hsub = if nu > 0.0 { (std::f64::consts::FRAC_PI_4 / nu).min(horizon.max(0.0)) } else { horizon / 64.0 };
+            // substeps: a quarter of the fastest period, at most the output interval;
+            // the first after an event is short, so a quick return across the same switch is seen
+            let hsub = if nu > 0.0 { std::f64::consts::FRAC_PI_4 / nu } else { horizon / 64.0 }.min(s.dt).min(horizon.max(0.0));
             let mut seg = Segment::new(prop, y.clone());
             let mut anchor = 0.0; // segment time of the current anchor, relative to t0
             let (v0, r0) = seg.functionals(0.0, &lay);
@@ -470,7 +525,8 @@ impl Solver<TransientProblem> for Stitching {
                     y = seg.y(h - anchor);
                     break 'segments;
                 }
-                let hb = (h + hsub.max(1e-300)).min(horizon);
+                let step = if substeps == 0 && fired.is_some() { hsub / 16.0 } else { hsub };
+                let hb = (h + step.max(1e-300)).min(horizon);
                 let (vb, rb) = seg.functionals(hb - anchor, &lay);
                 let mut first: Option<(f64, usize)> = None;
                 for (wi, &w) in ws.iter().enumerate() {
@@ -478,7 +534,7 @@ impl Solver<TransientProblem> for Stitching {
                     let (g_a, gd_a) = ga[wi];
                     let (wf, wsign, woff) = watch_functional(w, &bps, nlaws, &gaps);
                     let value = |x: f64| {
-                        let (fv, fr) = seg.functional(wf, x - anchor, &lay);
+                        let (fv, fr) = seg.functional(wf, x - anchor);
                         (wsign * fv - woff, wsign * fr)
                     };
                     let tol = 1e-15 * (t0 + hb).max(1e-300);
@@ -527,7 +583,6 @@ impl Solver<TransientProblem> for Stitching {
                     }
                     let mut ye = seg.y(he - anchor);
                     let te = t0 + he;
-                    if std::env::var("IMITA_DEBUG").is_ok() { eprintln!("st event {:?} at {te:.12}", ws[wi]); }
                     match ws[wi] {
                         Watch::Breakpoint { law, up, .. } => {
                             sol.switches += 1;
@@ -540,9 +595,13 @@ impl Solver<TransientProblem> for Stitching {
                         Watch::Impact { term } => {
                             let q = ye.rows(n, n).into_owned();
                             let mut v = ye.rows(0, n).into_owned();
-                            sol.impacts.push(apply_impact(d, term, te, &q, &mut v)?);
+                            match contacts.contact(d, term, te, &q, &mut v, s.t_end) {
+                                ContactOutcome::Bounce(r) | ContactOutcome::Stick(r) => sol.impacts.push(r),
+                                ContactOutcome::Graze => {}
+                            }
                             ye.rows_mut(0, n).copy_from(&v);
                         }
+                        Watch::Release { term } => contacts.release(d, term),
                     }
                     fired = Some(ws[wi]);
                     y = ye;
