@@ -498,9 +498,13 @@ impl Solver<TransientProblem> for Stitching {
             let ws = watches(d, &bps, &segs, &contacts.stuck);
             let nu = prop.nu();
             let horizon = s.t_end - t0;
-            // substeps: a quarter of the fastest period, at most the output interval;
+            // substeps: a quarter of the fastest period;
             // the first after an event is short, so a quick return across the same switch is seen
-            let hsub = if nu > 0.0 { std::f64::consts::FRAC_PI_4 / nu } else { horizon / 64.0 }.min(s.dt).min(horizon.max(0.0));
+            // (a defective state's solution has polynomial parts that no period bounds: there the
+            // output interval bounds the substep too)
+            let quarter = if nu > 0.0 { std::f64::consts::FRAC_PI_4 / nu } else { horizon / 64.0 };
+            let cap = if matches!(prop, Propagator::Expm { .. }) { s.dt } else { f64::INFINITY };
+            let hsub = quarter.min(cap).min(horizon.max(0.0));
             let mut seg = Segment::new(prop, y.clone());
             let mut anchor = 0.0; // segment time of the current anchor, relative to t0
             let (v0, r0) = seg.functionals(0.0, &lay);
