@@ -353,6 +353,11 @@ fn print_transient(m: &Model, sol: &imita::TransientSolution, stats: &[(String, 
     let window: Vec<_> = sol.impacts.iter().filter(|i| i.t >= skip).collect();
     let energy: f64 = window.iter().map(|i| i.energy_lost).sum();
     let power = energy / (t_end - skip);
+    // one excitation frequency: impacts per period of it
+    let mut freqs: Vec<f64> = m.excitations.iter().filter_map(|e| e.law.harmonics()).flatten().map(|h| h.1).filter(|w| *w > 0.0).collect();
+    freqs.dedup();
+    let period = (freqs.len() == 1 && m.excitations.iter().all(|e| !e.law.is_random())).then(|| 2.0 * std::f64::consts::PI / freqs[0]);
+    let per_period = period.map(|p| window.len() as f64 / ((t_end - skip) / p));
     if json {
         let series = |x: &Vec<nalgebra::DVector<f64>>| -> serde_json::Map<String, serde_json::Value> {
             coords.iter().enumerate().map(|(i, c)| (c.clone(), json!(x.iter().map(|v| v[i]).collect::<Vec<_>>()))).collect()
@@ -361,6 +366,7 @@ fn print_transient(m: &Model, sol: &imita::TransientSolution, stats: &[(String, 
         let v = json!({"method": sol.method, "t": sol.t, "q": series(&sol.q), "v": series(&sol.v),
             "switches": sol.switches, "outputs": outs,
             "impacts": {"count": sol.impacts.len(), "in_window": window.len(), "energy_lost": energy, "power_lost": power,
+                        "excitation_period": period, "per_period": per_period,
                         "list": sol.impacts}});
         println!("{}", serde_json::to_string(&v).unwrap());
         return;
@@ -368,6 +374,9 @@ fn print_transient(m: &Model, sol: &imita::TransientSolution, stats: &[(String, 
     println!("transient of \"{}\" by {}: {} samples, {} switches, {} impacts", m.name, sol.method, sol.t.len(), sol.switches, sol.impacts.len());
     if !sol.impacts.is_empty() {
         println!("impacts in [{skip}, {t_end}] s: {}, energy lost {energy:.6e} J, power lost {power:.6e} W", window.len());
+        if let (Some(p), Some(k)) = (period, per_period) {
+            println!("excitation period {p:.6e} s: {k:.3} impacts per period");
+        }
     }
     println!("{:<24} {:>14} {:>14} {:>14} {:>14}", "output", "min", "max", "swing", "rms");
     for (name, s) in stats {

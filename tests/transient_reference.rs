@@ -220,3 +220,39 @@ fn holding_contact_releases_when_the_stop_would_pull() {
     // it lifts off: some sample is well above the floor after the first rest
     assert!(a.t.iter().zip(&a.q).any(|(t, q)| *t > 3.0 && q[0] > -0.99), "never lifted off");
 }
+
+/// A forced oscillator whose steady motion just touches the stop (zero approach
+/// velocity, force pulling away): grazing contacts change nothing, and the run
+/// neither loops nor reports impacts.
+#[test]
+fn grazing_contact_changes_nothing() {
+    let e = Engine::new().unwrap();
+    let (k, w, f) = (4.0_f64, 1.0_f64, 3.0_f64);
+    let x = f / (k - w * w);
+    let text = format!(
+        "[model]\nname = \"graze\"\nstructure = \"chain\"\n[[bodies]]\nname = \"m\"\nmass = 1.0\n[[links]]\nname = \"k\"\nbodies = [\"m\", \"ground\"]\nstiffness = {k}\n[[links]]\nname = \"stop\"\nbodies = [\"m\", \"ground\"]\ncharacteristic = {{ kind = \"impact\", gap = {x}, restitution = 0.5 }}\n[[excitations]]\nname = \"f\"\nkind = \"polyharmonic\"\nbody = \"m\"\nharmonics = [{{ amplitude = {f}, frequency = {w} }}]\n[initial]\ndisplacement = {{ \"m.x\" = {x} }}\n"
+    );
+    for method in ["stitching", "rk45"] {
+        let s = run(&e, &text, method, 4.0 * PI, 0.01, 1e-10);
+        assert!(s.impacts.iter().all(|i| i.velocity < 1e-6), "{method}: {:?}", s.impacts);
+        for (t, q) in s.t.iter().zip(&s.q) {
+            assert!((q[0] - x * (w * t).cos()).abs() < 1e-7, "{method}: at {t}: {} vs {}", q[0], x * (w * t).cos());
+        }
+    }
+}
+
+/// A breakpoint just below the amplitude is crossed twice in quick succession
+/// each half period; even with a loose tolerance (long steps) rk45 finds both.
+#[test]
+fn two_sign_changes_inside_one_step_are_found() {
+    let e = Engine::new().unwrap();
+    let amp = 0.02;
+    let law = format!("{{ kind = \"piecewise\", switch = {}, stiffness = [0.0, 1e-3] }}", 0.995 * amp);
+    let text = format!(
+        "[model]\nname = \"near amplitude\"\nstructure = \"chain\"\n[[bodies]]\nname = \"m\"\nmass = 1.0\n[[links]]\nname = \"s\"\nbodies = [\"m\", \"ground\"]\nstiffness = 1.0\ncharacteristic = {law}\n[initial]\nvelocity = {{ \"m.x\" = {amp} }}\n"
+    );
+    for (method, tol) in [("stitching", 1e-8), ("rk45", 1e-5), ("rk45", 1e-9)] {
+        let s = run(&e, &text, method, 3.0 * 2.0 * PI, 0.05, tol);
+        assert_eq!(s.switches, 6, "{method} at tol {tol}: {} switches", s.switches);
+    }
+}
