@@ -7,8 +7,8 @@
 //! each nonlinear law $F_i$ acts on its argument $a_i$: the deformation
 //! $z = J q - u_g(t)$ or its rate. Every excitation is reduced to a
 //! polyharmonic series; a random one becomes a seeded realization of
-//! `terms` harmonics with random phases (amplitudes $\sqrt{4 S(\omega_k)\Delta\omega}$
-//! for the two-sided density $S$).
+//! `terms` harmonics with random phases, each carrying its frequency bin's
+//! variance of the two-sided density $S$ (see [`realize`]).
 
 use std::f64::consts::PI;
 use std::sync::Arc;
@@ -120,6 +120,11 @@ fn row_of(system: &LinearSystem, link: usize, axis: usize) -> Vec<(usize, f64)> 
 }
 
 /// Realize a random excitation as `terms` harmonics with seeded random phases.
+///
+/// The band is cut into `terms` bins (log-spaced when it does not start at
+/// zero, as road densities put their variance at the low end); each harmonic
+/// carries its bin's variance exactly, $a_k^2 / 2 = \int_{bin} 2 S(\omega)\,d\omega$
+/// (Simpson's rule on 32 panels), at the bin's (log) midpoint frequency.
 pub fn realize(
     law: &dyn crate::traits::Excitation,
     terms: usize,
@@ -129,12 +134,29 @@ pub fn realize(
         method: "transient".into(),
         reason: format!("a `{}` excitation has no finite band to realize as a polyharmonic series", law.kind()),
     })?;
-    let dw = (hi - lo) / terms as f64;
+    let terms = terms.max(1);
+    let log = lo > 0.0;
+    let edge = |k: usize| {
+        let f = k as f64 / terms as f64;
+        if log {
+            lo * (hi / lo).powf(f)
+        } else {
+            lo + (hi - lo) * f
+        }
+    };
+    let s = |w: f64| law.spectral_density(w).unwrap_or(0.0);
     let mut out = Vec::with_capacity(terms);
     for k in 0..terms {
-        let w = lo + (k as f64 + 0.5) * dw;
-        let s = law.spectral_density(w).unwrap_or(0.0);
-        out.push(Harmonic { amplitude: (4.0 * s * dw).sqrt(), frequency: w, phase: rng.random_range(0.0..2.0 * PI) });
+        let (a, b) = (edge(k), edge(k + 1));
+        let panels = 32;
+        let h = (b - a) / panels as f64;
+        let mut sum = s(a) + s(b);
+        for i in 1..panels {
+            sum += s(a + i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
+        }
+        let variance = 2.0 * sum * h / 3.0;
+        let w = if log { (a * b).sqrt() } else { 0.5 * (a + b) };
+        out.push(Harmonic { amplitude: (2.0 * variance).sqrt(), frequency: w, phase: rng.random_range(0.0..2.0 * PI) });
     }
     Ok(out)
 }
