@@ -106,3 +106,48 @@ fn road_realization_matches_the_density_and_is_seeded() {
     assert!(a.q.iter().any(|q| q.amax() > 1e-4));
     let _ = PI;
 }
+
+fn switched(extra: &str) -> String {
+    format!(
+        "[model]\nname = \"switched\"\nstructure = \"chain\"\n[[bodies]]\nname = \"m\"\nmass = 1.0\n[[links]]\nname = \"k\"\nbodies = [\"m\", \"ground\"]\nstiffness = 1.0\n[[outputs]]\nname = \"x\"\nkind = \"displacement\"\nbody = \"m\"\n[[excitations]]\nname = \"push\"\nkind = \"polyharmonic\"\nbody = \"m\"\nharmonics = [{{ amplitude = 1.0, frequency = 0.0 }}]\n{extra}\n"
+    )
+}
+
+/// A unit force on a unit oscillator for t in [0, pi): x = 1 - cos t, then x = -2 cos t.
+#[test]
+fn force_switched_by_a_time_window() {
+    let e = Engine::new().unwrap();
+    let model = e.parse_model("w.toml", &switched("window = [0.0, 3.141592653589793]")).unwrap();
+    for (method, err) in [("stitching", 1e-12), ("rk45", 1e-8)] {
+        let settings = TransientSettings { t_end: 8.0, dt: 0.01, tolerance: 1e-11, ..Default::default() };
+        let (sol, _) = e.simulate(&model, &TransientOptions { method: Some(method.into()), settings }).unwrap();
+        for (t, q) in sol.t.iter().zip(&sol.q) {
+            let x = if *t < PI { 1.0 - t.cos() } else { -2.0 * t.cos() };
+            assert!((q[0] - x).abs() <= err, "{method} at {t}: {} vs {x}", q[0]);
+        }
+    }
+}
+
+/// The force acts while x < 1/2: x = 1 - cos t up to t = pi/3, then it flies to
+/// the amplitude sqrt(1/4 + sin^2(pi/3)) = 1 about zero, and the force returns below 1/2.
+#[test]
+fn force_switched_by_the_state() {
+    let e = Engine::new().unwrap();
+    let model = e.parse_model("s.toml", &switched("when = { output = \"x\", below = 0.5 }")).unwrap();
+    for (method, err) in [("stitching", 1e-10), ("rk45", 1e-8)] {
+        let settings = TransientSettings { t_end: 20.0, dt: 0.001, tolerance: 1e-11, ..Default::default() };
+        let (sol, stats) = e.simulate(&model, &TransientOptions { method: Some(method.into()), settings }).unwrap();
+        let x = stats[0].1;
+        assert!((x.max - 1.0).abs() <= 1e-6, "{method}: max {}", x.max);
+        for (t, q) in sol.t.iter().zip(&sol.q) {
+            if *t <= PI / 3.0 {
+                assert!((q[0] - (1.0 - t.cos())).abs() <= err, "{method} at {t}");
+            }
+        }
+    }
+    // bad switches are refused with their key
+    let err = e.parse_model("s.toml", &switched("when = { output = \"nope\", below = 0.5 }")).unwrap_err().to_string();
+    assert!(err.contains("excitations.push.when.output") && err.contains("unknown output"), "{err}");
+    let err = e.parse_model("s.toml", &switched("window = [2.0, 1.0]")).unwrap_err().to_string();
+    assert!(err.contains("excitations.push.window"), "{err}");
+}

@@ -32,7 +32,7 @@ pub struct Harmonic {
     pub phase: f64,
 }
 
-/// A force pattern times a polyharmonic signal.
+/// A force pattern times a polyharmonic signal, possibly switched.
 #[derive(Debug, Clone)]
 pub struct Forcing {
     /// The excitation's name.
@@ -41,6 +41,23 @@ pub struct Forcing {
     pub pattern: DVector<f64>,
     /// The signal.
     pub harmonics: Vec<Harmonic>,
+    /// Acts only for `t_on <= t < t_off`.
+    pub window: Option<(f64, f64)>,
+    /// Acts only while a probe is above (or below) a level.
+    pub when: Option<Probe>,
+}
+
+/// A linear function of the state that switches a force: `rows . (q, v) - u_g` compared with `level`.
+#[derive(Debug, Clone)]
+pub struct Probe {
+    /// `(index into the stacked (q, v), coefficient)`.
+    pub rows: Vec<(usize, f64)>,
+    /// A ground motion subtracted (deformation of a ground link): `(ground, on the rate)`.
+    pub ground: Option<(usize, bool)>,
+    /// On above the level (else below).
+    pub above: bool,
+    /// The level.
+    pub level: f64,
 }
 
 /// A moving ground end: `u_g(t) = sum a cos(w t + phi)` along one axis of a ground link.
@@ -161,6 +178,40 @@ pub fn realize(
     Ok(out)
 }
 
+fn probe(model: &Model, system: &LinearSystem, grounds: &[GroundMotion], g: crate::model::StateGate) -> Probe {
+    use crate::model::{OutputKind, OutputOf};
+    let n = system.n();
+    let out = &model.outputs[g.output];
+    let rate = out.kind == OutputKind::Velocity;
+    let mut rows = Vec::new();
+    let mut ground = None;
+    match out.of {
+        OutputOf::Body { body, at, dof } => {
+            let s = model.structure;
+            let base = model.coordinate(body, 0);
+            if dof < s.dim() {
+                let gm = crate::assemble::point_map(s, &(at - model.bodies[body].position));
+                for d in 0..s.ndof() {
+                    if gm[(dof, d)] != 0.0 {
+                        rows.push((base + d + if rate { n } else { 0 }, gm[(dof, d)]));
+                    }
+                }
+            } else {
+                rows.push((base + dof + if rate { n } else { 0 }, 1.0));
+            }
+        }
+        OutputOf::Link { link, axis } => {
+            for &(a, c, v) in &system.elements[link].jacobian {
+                if a == axis {
+                    rows.push((c, v));
+                }
+            }
+            ground = grounds.iter().position(|gm| gm.link == link && gm.axis == axis).map(|i| (i, false));
+        }
+    }
+    Probe { rows, ground, above: g.above, level: g.level }
+}
+
 impl Dynamics {
     /// The equations of motion of `model`; random excitations are realized with
     /// `terms` harmonics from `seed` (excitations sharing a source share one realization).
@@ -196,7 +247,7 @@ impl Dynamics {
                 Target::Body { body, dof } => {
                     let mut pattern = DVector::zeros(n);
                     pattern[model.coordinate(body, dof)] = 1.0;
-                    forcings.push(Forcing { name: e.name.clone(), pattern, harmonics });
+                    forcings.push(Forcing { name: e.name.clone(), pattern, harmonics, window: e.window, when: None });
                 }
                 Target::Ground { link, axis } => {
                     grounds.push(GroundMotion { name: e.name.clone(), link, axis, harmonics });
@@ -221,6 +272,17 @@ impl Dynamics {
                     laws.push(LawTerm { link: l, axis: law.axis, row, ground, law: law.law.clone(), slope0: law.law.slope_at_zero(), on_rate });
                 }
             }
+        }
+        // probes of state-controlled switches (after the ground motions are known)
+        let mut fi = 0;
+        for e in &model.excitations {
+            if !matches!(e.target, Target::Body { .. }) {
+                continue;
+            }
+            if let Some(g) = e.when {
+                forcings[fi].when = Some(probe(model, &system, &grounds, g));
+            }
+            fi += 1;
         }
         let mut q0 = DVector::zeros(n);
         let mut v0 = DVector::zeros(n);
@@ -266,11 +328,37 @@ impl Dynamics {
         }
     }
 
+    /// The probe of forcing `f`'s state switch minus its level (`None` without one).
+    pub fn probe_value(&self, f: usize, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> Option<f64> {
+        let p = self.forcings[f].when.as_ref()?;
+        let n = self.n;
+        let mut y: f64 = p.rows.iter().map(|&(i, a)| a * if i < n { q[i] } else { v[i - n] }).sum();
+        if let Some((g, rate)) = p.ground {
+            let (u, ud, _) = self.ground(g, t);
+            y -= if rate { ud } else { u };
+        }
+        Some(y - p.level)
+    }
+
+    /// Whether forcing `f` acts at this state (its window and its state switch).
+    pub fn forcing_on(&self, f: usize, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> bool {
+        let fo = &self.forcings[f];
+        let in_window = fo.window.is_none_or(|(a, b)| t >= a && t < b);
+        let state = match (self.probe_value(f, t, q, v), &fo.when) {
+            (Some(x), Some(p)) => if p.above { x > 0.0 } else { x < 0.0 },
+            _ => true,
+        };
+        in_window && state
+    }
+
     /// The generalized force on the bodies, inertia excluded: `A qdd = force(t, q, v)`.
     pub fn force(&self, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> DVector<f64> {
         let sys = &self.system;
         let mut f = -(&sys.damping * v) - (&sys.stiffness * q);
-        for fo in &self.forcings {
+        for (k, fo) in self.forcings.iter().enumerate() {
+            if !self.forcing_on(k, t, q, v) {
+                continue;
+            }
             let s: f64 = fo.harmonics.iter().map(|h| h.amplitude * (h.frequency * t + h.phase).cos()).sum();
             f.axpy(s, &fo.pattern, 1.0);
         }

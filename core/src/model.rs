@@ -164,6 +164,22 @@ pub struct ExcitationDef {
     pub delay: f64,
     /// Scale factor.
     pub scale: f64,
+    /// The force acts only for `t_on <= t < t_off`.
+    pub window: Option<(f64, f64)>,
+    /// The force acts only while an output is above (or below) a level.
+    pub when: Option<StateGate>,
+}
+
+/// A state-controlled switch of a force: on while output `output` is above
+/// (`above = true`) or below `level`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateGate {
+    /// Index into [`Model::outputs`] (a displacement, velocity or deformation).
+    pub output: usize,
+    /// On above the level (else below).
+    pub above: bool,
+    /// The level.
+    pub level: f64,
 }
 
 /// What an output measures.

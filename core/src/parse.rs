@@ -38,8 +38,8 @@ pub fn parse_model(file: &str, text: &str, catalog: &dyn Catalog) -> Result<Mode
     let mut p = Parser { structure, catalog, body_index: HashMap::new(), link_index: HashMap::new() };
     let bodies = p.bodies(&root)?;
     let links = p.links(&root, &bodies)?;
-    let excitations = p.excitations(&root, &links)?;
     let outputs = p.outputs(&root, &bodies)?;
+    let excitations = p.excitations(&root, &links, &outputs)?;
     let model0 = Model {
         name,
         file: file.to_string(),
@@ -307,7 +307,7 @@ impl Parser<'_> {
         }
     }
 
-    fn excitations(&self, root: &Table<'_>, links: &[LinkDef]) -> Result<Vec<ExcitationDef>, ModelError> {
+    fn excitations(&self, root: &Table<'_>, links: &[LinkDef], outputs: &[OutputDef]) -> Result<Vec<ExcitationDef>, ModelError> {
         let mut out: Vec<ExcitationDef> = Vec::new();
         let mut seen = HashMap::new();
         for t in tables(root, "excitations")? {
@@ -315,7 +315,7 @@ impl Parser<'_> {
             let t = t.renamed(format!("excitations.{name}"));
             let kv = t.req("kind", "\"polyharmonic\" or \"random\"")?;
             let kind = kv.as_str()?;
-            const COMMON: [&str; 8] = ["name", "kind", "body", "link", "dof", "source", "delay", "scale"];
+            const COMMON: [&str; 10] = ["name", "kind", "body", "link", "dof", "source", "delay", "scale", "window", "when"];
             let law: Arc<dyn Excitation> = match kind {
                 "polyharmonic" => {
                     let mut allowed = COMMON.to_vec();
@@ -408,8 +408,45 @@ impl Parser<'_> {
                     }
                 }
             }
+            let window = match t.get("window") {
+                Some(v) => {
+                    let w = v.as_f64_vec(Some(2))?;
+                    if !(w[0] >= 0.0 && w[1] > w[0]) {
+                        return Err(v.error(format!("expected [t_on, t_off] with 0 <= t_on < t_off, found {w:?}")));
+                    }
+                    Some((w[0], w[1]))
+                }
+                None => None,
+            };
+            let when = match t.get("when") {
+                Some(v) => {
+                    let g = v.as_table()?;
+                    g.finish(&["output", "above", "below"])?;
+                    let ov = g.req("output", "the name of a displacement, velocity or deformation output")?;
+                    let on = ov.as_str()?;
+                    let output = outputs.iter().position(|o| o.name == on).ok_or_else(|| {
+                        ov.error(format!(
+                            "unknown output \"{on}\"; outputs: {}",
+                            outputs.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", ")
+                        ))
+                    })?;
+                    if !matches!(outputs[output].kind, OutputKind::Displacement | OutputKind::Velocity | OutputKind::Deformation) {
+                        return Err(ov.error("a state-controlled switch watches a displacement, velocity or deformation output"));
+                    }
+                    let (above, level) = match (g.get("above"), g.get("below")) {
+                        (Some(a), None) => (true, a.as_f64()?),
+                        (None, Some(b)) => (false, b.as_f64()?),
+                        _ => return Err(g.error("above", "expected exactly one of `above = level` or `below = level`")),
+                    };
+                    Some(StateGate { output, above, level })
+                }
+                None => None,
+            };
+            if (window.is_some() || when.is_some()) && (law.is_random() || !matches!(target, Target::Body { .. })) {
+                return Err(t.error("window", "switches (`window`, `when`) apply to deterministic forces on bodies"));
+            }
             seen.insert(name.clone(), out.len());
-            out.push(ExcitationDef { name, target, law, source, delay, scale });
+            out.push(ExcitationDef { name, target, law, source, delay, scale, window, when });
         }
         Ok(out)
     }

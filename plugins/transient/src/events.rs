@@ -98,6 +98,18 @@ pub enum Watch {
         /// Index into `Dynamics::impacts`.
         term: usize,
     },
+    /// A state-controlled force switching on (or off).
+    Gate {
+        /// Index into `Dynamics::forcings`.
+        forcing: usize,
+        /// Whether it switches on.
+        turn_on: bool,
+    },
+    /// A time at which a force's window opens or closes.
+    Clock {
+        /// The time (s).
+        time: f64,
+    },
 }
 
 /// Sorted breakpoints of every law.
@@ -122,6 +134,7 @@ pub fn same_switch(a: Watch, b: Watch) -> bool {
     match (a, b) {
         (Watch::Breakpoint { law: l1, index: i1, .. }, Watch::Breakpoint { law: l2, index: i2, .. }) => l1 == l2 && i1 == i2,
         (Watch::Impact { term: a } | Watch::Release { term: a }, Watch::Impact { term: b } | Watch::Release { term: b }) => a == b,
+        (Watch::Gate { forcing: a, .. }, Watch::Gate { forcing: b, .. }) => a == b,
         _ => false,
     }
 }
@@ -145,8 +158,27 @@ pub fn initial_segments(d: &Dynamics, bps: &[Vec<f64>], t: f64, q: &DVector<f64>
     (0..d.laws.len()).map(|i| segment(&bps[i], d.law_argument(i, t, q, v), argument_trend(d, i, t, q, v))).collect()
 }
 
-/// The switching functions active while each law is in `segments` and the contacts are as in `stuck`.
-pub fn watches(d: &Dynamics, bps: &[Vec<f64>], segments: &[usize], stuck: &[bool]) -> Vec<Watch> {
+/// The state switches of the forcings at a state: on while the probe is on its side.
+pub fn initial_gates(d: &Dynamics, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> Vec<bool> {
+    (0..d.forcings.len())
+        .map(|f| match (&d.forcings[f].when, d.probe_value(f, t, q, v)) {
+            (Some(p), Some(x)) => if p.above { x > 0.0 } else { x < 0.0 },
+            _ => true,
+        })
+        .collect()
+}
+
+/// Window boundaries after `t`, ascending.
+pub fn clock_times(d: &Dynamics, t: f64) -> Vec<f64> {
+    let mut out: Vec<f64> = d.forcings.iter().filter_map(|f| f.window).flat_map(|(a, b)| [a, b]).filter(|&x| x > t).collect();
+    out.sort_by(f64::total_cmp);
+    out.dedup();
+    out
+}
+
+/// The switching functions active while each law is in `segments`, the contacts
+/// are as in `stuck` and the state switches as in `gates`, at time `t`.
+pub fn watches(d: &Dynamics, bps: &[Vec<f64>], segments: &[usize], stuck: &[bool], gates: &[bool], t: f64) -> Vec<Watch> {
     let mut out = Vec::new();
     for (law, (bp, &j)) in bps.iter().zip(segments).enumerate() {
         if j > 0 {
@@ -158,6 +190,14 @@ pub fn watches(d: &Dynamics, bps: &[Vec<f64>], segments: &[usize], stuck: &[bool
     }
     for term in 0..d.impacts.len() {
         out.push(if stuck[term] { Watch::Release { term } } else { Watch::Impact { term } });
+    }
+    for (forcing, f) in d.forcings.iter().enumerate() {
+        if f.when.is_some() {
+            out.push(Watch::Gate { forcing, turn_on: !gates[forcing] });
+        }
+    }
+    if let Some(&time) = clock_times(d, t).first() {
+        out.push(Watch::Clock { time });
     }
     out
 }
@@ -180,6 +220,16 @@ pub fn switching_value(d: &Dynamics, bps: &[Vec<f64>], contacts: &Contacts, w: W
             im.impact.gap.signum() * z - contacts.offset[term]
         }
         Watch::Release { term } => contacts.release_value(d, term, t, q, v),
+        Watch::Gate { forcing, turn_on } => {
+            let x = d.probe_value(forcing, t, q, v).unwrap_or(-1.0);
+            let above = d.forcings[forcing].when.as_ref().is_none_or(|p| p.above);
+            if above == turn_on {
+                x
+            } else {
+                -x
+            }
+        }
+        Watch::Clock { time } => t - time,
     }
 }
 

@@ -8,7 +8,7 @@ use imita_core::transient::{sample_times, TransientProblem, TransientSolution};
 use imita_core::{AnalysisError, Context, Solver, Unsupported};
 use nalgebra::DVector;
 
-use crate::events::{breakpoints, brent, initial_segments, same_switch, switching_value, too_many_events, watches, Watch};
+use crate::events::{breakpoints, brent, clock_times, initial_gates, initial_segments, same_switch, switching_value, too_many_events, watches, Watch};
 
 /// The Dormand-Prince integrator.
 #[derive(Debug, Clone, Copy, Default)]
@@ -87,7 +87,9 @@ impl Solver<TransientProblem> for Rk45 {
         let mut contacts = Contacts::new(d, s.seed);
         let f0 = rhs(d, &contacts, t, &y);
         let mut segs = initial_segments(d, &bps, t, &q, &v);
-        let mut ws = watches(d, &bps, &segs, &contacts.stuck);
+        let mut gates = initial_gates(d, t, &q, &v);
+        let mut ws = watches(d, &bps, &segs, &contacts.stuck, &gates, t);
+        ws.retain(|w| !matches!(w, Watch::Clock { .. }));
         let mut armed: Vec<bool> = ws.iter().map(|&w| switching_value(d, &bps, &contacts, w, t, &q, &v) < 0.0).collect();
         let mut sol = TransientSolution { method: "rk45".into(), t: vec![], q: vec![], v: vec![], switches: 0, impacts: vec![] };
         let mut next_sample = 0;
@@ -109,6 +111,11 @@ impl Solver<TransientProblem> for Rk45 {
                 return Err(AnalysisError::NoConvergence { what: "rk45: more than 1e8 steps".into() });
             }
             h = h.min(t_end - t);
+            // a window opening or closing: land exactly on it (the right-hand side jumps there)
+            let clock = clock_times(d, t).first().copied().filter(|&c| c < t_end && t + h >= c);
+            if let Some(c) = clock {
+                h = c - t;
+            }
             let mut k: Vec<DVector<f64>> = vec![k1.clone()];
             for st in 1..7 {
                 let mut yi = y.clone();
@@ -117,7 +124,12 @@ impl Solver<TransientProblem> for Rk45 {
                         yi.axpy(h * A[st][j], kj, 1.0);
                     }
                 }
-                k.push(rhs(d, &contacts, t + C[st] * h, &yi));
+                // landing on a window boundary: the step sees the left limit of the jump
+                let ts = match clock {
+                    Some(c) => (t + C[st] * h).min(c.next_down()),
+                    None => t + C[st] * h,
+                };
+                k.push(rhs(d, &contacts, ts, &yi));
             }
             let mut y1 = y.clone();
             for (j, kj) in k.iter().enumerate().take(6) {
@@ -195,9 +207,17 @@ impl Solver<TransientProblem> for Rk45 {
             let h_next = h * (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
             match first {
                 None => {
-                    t += h;
+                    t = clock.unwrap_or(t + h);
                     y = y1;
-                    k1 = k[6].clone();
+                    k1 = if clock.is_some() {
+                        ws = watches(d, &bps, &segs, &contacts.stuck, &gates, t);
+                        ws.retain(|w| !matches!(w, Watch::Clock { .. }));
+                        let (q, v) = split(&y, n);
+                        armed = ws.iter().map(|&w| switching_value(d, &bps, &contacts, w, t, &q, &v) < 0.0).collect();
+                        rhs(d, &contacts, t, &y)
+                    } else {
+                        k[6].clone()
+                    };
                 }
                 Some((th, wi)) => {
                     events += 1;
@@ -225,9 +245,12 @@ impl Solver<TransientProblem> for Rk45 {
                             y.rows_mut(n, n).copy_from(&v);
                         }
                         Watch::Release { term } => contacts.release(d, term),
+                        Watch::Gate { forcing, turn_on } => gates[forcing] = turn_on,
+                        Watch::Clock { .. } => {}
                     }
                     let (q, v) = split(&y, n);
-                    ws = watches(d, &bps, &segs, &contacts.stuck);
+                    ws = watches(d, &bps, &segs, &contacts.stuck, &gates, t);
+                    ws.retain(|w| !matches!(w, Watch::Clock { .. }));
                     // the function that fired (or its twin across the breakpoint) starts disarmed
                     armed = ws
                         .iter()

@@ -25,7 +25,7 @@ use imita_core::transient::{sample_times, TransientProblem, TransientSolution};
 use imita_core::{AnalysisError, Context, Solver, Unsupported, C64};
 use nalgebra::{DMatrix, DVector};
 
-use crate::events::{breakpoints, brent, initial_segments, same_switch, too_many_events, watches, Watch};
+use crate::events::{breakpoints, brent, clock_times, initial_gates, initial_segments, same_switch, too_many_events, watches, Watch};
 
 /// The stitching method.
 #[derive(Debug, Clone, Copy, Default)]
@@ -42,6 +42,8 @@ struct Layout {
     funcs: DMatrix<f64>,
     /// `A^-1 row^T` of each law.
     push: Vec<DVector<f64>>,
+    /// The harmonic slots of each forcing.
+    fslots: Vec<Vec<usize>>,
 }
 
 fn c_slot(n: usize, s: usize) -> usize {
@@ -68,14 +70,18 @@ fn layout(d: &Dynamics) -> Layout {
         m0[(n + i, i)] = 1.0;
     }
     let mut s = 0;
+    let mut fslots = Vec::new();
     for f in &d.forcings {
         let u = &d.mass_inv * &f.pattern;
+        let mut mine = Vec::new();
         for h in &f.harmonics {
             for i in 0..n {
                 m0[(i, c_slot(n, s))] += u[i] * h.amplitude;
             }
+            mine.push(s);
             s += 1;
         }
+        fslots.push(mine);
     }
     let row_vec = |row: &[(usize, f64)]| {
         let mut r = DVector::zeros(n);
@@ -107,8 +113,8 @@ fn layout(d: &Dynamics) -> Layout {
         m0[(c, c + 1)] = -w;
         m0[(c + 1, c)] = w;
     }
-    // rows: law arguments, impact gaps, then release functions (filled per state)
-    let nf = d.laws.len() + 2 * d.impacts.len();
+    // rows: law arguments, impact gaps, release functions (filled per state), switch probes
+    let nf = d.laws.len() + 2 * d.impacts.len() + d.forcings.len();
     let mut funcs = DMatrix::zeros(nf, dim);
     let mut put = |f: usize, row: &[(usize, f64)], ground: Option<usize>, on_rate: bool, sign: f64| {
         for &(c, a) in row {
@@ -131,8 +137,28 @@ fn layout(d: &Dynamics) -> Layout {
     for (k, im) in d.impacts.iter().enumerate() {
         put(d.laws.len() + k, &im.row, im.ground, false, im.impact.gap.signum());
     }
+    let gate0 = d.laws.len() + 2 * d.impacts.len();
+    for (fi, f) in d.forcings.iter().enumerate() {
+        if let Some(p) = &f.when {
+            for &(i, a) in &p.rows {
+                // stacked (q, v) index -> Y index (v first, then q)
+                let col = if i < n { n + i } else { i - n };
+                funcs[(gate0 + fi, col)] += a;
+            }
+            if let Some((g, rate)) = p.ground {
+                for (k, h) in d.grounds[g].harmonics.iter().enumerate() {
+                    let slot = c_slot(n, ground_slot[g] + k);
+                    if rate {
+                        funcs[(gate0 + fi, slot + 1)] += h.amplitude * h.frequency;
+                    } else {
+                        funcs[(gate0 + fi, slot)] -= h.amplitude;
+                    }
+                }
+            }
+        }
+    }
     let push = d.laws.iter().map(|l| &d.mass_inv * row_vec(&l.row)).collect();
-    Layout { dim, slots, m0, funcs, push }
+    Layout { dim, slots, m0, funcs, push, fslots }
 }
 
 /// Enforce the holding contacts in a generator: with rows `R` of the held
@@ -393,8 +419,14 @@ impl<'a> Segment<'a> {
 }
 
 /// The functional index and orientation of a watch: `(f, sign, offset)`, value = sign * w_f Y - offset.
-fn watch_functional(w: Watch, bps: &[Vec<f64>], nlaws: usize, gaps: &[f64]) -> (usize, f64, f64) {
+fn watch_functional(w: Watch, bps: &[Vec<f64>], nlaws: usize, gaps: &[f64], d: &Dynamics) -> (usize, f64, f64) {
     match w {
+        Watch::Gate { forcing, turn_on } => {
+            let p = d.forcings[forcing].when.as_ref().expect("gate watch has a probe");
+            let sign = if p.above == turn_on { 1.0 } else { -1.0 };
+            (nlaws + 2 * gaps.len() + forcing, sign, sign * p.level)
+        }
+        Watch::Clock { .. } => unreachable!("clock times bound the horizon instead"),
         Watch::Breakpoint { law, index, up } => {
             let b = bps[law][index];
             if up {
@@ -408,8 +440,13 @@ fn watch_functional(w: Watch, bps: &[Vec<f64>], nlaws: usize, gaps: &[f64]) -> (
     }
 }
 
-fn watch_value(w: Watch, vals: &DVector<f64>, rates: &DVector<f64>, bps: &[Vec<f64>], nlaws: usize, gaps: &[f64]) -> (f64, f64) {
+fn watch_value(w: Watch, vals: &DVector<f64>, rates: &DVector<f64>, bps: &[Vec<f64>], nlaws: usize, gaps: &[f64], d: &Dynamics) -> (f64, f64) {
     match w {
+        Watch::Gate { .. } => {
+            let (f, sign, off) = watch_functional(w, bps, nlaws, gaps, d);
+            (sign * vals[f] - off, sign * rates[f])
+        }
+        Watch::Clock { .. } => unreachable!("clock times bound the horizon instead"),
         Watch::Breakpoint { law, index, up } => {
             let b = bps[law][index];
             if up {
@@ -460,6 +497,7 @@ impl Solver<TransientProblem> for Stitching {
             y[c_slot(n, k) + 1] = ph.sin();
         }
         let mut segs = initial_segments(d, &bps, 0.0, &d.q0, &d.v0);
+        let mut gates = initial_gates(d, 0.0, &d.q0, &d.v0);
         let mut cache: HashMap<Vec<usize>, Propagator> = HashMap::new();
         let mut sol = TransientSolution { method: self.name().into(), t: vec![], q: vec![], v: vec![], switches: 0, impacts: vec![] };
         let mut next_sample = 0;
@@ -473,9 +511,26 @@ impl Solver<TransientProblem> for Stitching {
         };
         'segments: loop {
             let gaps = contacts.offset.clone();
-            let key: Vec<usize> = segs.iter().copied().chain(contacts.stuck.iter().map(|&b| b as usize)).collect();
+            let on: Vec<bool> = (0..d.forcings.len())
+                .map(|f| gates[f] && d.forcings[f].window.is_none_or(|(a, b)| t0 >= a && t0 < b))
+                .collect();
+            let key: Vec<usize> = segs
+                .iter()
+                .copied()
+                .chain(contacts.stuck.iter().map(|&b| b as usize))
+                .chain(on.iter().map(|&b| b as usize))
+                .collect();
             if !cache.contains_key(&key) {
                 let mut m = lay.m0.clone();
+                for (f, slots) in lay.fslots.iter().enumerate() {
+                    if !on[f] {
+                        for &sl in slots {
+                            for r in 0..n {
+                                m[(r, c_slot(n, sl))] = 0.0;
+                            }
+                        }
+                    }
+                }
                 for (i, l) in d.laws.iter().enumerate() {
                     let (sigma, kappa) = segment_line(l.law.as_ref(), &bps[i], segs[i]);
                     let ds = sigma - l.slope0;
@@ -495,9 +550,14 @@ impl Solver<TransientProblem> for Stitching {
                 cache.insert(key.clone(), Propagator::build(m, funcs, &lay, ctx)?);
             }
             let prop = &cache[&key];
-            let ws = watches(d, &bps, &segs, &contacts.stuck);
+            let ws: Vec<Watch> = watches(d, &bps, &segs, &contacts.stuck, &gates, t0)
+                .into_iter()
+                .filter(|w| !matches!(w, Watch::Clock { .. }))
+                .collect();
             let nu = prop.nu();
-            let horizon = s.t_end - t0;
+            // a window opening or closing ends the segment: the generator changes there
+            let clock = clock_times(d, t0).first().copied().filter(|&c| c < s.t_end);
+            let horizon = clock.unwrap_or(s.t_end) - t0;
             // substeps: a quarter of the fastest period;
             // the first after an event is short, so a quick return across the same switch is seen
             // (a defective state's solution has polynomial parts that no period bounds: there the
@@ -513,11 +573,11 @@ impl Solver<TransientProblem> for Stitching {
             let mut armed: Vec<bool> = ws
                 .iter()
                 .map(|&w| {
-                    let (g, gd) = watch_value(w, &v0, &r0, &bps, nlaws, &gaps);
+                    let (g, gd) = watch_value(w, &v0, &r0, &bps, nlaws, &gaps, d);
                     fired.is_none_or(|f| !same_switch(w, f)) && !(g == 0.0 && gd <= 0.0)
                 })
                 .collect();
-            let mut ga: Vec<(f64, f64)> = ws.iter().map(|&w| watch_value(w, &v0, &r0, &bps, nlaws, &gaps)).collect();
+            let mut ga: Vec<(f64, f64)> = ws.iter().map(|&w| watch_value(w, &v0, &r0, &bps, nlaws, &gaps, d)).collect();
             let mut h = 0.0;
             let mut substeps = 0usize;
             if next_sample < samples.len() && samples[next_sample] <= t0 {
@@ -527,6 +587,11 @@ impl Solver<TransientProblem> for Stitching {
             loop {
                 if h >= horizon {
                     y = seg.y(h - anchor);
+                    if let Some(c) = clock {
+                        t0 = c;
+                        fired = None;
+                        continue 'segments;
+                    }
                     break 'segments;
                 }
                 let step = if substeps == 0 && fired.is_some() { hsub / 16.0 } else { hsub };
@@ -534,9 +599,9 @@ impl Solver<TransientProblem> for Stitching {
                 let (vb, rb) = seg.functionals(hb - anchor, &lay);
                 let mut first: Option<(f64, usize)> = None;
                 for (wi, &w) in ws.iter().enumerate() {
-                    let gb = watch_value(w, &vb, &rb, &bps, nlaws, &gaps);
+                    let gb = watch_value(w, &vb, &rb, &bps, nlaws, &gaps, d);
                     let (g_a, gd_a) = ga[wi];
-                    let (wf, wsign, woff) = watch_functional(w, &bps, nlaws, &gaps);
+                    let (wf, wsign, woff) = watch_functional(w, &bps, nlaws, &gaps, d);
                     let value = |x: f64| {
                         let (fv, fr) = seg.functional(wf, x - anchor);
                         (wsign * fv - woff, wsign * fr)
@@ -606,6 +671,8 @@ impl Solver<TransientProblem> for Stitching {
                             ye.rows_mut(0, n).copy_from(&v);
                         }
                         Watch::Release { term } => contacts.release(d, term),
+                        Watch::Gate { forcing, turn_on } => gates[forcing] = turn_on,
+                        Watch::Clock { .. } => {}
                     }
                     fired = Some(ws[wi]);
                     y = ye;
