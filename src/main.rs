@@ -1,6 +1,8 @@
 //! The `imita` command line: a thin layer over the `imita` library.
 //! Exit status: 0 success, 1 failed analysis, 2 bad input.
 
+mod plot;
+
 use std::process::ExitCode;
 
 use anyhow::{Context as _, Result};
@@ -75,6 +77,18 @@ enum Command {
         /// Write the history as CSV (t, q:<coord>, v:<coord>).
         #[arg(long)]
         out: Option<String>,
+        /// Draw the displacements against time (SVG).
+        #[arg(long)]
+        plot: Option<String>,
+    },
+    /// Draw a link's characteristic (elastic and dissipative force) as SVG.
+    PlotLink {
+        /// The model file (TOML).
+        model: String,
+        /// The link's name.
+        link: String,
+        /// The SVG file to write.
+        file: String,
     },
     /// Side by side: stitching against rk45 at equal accuracy on one model (timings in-process).
     CompareTransient {
@@ -151,7 +165,19 @@ fn run(cli: Cli) -> Result<()> {
             print_eigen(&m, &sol, omega, json);
             Ok(())
         }
-        Command::Simulate { model, method, t_end, dt, tolerance, seed, skip, json, out } => {
+        Command::PlotLink { model, link, file } => {
+            let m = engine.load_model(&model)?;
+            let l = m.links.iter().find(|l| l.name == link).ok_or_else(|| {
+                BadArgument(format!(
+                    "no link \"{link}\" in {model}; links: {}",
+                    m.links.iter().map(|l| l.name.as_str()).collect::<Vec<_>>().join(", ")
+                ))
+            })?;
+            plot::link(&file, &m, l).with_context(|| format!("writing {file}"))?;
+            println!("wrote {file}");
+            Ok(())
+        }
+        Command::Simulate { model, method, t_end, dt, tolerance, seed, skip, json, out, plot } => {
             for (name, x) in [("--t-end", t_end), ("--dt", dt), ("--tolerance", tolerance)] {
                 if !(x.is_finite() && x > 0.0) {
                     return Err(BadArgument(format!("{name}: expected a positive number, found {x}")).into());
@@ -169,6 +195,9 @@ fn run(cli: Cli) -> Result<()> {
             let (sol, stats) = engine.simulate(&m, &opts).with_context(|| format!("transient analysis of {model}"))?;
             if let Some(path) = &out {
                 write_csv(path, &m, &sol).with_context(|| format!("writing {path}"))?;
+            }
+            if let Some(path) = &plot {
+                plot::history(path, &m, &sol).with_context(|| format!("writing {path}"))?;
             }
             print_transient(&m, &sol, &stats, skip, t_end, json);
             Ok(())

@@ -1,0 +1,79 @@
+//! SVG plots of the command line (plotters): time histories and link characteristics.
+
+use anyhow::{anyhow, Result};
+use imita::core::model::{LinkDef, Model};
+use imita::TransientSolution;
+use plotters::prelude::*;
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    if !lo.is_finite() || !hi.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-12 * hi.abs().max(1.0));
+    (lo - pad, hi + pad)
+}
+
+/// Displacements of every coordinate against time.
+pub fn history(path: &str, m: &Model, sol: &TransientSolution) -> Result<()> {
+    let root = SVGBackend::new(path, (1000, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let (y0, y1) = range(sol.q.iter().flat_map(|q| q.iter().copied()));
+    let t1 = sol.t.last().copied().unwrap_or(1.0);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(format!("{} ({})", m.name, sol.method), ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..t1, y0..y1)
+        .map_err(|e| anyhow!("{e}"))?;
+    chart.configure_mesh().x_desc("t [s]").y_desc("q").draw().map_err(|e| anyhow!("{e}"))?;
+    for (i, c) in m.coordinates().iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        chart
+            .draw_series(LineSeries::new(sol.t.iter().zip(&sol.q).map(|(t, q)| (*t, q[i])), color.stroke_width(2)))
+            .map_err(|e| anyhow!("{e}"))?
+            .label(c.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+    }
+    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| anyhow!("{e}"))?;
+    root.present().map_err(|e| anyhow!("{e}"))?;
+    Ok(())
+}
+
+/// The elastic force (linear part plus law) of a link along its law's axis
+/// against deformation, and the dissipative force against its rate.
+pub fn link(path: &str, m: &Model, l: &LinkDef) -> Result<()> {
+    let axis = l.characteristic.as_ref().or(l.damping_characteristic.as_ref()).map(|c| c.axis).unwrap_or(0);
+    let curves: Vec<(&str, f64, Option<&std::sync::Arc<dyn imita::core::Link>>)> = vec![
+        ("elastic force against deformation z [m]", l.stiffness[axis], l.characteristic.as_ref().map(|c| &c.law)),
+        ("dissipative force against rate dz/dt [m/s]", l.damping[axis], l.damping_characteristic.as_ref().map(|c| &c.law)),
+    ];
+    let root = SVGBackend::new(path, (1000, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let panels = root.split_evenly((1, 2));
+    for ((title, linear, law), area) in curves.into_iter().zip(panels.iter()) {
+        let bps = law.map(|f| f.breakpoints()).unwrap_or_default();
+        let span = bps.iter().fold(0.0f64, |a, b| a.max(b.abs())).max(if law.is_some() { 0.0 } else { 1.0 });
+        let span = if span == 0.0 { 1.0 } else { 2.0 * span };
+        let zs: Vec<f64> = (0..=400).map(|i| -span + 2.0 * span * i as f64 / 400.0).collect();
+        let force = |z: f64| linear * z + law.map(|f| f.force(z)).unwrap_or(0.0);
+        let (f0, f1) = range(zs.iter().map(|&z| force(z)));
+        let mut chart = ChartBuilder::on(area)
+            .caption(format!("{}: {}", l.name, title), ("sans-serif", 16))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(70)
+            .build_cartesian_2d(-span..span, f0..f1)
+            .map_err(|e| anyhow!("{e}"))?;
+        chart.configure_mesh().y_desc("F [N]").draw().map_err(|e| anyhow!("{e}"))?;
+        chart.draw_series(LineSeries::new(zs.iter().map(|&z| (z, force(z))), BLUE.stroke_width(2))).map_err(|e| anyhow!("{e}"))?;
+        if let Some(imp) = law.and_then(|f| f.impact()) {
+            let g = imp.gap;
+            chart.draw_series(LineSeries::new([(g, f0), (g, f1)], RED.stroke_width(2))).map_err(|e| anyhow!("{e}"))?;
+        }
+    }
+    let _ = m;
+    root.present().map_err(|e| anyhow!("{e}"))?;
+    Ok(())
+}
