@@ -71,6 +71,12 @@ enum Command {
         /// Statistics over [skip, t_end] (skip the start-up).
         #[arg(long, default_value_t = 0.0)]
         skip: f64,
+        /// Harmonics of each random excitation's realization.
+        #[arg(long, default_value_t = 16)]
+        terms: usize,
+        /// Limit on switches and impacts (more is an error).
+        #[arg(long, default_value_t = 1_000_000)]
+        max_events: usize,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -177,7 +183,7 @@ fn run(cli: Cli) -> Result<()> {
             println!("wrote {file}");
             Ok(())
         }
-        Command::Simulate { model, method, t_end, dt, tolerance, seed, skip, json, out, plot } => {
+        Command::Simulate { model, method, t_end, dt, tolerance, seed, skip, terms, max_events, json, out, plot } => {
             for (name, x) in [("--t-end", t_end), ("--dt", dt), ("--tolerance", tolerance)] {
                 if !(x.is_finite() && x > 0.0) {
                     return Err(BadArgument(format!("{name}: expected a positive number, found {x}")).into());
@@ -190,7 +196,10 @@ fn run(cli: Cli) -> Result<()> {
                 return Err(BadArgument(format!("--skip: expected 0 <= skip < t_end, found {skip}")).into());
             }
             let m = engine.load_model(&model)?;
-            let settings = imita::TransientSettings { t_end, dt, tolerance, seed, skip, ..Default::default() };
+            if terms == 0 || max_events == 0 {
+                return Err(BadArgument("--terms and --max-events must be at least 1".into()).into());
+            }
+            let settings = imita::TransientSettings { t_end, dt, tolerance, seed, skip, terms, max_events };
             let opts = imita::TransientOptions { method: auto(&method), settings };
             let (sol, stats) = engine.simulate(&m, &opts).with_context(|| format!("transient analysis of {model}"))?;
             if let Some(path) = &out {

@@ -82,3 +82,11 @@ fn plot_link_and_compare_transient_run() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("faster than rk45"));
 }
+
+#[test]
+fn too_many_events_is_a_clear_failed_analysis() {
+    let o = imita(&["simulate", &example("pwl-chain/chain-10.toml"), "--t-end", "3", "--dt", "0.01", "--max-events", "20"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("more than 20 switches and impacts before t ="), "{err}");
+}
