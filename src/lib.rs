@@ -21,6 +21,7 @@
 pub use imita_core as core;
 pub use imita_core::eigen::{EigenProblem, EigenSolution, Mode};
 pub use imita_core::model::Model;
+pub use imita_core::random::{RandomProblem, RandomSolution};
 pub use imita_core::transient::{OutputStats, TransientProblem, TransientSettings, TransientSolution};
 pub use imita_core::{AnalysisError, ModelError};
 pub use imita_registry as registry;
@@ -36,6 +37,7 @@ fn link_builtin_plugins() {
     imita_linalg::linked();
     imita_modal::linked();
     imita_transient::linked();
+    imita_random::linked();
 }
 
 /// Options of an eigen analysis.
@@ -99,6 +101,30 @@ impl Engine {
             None => self.registry.linalg_for(2 * problem.features().n)?,
         };
         solver.solve(&problem, &Context { linalg: linalg.as_ref() })
+    }
+
+    /// The stationary random response of the model's linear part. A model with an
+    /// undamped, free or unstable mode has none: the error names the mode.
+    pub fn random(&self, model: &Model, method: Option<&str>, tolerance: f64) -> Result<(RandomProblem, RandomSolution), AnalysisError> {
+        let system = assemble(model)?;
+        let modes = self.eigen(model, &EigenOptions::default())?;
+        for (k, m) in modes.modes.iter().enumerate() {
+            let modulus = m.mu.hypot(m.nu);
+            if !(m.mu > 1e-12 * modulus) || modulus == 0.0 {
+                return Err(AnalysisError::Numerical(format!(
+                    "no stationary response: mode {} (lambda = {:.6e} +- {:.6e} i) is {}",
+                    k + 1,
+                    -m.mu,
+                    m.nu,
+                    if modulus == 0.0 { "a free rigid-body mode" } else if m.mu.abs() <= 1e-12 * modulus { "undamped" } else { "unstable" }
+                )));
+            }
+        }
+        let problem = RandomProblem::new(model, system, tolerance)?;
+        let solver = self.registry.choose_random(method, &problem)?;
+        let linalg = self.registry.linalg_for(2 * problem.features().n)?;
+        let sol = solver.solve(&problem, &Context { linalg: linalg.as_ref() })?;
+        Ok((problem, sol))
     }
 
     /// The transient problem of a model (its equations of motion, random excitations realized).

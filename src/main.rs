@@ -113,6 +113,20 @@ enum Command {
         #[arg(long, default_value_t = 5)]
         repeats: usize,
     },
+    /// Stationary random response: dispersion of the coordinates, rms of outputs.
+    Random {
+        /// The model file (TOML).
+        model: String,
+        /// Random-response method: auto, lyapunov, spectral (see `imita methods`).
+        #[arg(long, default_value = "auto")]
+        method: String,
+        /// Relative tolerance of the method's quadrature.
+        #[arg(long, default_value_t = 1e-10)]
+        tolerance: f64,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// List every registered method.
     Methods {
         /// Print JSON.
@@ -214,6 +228,15 @@ fn run(cli: Cli) -> Result<()> {
         Command::CompareTransient { model, t_end, dt, accuracy, repeats } => {
             let m = engine.load_model(&model)?;
             compare_transient(&engine, &m, t_end, dt, accuracy, repeats.max(1))
+        }
+        Command::Random { model, method, tolerance, json } => {
+            if !(tolerance.is_finite() && tolerance > 0.0 && tolerance < 1.0) {
+                return Err(BadArgument(format!("--tolerance: expected a number in (0, 1), found {tolerance}")).into());
+            }
+            let m = engine.load_model(&model)?;
+            let (problem, sol) = engine.random(&m, auto(&method).as_deref(), tolerance).with_context(|| format!("random analysis of {model}"))?;
+            print_random(&m, &problem, &sol, json);
+            Ok(())
         }
         Command::Methods { json } => {
             methods(engine.registry(), json);
@@ -366,6 +389,42 @@ fn compare_transient(engine: &Engine, m: &Model, t_end: f64, dt: f64, accuracy: 
         tol /= 10.0;
     }
     anyhow::bail!("rk45 did not reach accuracy {accuracy:e} down to tolerance 1e-13")
+}
+
+fn print_random(m: &Model, p: &imita::RandomProblem, sol: &imita::RandomSolution, json: bool) {
+    let coords = m.coordinates();
+    let n = coords.len();
+    let outs = imita::core::random::output_rms(p, sol);
+    if json {
+        let mut rms = serde_json::Map::new();
+        for (i, c) in coords.iter().enumerate() {
+            rms.insert(c.clone(), json!(sol.dispersion[(i, i)].max(0.0).sqrt()));
+        }
+        for (name, r) in &outs {
+            if let Some(r) = r {
+                rms.insert(name.clone(), json!(r));
+            }
+        }
+        let disp: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| sol.dispersion[(i, j)]).collect()).collect();
+        let v = json!({"method": sol.method, "coordinates": coords, "dispersion": disp, "rms": rms,
+            "iterations": sol.iterations, "ignored": p.ignored});
+        println!("{}", serde_json::to_string_pretty(&v).unwrap());
+        return;
+    }
+    println!("stationary random response of \"{}\" by {}", m.name, sol.method);
+    for (i, c) in coords.iter().enumerate() {
+        let vel = sol.velocity_dispersion.as_ref().map(|d| format!("   rms velocity {:.6e}", d[(i, i)].max(0.0).sqrt())).unwrap_or_default();
+        println!("  {c:<16} rms {:.6e}{vel}", sol.dispersion[(i, i)].max(0.0).sqrt());
+    }
+    for (name, r) in outs {
+        match r {
+            Some(r) => println!("  output {name:<16} rms {r:.6e}"),
+            None => println!("  output {name:<16} (not a linear function of coordinates or velocities: not computed)"),
+        }
+    }
+    if !p.ignored.is_empty() {
+        println!("deterministic excitations left out (they add a mean response): {}", p.ignored.join(", "));
+    }
 }
 
 fn write_csv(path: &str, m: &Model, sol: &imita::TransientSolution) -> Result<()> {

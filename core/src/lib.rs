@@ -20,6 +20,7 @@
 //! - [`eigen`]: the eigen analysis problem and its modes;
 //! - [`dynamics`]: the equations of motion with nonlinear laws and excitations;
 //! - [`transient`]: the transient problem, its solution and output statistics;
+//! - [`random`]: the stationary random problem and its dispersions;
 //! - [`error`]: [`ModelError`] (bad input) and [`AnalysisError`] (failed analysis).
 //!
 //! Core knows no concrete method: laws, solvers, backends and searchers are
@@ -41,6 +42,7 @@ pub mod error;
 pub mod linalg;
 pub mod model;
 pub mod parse;
+pub mod random;
 pub mod reader;
 pub mod traits;
 pub mod transient;
@@ -48,7 +50,7 @@ pub mod transient;
 pub use error::{AnalysisError, Location, ModelError, Unsupported};
 pub use linalg::{DenseLinalg, Eigen, C64};
 pub use traits::{
-    Bounds, Catalog, Context, Excitation, Extreme, Features, Impact, Link, MethodKind, Problem, SearchState,
+    Bounds, Catalog, Context, Excitation, Extreme, Features, Impact, Link, MethodKind, Problem, SearchState, Shaping,
     Searcher, Solver,
 };
 

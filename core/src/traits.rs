@@ -123,12 +123,36 @@ pub trait Excitation: Send + Sync + fmt::Debug {
     fn harmonics(&self) -> Option<Vec<(f64, f64, f64)>> {
         None
     }
+    /// A finite-dimensional description of a random law (for state-space methods).
+    fn shaping(&self) -> Option<Shaping> {
+        None
+    }
     /// The band `(omega_lo, omega_hi)` (rad/s) that holds practically all of a random
     /// law's variance, for realizations as polyharmonic series; `None` if it has none
     /// (white noise).
     fn band(&self) -> Option<(f64, f64)> {
         None
     }
+}
+
+/// A random law as the output of a linear filter driven by white noise
+/// `w` with `K_w(tau) = intensity delta(tau)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shaping {
+    /// The law is the white noise itself.
+    White {
+        /// `K(tau) = intensity delta(tau)` (for two-sided density S0: 2 pi S0).
+        intensity: f64,
+    },
+    /// `y'' + a1 y' + a0 y = w`.
+    SecondOrder {
+        /// Damping coefficient of the filter.
+        a1: f64,
+        /// Stiffness coefficient of the filter.
+        a0: f64,
+        /// Intensity of the driving white noise.
+        intensity: f64,
+    },
 }
 
 /// How the model parser finds laws by name. The registry implements it.

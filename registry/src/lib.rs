@@ -29,6 +29,7 @@ use std::fmt;
 use std::sync::Arc;
 
 use imita_core::eigen::EigenProblem;
+use imita_core::random::RandomProblem;
 use imita_core::transient::TransientProblem;
 use imita_core::reader::Table;
 use imita_core::{
@@ -52,6 +53,8 @@ pub enum Factory {
     Eigen(fn() -> Box<dyn Solver<EigenProblem>>),
     /// A transient integration method.
     Transient(fn() -> Box<dyn Solver<TransientProblem>>),
+    /// A stationary random response method.
+    Random(fn() -> Box<dyn Solver<RandomProblem>>),
     /// A searcher.
     Searcher(fn() -> Box<dyn Searcher>),
 }
@@ -65,6 +68,7 @@ impl Factory {
             Factory::Linalg(_) => MethodKind::Linalg,
             Factory::Eigen(_) => MethodKind::Eigen,
             Factory::Transient(_) => MethodKind::Transient,
+            Factory::Random(_) => MethodKind::Random,
             Factory::Searcher(_) => MethodKind::Searcher,
         }
     }
@@ -270,6 +274,16 @@ impl Registry {
             _ => None,
         };
         self.choose(MethodKind::Transient, name, problem, build)
+    }
+
+    /// The random-response method `name` (checked to support the problem), or with
+    /// `None` the applicable one of lowest predicted cost.
+    pub fn choose_random(&self, name: Option<&str>, problem: &RandomProblem) -> Result<Box<dyn Solver<RandomProblem>>, AnalysisError> {
+        let build = |m: &Registered| match m.factory {
+            Factory::Random(f) => Some(f()),
+            _ => None,
+        };
+        self.choose(MethodKind::Random, name, problem, build)
     }
 
     fn choose<P: Problem>(

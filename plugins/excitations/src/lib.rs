@@ -24,7 +24,7 @@ use std::f64::consts::PI;
 use std::sync::Arc;
 
 use imita_core::reader::Table;
-use imita_core::{Excitation, ModelError};
+use imita_core::{Excitation, ModelError, Shaping};
 use imita_registry::{no_cost, submit, Entry, Factory};
 
 /// One harmonic `amplitude cos(frequency t + phase)`.
@@ -99,6 +99,10 @@ impl Excitation for Correlated {
         let osc = if b == 0.0 { 1.0 + a * t } else { (b * t).cos() + a / b * (b * t).sin() };
         Some(d * (-a * t).exp() * osc)
     }
+    fn shaping(&self) -> Option<Shaping> {
+        let w2 = self.alpha * self.alpha + self.beta * self.beta;
+        Some(Shaping::SecondOrder { a1: 2.0 * self.alpha, a0: w2, intensity: 4.0 * self.alpha * self.variance * w2 })
+    }
     fn band(&self) -> Option<(f64, f64)> {
         // the density decays as omega^-4: beyond 20 |alpha + i beta| lies < 1e-4 of the variance
         Some((0.0, 20.0 * self.alpha.hypot(self.beta)))
@@ -124,6 +128,9 @@ impl Excitation for White {
     }
     fn spectral_density(&self, _omega: f64) -> Option<f64> {
         Some(self.intensity)
+    }
+    fn shaping(&self) -> Option<Shaping> {
+        Some(Shaping::White { intensity: 2.0 * PI * self.intensity })
     }
     fn correlation(&self, _tau: f64) -> Option<f64> {
         None

@@ -1,0 +1,45 @@
+//! # imita-random
+//!
+//! Stationary random response methods, registered as methods of kind
+//! `random`; all compute the dispersion $D_{qq}$ of the generalized
+//! coordinates (see `imita_core::random`) and must agree:
+//!
+//! - [`lyapunov::Lyapunov`] (`lyapunov`): shaping filters and the Lyapunov
+//!   equation by Bartels-Stewart; correlation-type and white excitations, no delays.
+//! - [`spectral::Spectral`] (`spectral`): adaptive quadrature of the response
+//!   spectral density; any density, delays.
+
+pub mod lyapunov;
+pub mod spectral;
+
+use imita_core::random::RandomProblem;
+use imita_core::{Features, Solver};
+use imita_registry::{submit, Entry, Factory};
+
+fn make_lyapunov() -> Box<dyn Solver<RandomProblem>> {
+    Box::new(lyapunov::Lyapunov)
+}
+fn make_spectral() -> Box<dyn Solver<RandomProblem>> {
+    Box::new(spectral::Spectral)
+}
+
+/// Prior (seconds): one Schur form of order 2n + 2 n_h and the block solve.
+pub fn lyapunov_cost(f: &Features) -> f64 {
+    let m = (2 * f.n + 2 * f.n_h) as f64;
+    2e-5 + 2e-8 * m * m * m
+}
+/// Prior (seconds): some 1000 complex LU solves of order n.
+pub fn spectral_cost(f: &Features) -> f64 {
+    let n = f.n as f64;
+    1e-3 + 1e3 * (1e-8 * n * n * n + 1e-8 * n * n * f.n_h as f64)
+}
+
+submit! { Entry { name: "lyapunov", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
+    description: "shaping filters + Lyapunov equation (Bartels-Stewart on the real Schur form)",
+    handles: "correlation-type and white excitations, bonded without delay", prior_cost: lyapunov_cost, factory: Factory::Random(make_lyapunov) } }
+submit! { Entry { name: "spectral", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
+    description: "adaptive Gauss-Kronrod integration of H S H* over frequency",
+    handles: "any spectral density (road profiles included), delays", prior_cost: spectral_cost, factory: Factory::Random(make_spectral) } }
+
+/// Referenced by the binary so the linker keeps this crate's registrations.
+pub fn linked() {}

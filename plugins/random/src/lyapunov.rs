@@ -1,0 +1,181 @@
+//! `lyapunov`: the system augmented with the shaping filters of its
+//! excitations, $\dot z = F z + G w$, whose stationary covariance solves
+//! $F X + X F^T + G Q G^T = 0$; solved by Bartels-Stewart on the real Schur form
+//! $F = U T U^T$ (block back-substitution over the quasi-triangular $T$).
+
+use imita_core::random::{RandomProblem, RandomSolution};
+use imita_core::{AnalysisError, Context, Shaping, Solver, Unsupported};
+use nalgebra::{DMatrix, DVector, Schur};
+
+/// The Lyapunov-equation method.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Lyapunov;
+
+fn blocks(t: &DMatrix<f64>) -> Vec<(usize, usize)> {
+    let n = t.nrows();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < n {
+        let size = if i + 1 < n && t[(i + 1, i)] != 0.0 { 2 } else { 1 };
+        out.push((i, size));
+        i += size;
+    }
+    out
+}
+
+/// Solve `F X + X F^T + R = 0` (Bartels-Stewart on the real Schur form of F).
+pub fn lyapunov(f: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+    let n = f.nrows();
+    let schur = Schur::try_new(f.clone(), f64::EPSILON, 100 * n.max(10))
+        .ok_or_else(|| AnalysisError::NoConvergence { what: "real Schur form of the augmented system".into() })?;
+    let (u, t) = schur.unpack();
+    let c = -(u.transpose() * r * &u);
+    let bl = blocks(&t);
+    let mut y = DMatrix::<f64>::zeros(n, n);
+    for &(js, q) in bl.iter().rev() {
+        for &(is, p) in bl.iter().rev() {
+            // T_ii Y_ij + Y_ij T_jj^T = C_ij - sum_{l > i} T_il Y_lj - sum_{k > j} Y_ik T_jk^T
+            let mut rhs = c.view((is, js), (p, q)).into_owned();
+            for l in is + p..n {
+                for a in 0..p {
+                    for b in 0..q {
+                        rhs[(a, b)] -= t[(is + a, l)] * y[(l, js + b)];
+                    }
+                }
+            }
+            for k in js + q..n {
+                for a in 0..p {
+                    for b in 0..q {
+                        rhs[(a, b)] -= y[(is + a, k)] * t[(js + b, k)];
+                    }
+                }
+            }
+            // (I_q (x) T_ii + T_jj (x) I_p) vec(Y) = vec(rhs)
+            let m = p * q;
+            let mut k = DMatrix::<f64>::zeros(m, m);
+            for b in 0..q {
+                for a in 0..p {
+                    let row = b * p + a;
+                    for a2 in 0..p {
+                        k[(row, b * p + a2)] += t[(is + a, is + a2)];
+                    }
+                    for b2 in 0..q {
+                        k[(row, b2 * p + a)] += t[(js + b, js + b2)];
+                    }
+                }
+            }
+            let v = DVector::from_fn(m, |i, _| rhs[(i % p, i / p)]);
+            let sol = k.lu().solve(&v).ok_or_else(|| AnalysisError::Singular {
+                what: "Lyapunov equation: eigenvalues lambda_i + lambda_j = 0 (an undamped or unstable mode)".into(),
+            })?;
+            for b in 0..q {
+                for a in 0..p {
+                    y[(is + a, js + b)] = sol[b * p + a];
+                }
+            }
+        }
+    }
+    let x = &u * y * u.transpose();
+    Ok((&x + x.transpose()) * 0.5)
+}
+
+impl Solver<RandomProblem> for Lyapunov {
+    fn name(&self) -> &'static str {
+        "lyapunov"
+    }
+
+    fn supports(&self, p: &RandomProblem) -> Result<(), Unsupported> {
+        for i in &p.inputs {
+            match i.law.shaping() {
+                None => return Err(Unsupported(format!("excitation {}: a `{}` law has no finite shaping filter (use spectral)", i.name, i.law.kind()))),
+                Some(Shaping::White { .. }) if i.rate_pattern.iter().any(|x| *x != 0.0) => {
+                    return Err(Unsupported(format!("excitation {}: white noise through a damper has infinite variance", i.name)))
+                }
+                _ => {}
+            }
+            if i.delay != 0.0 {
+                return Err(Unsupported(format!("excitation {}: delays between bonded excitations need the spectral method", i.name)));
+            }
+        }
+        Ok(())
+    }
+
+    fn solve(&self, p: &RandomProblem, ctx: &Context<'_>) -> Result<RandomSolution, AnalysisError> {
+        self.supports(p).map_err(|r| AnalysisError::Unsupported { method: self.name().into(), reason: r.0 })?;
+        let sys = &p.system;
+        let n = sys.n();
+        let shapes: Vec<Shaping> = (0..p.sources).map(|s| p.source_law(s).shaping().expect("checked")).collect();
+        let mut filter_at = vec![usize::MAX; p.sources];
+        let mut dim = 2 * n;
+        for (s, sh) in shapes.iter().enumerate() {
+            if matches!(sh, Shaping::SecondOrder { .. }) {
+                filter_at[s] = dim;
+                dim += 2;
+            }
+        }
+        let aib = ctx.linalg.solve_spd(&sys.mass, &sys.damping)?;
+        let aic = ctx.linalg.solve_spd(&sys.mass, &sys.stiffness)?;
+        let mut f = DMatrix::zeros(dim, dim);
+        for i in 0..n {
+            f[(i, n + i)] = 1.0;
+        }
+        f.view_mut((n, 0), (n, n)).copy_from(&(-aic));
+        f.view_mut((n, n), (n, n)).copy_from(&(-aib));
+        let mut g = DMatrix::zeros(dim, p.sources);
+        for inp in &p.inputs {
+            let ap = ctx.linalg.solve_spd(&sys.mass, &DMatrix::from_column_slice(n, 1, (&inp.pattern * inp.scale).as_slice()))?;
+            let ar = ctx.linalg.solve_spd(&sys.mass, &DMatrix::from_column_slice(n, 1, (&inp.rate_pattern * inp.scale).as_slice()))?;
+            match shapes[inp.source] {
+                Shaping::White { .. } => {
+                    for i in 0..n {
+                        g[(n + i, inp.source)] += ap[(i, 0)];
+                    }
+                }
+                Shaping::SecondOrder { .. } => {
+                    let y = filter_at[inp.source];
+                    for i in 0..n {
+                        f[(n + i, y)] += ap[(i, 0)];
+                        f[(n + i, y + 1)] += ar[(i, 0)];
+                    }
+                }
+            }
+        }
+        let mut q = DMatrix::zeros(p.sources, p.sources);
+        for (s, sh) in shapes.iter().enumerate() {
+            match *sh {
+                Shaping::White { intensity } => q[(s, s)] = intensity,
+                Shaping::SecondOrder { a1, a0, intensity } => {
+                    let y = filter_at[s];
+                    f[(y, y + 1)] = 1.0;
+                    f[(y + 1, y)] = -a0;
+                    f[(y + 1, y + 1)] = -a1;
+                    g[(y + 1, s)] = 1.0;
+                    q[(s, s)] = intensity;
+                }
+            }
+        }
+        let r = &g * q * g.transpose();
+        let x = lyapunov(&f, &r)?;
+        Ok(RandomSolution {
+            method: self.name().into(),
+            dispersion: x.view((0, 0), (n, n)).into_owned(),
+            velocity_dispersion: Some(x.view((n, n), (n, n)).into_owned()),
+            iterations: 1,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lyapunov_residual_is_small_on_a_random_stable_matrix() {
+        // a stable matrix with complex and real eigenvalues
+        let f = DMatrix::from_row_slice(4, 4, &[-1.0, 2.0, 0.0, 0.3, -2.0, -0.5, 0.1, 0.0, 0.0, 0.4, -3.0, 1.0, 0.2, 0.0, -0.7, -2.0]);
+        let r = DMatrix::from_row_slice(4, 4, &[2.0, 0.1, 0.0, 0.0, 0.1, 1.0, 0.2, 0.0, 0.0, 0.2, 3.0, 0.1, 0.0, 0.0, 0.1, 1.0]);
+        let x = lyapunov(&f, &r).unwrap();
+        let res = &f * &x + &x * f.transpose() + &r;
+        assert!(res.amax() < 1e-13, "{}", res.amax());
+    }
+}

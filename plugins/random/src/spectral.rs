@@ -1,0 +1,228 @@
+//! `spectral`: the dispersion as the integral of the response spectral density,
+//! $$ D_{qq} = 2\int_0^\infty \sum_s S_s(\omega)\,\mathrm{Re}(u_s u_s^*)\,d\omega,\quad
+//! u_s = H(i\omega) \sum_{k \in s} s_k (p_k + i\omega r_k) e^{-i\omega d_k}, $$
+//! by globally adaptive Gauss-Kronrod (7-15) quadrature whose initial partition
+//! holds every resonance $\nu_j$ (with $\nu_j \pm 3\mu_j$) and every corner of the
+//! excitation densities, the tail mapped by $\omega = \omega_c / t$. Any density
+//! and any delay.
+
+use std::collections::BinaryHeap;
+
+use imita_core::random::{RandomProblem, RandomSolution};
+use imita_core::{AnalysisError, Context, Solver, Unsupported, C64};
+use nalgebra::{DMatrix, DVector};
+
+/// The spectral-density method.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Spectral;
+
+const XGK: [f64; 8] = [
+    0.991455371120812639206854697526329,
+    0.949107912342758524526189684047851,
+    0.864864423359769072789712788640926,
+    0.741531185599394439863864773280788,
+    0.586087235467691130294144845693013,
+    0.405845151377397166906606412076961,
+    0.207784955007898467600689403773245,
+    0.0,
+];
+const WGK: [f64; 8] = [
+    0.022935322010529224963732008058970,
+    0.063092092629978553290700663189204,
+    0.104790010322250183839876322541518,
+    0.140653259715525918745189590510238,
+    0.169004726639267902826583426598550,
+    0.190350578064785409913256402421014,
+    0.204432940075298892414161999234649,
+    0.209482141084727828012999174891714,
+];
+const WG: [f64; 4] = [
+    0.129484966168869693270611432679082,
+    0.279705391489276667901467771423780,
+    0.381830050505118944950369775488975,
+    0.417959183673469387755102040816327,
+];
+
+/// The integrand (coordinates and velocities) at one frequency.
+fn integrand(p: &RandomProblem, w: f64) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
+    let sys = &p.system;
+    let n = sys.n();
+    let z = DMatrix::from_fn(n, n, |i, j| C64::new(sys.stiffness[(i, j)] - w * w * sys.mass[(i, j)], w * sys.damping[(i, j)]));
+    let lu = z.lu();
+    let mut dq = DMatrix::zeros(n, n);
+    for s in 0..p.sources {
+        let density = p.source_law(s).spectral_density(w).unwrap_or(0.0);
+        if density == 0.0 {
+            continue;
+        }
+        let mut b = DVector::<C64>::zeros(n);
+        for inp in p.inputs.iter().filter(|i| i.source == s) {
+            let phase = C64::new(0.0, -w * inp.delay).exp() * inp.scale;
+            for i in 0..n {
+                b[i] += C64::new(inp.pattern[i], w * inp.rate_pattern[i]) * phase;
+            }
+        }
+        let u = lu.solve(&b).ok_or_else(|| AnalysisError::Singular { what: format!("dynamic stiffness at omega = {w}") })?;
+        for i in 0..n {
+            for j in 0..n {
+                dq[(i, j)] += density * (u[i] * u[j].conj()).re;
+            }
+        }
+    }
+    let dv = &dq * (w * w);
+    Ok((dq, dv))
+}
+
+struct Piece {
+    err: f64,
+    a: f64,
+    b: f64,
+    kq: DMatrix<f64>,
+    kv: DMatrix<f64>,
+}
+
+impl PartialEq for Piece {
+    fn eq(&self, o: &Self) -> bool {
+        self.err == o.err
+    }
+}
+impl Eq for Piece {}
+impl PartialOrd for Piece {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Piece {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        self.err.total_cmp(&o.err)
+    }
+}
+
+/// Gauss-Kronrod on [a, b] of `map(t)`, where the integrand at t is `f(omega(t)) * jac(t)`.
+fn kronrod(p: &RandomProblem, a: f64, b: f64, tail: Option<f64>) -> Result<Piece, AnalysisError> {
+    let n = p.system.n();
+    let (c, h) = (0.5 * (a + b), 0.5 * (b - a));
+    let eval = |t: f64| -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
+        match tail {
+            None => integrand(p, t),
+            Some(wc) => {
+                // omega = wc / t, d omega = wc / t^2 dt
+                if t <= 0.0 {
+                    return Ok((DMatrix::zeros(n, n), DMatrix::zeros(n, n)));
+                }
+                let (q, v) = integrand(p, wc / t)?;
+                let jac = wc / (t * t);
+                Ok((q * jac, v * jac))
+            }
+        }
+    };
+    let mut kq = DMatrix::zeros(n, n);
+    let mut kv = DMatrix::zeros(n, n);
+    let mut gq = DMatrix::zeros(n, n);
+    let mut gv = DMatrix::zeros(n, n);
+    for i in 0..8 {
+        let xs: Vec<f64> = if XGK[i] == 0.0 { vec![c] } else { vec![c - h * XGK[i], c + h * XGK[i]] };
+        for x in xs {
+            let (q, v) = eval(x)?;
+            kq += &q * WGK[i];
+            kv += &v * WGK[i];
+            if i % 2 == 1 {
+                gq += &q * WG[i / 2];
+                gv += &v * WG[i / 2];
+            }
+        }
+    }
+    kq *= h;
+    kv *= h;
+    gq *= h;
+    gv *= h;
+    let err = (&kq - &gq).amax();
+    let _ = gv;
+    Ok(Piece { err, a, b, kq, kv })
+}
+
+impl Solver<RandomProblem> for Spectral {
+    fn name(&self) -> &'static str {
+        "spectral"
+    }
+
+    fn supports(&self, p: &RandomProblem) -> Result<(), Unsupported> {
+        for i in &p.inputs {
+            if i.law.spectral_density(1.0).is_none() {
+                return Err(Unsupported(format!("excitation {}: law `{}` has no spectral density", i.name, i.law.kind())));
+            }
+        }
+        Ok(())
+    }
+
+    fn solve(&self, p: &RandomProblem, ctx: &Context<'_>) -> Result<RandomSolution, AnalysisError> {
+        let sys = &p.system;
+        // resonances of W, for the initial partition
+        let ab = ctx.linalg.solve_spd(&sys.mass, &sys.damping)?;
+        let ac = ctx.linalg.solve_spd(&sys.mass, &sys.stiffness)?;
+        let mut w = imita_core::assemble::LinearSystem::state_matrix(&ab, &ac);
+        imita_core::linalg::balance(&mut w);
+        let eig = ctx.linalg.eigen(&w)?;
+        let mut points = vec![0.0];
+        let mut top: f64 = 0.0;
+        for l in &eig.values {
+            if l.im >= 0.0 {
+                let (nu, mu) = (l.im, -l.re);
+                top = top.max(l.norm());
+                for x in [nu - 3.0 * mu, nu - mu, nu, nu + mu, nu + 3.0 * mu] {
+                    if x > 0.0 {
+                        points.push(x);
+                    }
+                }
+            }
+        }
+        for s in 0..p.sources {
+            if let Some((lo, hi)) = p.source_law(s).band() {
+                for x in [lo, hi] {
+                    if x > 0.0 {
+                        points.push(x);
+                        top = top.max(x);
+                    }
+                }
+            }
+        }
+        let wc = 4.0 * top.max(1e-6);
+        points.push(wc);
+        points.sort_by(f64::total_cmp);
+        points.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * b.abs().max(1e-300));
+        let mut heap = BinaryHeap::new();
+        for pair in points.windows(2) {
+            heap.push(kronrod(p, pair[0], pair[1], None)?);
+        }
+        // the tail [wc, inf) as t in (0, 1]
+        let tail_piece = |a: f64, b: f64| kronrod(p, a, b, Some(wc));
+        let mut tails = BinaryHeap::new();
+        tails.push(tail_piece(0.0, 1.0)?);
+        let tol = p.tolerance.max(1e-14);
+        for _ in 0..20_000 {
+            let total: f64 = heap.iter().chain(tails.iter()).map(|x: &Piece| x.kq.amax()).fold(0.0, f64::max);
+            let err: f64 = heap.iter().chain(tails.iter()).map(|x| x.err).sum();
+            if err <= tol * total {
+                let mut dq = heap.iter().chain(tails.iter()).fold(DMatrix::zeros(sys.n(), sys.n()), |acc, x| acc + &x.kq);
+                let mut dv = heap.iter().chain(tails.iter()).fold(DMatrix::zeros(sys.n(), sys.n()), |acc, x| acc + &x.kv);
+                dq *= 2.0;
+                dv *= 2.0;
+                return Ok(RandomSolution { method: self.name().into(), dispersion: (&dq + dq.transpose()) * 0.5, velocity_dispersion: Some((&dv + dv.transpose()) * 0.5), iterations: 1 });
+            }
+            let worst_main = heap.peek().map(|x| x.err).unwrap_or(0.0);
+            let worst_tail = tails.peek().map(|x| x.err).unwrap_or(0.0);
+            if worst_main >= worst_tail {
+                let x = heap.pop().expect("non-empty");
+                let m = 0.5 * (x.a + x.b);
+                heap.push(kronrod(p, x.a, m, None)?);
+                heap.push(kronrod(p, m, x.b, None)?);
+            } else {
+                let x = tails.pop().expect("non-empty");
+                let m = 0.5 * (x.a + x.b);
+                tails.push(tail_piece(x.a, m)?);
+                tails.push(tail_piece(m, x.b)?);
+            }
+        }
+        Err(AnalysisError::NoConvergence { what: format!("spectral quadrature did not reach relative error {tol:e} in 20000 subdivisions") })
+    }
+}
