@@ -1,0 +1,201 @@
+//! Stationary random response: the linear methods against closed forms and an
+//! independent brute-force quadrature, and against each other on seeded random
+//! non-classically damped chains (n up to 50), planar and spatial models.
+
+use imita::{Engine, Model};
+use nalgebra::DMatrix;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn solve(e: &Engine, m: &Model, method: &str) -> imita::RandomSolution {
+    e.random(m, Some(method), 1e-11).unwrap_or_else(|err| panic!("{method}: {err}")).1
+}
+
+fn rel(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
+    (a - b).amax() / b.amax()
+}
+
+/// SDOF under white noise of two-sided density S0: var x = pi S0 / (k c), var v = pi S0 / (m c).
+#[test]
+fn white_noise_sdof_matches_the_closed_form() {
+    let e = Engine::new().unwrap();
+    for (m, k, c, s0) in [(2.0, 50.0, 0.8, 0.3), (1.0, 1e6, 5.0, 2.0), (300.0, 4e4, 900.0, 1e3)] {
+        let text = format!("[model]\nname = \"sdof\"\nstructure = \"chain\"\n[[bodies]]\nname = \"m\"\nmass = {m}\n[[links]]\nname = \"k\"\nbodies = [\"m\", \"ground\"]\nstiffness = {k}\ndamping = {c}\n[[excitations]]\nname = \"w\"\nkind = \"random\"\nbody = \"m\"\nwhite = {{ intensity = {s0} }}\n");
+        let model = e.parse_model("sdof.toml", &text).unwrap();
+        let (vx, vv) = (std::f64::consts::PI * s0 / (k * c), std::f64::consts::PI * s0 / (m * c));
+        for (method, tol) in [("lyapunov", 1e-12), ("spectral", 1e-8)] {
+            let s = solve(&e, &model, method);
+            assert!((s.dispersion[(0, 0)] - vx).abs() <= tol * vx, "{method}: {} vs {vx}", s.dispersion[(0, 0)]);
+            let d = s.velocity_dispersion.unwrap()[(0, 0)];
+            assert!((d - vv).abs() <= tol * vv, "{method}: velocity {d} vs {vv}");
+        }
+    }
+}
+
+/// A random chain of n bodies, non-classically damped, with `nh` correlation-type
+/// excitations (some bonded to a shared source with a scale).
+fn random_chain(rng: &mut ChaCha8Rng, n: usize, nh: usize) -> String {
+    let mut s = String::from("[model]\nname = \"random chain\"\nstructure = \"chain\"\n");
+    for i in 0..n {
+        s += &format!("[[bodies]]\nname = \"b{i}\"\nmass = {}\n", rng.random_range(0.5..20.0));
+    }
+    for i in 0..n {
+        let other = if i == 0 { "ground".to_string() } else { format!("b{}", i - 1) };
+        let k = 10f64.powf(rng.random_range(2.0..5.0));
+        s += &format!("[[links]]\nname = \"k{i}\"\nbodies = [\"b{i}\", \"{other}\"]\nstiffness = {k}\ndamping = {}\n", rng.random_range(0.02..0.2) * k.sqrt());
+        if rng.random_bool(0.3) {
+            s += &format!("[[links]]\nname = \"g{i}\"\nbodies = [\"b{i}\", \"ground\"]\nstiffness = {}\ndamping = {}\n", 10f64.powf(rng.random_range(2.0..4.0)), rng.random_range(0.0..2.0));
+        }
+    }
+    for h in 0..nh {
+        let body = rng.random_range(0..n);
+        let (a, b) = (rng.random_range(0.5..5.0), rng.random_range(0.0..30.0));
+        let bond = if h > 0 && rng.random_bool(0.4) { format!("source = \"shared\"\nscale = {}\n", rng.random_range(-2.0..2.0)) } else { String::new() };
+        let law = if bond.is_empty() { format!("{{ variance = {}, alpha = {a}, beta = {b} }}", rng.random_range(0.5..10.0)) } else { "{ variance = 3.0, alpha = 2.0, beta = 7.0 }".to_string() };
+        s += &format!("[[excitations]]\nname = \"x{h}\"\nkind = \"random\"\nbody = \"b{body}\"\ncorrelation = {law}\n{bond}");
+    }
+    s.replace("source = \"shared\"\nscale", "source = \"shared\"\nscale")
+}
+
+#[test]
+fn lyapunov_and_spectral_agree_on_random_chains() {
+    let e = Engine::new().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(55);
+    for (n, nh) in [(1usize, 1usize), (2, 2), (5, 3), (10, 4), (25, 5), (50, 3)] {
+        let text = random_chain(&mut rng, n, nh);
+        let model = e.parse_model("chain.toml", &text).unwrap_or_else(|err| panic!("{err}\n{text}"));
+        let a = solve(&e, &model, "lyapunov");
+        let b = solve(&e, &model, "spectral");
+        let r = rel(&b.dispersion, &a.dispersion);
+        assert!(r <= 1e-6, "n = {n}: spectral vs lyapunov {r:e}");
+        let rv = rel(b.velocity_dispersion.as_ref().unwrap(), a.velocity_dispersion.as_ref().unwrap());
+        assert!(rv <= 1e-6, "n = {n}: velocities {rv:e}");
+        // a covariance: symmetric, positive semi-definite
+        assert!((&a.dispersion - a.dispersion.transpose()).amax() <= 1e-12 * a.dispersion.amax());
+        assert!(a.dispersion.symmetric_eigenvalues().iter().all(|l| *l >= -1e-10 * a.dispersion.amax()));
+    }
+}
+
+/// An independent check of the spectral integral: tan substitution and a
+/// fine midpoint rule on a 2-DOF system under a correlation-type force.
+#[test]
+fn correlation_excited_two_dof_matches_brute_force_quadrature() {
+    let e = Engine::new().unwrap();
+    let text = "[model]\nname = \"2dof\"\nstructure = \"chain\"\n[[bodies]]\nname = \"a\"\nmass = 3.0\n[[bodies]]\nname = \"b\"\nmass = 1.0\n[[links]]\nname = \"k1\"\nbodies = [\"a\", \"ground\"]\nstiffness = 300.0\ndamping = 1.5\n[[links]]\nname = \"k2\"\nbodies = [\"b\", \"a\"]\nstiffness = 80.0\ndamping = 0.1\n[[excitations]]\nname = \"f\"\nkind = \"random\"\nbody = \"b\"\ncorrelation = { variance = 2.0, alpha = 1.5, beta = 6.0 }\n";
+    let model = e.parse_model("2dof.toml", text).unwrap();
+    let sys = e.assemble(&model).unwrap();
+    let (a, d, b) = (1.5_f64, 2.0_f64, 6.0_f64);
+    let s = |w: f64| (2.0 * a * d * (a * a + b * b) / std::f64::consts::PI) / ((w * w - a * a - b * b).powi(2) + 4.0 * a * a * w * w);
+    // var of coordinate 1 (body b): 2 * int_0^inf |H_{11}|^2 S, omega = tan(theta)
+    let steps = 2_000_000;
+    let h = std::f64::consts::FRAC_PI_2 / steps as f64;
+    let mut var = 0.0;
+    for i in 0..steps {
+        let th = (i as f64 + 0.5) * h;
+        let w = th.tan();
+        let z = DMatrix::from_fn(2, 2, |r, c| nalgebra::Complex::new(sys.stiffness[(r, c)] - w * w * sys.mass[(r, c)], w * sys.damping[(r, c)]));
+        let hinv = z.try_inverse().unwrap();
+        var += 2.0 * hinv[(1, 1)].norm_sqr() * s(w) * (1.0 + w * w) * h;
+    }
+    for method in ["lyapunov", "spectral"] {
+        let sol = solve(&e, &model, method);
+        assert!((sol.dispersion[(1, 1)] - var).abs() <= 1e-6 * var, "{method}: {} vs {var}", sol.dispersion[(1, 1)]);
+    }
+}
+
+/// Planar and spatial models, several excitations including moments.
+#[test]
+fn planar_and_spatial_models_agree() {
+    let e = Engine::new().unwrap();
+    let planar = r#"[model]
+name = "bar"
+structure = "planar"
+[[bodies]]
+name = "bar"
+mass = 120.0
+inertia = 35.0
+[[links]]
+name = "left"
+bodies = ["bar", "ground"]
+at = [-0.8, 0.0]
+stiffness = [2e3, 4e4]
+damping = [50.0, 300.0]
+[[links]]
+name = "right"
+bodies = ["bar", "ground"]
+at = [0.9, 0.1]
+stiffness = [1e3, 3e4]
+damping = [20.0, 100.0]
+[[excitations]]
+name = "heave"
+kind = "random"
+body = "bar"
+dof = "y"
+correlation = { variance = 1e4, alpha = 2.0, beta = 9.0 }
+[[excitations]]
+name = "pitch"
+kind = "random"
+body = "bar"
+dof = "phi"
+correlation = { variance = 400.0, alpha = 1.0, beta = 0.0 }
+[[outputs]]
+name = "nose"
+kind = "displacement"
+body = "bar"
+axis = "y"
+at = [1.5, 0.0]
+"#;
+    let mut spatial = String::from("[model]\nname = \"block\"\nstructure = \"spatial\"\n[[bodies]]\nname = \"block\"\nmass = 80.0\ninertia = [[6.0, 0.3, 0.1], [0.3, 9.0, 0.2], [0.1, 0.2, 12.0]]\nposition = [0.05, -0.02, 0.3]\n");
+    for (i, (x, y)) in [(0.5, 0.4), (0.5, -0.3), (-0.6, 0.35), (-0.45, -0.4)].iter().enumerate() {
+        spatial += &format!("[[links]]\nname = \"m{i}\"\nbodies = [\"block\", \"ground\"]\nat = [{x}, {y}, 0.0]\nstiffness = [{}, {}, {}]\ndamping = [{}, {}, {}]\n",
+            2e4 + 3e3 * i as f64, 2.5e4, 6e4 - 5e3 * i as f64, 40.0 + 10.0 * i as f64, 60.0, 120.0);
+    }
+    spatial += "[[excitations]]\nname = \"fz\"\nkind = \"random\"\nbody = \"block\"\ndof = \"z\"\ncorrelation = { variance = 1e5, alpha = 3.0, beta = 40.0 }\n[[excitations]]\nname = \"mx\"\nkind = \"random\"\nbody = \"block\"\ndof = \"rx\"\nwhite = { intensity = 2.0 }\n";
+    for text in [planar.to_string(), spatial] {
+        let model = e.parse_model("m.toml", &text).unwrap();
+        let a = solve(&e, &model, "lyapunov");
+        let b = solve(&e, &model, "spectral");
+        let r = rel(&b.dispersion, &a.dispersion);
+        assert!(r <= 1e-6, "{}: {r:e}", model.name);
+    }
+}
+
+#[test]
+fn no_stationary_response_without_damping_names_the_mode() {
+    let e = Engine::new().unwrap();
+    let text = "[model]\nname = \"undamped\"\nstructure = \"chain\"\n[[bodies]]\nname = \"m\"\nmass = 1.0\n[[bodies]]\nname = \"n\"\nmass = 1.0\n[[links]]\nname = \"k\"\nbodies = [\"m\", \"ground\"]\nstiffness = 4.0\ndamping = 1.0\n[[links]]\nname = \"k2\"\nbodies = [\"n\", \"ground\"]\nstiffness = 9.0\n[[excitations]]\nname = \"w\"\nkind = \"random\"\nbody = \"m\"\nwhite = { intensity = 1.0 }\n";
+    let model = e.parse_model("u.toml", text).unwrap();
+    let err = e.random(&model, None, 1e-10).unwrap_err().to_string();
+    assert!(err.contains("no stationary response") && err.contains("undamped") && err.contains("3.0"), "{err}");
+    let free = text.replace("[[links]]\nname = \"k2\"\nbodies = [\"n\", \"ground\"]\nstiffness = 9.0\n", "");
+    let model = e.parse_model("f.toml", &free).unwrap();
+    let err = e.random(&model, None, 1e-10).unwrap_err().to_string();
+    assert!(err.contains("free rigid-body mode"), "{err}");
+}
+
+/// A rear wheel following the front one: spectral handles the delay, lyapunov
+/// refuses it; the road profile (no shaping filter) is spectral's alone.
+#[test]
+fn delays_and_road_profiles_need_the_spectral_method() {
+    let e = Engine::new().unwrap();
+    let base = "[model]\nname = \"two wheels\"\nstructure = \"chain\"\n[[bodies]]\nname = \"f\"\nmass = 40.0\n[[bodies]]\nname = \"r\"\nmass = 40.0\n[[links]]\nname = \"ft\"\nbodies = [\"f\", \"ground\"]\nstiffness = 2e5\ndamping = 300.0\n[[links]]\nname = \"rt\"\nbodies = [\"r\", \"ground\"]\nstiffness = 2e5\ndamping = 300.0\n[[links]]\nname = \"frame\"\nbodies = [\"r\", \"f\"]\nstiffness = 5e4\ndamping = 100.0\n";
+    let wheels = |law: &str, delay: f64| format!("{base}[[excitations]]\nname = \"front\"\nkind = \"random\"\nlink = \"ft\"\n{law}\nsource = \"road\"\n[[excitations]]\nname = \"rear\"\nkind = \"random\"\nlink = \"rt\"\n{law}\nsource = \"road\"\ndelay = {delay}\n");
+    let corr = "correlation = { variance = 1e-4, alpha = 3.0, beta = 10.0 }";
+    let m0 = e.parse_model("w.toml", &wheels(corr, 0.0)).unwrap();
+    let (a, b) = (solve(&e, &m0, "lyapunov"), solve(&e, &m0, "spectral"));
+    assert!(rel(&b.dispersion, &a.dispersion) <= 1e-6);
+    let md = e.parse_model("w.toml", &wheels(corr, 0.15)).unwrap();
+    let err = e.random(&md, Some("lyapunov"), 1e-10).unwrap_err().to_string();
+    assert!(err.contains("delays"), "{err}");
+    let delayed = solve(&e, &md, "spectral");
+    // with a delay the two wheels decorrelate: the frame's relative motion grows
+    let frame = |d: &DMatrix<f64>| d[(0, 0)] + d[(1, 1)] - 2.0 * d[(0, 1)];
+    assert!(frame(&delayed.dispersion) > 1.5 * frame(&b.dispersion));
+    // auto picks the one that applies
+    assert_eq!(e.random(&md, None, 1e-10).unwrap().1.method, "spectral");
+    let road = e.parse_model("w.toml", &wheels("road = { D = 5.782e-6, u = 2.08, velocity = 19.444, wavelength = 40.0 }", 0.2)).unwrap();
+    let err = e.random(&road, Some("lyapunov"), 1e-10).unwrap_err().to_string();
+    assert!(err.contains("no finite shaping filter"), "{err}");
+    let r = solve(&e, &road, "spectral");
+    assert!(r.dispersion[(0, 0)] > 0.0);
+}
