@@ -23,7 +23,7 @@ fn white_noise_sdof_matches_the_closed_form() {
         let text = format!("[model]\nname = \"sdof\"\nstructure = \"chain\"\n[[bodies]]\nname = \"m\"\nmass = {m}\n[[links]]\nname = \"k\"\nbodies = [\"m\", \"ground\"]\nstiffness = {k}\ndamping = {c}\n[[excitations]]\nname = \"w\"\nkind = \"random\"\nbody = \"m\"\nwhite = {{ intensity = {s0} }}\n");
         let model = e.parse_model("sdof.toml", &text).unwrap();
         let (vx, vv) = (std::f64::consts::PI * s0 / (k * c), std::f64::consts::PI * s0 / (m * c));
-        for (method, tol) in [("lyapunov", 1e-12), ("spectral", 1e-8)] {
+        for (method, tol) in [("lyapunov", 1e-12), ("correlation", 1e-10), ("spectral", 1e-8)] {
             let s = solve(&e, &model, method);
             assert!((s.dispersion[(0, 0)] - vx).abs() <= tol * vx, "{method}: {} vs {vx}", s.dispersion[(0, 0)]);
             let d = s.velocity_dispersion.unwrap()[(0, 0)];
@@ -70,6 +70,11 @@ fn lyapunov_and_spectral_agree_on_random_chains() {
         assert!(r <= 1e-6, "n = {n}: spectral vs lyapunov {r:e}");
         let rv = rel(b.velocity_dispersion.as_ref().unwrap(), a.velocity_dispersion.as_ref().unwrap());
         assert!(rv <= 1e-6, "n = {n}: velocities {rv:e}");
+        let c = solve(&e, &model, "correlation");
+        let rc = rel(&c.dispersion, &a.dispersion);
+        assert!(rc <= 1e-8, "n = {n}: correlation vs lyapunov {rc:e}");
+        let rcv = rel(c.velocity_dispersion.as_ref().unwrap(), a.velocity_dispersion.as_ref().unwrap());
+        assert!(rcv <= 1e-8, "n = {n}: correlation velocities {rcv:e}");
         // a covariance: symmetric, positive semi-definite
         assert!((&a.dispersion - a.dispersion.transpose()).amax() <= 1e-12 * a.dispersion.amax());
         assert!(a.dispersion.symmetric_eigenvalues().iter().all(|l| *l >= -1e-10 * a.dispersion.amax()));
@@ -97,10 +102,15 @@ fn correlation_excited_two_dof_matches_brute_force_quadrature() {
         let hinv = z.try_inverse().unwrap();
         var += 2.0 * hinv[(1, 1)].norm_sqr() * s(w) * (1.0 + w * w) * h;
     }
-    for method in ["lyapunov", "spectral"] {
+    for method in ["lyapunov", "correlation", "spectral"] {
         let sol = solve(&e, &model, method);
         assert!((sol.dispersion[(1, 1)] - var).abs() <= 1e-6 * var, "{method}: {} vs {var}", sol.dispersion[(1, 1)]);
     }
+    // the beta = 0 limit D e^{-alpha|t|}(1 + alpha|t|), solved in its own closed form by the correlation method
+    let zero = e.parse_model("2dof.toml", &text.replace("beta = 6.0", "beta = 0.0")).unwrap();
+    let (a0, c0) = (solve(&e, &zero, "lyapunov"), solve(&e, &zero, "correlation"));
+    assert!(rel(&c0.dispersion, &a0.dispersion) <= 1e-10, "{:e}", rel(&c0.dispersion, &a0.dispersion));
+    assert!(rel(c0.velocity_dispersion.as_ref().unwrap(), a0.velocity_dispersion.as_ref().unwrap()) <= 1e-10);
 }
 
 /// Planar and spatial models, several excitations including moments.
@@ -157,6 +167,9 @@ at = [1.5, 0.0]
         let b = solve(&e, &model, "spectral");
         let r = rel(&b.dispersion, &a.dispersion);
         assert!(r <= 1e-6, "{}: {r:e}", model.name);
+        let c = solve(&e, &model, "correlation");
+        let rc = rel(&c.dispersion, &a.dispersion);
+        assert!(rc <= 1e-8, "{}: correlation {rc:e}", model.name);
     }
 }
 

@@ -8,7 +8,10 @@
 //!   equation by Bartels-Stewart; correlation-type and white excitations, no delays.
 //! - [`spectral::Spectral`] (`spectral`): adaptive quadrature of the response
 //!   spectral density; any density, delays.
+//! - [`correlation::Correlation`] (`correlation`): the seed's time-domain
+//!   correlation method; correlation-type and white excitations, no delays.
 
+pub mod correlation;
 pub mod lyapunov;
 pub mod spectral;
 
@@ -19,6 +22,9 @@ use imita_registry::{submit, Entry, Factory};
 fn make_lyapunov() -> Box<dyn Solver<RandomProblem>> {
     Box::new(lyapunov::Lyapunov)
 }
+fn make_correlation() -> Box<dyn Solver<RandomProblem>> {
+    Box::new(correlation::Correlation)
+}
 fn make_spectral() -> Box<dyn Solver<RandomProblem>> {
     Box::new(spectral::Spectral)
 }
@@ -27,6 +33,11 @@ fn make_spectral() -> Box<dyn Solver<RandomProblem>> {
 pub fn lyapunov_cost(f: &Features) -> f64 {
     let m = (2 * f.n + 2 * f.n_h) as f64;
     2e-5 + 2e-8 * m * m * m
+}
+/// Prior (seconds): an eigenproblem of order 2n and 2n complex solves of order n.
+pub fn correlation_cost(f: &Features) -> f64 {
+    let n = f.n as f64;
+    2e-5 + 3e-8 * (2.0 * n).powi(3) + 2.0 * n * 1e-8 * n * n * n * 0.3 * (1.0 + f.n_h as f64 * 0.1)
 }
 /// Prior (seconds): some 1000 complex LU solves of order n.
 pub fn spectral_cost(f: &Features) -> f64 {
@@ -37,6 +48,9 @@ pub fn spectral_cost(f: &Features) -> f64 {
 submit! { Entry { name: "lyapunov", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
     description: "shaping filters + Lyapunov equation (Bartels-Stewart on the real Schur form)",
     handles: "correlation-type and white excitations, bonded without delay", prior_cost: lyapunov_cost, factory: Factory::Random(make_lyapunov) } }
+submit! { Entry { name: "correlation", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
+    description: "the original time-domain correlation method (two correlation equations, stitched at tau = 0)",
+    handles: "correlation-type and white excitations, bonded without delay", prior_cost: correlation_cost, factory: Factory::Random(make_correlation) } }
 submit! { Entry { name: "spectral", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
     description: "adaptive Gauss-Kronrod integration of H S H* over frequency",
     handles: "any spectral density (road profiles included), delays", prior_cost: spectral_cost, factory: Factory::Random(make_spectral) } }
