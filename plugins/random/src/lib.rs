@@ -29,20 +29,22 @@ fn make_spectral() -> Box<dyn Solver<RandomProblem>> {
     Box::new(spectral::Spectral)
 }
 
-/// Prior (seconds): one Schur form of order 2n + 2 n_h and the block solve.
+/// Prior (seconds), fitted to `cargo bench --bench random`: one Schur form of
+/// order m = 2n + 2 n_h and the block solve.
 pub fn lyapunov_cost(f: &Features) -> f64 {
     let m = (2 * f.n + 2 * f.n_h) as f64;
-    2e-5 + 2e-8 * m * m * m
+    1.5e-5 + 7e-9 * m * m * m
 }
-/// Prior (seconds): an eigenproblem of order 2n and 2n complex solves of order n.
+/// Prior (seconds): an eigenproblem of order 2n, 2n complex solves of order n,
+/// and the V_P / V_M solves of order 2n per source.
 pub fn correlation_cost(f: &Features) -> f64 {
-    let n = f.n as f64;
-    2e-5 + 3e-8 * (2.0 * n).powi(3) + 2.0 * n * 1e-8 * n * n * n * 0.3 * (1.0 + f.n_h as f64 * 0.1)
+    let (n, h) = (f.n as f64, f.n_h as f64);
+    1e-5 + 1e-8 * (2.0 * n).powi(3) + 7e-10 * 2.0 * n * n.powi(3) + 2e-9 * h * (2.0 * n).powi(3)
 }
-/// Prior (seconds): some 1000 complex LU solves of order n.
+/// Prior (seconds): some thousands of complex solves of order n.
 pub fn spectral_cost(f: &Features) -> f64 {
     let n = f.n as f64;
-    1e-3 + 1e3 * (1e-8 * n * n * n + 1e-8 * n * n * f.n_h as f64)
+    2e-4 + 5e-6 * n * n * n * (1.0 + 0.1 * f.n_h as f64)
 }
 
 submit! { Entry { name: "lyapunov", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),

@@ -1,0 +1,57 @@
+//! `imita random` driven as a user would: the JSON contract, method choice and refusals.
+
+use std::process::{Command, Output};
+
+fn imita(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_imita")).args(args).output().expect("run imita")
+}
+
+fn model(name: &str, text: &str) -> String {
+    let dir = std::env::temp_dir().join(format!("imita-cli-random-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+const TWO: &str = "[model]\nname = \"2dof\"\nstructure = \"chain\"\n[[bodies]]\nname = \"a\"\nmass = 3.0\n[[bodies]]\nname = \"b\"\nmass = 1.0\n[[links]]\nname = \"k1\"\nbodies = [\"a\", \"ground\"]\nstiffness = 300.0\ndamping = 1.5\n[[links]]\nname = \"k2\"\nbodies = [\"b\", \"a\"]\nstiffness = 80.0\ndamping = 0.1\n[[excitations]]\nname = \"f\"\nkind = \"random\"\nbody = \"b\"\ncorrelation = { variance = 2.0, alpha = 1.5, beta = 6.0 }\n[[excitations]]\nname = \"drive\"\nkind = \"polyharmonic\"\nbody = \"a\"\nharmonics = [{ amplitude = 1.0, frequency = 3.0 }]\n[[outputs]]\nname = \"stretch\"\nkind = \"deformation\"\nlink = \"k2\"\n[[outputs]]\nname = \"speed\"\nkind = \"velocity\"\nbody = \"b\"\n";
+
+#[test]
+fn random_json_follows_the_contract() {
+    let p = model("two.toml", TWO);
+    let mut disps = Vec::new();
+    for method in ["lyapunov", "correlation", "spectral"] {
+        let o = imita(&["random", &p, "--method", method, "--json"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["method"], method);
+        assert_eq!(v["coordinates"], serde_json::json!(["a.x", "b.x"]));
+        let d: Vec<Vec<f64>> = serde_json::from_value(v["dispersion"].clone()).unwrap();
+        assert_eq!((d.len(), d[0].len()), (2, 2));
+        assert!((v["rms"]["b.x"].as_f64().unwrap() - d[1][1].sqrt()).abs() < 1e-15);
+        // the deformation of k2 is b - a: var = d11 + d00 - 2 d01
+        let stretch = (d[0][0] + d[1][1] - 2.0 * d[0][1]).sqrt();
+        assert!((v["rms"]["stretch"].as_f64().unwrap() - stretch).abs() < 1e-12 * stretch);
+        assert!(v["rms"]["speed"].as_f64().unwrap() > 0.0);
+        assert_eq!(v["iterations"], 1);
+        assert_eq!(v["ignored"], serde_json::json!(["drive"]));
+        disps.push(d);
+    }
+    for d in &disps[1..] {
+        assert!((d[1][1] - disps[0][1][1]).abs() < 1e-6 * disps[0][1][1]);
+    }
+}
+
+#[test]
+fn random_refuses_what_it_cannot_do() {
+    let undamped = model("u.toml", &TWO.replace("damping = 1.5\n", "").replace("damping = 0.1\n", ""));
+    let o = imita(&["random", &undamped]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no stationary response: mode 1"), "{}", String::from_utf8_lossy(&o.stderr));
+    let none = model("n.toml", &TWO.replace("kind = \"random\"\nbody = \"b\"\ncorrelation = { variance = 2.0, alpha = 1.5, beta = 6.0 }", "kind = \"polyharmonic\"\nbody = \"b\"\nharmonics = [{ amplitude = 1.0, frequency = 2.0 }]"));
+    let o = imita(&["random", &none]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no random excitation"));
+    let o = imita(&["random", &model("t.toml", TWO), "--tolerance", "2"]);
+    assert_eq!(o.status.code(), Some(2));
+}
