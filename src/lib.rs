@@ -106,6 +106,11 @@ impl Engine {
     /// The stationary random response of the model's linear part. A model with an
     /// undamped, free or unstable mode has none: the error names the mode.
     pub fn random(&self, model: &Model, method: Option<&str>, tolerance: f64) -> Result<(RandomProblem, RandomSolution), AnalysisError> {
+        self.random_with(model, method, tolerance, 0.1)
+    }
+
+    /// [`Engine::random`] with statistical linearization's stopping rule (percent).
+    pub fn random_with(&self, model: &Model, method: Option<&str>, tolerance: f64, tolerance_percent: f64) -> Result<(RandomProblem, RandomSolution), AnalysisError> {
         let system = assemble(model)?;
         let modes = self.eigen(model, &EigenOptions::default())?;
         for (k, m) in modes.modes.iter().enumerate() {
@@ -120,7 +125,8 @@ impl Engine {
                 )));
             }
         }
-        let problem = RandomProblem::new(model, system, tolerance)?;
+        let mut problem = RandomProblem::new(model, system, tolerance)?;
+        problem.tolerance_percent = tolerance_percent;
         let solver = self.registry.choose_random(method, &problem)?;
         let linalg = self.registry.linalg_for(2 * problem.features().n)?;
         let sol = solver.solve(&problem, &Context { linalg: linalg.as_ref() })?;

@@ -123,6 +123,9 @@ enum Command {
         /// Relative tolerance of the method's quadrature.
         #[arg(long, default_value_t = 1e-10)]
         tolerance: f64,
+        /// statlin stops when no dispersion changes by more than this (percent).
+        #[arg(long, default_value_t = 0.1)]
+        tolerance_percent: f64,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -229,12 +232,15 @@ fn run(cli: Cli) -> Result<()> {
             let m = engine.load_model(&model)?;
             compare_transient(&engine, &m, t_end, dt, accuracy, repeats.max(1))
         }
-        Command::Random { model, method, tolerance, json } => {
+        Command::Random { model, method, tolerance, tolerance_percent, json } => {
+            if !(tolerance_percent.is_finite() && tolerance_percent > 0.0) {
+                return Err(BadArgument(format!("--tolerance-percent: expected a positive number, found {tolerance_percent}")).into());
+            }
             if !(tolerance.is_finite() && tolerance > 0.0 && tolerance < 1.0) {
                 return Err(BadArgument(format!("--tolerance: expected a number in (0, 1), found {tolerance}")).into());
             }
             let m = engine.load_model(&model)?;
-            let (problem, sol) = engine.random(&m, auto(&method).as_deref(), tolerance).with_context(|| format!("random analysis of {model}"))?;
+            let (problem, sol) = engine.random_with(&m, auto(&method).as_deref(), tolerance, tolerance_percent).with_context(|| format!("random analysis of {model}"))?;
             print_random(&m, &problem, &sol, json);
             Ok(())
         }
@@ -411,7 +417,7 @@ fn print_random(m: &Model, p: &imita::RandomProblem, sol: &imita::RandomSolution
         println!("{}", serde_json::to_string_pretty(&v).unwrap());
         return;
     }
-    println!("stationary random response of \"{}\" by {}", m.name, sol.method);
+    println!("stationary random response of \"{}\" by {} ({} iteration{})", m.name, sol.method, sol.iterations, if sol.iterations == 1 { "" } else { "s" });
     for (i, c) in coords.iter().enumerate() {
         let vel = sol.velocity_dispersion.as_ref().map(|d| format!("   rms velocity {:.6e}", d[(i, i)].max(0.0).sqrt())).unwrap_or_default();
         println!("  {c:<16} rms {:.6e}{vel}", sol.dispersion[(i, i)].max(0.0).sqrt());

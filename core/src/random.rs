@@ -51,8 +51,14 @@ pub struct RandomProblem {
     pub sources: usize,
     /// Deterministic excitations left out (they add a mean response, not a random one).
     pub ignored: Vec<String>,
-    /// Relative tolerance of the method (quadrature, iterations).
+    /// Relative tolerance of the method's quadrature.
     pub tolerance: f64,
+    /// Statistical linearization stops when no dispersion changes by more than this (percent).
+    pub tolerance_percent: f64,
+    /// Whether the system is a linearization of the model (set by statistical
+    /// linearization for its inner linear steps): linear methods then accept
+    /// the model's nonlinear links, which the system already represents.
+    pub linearized: bool,
 }
 
 impl Problem for RandomProblem {
@@ -120,7 +126,21 @@ impl RandomProblem {
         if inputs.is_empty() {
             return Err(AnalysisError::Unsupported { method: "random".into(), reason: "the model has no random excitation".into() });
         }
-        Ok(RandomProblem { model: model.clone(), system, inputs, sources: sources.len(), ignored, tolerance })
+        Ok(RandomProblem { model: model.clone(), system, inputs, sources: sources.len(), ignored, tolerance, tolerance_percent: 0.1, linearized: false })
+    }
+
+    /// The refusal of a linear method for a model with nonlinear links (unless linearized).
+    pub fn refuse_nonlinear(&self) -> Result<(), crate::error::Unsupported> {
+        if self.linearized {
+            return Ok(());
+        }
+        match self.model.links.iter().find(|l| l.is_nonlinear()) {
+            Some(l) => Err(crate::error::Unsupported(format!(
+                "link {} has a nonlinear law: a linear method would linearize it at zero (use statlin or monte-carlo)",
+                l.name
+            ))),
+            None => Ok(()),
+        }
     }
 
     /// The law of a source.

@@ -105,6 +105,13 @@ pub trait Link: Send + Sync + fmt::Debug {
     fn impact(&self) -> Option<Impact> {
         None
     }
+    /// The equivalent (statistically linearized) slope `E[F(z) z] / sigma^2` for a
+    /// zero-mean Gaussian `z` of standard deviation `sigma`, where the law knows it
+    /// in closed form (polynomial laws, by Isserlis' theorem); `None` lets the
+    /// caller integrate numerically.
+    fn gaussian_slope(&self, _sigma: f64) -> Option<f64> {
+        None
+    }
 }
 
 /// An excitation law: a deterministic time history or a stationary random process.

@@ -101,6 +101,10 @@ impl Link for Cubic {
     fn is_piecewise_linear(&self) -> bool {
         self.cubic == 0.0
     }
+    fn gaussian_slope(&self, sigma: f64) -> Option<f64> {
+        // Isserlis: E[z^4] = 3 sigma^4
+        Some(self.linear + 3.0 * self.cubic * sigma * sigma)
+    }
 }
 
 /// Piecewise linear through points with strictly increasing `z`.

@@ -56,6 +56,7 @@ impl Solver<RandomProblem> for Correlation {
     }
 
     fn supports(&self, p: &RandomProblem) -> Result<(), Unsupported> {
+        p.refuse_nonlinear()?;
         for i in &p.inputs {
             if i.law.kind() != "correlation" && i.law.kind() != "white" {
                 return Err(Unsupported(format!("excitation {}: a `{}` law is not of the correlation type (use spectral)", i.name, i.law.kind())));

@@ -10,10 +10,16 @@
 //!   spectral density; any density, delays.
 //! - [`correlation::Correlation`] (`correlation`): the seed's time-domain
 //!   correlation method; correlation-type and white excitations, no delays.
+//! - [`statlin::Statlin`] (`statlin`): statistical linearization of nonlinear
+//!   links, iterated on the linear methods.
+//!
+//! The linear methods refuse models with nonlinear links (they would
+//! linearize them at zero silently).
 
 pub mod correlation;
 pub mod lyapunov;
 pub mod spectral;
+pub mod statlin;
 
 use imita_core::random::RandomProblem;
 use imita_core::{Features, Solver};
@@ -24,6 +30,9 @@ fn make_lyapunov() -> Box<dyn Solver<RandomProblem>> {
 }
 fn make_correlation() -> Box<dyn Solver<RandomProblem>> {
     Box::new(correlation::Correlation)
+}
+fn make_statlin() -> Box<dyn Solver<RandomProblem>> {
+    Box::new(statlin::Statlin)
 }
 fn make_spectral() -> Box<dyn Solver<RandomProblem>> {
     Box::new(spectral::Spectral)
@@ -41,6 +50,10 @@ pub fn correlation_cost(f: &Features) -> f64 {
     let (n, h) = (f.n as f64, f.n_h as f64);
     1e-5 + 1e-8 * (2.0 * n).powi(3) + 7e-10 * 2.0 * n * n.powi(3) + 2e-9 * h * (2.0 * n).powi(3)
 }
+/// Prior (seconds): some ten linear steps (it applies only where the linear methods do not).
+pub fn statlin_cost(f: &Features) -> f64 {
+    10.0 * lyapunov_cost(f)
+}
 /// Prior (seconds): some thousands of complex solves of order n.
 pub fn spectral_cost(f: &Features) -> f64 {
     let n = f.n as f64;
@@ -53,6 +66,9 @@ submit! { Entry { name: "lyapunov", version: env!("CARGO_PKG_VERSION"), origin: 
 submit! { Entry { name: "correlation", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
     description: "the original time-domain correlation method (two correlation equations, stitched at tau = 0)",
     handles: "correlation-type and white excitations, bonded without delay", prior_cost: correlation_cost, factory: Factory::Random(make_correlation) } }
+submit! { Entry { name: "statlin", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
+    description: "statistical (Gaussian) linearization of the nonlinear links, iterated",
+    handles: "nonlinear elastic and dissipative laws (not impacts)", prior_cost: statlin_cost, factory: Factory::Random(make_statlin) } }
 submit! { Entry { name: "spectral", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
     description: "adaptive Gauss-Kronrod integration of H S H* over frequency",
     handles: "any spectral density (road profiles included), delays", prior_cost: spectral_cost, factory: Factory::Random(make_spectral) } }

@@ -85,6 +85,7 @@ impl Solver<RandomProblem> for Lyapunov {
     }
 
     fn supports(&self, p: &RandomProblem) -> Result<(), Unsupported> {
+        p.refuse_nonlinear()?;
         for i in &p.inputs {
             match i.law.shaping() {
                 None => return Err(Unsupported(format!("excitation {}: a `{}` law has no finite shaping filter (use spectral)", i.name, i.law.kind()))),

@@ -147,6 +147,7 @@ impl Solver<RandomProblem> for Spectral {
     }
 
     fn supports(&self, p: &RandomProblem) -> Result<(), Unsupported> {
+        p.refuse_nonlinear()?;
         for i in &p.inputs {
             if i.law.spectral_density(1.0).is_none() {
                 return Err(Unsupported(format!("excitation {}: law `{}` has no spectral density", i.name, i.law.kind())));
