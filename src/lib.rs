@@ -111,6 +111,18 @@ impl Engine {
 
     /// [`Engine::random`] with statistical linearization's stopping rule (percent).
     pub fn random_with(&self, model: &Model, method: Option<&str>, tolerance: f64, tolerance_percent: f64) -> Result<(RandomProblem, RandomSolution), AnalysisError> {
+        self.random_full(model, method, tolerance, tolerance_percent, None)
+    }
+
+    /// [`Engine::random_with`] with Monte Carlo's `(samples, terms, seed)`.
+    pub fn random_full(
+        &self,
+        model: &Model,
+        method: Option<&str>,
+        tolerance: f64,
+        tolerance_percent: f64,
+        monte_carlo: Option<(usize, usize, u64)>,
+    ) -> Result<(RandomProblem, RandomSolution), AnalysisError> {
         let system = assemble(model)?;
         let modes = self.eigen(model, &EigenOptions::default())?;
         for (k, m) in modes.modes.iter().enumerate() {
@@ -127,6 +139,11 @@ impl Engine {
         }
         let mut problem = RandomProblem::new(model, system, tolerance)?;
         problem.tolerance_percent = tolerance_percent;
+        if let Some((samples, terms, seed)) = monte_carlo {
+            problem.samples = samples;
+            problem.terms = terms;
+            problem.seed = seed;
+        }
         let solver = self.registry.choose_random(method, &problem)?;
         let linalg = self.registry.linalg_for(2 * problem.features().n)?;
         let sol = solver.solve(&problem, &Context { linalg: linalg.as_ref() })?;

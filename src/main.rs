@@ -126,6 +126,15 @@ enum Command {
         /// statlin stops when no dispersion changes by more than this (percent).
         #[arg(long, default_value_t = 0.1)]
         tolerance_percent: f64,
+        /// monte-carlo: realizations.
+        #[arg(long, default_value_t = 16)]
+        samples: usize,
+        /// monte-carlo: harmonics per random source and realization.
+        #[arg(long, default_value_t = 128)]
+        terms: usize,
+        /// Seed of every random choice.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -232,7 +241,10 @@ fn run(cli: Cli) -> Result<()> {
             let m = engine.load_model(&model)?;
             compare_transient(&engine, &m, t_end, dt, accuracy, repeats.max(1))
         }
-        Command::Random { model, method, tolerance, tolerance_percent, json } => {
+        Command::Random { model, method, tolerance, tolerance_percent, samples, terms, seed, json } => {
+            if samples < 2 || terms == 0 {
+                return Err(BadArgument("--samples must be at least 2 and --terms at least 1".into()).into());
+            }
             if !(tolerance_percent.is_finite() && tolerance_percent > 0.0) {
                 return Err(BadArgument(format!("--tolerance-percent: expected a positive number, found {tolerance_percent}")).into());
             }
@@ -240,7 +252,7 @@ fn run(cli: Cli) -> Result<()> {
                 return Err(BadArgument(format!("--tolerance: expected a number in (0, 1), found {tolerance}")).into());
             }
             let m = engine.load_model(&model)?;
-            let (problem, sol) = engine.random_with(&m, auto(&method).as_deref(), tolerance, tolerance_percent).with_context(|| format!("random analysis of {model}"))?;
+            let (problem, sol) = engine.random_full(&m, auto(&method).as_deref(), tolerance, tolerance_percent, Some((samples, terms, seed))).with_context(|| format!("random analysis of {model}"))?;
             print_random(&m, &problem, &sol, json);
             Ok(())
         }
@@ -412,15 +424,20 @@ fn print_random(m: &Model, p: &imita::RandomProblem, sol: &imita::RandomSolution
             }
         }
         let disp: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| sol.dispersion[(i, j)]).collect()).collect();
-        let v = json!({"method": sol.method, "coordinates": coords, "dispersion": disp, "rms": rms,
+        let mut v = json!({"method": sol.method, "coordinates": coords, "dispersion": disp, "rms": rms,
             "iterations": sol.iterations, "ignored": p.ignored});
+        if let Some(c) = &sol.confidence {
+            let half: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| c[(i, j)]).collect()).collect();
+            v["confidence_95"] = json!(half);
+        }
         println!("{}", serde_json::to_string_pretty(&v).unwrap());
         return;
     }
     println!("stationary random response of \"{}\" by {} ({} iteration{})", m.name, sol.method, sol.iterations, if sol.iterations == 1 { "" } else { "s" });
     for (i, c) in coords.iter().enumerate() {
         let vel = sol.velocity_dispersion.as_ref().map(|d| format!("   rms velocity {:.6e}", d[(i, i)].max(0.0).sqrt())).unwrap_or_default();
-        println!("  {c:<16} rms {:.6e}{vel}", sol.dispersion[(i, i)].max(0.0).sqrt());
+        let ci = sol.confidence.as_ref().map(|h| format!("   variance {:.6e} +- {:.2e} (95%)", sol.dispersion[(i, i)], h[(i, i)])).unwrap_or_default();
+        println!("  {c:<16} rms {:.6e}{vel}{ci}", sol.dispersion[(i, i)].max(0.0).sqrt());
     }
     for (name, r) in outs {
         match r {

@@ -71,3 +71,26 @@ fn linear_methods_refuse_nonlinear_links_and_auto_picks_statlin() {
     }
     assert_eq!(eng.random(&model, None, 1e-10).unwrap().1.method, "statlin");
 }
+
+/// Monte Carlo on the Duffing oscillator reproduces the exact Fokker-Planck
+/// variance within its 95% confidence interval, where statlin is 7% off.
+#[test]
+fn monte_carlo_reproduces_the_fokker_planck_variance() {
+    let eng = Engine::new().unwrap();
+    let (zeta, w, s0) = (0.2_f64, 2.0_f64, 0.05_f64);
+    let s2 = std::f64::consts::PI * s0 / (2.0 * zeta * w.powi(3));
+    let e = 1.0 / s2;
+    let model = eng.parse_model("d.toml", &duffing(zeta, w, e, s0)).unwrap();
+    let exact = fokker_planck_variance(zeta, w, e, s0);
+    // 512 harmonics over 8 times the top frequency: bins of 0.03 rad/s, fine beside the 0.8 rad/s resonance
+    let (_, mc) = eng.random_full(&model, Some("monte-carlo"), 1e-10, 0.1, Some((12, 512, 1))).unwrap();
+    let (v, half) = (mc.dispersion[(0, 0)], mc.confidence.as_ref().unwrap()[(0, 0)]);
+    assert!((v - exact).abs() <= half, "monte-carlo {v} +- {half} vs exact {exact}");
+    assert!(half < 0.05 * exact, "confidence interval too wide: {half} of {exact}");
+    let (_, sl) = eng.random(&model, Some("statlin"), 1e-10).unwrap();
+    assert!((sl.dispersion[(0, 0)] - exact).abs() > half, "statlin's linearization error exceeds the interval");
+    // the same seed gives the same estimate, another seed another one
+    let quick = |seed| eng.random_full(&model, Some("monte-carlo"), 1e-10, 0.1, Some((2, 16, seed))).unwrap().1.dispersion;
+    assert_eq!(quick(3), quick(3));
+    assert_ne!(quick(3), quick(4));
+}

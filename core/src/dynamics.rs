@@ -216,11 +216,21 @@ impl Dynamics {
     /// The equations of motion of `model`; random excitations are realized with
     /// `terms` harmonics from `seed` (excitations sharing a source share one realization).
     pub fn new(model: &Model, system: LinearSystem, seed: u64, terms: usize) -> Result<Dynamics, AnalysisError> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        Self::new_with(model, system, &mut |law: &dyn crate::traits::Excitation| realize(law, terms, &mut rng))
+    }
+
+    /// [`Dynamics::new`] with the realization of each random source given by `realizer`
+    /// (called once per source, in excitation order).
+    pub fn new_with(
+        model: &Model,
+        system: LinearSystem,
+        realizer: &mut dyn FnMut(&dyn crate::traits::Excitation) -> Result<Vec<Harmonic>, AnalysisError>,
+    ) -> Result<Dynamics, AnalysisError> {
         let n = system.n();
         let mass_inv = nalgebra::Cholesky::new(system.mass.clone())
             .ok_or_else(|| AnalysisError::Singular { what: "the mass matrix is not positive definite".into() })?
             .inverse();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mut sources: Vec<(String, Vec<Harmonic>)> = Vec::new();
         let mut forcings = Vec::new();
         let mut grounds: Vec<GroundMotion> = Vec::new();
@@ -231,7 +241,7 @@ impl Dynamics {
                 let base = match e.source.as_ref().and_then(|s| sources.iter().find(|(n, _)| n == s)) {
                     Some((_, h)) => h.clone(),
                     None => {
-                        let h = realize(e.law.as_ref(), terms, &mut rng)?;
+                        let h = realizer(e.law.as_ref())?;
                         if let Some(s) = &e.source {
                             sources.push((s.clone(), h.clone()));
                         }

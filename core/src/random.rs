@@ -55,6 +55,12 @@ pub struct RandomProblem {
     pub tolerance: f64,
     /// Statistical linearization stops when no dispersion changes by more than this (percent).
     pub tolerance_percent: f64,
+    /// Monte Carlo: realizations.
+    pub samples: usize,
+    /// Monte Carlo: harmonics per random source and realization.
+    pub terms: usize,
+    /// Seed of every random choice.
+    pub seed: u64,
     /// Whether the system is a linearization of the model (set by statistical
     /// linearization for its inner linear steps): linear methods then accept
     /// the model's nonlinear links, which the system already represents.
@@ -80,6 +86,8 @@ pub struct RandomSolution {
     pub velocity_dispersion: Option<DMatrix<f64>>,
     /// Iterations (statistical linearization); 1 otherwise.
     pub iterations: usize,
+    /// Half-width of the 95% confidence interval of each dispersion entry (Monte Carlo).
+    pub confidence: Option<DMatrix<f64>>,
 }
 
 impl RandomProblem {
@@ -126,7 +134,7 @@ impl RandomProblem {
         if inputs.is_empty() {
             return Err(AnalysisError::Unsupported { method: "random".into(), reason: "the model has no random excitation".into() });
         }
-        Ok(RandomProblem { model: model.clone(), system, inputs, sources: sources.len(), ignored, tolerance, tolerance_percent: 0.1, linearized: false })
+        Ok(RandomProblem { model: model.clone(), system, inputs, sources: sources.len(), ignored, tolerance, tolerance_percent: 0.1, samples: 16, terms: 128, seed: 0, linearized: false })
     }
 
     /// The refusal of a linear method for a model with nonlinear links (unless linearized).

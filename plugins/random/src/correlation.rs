@@ -174,6 +174,7 @@ impl Solver<RandomProblem> for Correlation {
             dispersion: (&dq + dq.transpose()) * 0.5,
             velocity_dispersion: Some((&dv + dv.transpose()) * 0.5),
             iterations: 1,
+            confidence: None,
         })
     }
 }

@@ -12,12 +12,15 @@
 //!   correlation method; correlation-type and white excitations, no delays.
 //! - [`statlin::Statlin`] (`statlin`): statistical linearization of nonlinear
 //!   links, iterated on the linear methods.
+//! - [`montecarlo::MonteCarlo`] (`monte-carlo`): realizations integrated in
+//!   time, time and ensemble averages with a 95% confidence interval; any law.
 //!
 //! The linear methods refuse models with nonlinear links (they would
 //! linearize them at zero silently).
 
 pub mod correlation;
 pub mod lyapunov;
+pub mod montecarlo;
 pub mod spectral;
 pub mod statlin;
 
@@ -33,6 +36,9 @@ fn make_correlation() -> Box<dyn Solver<RandomProblem>> {
 }
 fn make_statlin() -> Box<dyn Solver<RandomProblem>> {
     Box::new(statlin::Statlin)
+}
+fn make_monte_carlo() -> Box<dyn Solver<RandomProblem>> {
+    Box::new(montecarlo::MonteCarlo)
 }
 fn make_spectral() -> Box<dyn Solver<RandomProblem>> {
     Box::new(spectral::Spectral)
@@ -54,6 +60,10 @@ pub fn correlation_cost(f: &Features) -> f64 {
 pub fn statlin_cost(f: &Features) -> f64 {
     10.0 * lyapunov_cost(f)
 }
+/// Prior (seconds): realizations of long transient runs; chosen automatically only where nothing else applies.
+pub fn monte_carlo_cost(f: &Features) -> f64 {
+    1e3 * (1.0 + f.n as f64)
+}
 /// Prior (seconds): some thousands of complex solves of order n.
 pub fn spectral_cost(f: &Features) -> f64 {
     let n = f.n as f64;
@@ -69,6 +79,9 @@ submit! { Entry { name: "correlation", version: env!("CARGO_PKG_VERSION"), origi
 submit! { Entry { name: "statlin", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
     description: "statistical (Gaussian) linearization of the nonlinear links, iterated",
     handles: "nonlinear elastic and dissipative laws (not impacts)", prior_cost: statlin_cost, factory: Factory::Random(make_statlin) } }
+submit! { Entry { name: "monte-carlo", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
+    description: "seeded realizations integrated in time; time and ensemble averages, 95% confidence interval",
+    handles: "any law (impacts included), any density, delays", prior_cost: monte_carlo_cost, factory: Factory::Random(make_monte_carlo) } }
 submit! { Entry { name: "spectral", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
     description: "adaptive Gauss-Kronrod integration of H S H* over frequency",
     handles: "any spectral density (road profiles included), delays", prior_cost: spectral_cost, factory: Factory::Random(make_spectral) } }

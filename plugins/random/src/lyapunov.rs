@@ -162,6 +162,7 @@ impl Solver<RandomProblem> for Lyapunov {
             dispersion: x.view((0, 0), (n, n)).into_owned(),
             velocity_dispersion: Some(x.view((n, n), (n, n)).into_owned()),
             iterations: 1,
+            confidence: None,
         })
     }
 }

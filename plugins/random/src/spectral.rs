@@ -208,7 +208,7 @@ impl Solver<RandomProblem> for Spectral {
                 let mut dv = heap.iter().chain(tails.iter()).fold(DMatrix::zeros(sys.n(), sys.n()), |acc, x| acc + &x.kv);
                 dq *= 2.0;
                 dv *= 2.0;
-                return Ok(RandomSolution { method: self.name().into(), dispersion: (&dq + dq.transpose()) * 0.5, velocity_dispersion: Some((&dv + dv.transpose()) * 0.5), iterations: 1 });
+                return Ok(RandomSolution { method: self.name().into(), dispersion: (&dq + dq.transpose()) * 0.5, velocity_dispersion: Some((&dv + dv.transpose()) * 0.5), iterations: 1, confidence: None });
             }
             let worst_main = heap.peek().map(|x| x.err).unwrap_or(0.0);
             let worst_tail = tails.peek().map(|x| x.err).unwrap_or(0.0);

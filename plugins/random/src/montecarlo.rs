@@ -1,0 +1,143 @@
+//! `monte-carlo`: statistical simulation. Each realization draws every random
+//! source as a polyharmonic series of `terms` harmonics with random phases and
+//! a random frequency inside each bin of the source's band (each harmonic
+//! carrying its bin's exact variance: the ensemble is unbiased for any density),
+//! integrates the motion in time with the transient methods (`rk45`; `stitching`
+//! for piecewise-linear laws with at most 16 harmonics), and time-averages $q q^T$ and
+//! $\dot q \dot q^T$ after the start-up. The ensemble mean over `samples`
+//! realizations is the estimate; Student's t gives its 95% confidence interval.
+//! Nonlinear links of any kind, impacts included.
+//!
+//! White noise, which has no finite band, is realized up to 8 times the
+//! largest natural frequency of the linear part. Each realization lasts
+//! 200 / mu_min (mu_min the slowest decay of the linear part), of which the
+//! first 10 / mu_min are discarded.
+
+use imita_core::dynamics::{Dynamics, Harmonic};
+use imita_core::random::{RandomProblem, RandomSolution};
+use imita_core::transient::{TransientProblem, TransientSettings};
+use imita_core::{AnalysisError, Context, Solver, Unsupported};
+use nalgebra::DMatrix;
+use rand::{Rng, SeedableRng};
+
+/// Monte Carlo simulation.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct MonteCarlo;
+
+/// Student's t quantile 0.975 for `dof` degrees of freedom.
+fn t975(dof: usize) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110,
+        2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+    ];
+    if dof == 0 {
+        f64::INFINITY
+    } else if dof <= 30 {
+        T[dof - 1]
+    } else {
+        1.96 + 2.4 / dof as f64
+    }
+}
+
+/// One realization of a source: harmonics with random phases and jittered frequencies.
+fn realize(law: &dyn imita_core::Excitation, band: (f64, f64), terms: usize, rng: &mut impl Rng) -> Vec<Harmonic> {
+    let (lo, hi) = band;
+    let log = lo > 0.0;
+    let edge = |k: usize| {
+        let f = k as f64 / terms as f64;
+        if log { lo * (hi / lo).powf(f) } else { lo + (hi - lo) * f }
+    };
+    let s = |w: f64| law.spectral_density(w).unwrap_or(0.0);
+    (0..terms)
+        .map(|k| {
+            let (a, b) = (edge(k), edge(k + 1));
+            let panels = 16;
+            let h = (b - a) / panels as f64;
+            let mut sum = s(a) + s(b);
+            for i in 1..panels {
+                sum += s(a + i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
+            }
+            let variance = 2.0 * sum * h / 3.0;
+            Harmonic { amplitude: (2.0 * variance).sqrt(), frequency: a + (b - a) * rng.random::<f64>(), phase: rng.random_range(0.0..2.0 * std::f64::consts::PI) }
+        })
+        .collect()
+}
+
+impl Solver<RandomProblem> for MonteCarlo {
+    fn name(&self) -> &'static str {
+        "monte-carlo"
+    }
+
+    fn supports(&self, p: &RandomProblem) -> Result<(), Unsupported> {
+        if p.samples < 2 {
+            return Err(Unsupported("needs at least 2 realizations for a confidence interval".into()));
+        }
+        for i in &p.inputs {
+            if i.law.spectral_density(1.0).is_none() {
+                return Err(Unsupported(format!("excitation {}: law `{}` has no spectral density", i.name, i.law.kind())));
+            }
+        }
+        Ok(())
+    }
+
+    fn solve(&self, p: &RandomProblem, ctx: &Context<'_>) -> Result<RandomSolution, AnalysisError> {
+        self.supports(p).map_err(|r| AnalysisError::Unsupported { method: self.name().into(), reason: r.0 })?;
+        let n = p.system.n();
+        // time scales of the linear part
+        let ab = ctx.linalg.solve_spd(&p.system.mass, &p.system.damping)?;
+        let ac = ctx.linalg.solve_spd(&p.system.mass, &p.system.stiffness)?;
+        let mut w = imita_core::assemble::LinearSystem::state_matrix(&ab, &ac);
+        imita_core::linalg::balance(&mut w);
+        let eig = ctx.linalg.eigen(&w)?;
+        let mu_min = eig.values.iter().map(|l| -l.re).fold(f64::INFINITY, f64::min);
+        let top = eig.values.iter().map(|l| l.norm()).fold(0.0, f64::max);
+        if !(mu_min > 0.0) {
+            return Err(AnalysisError::Numerical("monte-carlo: the linear part has an undamped or unstable mode".into()));
+        }
+        let t_end = 200.0 / mu_min;
+        let skip = 10.0 / mu_min;
+        let dt = (2.0 * std::f64::consts::PI / top.max(1e-12) / 20.0).min(t_end / 1000.0);
+        let settings = TransientSettings { t_end, dt, tolerance: 1e-7, seed: p.seed, terms: p.terms, skip, max_events: 100_000_000 };
+        // the model with only its random excitations, realized here
+        let mut model = p.model.clone();
+        model.excitations.retain(|e| e.law.is_random());
+        model.initial = Default::default();
+        let stitch = imita_transient::stitching::Stitching;
+        let rk = imita_transient::rk45::Rk45;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed ^ 0x6d6f_6e74_6563_6172);
+        let mut sums_q = Vec::new();
+        let mut sums_v = Vec::new();
+        for _ in 0..p.samples {
+            let dynamics = Dynamics::new_with(&model, p.system.clone(), &mut |law: &dyn imita_core::Excitation| {
+                let band = law.band().unwrap_or((0.0, 8.0 * top));
+                Ok(realize(law, band, p.terms, &mut rng))
+            })?;
+            let tp = TransientProblem { model: model.clone(), dynamics, settings };
+            // stitching carries every harmonic as two states: with many harmonics rk45 is the faster
+            let sol = if p.terms <= 16 && stitch.supports(&tp).is_ok() { stitch.solve(&tp, ctx)? } else { rk.solve(&tp, ctx)? };
+            let (mut sq, mut sv) = (DMatrix::<f64>::zeros(n, n), DMatrix::<f64>::zeros(n, n));
+            let mut count = 0.0;
+            for k in 0..sol.t.len() {
+                if sol.t[k] < skip {
+                    continue;
+                }
+                sq += &sol.q[k] * sol.q[k].transpose();
+                sv += &sol.v[k] * sol.v[k].transpose();
+                count += 1.0;
+            }
+            sums_q.push(sq / count);
+            sums_v.push(sv / count);
+        }
+        let r = p.samples as f64;
+        let mean = |xs: &[DMatrix<f64>]| xs.iter().fold(DMatrix::zeros(n, n), |a, x| a + x) / r;
+        let (mq, mv) = (mean(&sums_q), mean(&sums_v));
+        let mut half = DMatrix::zeros(n, n);
+        for i in 0..n {
+            for j in 0..n {
+                let var: f64 = sums_q.iter().map(|x| (x[(i, j)] - mq[(i, j)]).powi(2)).sum::<f64>() / (r - 1.0);
+                half[(i, j)] = t975(p.samples - 1) * (var / r).sqrt();
+            }
+        }
+        Ok(RandomSolution { method: self.name().into(), dispersion: mq, velocity_dispersion: Some(mv), iterations: p.samples, confidence: Some(half) })
+    }
+}
