@@ -196,6 +196,21 @@ impl LinearSystem {
         x.iter().zip(ax.iter()).map(|(a, b)| a * b).sum()
     }
 
+    /// Eigenvalues and eigenvectors of the state matrix $W$ (order 2n, on the
+    /// state $z = (\dot q, q)$), balanced before the decomposition; the vectors
+    /// are returned for the unbalanced $W$.
+    pub fn state_eigen(&self, linalg: &dyn crate::linalg::DenseLinalg) -> Result<crate::linalg::Eigen, AnalysisError> {
+        let ab = linalg.solve_spd(&self.mass, &self.damping)?;
+        let ac = linalg.solve_spd(&self.mass, &self.stiffness)?;
+        let mut w = Self::state_matrix(&ab, &ac);
+        let d = crate::linalg::balance(&mut w);
+        let mut e = linalg.eigen(&w)?;
+        for (i, mut row) in e.vectors.row_iter_mut().enumerate() {
+            row *= C64::new(d[i], 0.0);
+        }
+        Ok(e)
+    }
+
     /// The state matrix $W = \begin{bmatrix} -A^{-1}B & -A^{-1}C \\ I & 0 \end{bmatrix}$ of order 2n,
     /// acting on $z = (\dot q, q)$, given $A^{-1}B$ and $A^{-1}C$.
     pub fn state_matrix(a_inv_b: &DMatrix<f64>, a_inv_c: &DMatrix<f64>) -> DMatrix<f64> {

@@ -136,21 +136,28 @@ fn row_of(system: &LinearSystem, link: usize, axis: usize) -> Vec<(usize, f64)> 
     system.elements[link].jacobian.iter().filter(|(a, _, _)| *a == axis).map(|&(_, c, v)| (c, v)).collect()
 }
 
-/// Realize a random excitation as `terms` harmonics with seeded random phases.
-///
-/// The band is cut into `terms` bins (log-spaced when it does not start at
-/// zero, as road densities put their variance at the low end); each harmonic
-/// carries its bin's variance exactly, $a_k^2 / 2 = \int_{bin} 2 S(\omega)\,d\omega$
-/// (Simpson's rule on 32 panels), at the bin's (log) midpoint frequency.
+/// Realize a random excitation as `terms` harmonics with seeded random phases
+/// over the law's band (see [`realize_in_band`]).
 pub fn realize(
     law: &dyn crate::traits::Excitation,
     terms: usize,
     rng: &mut impl Rng,
 ) -> Result<Vec<Harmonic>, AnalysisError> {
-    let (lo, hi) = law.band().ok_or_else(|| AnalysisError::Unsupported {
+    let band = law.band().ok_or_else(|| AnalysisError::Unsupported {
         method: "transient".into(),
         reason: format!("a `{}` excitation has no finite band to realize as a polyharmonic series", law.kind()),
     })?;
+    Ok(realize_in_band(law, band, terms, false, rng))
+}
+
+/// `terms` harmonics over `band`: the band is cut into bins (log-spaced when it
+/// does not start at zero, as road densities put their variance at the low end);
+/// each harmonic carries its bin's variance exactly,
+/// $a_k^2 / 2 = \int_{bin} 2 S(\omega)\,d\omega$ (Simpson's rule, 32 panels), with a
+/// random phase, at the bin's (log) midpoint, or with `jitter` at a random
+/// frequency inside the bin (which makes an ensemble unbiased for any density).
+pub fn realize_in_band(law: &dyn crate::traits::Excitation, band: (f64, f64), terms: usize, jitter: bool, rng: &mut impl Rng) -> Vec<Harmonic> {
+    let (lo, hi) = band;
     let terms = terms.max(1);
     let log = lo > 0.0;
     let edge = |k: usize| {
@@ -172,10 +179,16 @@ pub fn realize(
             sum += s(a + i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
         }
         let variance = 2.0 * sum * h / 3.0;
-        let w = if log { (a * b).sqrt() } else { 0.5 * (a + b) };
+        let w = if jitter {
+            a + (b - a) * rng.random::<f64>()
+        } else if log {
+            (a * b).sqrt()
+        } else {
+            0.5 * (a + b)
+        };
         out.push(Harmonic { amplitude: (2.0 * variance).sqrt(), frequency: w, phase: rng.random_range(0.0..2.0 * PI) });
     }
-    Ok(out)
+    out
 }
 
 fn probe(model: &Model, system: &LinearSystem, grounds: &[GroundMotion], g: crate::model::StateGate) -> Probe {

@@ -22,7 +22,6 @@
 
 use imita_core::assemble::LinearSystem;
 use imita_core::eigen::{modes_from, EigenProblem, EigenSolution};
-use imita_core::linalg::balance;
 use imita_core::{AnalysisError, Context, Features, Solver, Unsupported, C64};
 use imita_registry::{submit, Entry, Factory};
 use nalgebra::{DMatrix, DVector};
@@ -87,17 +86,13 @@ impl Solver<EigenProblem> for StateSpace {
     fn solve(&self, problem: &EigenProblem, ctx: &Context<'_>) -> Result<EigenSolution, AnalysisError> {
         let sys = &problem.system;
         let n = sys.n();
-        let ab = ctx.linalg.solve_spd(&sys.mass, &sys.damping)?;
-        let ac = ctx.linalg.solve_spd(&sys.mass, &sys.stiffness)?;
-        let mut w = LinearSystem::state_matrix(&ab, &ac);
-        let d = balance(&mut w);
-        let e = ctx.linalg.eigen(&w)?;
+        let e = sys.state_eigen(ctx.linalg)?;
         let mut modes = Vec::new();
         for (j, &lambda) in e.values.iter().enumerate() {
             if lambda.im < 0.0 {
                 continue;
             }
-            let x = DVector::from_fn(n, |i, _| e.vectors[(n + i, j)] * d[n + i]);
+            let x = DVector::from_fn(n, |i, _| e.vectors[(n + i, j)]);
             let lambda = refine(sys, lambda, &x);
             modes.push((lambda, problem.shapes.then_some(x)));
         }

@@ -77,12 +77,8 @@ impl Solver<RandomProblem> for Correlation {
         let (a, b, c) = (&sys.mass, &sys.damping, &sys.stiffness);
         let n = sys.n();
         // eigenvectors of W (state z = (qdot, q)), balanced
-        let ab = ctx.linalg.solve_spd(a, b)?;
-        let ac = ctx.linalg.solve_spd(a, c)?;
-        let mut w = imita_core::assemble::LinearSystem::state_matrix(&ab, &ac);
-        let dbal = imita_core::linalg::balance(&mut w);
-        let e = ctx.linalg.eigen(&w)?;
-        let phi = DMatrix::from_fn(2 * n, 2 * n, |i, j| e.vectors[(i, j)] * dbal[i]);
+        let e = sys.state_eigen(ctx.linalg)?;
+        let phi = e.vectors.clone();
         let phi_lu = phi.clone().lu();
         let lam = e.values.clone();
         // (lambda_j^2 A - lambda_j B + C)^-1 for every eigenvalue, as LU factors

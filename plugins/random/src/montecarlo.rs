@@ -13,12 +13,12 @@
 //! 200 / mu_min (mu_min the slowest decay of the linear part), of which the
 //! first 10 / mu_min are discarded.
 
-use imita_core::dynamics::{Dynamics, Harmonic};
+use imita_core::dynamics::Dynamics;
 use imita_core::random::{RandomProblem, RandomSolution};
 use imita_core::transient::{TransientProblem, TransientSettings};
 use imita_core::{AnalysisError, Context, Solver, Unsupported};
 use nalgebra::DMatrix;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 
 /// Monte Carlo simulation.
 #[derive(Debug, Clone, Copy, Default)]
@@ -37,30 +37,6 @@ fn t975(dof: usize) -> f64 {
     } else {
         1.96 + 2.4 / dof as f64
     }
-}
-
-/// One realization of a source: harmonics with random phases and jittered frequencies.
-fn realize(law: &dyn imita_core::Excitation, band: (f64, f64), terms: usize, rng: &mut impl Rng) -> Vec<Harmonic> {
-    let (lo, hi) = band;
-    let log = lo > 0.0;
-    let edge = |k: usize| {
-        let f = k as f64 / terms as f64;
-        if log { lo * (hi / lo).powf(f) } else { lo + (hi - lo) * f }
-    };
-    let s = |w: f64| law.spectral_density(w).unwrap_or(0.0);
-    (0..terms)
-        .map(|k| {
-            let (a, b) = (edge(k), edge(k + 1));
-            let panels = 16;
-            let h = (b - a) / panels as f64;
-            let mut sum = s(a) + s(b);
-            for i in 1..panels {
-                sum += s(a + i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
-            }
-            let variance = 2.0 * sum * h / 3.0;
-            Harmonic { amplitude: (2.0 * variance).sqrt(), frequency: a + (b - a) * rng.random::<f64>(), phase: rng.random_range(0.0..2.0 * std::f64::consts::PI) }
-        })
-        .collect()
 }
 
 impl Solver<RandomProblem> for MonteCarlo {
@@ -84,11 +60,7 @@ impl Solver<RandomProblem> for MonteCarlo {
         self.supports(p).map_err(|r| AnalysisError::Unsupported { method: self.name().into(), reason: r.0 })?;
         let n = p.system.n();
         // time scales of the linear part
-        let ab = ctx.linalg.solve_spd(&p.system.mass, &p.system.damping)?;
-        let ac = ctx.linalg.solve_spd(&p.system.mass, &p.system.stiffness)?;
-        let mut w = imita_core::assemble::LinearSystem::state_matrix(&ab, &ac);
-        imita_core::linalg::balance(&mut w);
-        let eig = ctx.linalg.eigen(&w)?;
+        let eig = p.system.state_eigen(ctx.linalg)?;
         let mu_min = eig.values.iter().map(|l| -l.re).fold(f64::INFINITY, f64::min);
         let top = eig.values.iter().map(|l| l.norm()).fold(0.0, f64::max);
         if !(mu_min > 0.0) {
@@ -110,7 +82,7 @@ impl Solver<RandomProblem> for MonteCarlo {
         for _ in 0..p.samples {
             let dynamics = Dynamics::new_with(&model, p.system.clone(), &mut |law: &dyn imita_core::Excitation| {
                 let band = law.band().unwrap_or((0.0, 8.0 * top));
-                Ok(realize(law, band, p.terms, &mut rng))
+                Ok(imita_core::dynamics::realize_in_band(law, band, p.terms, true, &mut rng))
             })?;
             let tp = TransientProblem { model: model.clone(), dynamics, settings };
             // stitching carries every harmonic as two states: with many harmonics rk45 is the faster

@@ -159,11 +159,7 @@ impl Solver<RandomProblem> for Spectral {
     fn solve(&self, p: &RandomProblem, ctx: &Context<'_>) -> Result<RandomSolution, AnalysisError> {
         let sys = &p.system;
         // resonances of W, for the initial partition
-        let ab = ctx.linalg.solve_spd(&sys.mass, &sys.damping)?;
-        let ac = ctx.linalg.solve_spd(&sys.mass, &sys.stiffness)?;
-        let mut w = imita_core::assemble::LinearSystem::state_matrix(&ab, &ac);
-        imita_core::linalg::balance(&mut w);
-        let eig = ctx.linalg.eigen(&w)?;
+        let eig = sys.state_eigen(ctx.linalg)?;
         let mut points = vec![0.0];
         let mut top: f64 = 0.0;
         for l in &eig.values {

@@ -68,6 +68,9 @@ impl Solver<RandomProblem> for Statlin {
     }
 
     fn supports(&self, p: &RandomProblem) -> Result<(), Unsupported> {
+        if !p.model.links.iter().any(|l| l.is_nonlinear()) {
+            return Err(Unsupported("the model has no nonlinear link: a linear method solves it directly".into()));
+        }
         for l in &p.model.links {
             for law in [&l.characteristic, &l.damping_characteristic].into_iter().flatten() {
                 if law.law.impact().is_some() {
