@@ -60,6 +60,31 @@ pub struct TransientOptions {
     pub settings: TransientSettings,
 }
 
+/// Options of a random-response analysis.
+#[derive(Debug, Clone)]
+pub struct RandomOptions {
+    /// The method; `None` lets the registry choose.
+    pub method: Option<String>,
+    /// Relative tolerance of quadratures.
+    pub tolerance: f64,
+    /// Statistical linearization's stopping rule (percent).
+    pub tolerance_percent: f64,
+    /// Monte Carlo realizations.
+    pub samples: usize,
+    /// Monte Carlo harmonics per source.
+    pub terms: usize,
+    /// Seed.
+    pub seed: u64,
+    /// Lags of the correlation functions wanted.
+    pub tau: Vec<f64>,
+}
+
+impl Default for RandomOptions {
+    fn default() -> Self {
+        RandomOptions { method: None, tolerance: 1e-10, tolerance_percent: 0.1, samples: 16, terms: 128, seed: 0, tau: vec![] }
+    }
+}
+
 /// The engine: a registry of methods and the pipeline that uses them.
 pub struct Engine {
     registry: Registry,
@@ -123,6 +148,14 @@ impl Engine {
         tolerance_percent: f64,
         monte_carlo: Option<(usize, usize, u64)>,
     ) -> Result<(RandomProblem, RandomSolution), AnalysisError> {
+        let (samples, terms, seed) = monte_carlo.unwrap_or((16, 128, 0));
+        let opts = RandomOptions { method: method.map(str::to_string), tolerance, tolerance_percent, samples, terms, seed, tau: vec![] };
+        self.random_opts(model, &opts)
+    }
+
+    /// The stationary random response with every option.
+    pub fn random_opts(&self, model: &Model, o: &RandomOptions) -> Result<(RandomProblem, RandomSolution), AnalysisError> {
+        let method = o.method.as_deref();
         let system = assemble(model)?;
         let modes = self.eigen(model, &EigenOptions::default())?;
         for (k, m) in modes.modes.iter().enumerate() {
@@ -137,13 +170,15 @@ impl Engine {
                 )));
             }
         }
-        let mut problem = RandomProblem::new(model, system, tolerance)?;
-        problem.tolerance_percent = tolerance_percent;
-        if let Some((samples, terms, seed)) = monte_carlo {
-            problem.samples = samples;
-            problem.terms = terms;
-            problem.seed = seed;
+        if let Some(t) = o.tau.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
+            return Err(AnalysisError::Numerical(format!("lags must be finite and >= 0, found {t}")));
         }
+        let mut problem = RandomProblem::new(model, system, o.tolerance)?;
+        problem.tolerance_percent = o.tolerance_percent;
+        problem.samples = o.samples;
+        problem.terms = o.terms;
+        problem.seed = o.seed;
+        problem.tau = o.tau.clone();
         let solver = self.registry.choose_random(method, &problem)?;
         let linalg = self.registry.linalg_for(2 * problem.features().n)?;
         let sol = solver.solve(&problem, &Context { linalg: linalg.as_ref() })?;

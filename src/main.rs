@@ -135,6 +135,9 @@ enum Command {
         /// Seed of every random choice.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Lags (s) of the correlation functions K_qq(tau), comma-separated.
+        #[arg(long, value_delimiter = ',')]
+        tau: Vec<f64>,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -241,7 +244,10 @@ fn run(cli: Cli) -> Result<()> {
             let m = engine.load_model(&model)?;
             compare_transient(&engine, &m, t_end, dt, accuracy, repeats.max(1))
         }
-        Command::Random { model, method, tolerance, tolerance_percent, samples, terms, seed, json } => {
+        Command::Random { model, method, tolerance, tolerance_percent, samples, terms, seed, tau, json } => {
+            if let Some(t) = tau.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
+                return Err(BadArgument(format!("--tau: expected lags >= 0, found {t}")).into());
+            }
             if samples < 2 || terms == 0 {
                 return Err(BadArgument("--samples must be at least 2 and --terms at least 1".into()).into());
             }
@@ -252,7 +258,7 @@ fn run(cli: Cli) -> Result<()> {
                 return Err(BadArgument(format!("--tolerance: expected a number in (0, 1), found {tolerance}")).into());
             }
             let m = engine.load_model(&model)?;
-            let (problem, sol) = engine.random_full(&m, auto(&method).as_deref(), tolerance, tolerance_percent, Some((samples, terms, seed))).with_context(|| format!("random analysis of {model}"))?;
+            let (problem, sol) = engine.random_opts(&m, &imita::RandomOptions { method: auto(&method), tolerance, tolerance_percent, samples, terms, seed, tau: tau.clone() }).with_context(|| format!("random analysis of {model}"))?;
             print_random(&m, &problem, &sol, json);
             Ok(())
         }
@@ -426,6 +432,10 @@ fn print_random(m: &Model, p: &imita::RandomProblem, sol: &imita::RandomSolution
         let disp: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| sol.dispersion[(i, j)]).collect()).collect();
         let mut v = json!({"method": sol.method, "coordinates": coords, "dispersion": disp, "rms": rms,
             "iterations": sol.iterations, "ignored": p.ignored});
+        if !p.tau.is_empty() {
+            let k: Vec<Vec<Vec<f64>>> = sol.correlation.iter().map(|m| (0..n).map(|i| (0..n).map(|j| m[(i, j)]).collect()).collect()).collect();
+            v["correlation"] = json!({"tau": p.tau, "kqq": k});
+        }
         if let Some(c) = &sol.confidence {
             let half: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| c[(i, j)]).collect()).collect();
             v["confidence_95"] = json!(half);
@@ -444,6 +454,10 @@ fn print_random(m: &Model, p: &imita::RandomProblem, sol: &imita::RandomSolution
             Some(r) => println!("  output {name:<16} rms {r:.6e}"),
             None => println!("  output {name:<16} (not a linear function of coordinates or velocities: not computed)"),
         }
+    }
+    for (t, k) in p.tau.iter().zip(&sol.correlation) {
+        let diag: Vec<String> = (0..n).map(|i| format!("{:.6e}", k[(i, i)])).collect();
+        println!("  K_qq({t}) diagonal: {}", diag.join(", "));
     }
     if !p.ignored.is_empty() {
         println!("deterministic excitations left out (they add a mean response): {}", p.ignored.join(", "));

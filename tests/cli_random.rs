@@ -55,3 +55,18 @@ fn random_refuses_what_it_cannot_do() {
     let o = imita(&["random", &model("t.toml", TWO), "--tolerance", "2"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn random_tau_adds_correlation_functions() {
+    let p = model("tau.toml", TWO);
+    let o = imita(&["random", &p, "--tau", "0,0.25,1", "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["correlation"]["tau"], serde_json::json!([0.0, 0.25, 1.0]));
+    let k: Vec<Vec<Vec<f64>>> = serde_json::from_value(v["correlation"]["kqq"].clone()).unwrap();
+    let d: Vec<Vec<f64>> = serde_json::from_value(v["dispersion"].clone()).unwrap();
+    assert_eq!(k.len(), 3);
+    assert!((k[0][1][1] - d[1][1]).abs() < 1e-12 * d[1][1], "K(0) is the dispersion");
+    let o = imita(&["random", &p, "--tau", "-1"]);
+    assert_eq!(o.status.code(), Some(2));
+}

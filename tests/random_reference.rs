@@ -212,3 +212,40 @@ fn delays_and_road_profiles_need_the_spectral_method() {
     let r = solve(&e, &road, "spectral");
     assert!(r.dispersion[(0, 0)] > 0.0);
 }
+
+fn with_tau(e: &Engine, m: &Model, method: &str, tau: &[f64]) -> imita::RandomSolution {
+    let o = imita::RandomOptions { method: Some(method.into()), tolerance: 1e-11, tau: tau.to_vec(), ..Default::default() };
+    e.random_opts(m, &o).unwrap_or_else(|err| panic!("{method}: {err}")).1
+}
+
+/// SDOF under white noise: K(tau) = var e^{-zeta w tau} (cos w_d tau + zeta w / w_d sin w_d tau).
+#[test]
+fn correlation_functions_match_the_closed_form_and_each_other() {
+    let e = Engine::new().unwrap();
+    let (m, k, c, s0) = (2.0_f64, 50.0_f64, 0.8_f64, 0.3_f64);
+    let text = format!("[model]\nname = \"sdof\"\nstructure = \"chain\"\n[[bodies]]\nname = \"m\"\nmass = {m}\n[[links]]\nname = \"k\"\nbodies = [\"m\", \"ground\"]\nstiffness = {k}\ndamping = {c}\n[[excitations]]\nname = \"w\"\nkind = \"random\"\nbody = \"m\"\nwhite = {{ intensity = {s0} }}\n");
+    let model = e.parse_model("sdof.toml", &text).unwrap();
+    let (w, var) = ((k / m).sqrt(), std::f64::consts::PI * s0 / (k * c));
+    let z = c / (2.0 * m * w);
+    let wd = w * (1.0 - z * z).sqrt();
+    let tau = [0.0, 0.3, 1.0, 4.0];
+    for (method, tol) in [("lyapunov", 1e-11), ("correlation", 1e-10), ("spectral", 1e-7)] {
+        let s = with_tau(&e, &model, method, &tau);
+        for (t, kq) in tau.iter().zip(&s.correlation) {
+            let exact = var * (-z * w * t).exp() * ((wd * t).cos() + z * w / wd * (wd * t).sin());
+            assert!((kq[(0, 0)] - exact).abs() <= tol * var, "{method} at {t}: {} vs {exact}", kq[(0, 0)]);
+        }
+    }
+    // a chain with correlation-type forces: the three methods' K_qq(tau), full matrices
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let chain = e.parse_model("chain.toml", &random_chain(&mut rng, 6, 3)).unwrap();
+    let tau = [0.05, 0.4, 1.5];
+    let a = with_tau(&e, &chain, "lyapunov", &tau);
+    let b = with_tau(&e, &chain, "correlation", &tau);
+    let s = with_tau(&e, &chain, "spectral", &tau);
+    for k in 0..tau.len() {
+        let scale = a.dispersion.amax();
+        assert!((&b.correlation[k] - &a.correlation[k]).amax() <= 1e-8 * scale, "correlation at {}", tau[k]);
+        assert!((&s.correlation[k] - &a.correlation[k]).amax() <= 1e-6 * scale, "spectral at {}", tau[k]);
+    }
+}

@@ -91,6 +91,26 @@ pub fn balance(a: &mut DMatrix<f64>) -> DVector<f64> {
     d
 }
 
+/// The matrix exponential by scaling and squaring of a Taylor series (the
+/// scaled matrix has 1-norm <= 1/2; 20 terms leave a truncation error below
+/// 1e-25 of it). Exact to rounding for defective matrices too.
+pub fn expm(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = a.nrows();
+    let norm = a.column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max);
+    let squarings = if norm > 0.5 { (norm / 0.5).log2().ceil() as i32 } else { 0 };
+    let x = a / 2f64.powi(squarings);
+    let mut term = DMatrix::<f64>::identity(n, n);
+    let mut sum = term.clone();
+    for k in 1..=20 {
+        term = &term * &x / k as f64;
+        sum += &term;
+    }
+    for _ in 0..squarings {
+        sum = &sum * &sum;
+    }
+    sum
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -108,5 +128,15 @@ mod tests {
             }
         }
         assert!(a.amax() < 10.0, "balanced norm {}", a.amax());
+    }
+
+    #[test]
+    fn expm_of_a_rotation_and_a_jordan_block() {
+        let w = 7.3;
+        let r = expm(&DMatrix::from_row_slice(2, 2, &[0.0, -w, w, 0.0]));
+        assert!((r[(0, 0)] - w.cos()).abs() < 1e-14 && (r[(1, 0)] - w.sin()).abs() < 1e-14);
+        let j = expm(&DMatrix::from_row_slice(2, 2, &[-2.0, 5.0, 0.0, -2.0]));
+        let e = (-2f64).exp();
+        assert!((j[(0, 0)] - e).abs() < 1e-15 && (j[(0, 1)] - 5.0 * e).abs() < 1e-14);
     }
 }

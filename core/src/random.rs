@@ -61,6 +61,8 @@ pub struct RandomProblem {
     pub terms: usize,
     /// Seed of every random choice.
     pub seed: u64,
+    /// Lags (s, >= 0) at which the correlation functions `K_qq(tau)` are wanted.
+    pub tau: Vec<f64>,
     /// Whether the system is a linearization of the model (set by statistical
     /// linearization for its inner linear steps): linear methods then accept
     /// the model's nonlinear links, which the system already represents.
@@ -88,6 +90,8 @@ pub struct RandomSolution {
     pub iterations: usize,
     /// Half-width of the 95% confidence interval of each dispersion entry (Monte Carlo).
     pub confidence: Option<DMatrix<f64>>,
+    /// `K_qq(tau) = E[q(t + tau) q(t)^T]` at the problem's lags.
+    pub correlation: Vec<DMatrix<f64>>,
 }
 
 impl RandomProblem {
@@ -134,7 +138,7 @@ impl RandomProblem {
         if inputs.is_empty() {
             return Err(AnalysisError::Unsupported { method: "random".into(), reason: "the model has no random excitation".into() });
         }
-        Ok(RandomProblem { model: model.clone(), system, inputs, sources: sources.len(), ignored, tolerance, tolerance_percent: 0.1, samples: 16, terms: 128, seed: 0, linearized: false })
+        Ok(RandomProblem { model: model.clone(), system, inputs, sources: sources.len(), ignored, tolerance, tolerance_percent: 0.1, samples: 16, terms: 128, seed: 0, tau: vec![], linearized: false })
     }
 
     /// The refusal of a linear method for a model with nonlinear links (unless linearized).

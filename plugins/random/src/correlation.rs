@@ -88,17 +88,19 @@ impl Solver<RandomProblem> for Correlation {
             .collect();
         let mut dq = DMatrix::<f64>::zeros(n, n);
         let mut dv = DMatrix::<f64>::zeros(n, n);
+        let mut correlation: Vec<DMatrix<f64>> = vec![DMatrix::zeros(n, n); p.tau.len()];
         for s in 0..p.sources {
             let mut g = DVector::zeros(n);
             for i in p.inputs.iter().filter(|i| i.source == s) {
                 g += &i.pattern * i.scale;
             }
             // particular parts of the FCE (tau >= 0: u, tau <= 0: u') and the stitching data
-            let (xp0, xp2, rq, rqd): (DMatrix<f64>, DMatrix<f64>, DVector<f64>, DVector<f64>) = match p.source_law(s).shaping() {
+            // X_P(tau) = e^{-al tau} (S1 cos be tau + S2 sin be tau), or e^{-al tau}(S1 + S2 tau) when be = 0
+            let (xp0, xp2, rq, rqd, part): (DMatrix<f64>, DMatrix<f64>, DVector<f64>, DVector<f64>, Option<(DMatrix<f64>, DMatrix<f64>, f64, f64)>) = match p.source_law(s).shaping() {
                 Some(Shaping::White { intensity }) => {
                     // kappa = 0 for tau < 0; at 0+ kappa = 0, kappa' = intensity A^-1 g
                     let jump = ctx.linalg.solve_spd(a, &DMatrix::from_column_slice(n, 1, (&g * intensity).as_slice()))?;
-                    (DMatrix::zeros(n, n), DMatrix::zeros(n, n), DVector::zeros(n), jump.column(0).into_owned())
+                    (DMatrix::zeros(n, n), DMatrix::zeros(n, n), DVector::zeros(n), jump.column(0).into_owned(), None)
                 }
                 Some(Shaping::SecondOrder { a1, a0, intensity }) => {
                     let al = 0.5 * a1;
@@ -118,10 +120,10 @@ impl Solver<RandomProblem> for Correlation {
                         let zero = DVector::zeros(n);
                         let (s1a, s2a) = block_solve(&v11m, &v12m, -1.0, &g, &zero)?;
                         let (s1b, s2b) = block_solve(&v11m, &v12m, -1.0, &zero, &g)?;
-                        let x0 = &s1a * u1.transpose() + &s1b * u2.transpose();
-                        let x2 = (&s1a * (al * al - be * be) - &s2a * (2.0 * al * be)) * u1.transpose()
-                            + (&s1b * (al * al - be * be) - &s2b * (2.0 * al * be)) * u2.transpose();
-                        (x0, x2, rq, rqd)
+                        let big_s1 = &s1a * u1.transpose() + &s1b * u2.transpose();
+                        let big_s2 = &s2a * u1.transpose() + &s2b * u2.transpose();
+                        let x2 = &big_s1 * (al * al - be * be) - &big_s2 * (2.0 * al * be);
+                        (big_s1.clone(), x2, rq, rqd, Some((big_s1, big_s2, al, be)))
                     } else {
                         // K = D e^{-al|t|} (1 + al|t|): particular solutions e^{-+al t}(u1 + u2 t)
                         let gp = a * (al * al) - b * al + c;
@@ -135,9 +137,10 @@ impl Solver<RandomProblem> for Correlation {
                         let h1 = solve(&gm, &g)?;
                         let h2 = solve(&gm, &((b + a * (2.0 * al)) * &h1))?;
                         // s2 = u2_c h1, s1 = u1_c h1 + u2_c h2; X'' (0) = al^2 s1 - 2 al s2
-                        let x0 = &h1 * u1.transpose() + &h2 * u2.transpose();
-                        let x2 = &h1 * u1.transpose() * (al * al) + (&h2 * (al * al) - &h1 * (2.0 * al)) * u2.transpose();
-                        (x0, x2, rq, rqd)
+                        let big_s1 = &h1 * u1.transpose() + &h2 * u2.transpose();
+                        let big_s2 = &h1 * u2.transpose();
+                        let x2 = &big_s1 * (al * al) - &big_s2 * (2.0 * al);
+                        (big_s1.clone(), x2, rq, rqd, Some((big_s1, big_s2, al, 0.0)))
                     }
                 }
                 None => unreachable!("checked"),
@@ -152,13 +155,25 @@ impl Solver<RandomProblem> for Correlation {
             let gc = g.map(|x| C64::new(x, 0.0));
             let mut xc0 = DMatrix::<C64>::zeros(n, n);
             let mut xc2 = DMatrix::<C64>::zeros(n, n);
+            let mut xct: Vec<DMatrix<C64>> = vec![DMatrix::zeros(n, n); p.tau.len()];
             for (j, &l) in lam.iter().enumerate() {
                 let wj = flipped[j].solve(&gc).ok_or_else(|| AnalysisError::Singular { what: format!("lambda^2 A - lambda B + C at lambda = {l}") })?;
                 // kappa_c(tau) = sum_j x_j a_j e^{lambda_j tau}, x_j the q-part of phi_j
                 let xa = DVector::from_fn(n, |i, _| phi[(n + i, j)] * coef[j]);
                 let term = &wj * xa.transpose();
+                for (k, &t) in p.tau.iter().enumerate() {
+                    xct[k] += &term * (l * t).exp();
+                }
                 xc2 += &term * (l * l);
                 xc0 += term;
+            }
+            for (k, &t) in p.tau.iter().enumerate() {
+                let mut x = xct[k].map(|z| z.re);
+                if let Some((s1, s2, al, be)) = &part {
+                    let decay = (-al * t).exp();
+                    x += if *be > 0.0 { (s1 * (be * t).cos() + s2 * (be * t).sin()) * decay } else { (s1 + s2 * t) * decay };
+                }
+                correlation[k] += x.transpose();
             }
             let x0 = xp0 + xc0.map(|z| z.re);
             let x2 = xp2 + xc2.map(|z| z.re);
@@ -171,6 +186,7 @@ impl Solver<RandomProblem> for Correlation {
             velocity_dispersion: Some((&dv + dv.transpose()) * 0.5),
             iterations: 1,
             confidence: None,
+            correlation,
         })
     }
 }

@@ -157,12 +157,15 @@ impl Solver<RandomProblem> for Lyapunov {
         }
         let r = &g * q * g.transpose();
         let x = lyapunov(&f, &r)?;
+        // K_zz(tau) = e^{F tau} X for tau >= 0
+        let correlation = p.tau.iter().map(|&t| (imita_core::linalg::expm(&(&f * t)) * &x).view((0, 0), (n, n)).into_owned()).collect();
         Ok(RandomSolution {
             method: self.name().into(),
             dispersion: x.view((0, 0), (n, n)).into_owned(),
             velocity_dispersion: Some(x.view((n, n), (n, n)).into_owned()),
             iterations: 1,
             confidence: None,
+            correlation,
         })
     }
 }

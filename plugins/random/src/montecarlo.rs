@@ -8,7 +8,8 @@
 //! realizations is the estimate; Student's t gives its 95% confidence interval.
 //! Nonlinear links of any kind, impacts included.
 //!
-//! White noise, which has no finite band, is realized up to 8 times the
+//! Correlation functions are lagged time averages at the nearest multiple of
+//! the sampling step. White noise, which has no finite band, is realized up to 8 times the
 //! largest natural frequency of the linear part. Each realization lasts
 //! 200 / mu_min (mu_min the slowest decay of the linear part), of which the
 //! first 10 / mu_min are discarded.
@@ -79,6 +80,8 @@ impl Solver<RandomProblem> for MonteCarlo {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed ^ 0x6d6f_6e74_6563_6172);
         let mut sums_q = Vec::new();
         let mut sums_v = Vec::new();
+        let lags: Vec<usize> = p.tau.iter().map(|t| (t / dt).round() as usize).collect();
+        let mut sums_k: Vec<DMatrix<f64>> = vec![DMatrix::zeros(n, n); p.tau.len()];
         for _ in 0..p.samples {
             let dynamics = Dynamics::new_with(&model, p.system.clone(), &mut |law: &dyn imita_core::Excitation| {
                 let band = law.band().unwrap_or((0.0, 8.0 * top));
@@ -99,7 +102,19 @@ impl Solver<RandomProblem> for MonteCarlo {
             }
             sums_q.push(sq / count);
             sums_v.push(sv / count);
+            let first = sol.t.iter().position(|&t| t >= skip).unwrap_or(0);
+            for (k, &lag) in lags.iter().enumerate() {
+                let (mut acc, mut cnt) = (DMatrix::<f64>::zeros(n, n), 0.0);
+                for i in first..sol.t.len().saturating_sub(lag) {
+                    acc += &sol.q[i + lag] * sol.q[i].transpose();
+                    cnt += 1.0;
+                }
+                if cnt > 0.0 {
+                    sums_k[k] += acc / (cnt * p.samples as f64);
+                }
+            }
         }
+        let correlation = sums_k;
         let r = p.samples as f64;
         let mean = |xs: &[DMatrix<f64>]| xs.iter().fold(DMatrix::zeros(n, n), |a, x| a + x) / r;
         let (mq, mv) = (mean(&sums_q), mean(&sums_v));
@@ -110,6 +125,6 @@ impl Solver<RandomProblem> for MonteCarlo {
                 half[(i, j)] = t975(p.samples - 1) * (var / r).sqrt();
             }
         }
-        Ok(RandomSolution { method: self.name().into(), dispersion: mq, velocity_dispersion: Some(mv), iterations: p.samples, confidence: Some(half) })
+        Ok(RandomSolution { method: self.name().into(), dispersion: mq, velocity_dispersion: Some(mv), iterations: p.samples, confidence: Some(half), correlation })
     }
 }

@@ -44,12 +44,16 @@ const WG: [f64; 4] = [
 ];
 
 /// The integrand (coordinates and velocities) at one frequency.
-fn integrand(p: &RandomProblem, w: f64) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
+/// Coordinates, velocities and `Re(e^{i w tau} S_qq)` at each lag.
+type Stack = (DMatrix<f64>, DMatrix<f64>, Vec<DMatrix<f64>>);
+
+fn integrand(p: &RandomProblem, w: f64) -> Result<Stack, AnalysisError> {
     let sys = &p.system;
     let n = sys.n();
     let z = DMatrix::from_fn(n, n, |i, j| C64::new(sys.stiffness[(i, j)] - w * w * sys.mass[(i, j)], w * sys.damping[(i, j)]));
     let lu = z.lu();
     let mut dq = DMatrix::zeros(n, n);
+    let mut im = DMatrix::zeros(n, n);
     for s in 0..p.sources {
         let density = p.source_law(s).spectral_density(w).unwrap_or(0.0);
         if density == 0.0 {
@@ -65,12 +69,15 @@ fn integrand(p: &RandomProblem, w: f64) -> Result<(DMatrix<f64>, DMatrix<f64>), 
         let u = lu.solve(&b).ok_or_else(|| AnalysisError::Singular { what: format!("dynamic stiffness at omega = {w}") })?;
         for i in 0..n {
             for j in 0..n {
-                dq[(i, j)] += density * (u[i] * u[j].conj()).re;
+                let z = u[i] * u[j].conj() * density;
+                dq[(i, j)] += z.re;
+                im[(i, j)] += z.im;
             }
         }
     }
     let dv = &dq * (w * w);
-    Ok((dq, dv))
+    let ks = p.tau.iter().map(|&t| &dq * (w * t).cos() - &im * (w * t).sin()).collect();
+    Ok((dq, dv, ks))
 }
 
 struct Piece {
@@ -79,6 +86,7 @@ struct Piece {
     b: f64,
     kq: DMatrix<f64>,
     kv: DMatrix<f64>,
+    kt: Vec<DMatrix<f64>>,
 }
 
 impl PartialEq for Piece {
@@ -102,43 +110,53 @@ impl Ord for Piece {
 fn kronrod(p: &RandomProblem, a: f64, b: f64, tail: Option<f64>) -> Result<Piece, AnalysisError> {
     let n = p.system.n();
     let (c, h) = (0.5 * (a + b), 0.5 * (b - a));
-    let eval = |t: f64| -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
+    let eval = |t: f64| -> Result<Stack, AnalysisError> {
         match tail {
             None => integrand(p, t),
             Some(wc) => {
                 // omega = wc / t, d omega = wc / t^2 dt
                 if t <= 0.0 {
-                    return Ok((DMatrix::zeros(n, n), DMatrix::zeros(n, n)));
+                    return Ok((DMatrix::zeros(n, n), DMatrix::zeros(n, n), vec![DMatrix::zeros(n, n); p.tau.len()]));
                 }
-                let (q, v) = integrand(p, wc / t)?;
+                let (q, v, ks) = integrand(p, wc / t)?;
                 let jac = wc / (t * t);
-                Ok((q * jac, v * jac))
+                Ok((q * jac, v * jac, ks.into_iter().map(|k| k * jac).collect()))
             }
         }
     };
+    let nt = p.tau.len();
     let mut kq = DMatrix::zeros(n, n);
     let mut kv = DMatrix::zeros(n, n);
+    let mut kt = vec![DMatrix::zeros(n, n); nt];
     let mut gq = DMatrix::zeros(n, n);
-    let mut gv = DMatrix::zeros(n, n);
+    let mut gt = vec![DMatrix::zeros(n, n); nt];
     for i in 0..8 {
         let xs: Vec<f64> = if XGK[i] == 0.0 { vec![c] } else { vec![c - h * XGK[i], c + h * XGK[i]] };
         for x in xs {
-            let (q, v) = eval(x)?;
+            let (q, v, ks) = eval(x)?;
             kq += &q * WGK[i];
             kv += &v * WGK[i];
+            for (k, m) in ks.iter().enumerate() {
+                kt[k] += m * WGK[i];
+                if i % 2 == 1 {
+                    gt[k] += m * WG[i / 2];
+                }
+            }
             if i % 2 == 1 {
                 gq += &q * WG[i / 2];
-                gv += &v * WG[i / 2];
             }
         }
     }
     kq *= h;
     kv *= h;
     gq *= h;
-    gv *= h;
-    let err = (&kq - &gq).amax();
-    let _ = gv;
-    Ok(Piece { err, a, b, kq, kv })
+    let mut err = (&kq - &gq).amax();
+    for (k, g) in kt.iter_mut().zip(gt.iter_mut()) {
+        *k *= h;
+        *g *= h;
+        err = err.max((&*k - &*g).amax());
+    }
+    Ok(Piece { err, a, b, kq, kv, kt })
 }
 
 impl Solver<RandomProblem> for Spectral {
@@ -204,7 +222,10 @@ impl Solver<RandomProblem> for Spectral {
                 let mut dv = heap.iter().chain(tails.iter()).fold(DMatrix::zeros(sys.n(), sys.n()), |acc, x| acc + &x.kv);
                 dq *= 2.0;
                 dv *= 2.0;
-                return Ok(RandomSolution { method: self.name().into(), dispersion: (&dq + dq.transpose()) * 0.5, velocity_dispersion: Some((&dv + dv.transpose()) * 0.5), iterations: 1, confidence: None });
+                let correlation = (0..p.tau.len())
+                    .map(|k| heap.iter().chain(tails.iter()).fold(DMatrix::zeros(sys.n(), sys.n()), |acc, x| acc + &x.kt[k]) * 2.0)
+                    .collect();
+                return Ok(RandomSolution { method: self.name().into(), dispersion: (&dq + dq.transpose()) * 0.5, velocity_dispersion: Some((&dv + dv.transpose()) * 0.5), iterations: 1, confidence: None, correlation })
             }
             let worst_main = heap.peek().map(|x| x.err).unwrap_or(0.0);
             let worst_tail = tails.peek().map(|x| x.err).unwrap_or(0.0);
