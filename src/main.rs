@@ -138,6 +138,10 @@ enum Command {
         /// Lags (s) of the correlation functions K_qq(tau), comma-separated.
         #[arg(long, value_delimiter = ',')]
         tau: Vec<f64>,
+        /// Draw the correlation functions of the coordinates (SVG), up to the largest --tau
+        /// (default: 8 decay times of the slowest mode).
+        #[arg(long)]
+        plot: Option<String>,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -244,7 +248,7 @@ fn run(cli: Cli) -> Result<()> {
             let m = engine.load_model(&model)?;
             compare_transient(&engine, &m, t_end, dt, accuracy, repeats.max(1))
         }
-        Command::Random { model, method, tolerance, tolerance_percent, samples, terms, seed, tau, json } => {
+        Command::Random { model, method, tolerance, tolerance_percent, samples, terms, seed, tau, plot, json } => {
             if let Some(t) = tau.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
                 return Err(BadArgument(format!("--tau: expected lags >= 0, found {t}")).into());
             }
@@ -260,6 +264,20 @@ fn run(cli: Cli) -> Result<()> {
             let m = engine.load_model(&model)?;
             let (problem, sol) = engine.random_opts(&m, &imita::RandomOptions { method: auto(&method), tolerance, tolerance_percent, samples, terms, seed, tau: tau.clone() }).with_context(|| format!("random analysis of {model}"))?;
             print_random(&m, &problem, &sol, json);
+            if let Some(path) = &plot {
+                let modes = engine.eigen(&m, &imita::EigenOptions::default())?;
+                let top = match tau.iter().copied().fold(0.0, f64::max) {
+                    t if t > 0.0 => t,
+                    _ => 8.0 / modes.modes.iter().map(|md| md.mu).fold(f64::INFINITY, f64::min),
+                };
+                // 20 points per period of the fastest mode, 200 to 2000 in all
+                let nu = modes.modes.iter().map(|md| md.nu).fold(0.0, f64::max);
+                let points = ((20.0 * nu * top / (2.0 * std::f64::consts::PI)).ceil() as usize).clamp(200, 2000);
+                let grid: Vec<f64> = (0..=points).map(|i| top * i as f64 / points as f64).collect();
+                let opts = imita::RandomOptions { method: Some(sol.method.clone()), tolerance, tolerance_percent, samples, terms, seed, tau: grid.clone() };
+                let (_, curves) = engine.random_opts(&m, &opts).with_context(|| format!("correlation functions of {model}"))?;
+                plot::correlations(path, &m, &grid, &curves.correlation).with_context(|| format!("writing {path}"))?;
+            }
             Ok(())
         }
         Command::Methods { json } => {

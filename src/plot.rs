@@ -77,3 +77,30 @@ pub fn link(path: &str, m: &Model, l: &LinkDef) -> Result<()> {
     root.present().map_err(|e| anyhow!("{e}"))?;
     Ok(())
 }
+
+/// Correlation functions K_ii(tau) of every coordinate.
+pub fn correlations(path: &str, m: &Model, tau: &[f64], k: &[nalgebra::DMatrix<f64>]) -> Result<()> {
+    let root = SVGBackend::new(path, (1000, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let (y0, y1) = range(k.iter().flat_map(|x| x.diagonal().iter().copied().collect::<Vec<_>>()));
+    let t1 = tau.last().copied().unwrap_or(1.0).max(1e-12);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(format!("{}: correlation functions K_qq(tau)", m.name), ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(80)
+        .build_cartesian_2d(0.0..t1, y0..y1)
+        .map_err(|e| anyhow!("{e}"))?;
+    chart.configure_mesh().x_desc("tau [s]").y_desc("K").draw().map_err(|e| anyhow!("{e}"))?;
+    for (i, c) in m.coordinates().iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        chart
+            .draw_series(LineSeries::new(tau.iter().zip(k).map(|(t, x)| (*t, x[(i, i)])), color.stroke_width(2)))
+            .map_err(|e| anyhow!("{e}"))?
+            .label(c.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+    }
+    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| anyhow!("{e}"))?;
+    root.present().map_err(|e| anyhow!("{e}"))?;
+    Ok(())
+}

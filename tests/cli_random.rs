@@ -70,3 +70,12 @@ fn random_tau_adds_correlation_functions() {
     let o = imita(&["random", &p, "--tau", "-1"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn random_plot_draws_correlation_functions() {
+    let p = model("plot.toml", TWO);
+    let svg = std::env::temp_dir().join(format!("imita-k-{}.svg", std::process::id()));
+    let o = imita(&["random", &p, "--tau", "5", "--plot", svg.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+}
