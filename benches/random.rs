@@ -2,8 +2,8 @@
 //! (correlation-type excitations): the measurements behind the registry's
 //! priors and the crossovers written in the README.
 //!
-//! Run: `cargo bench --bench random` (spectral is left out at n = 200, where one
-//! run takes minutes)
+//! Run: `cargo bench --bench random` (spectral is left out at n = 200: one run
+//! takes minutes there, its quadrature needing thousands of frequencies)
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use imita::Engine;

@@ -4,7 +4,9 @@
 //! by globally adaptive Gauss-Kronrod (7-15) quadrature whose initial partition
 //! holds every resonance $\nu_j$ (with $\nu_j \pm 3\mu_j$) and every corner of the
 //! excitation densities, the tail mapped by $\omega = \omega_c / t$. Any density
-//! and any delay.
+//! and any delay. The frequency response comes from the eigenvectors of W
+//! ($O(n^2)$ per frequency) where they are well conditioned, else from a
+//! complex LU solve of the dynamic stiffness ($O(n^3)$).
 
 use std::collections::BinaryHeap;
 
@@ -47,11 +49,53 @@ const WG: [f64; 4] = [
 /// Coordinates, velocities and `Re(e^{i w tau} S_qq)` at each lag.
 type Stack = (DMatrix<f64>, DMatrix<f64>, Vec<DMatrix<f64>>);
 
-fn integrand(p: &RandomProblem, w: f64) -> Result<Stack, AnalysisError> {
+/// The modal form of the frequency response, `H(i w) b = [Phi (i w - L)^-1 Phi^-1 (A^-1 b, 0)]_q`:
+/// `O(n^2)` per frequency instead of an `O(n^3)` solve.
+struct Modal {
+    lam: Vec<C64>,
+    /// The q-rows of the eigenvector matrix (n x 2n).
+    xq: DMatrix<C64>,
+    /// `Phi^-1 (A^-1 p_k, 0)` and `Phi^-1 (A^-1 r_k, 0)` of every input.
+    cp: Vec<DVector<C64>>,
+    cr: Vec<DVector<C64>>,
+}
+
+impl Modal {
+    /// The modal form, when the eigenvectors of W are well conditioned.
+    fn new(p: &RandomProblem, e: &imita_core::Eigen, ctx: &Context<'_>) -> Result<Option<Modal>, AnalysisError> {
+        let sys = &p.system;
+        let n = sys.n();
+        let Some(inv) = e.vectors.clone().try_inverse() else { return Ok(None) };
+        let cond = e.vectors.iter().map(|z| z.norm()).fold(0.0, f64::max) * inv.iter().map(|z| z.norm()).fold(0.0, f64::max) * (2 * n) as f64;
+        if !(cond.is_finite() && cond < 1e6) {
+            return Ok(None);
+        }
+        let lift = |v: &DVector<f64>| -> Result<DVector<C64>, AnalysisError> {
+            let a = ctx.linalg.solve_spd(&sys.mass, &DMatrix::from_column_slice(n, 1, v.as_slice()))?;
+            let mut z = DVector::<C64>::zeros(2 * n);
+            for i in 0..n {
+                z[i] = C64::new(a[(i, 0)], 0.0);
+            }
+            Ok(&inv * z)
+        };
+        let mut cp = Vec::new();
+        let mut cr = Vec::new();
+        for inp in &p.inputs {
+            cp.push(lift(&inp.pattern)?);
+            cr.push(lift(&inp.rate_pattern)?);
+        }
+        let xq = e.vectors.rows(n, n).into_owned();
+        Ok(Some(Modal { lam: e.values.clone(), xq, cp, cr }))
+    }
+}
+
+fn integrand(p: &RandomProblem, modal: Option<&Modal>, w: f64) -> Result<Stack, AnalysisError> {
     let sys = &p.system;
     let n = sys.n();
-    let z = DMatrix::from_fn(n, n, |i, j| C64::new(sys.stiffness[(i, j)] - w * w * sys.mass[(i, j)], w * sys.damping[(i, j)]));
-    let lu = z.lu();
+    let lu = match modal {
+        None => Some(DMatrix::from_fn(n, n, |i, j| C64::new(sys.stiffness[(i, j)] - w * w * sys.mass[(i, j)], w * sys.damping[(i, j)])).lu()),
+        Some(_) => None,
+    };
     let mut dq = DMatrix::zeros(n, n);
     let mut im = DMatrix::zeros(n, n);
     for s in 0..p.sources {
@@ -59,14 +103,30 @@ fn integrand(p: &RandomProblem, w: f64) -> Result<Stack, AnalysisError> {
         if density == 0.0 {
             continue;
         }
-        let mut b = DVector::<C64>::zeros(n);
-        for inp in p.inputs.iter().filter(|i| i.source == s) {
-            let phase = C64::new(0.0, -w * inp.delay).exp() * inp.scale;
-            for i in 0..n {
-                b[i] += C64::new(inp.pattern[i], w * inp.rate_pattern[i]) * phase;
+        let u = match (modal, &lu) {
+            (Some(m), _) => {
+                let mut c = DVector::<C64>::zeros(2 * n);
+                for (k, inp) in p.inputs.iter().enumerate().filter(|(_, i)| i.source == s) {
+                    let phase = C64::new(0.0, -w * inp.delay).exp() * inp.scale;
+                    c += (&m.cp[k] + &m.cr[k] * C64::new(0.0, w)) * phase;
+                }
+                for j in 0..2 * n {
+                    c[j] /= C64::new(0.0, w) - m.lam[j];
+                }
+                &m.xq * c
             }
-        }
-        let u = lu.solve(&b).ok_or_else(|| AnalysisError::Singular { what: format!("dynamic stiffness at omega = {w}") })?;
+            (None, Some(lu)) => {
+                let mut b = DVector::<C64>::zeros(n);
+                for inp in p.inputs.iter().filter(|i| i.source == s) {
+                    let phase = C64::new(0.0, -w * inp.delay).exp() * inp.scale;
+                    for i in 0..n {
+                        b[i] += C64::new(inp.pattern[i], w * inp.rate_pattern[i]) * phase;
+                    }
+                }
+                lu.solve(&b).ok_or_else(|| AnalysisError::Singular { what: format!("dynamic stiffness at omega = {w}") })?
+            }
+            (None, None) => unreachable!(),
+        };
         for i in 0..n {
             for j in 0..n {
                 let z = u[i] * u[j].conj() * density;
@@ -107,18 +167,18 @@ impl Ord for Piece {
 }
 
 /// Gauss-Kronrod on [a, b] of `map(t)`, where the integrand at t is `f(omega(t)) * jac(t)`.
-fn kronrod(p: &RandomProblem, a: f64, b: f64, tail: Option<f64>) -> Result<Piece, AnalysisError> {
+fn kronrod(p: &RandomProblem, modal: Option<&Modal>, a: f64, b: f64, tail: Option<f64>) -> Result<Piece, AnalysisError> {
     let n = p.system.n();
     let (c, h) = (0.5 * (a + b), 0.5 * (b - a));
     let eval = |t: f64| -> Result<Stack, AnalysisError> {
         match tail {
-            None => integrand(p, t),
+            None => integrand(p, modal, t),
             Some(wc) => {
                 // omega = wc / t, d omega = wc / t^2 dt
                 if t <= 0.0 {
                     return Ok((DMatrix::zeros(n, n), DMatrix::zeros(n, n), vec![DMatrix::zeros(n, n); p.tau.len()]));
                 }
-                let (q, v, ks) = integrand(p, wc / t)?;
+                let (q, v, ks) = integrand(p, modal, wc / t)?;
                 let jac = wc / (t * t);
                 Ok((q * jac, v * jac, ks.into_iter().map(|k| k * jac).collect()))
             }
@@ -178,6 +238,8 @@ impl Solver<RandomProblem> for Spectral {
         let sys = &p.system;
         // resonances of W, for the initial partition
         let eig = sys.state_eigen(ctx.linalg)?;
+        let modal = Modal::new(p, &eig, ctx)?;
+        let modal = modal.as_ref();
         let mut points = vec![0.0];
         let mut top: f64 = 0.0;
         for l in &eig.values {
@@ -207,17 +269,22 @@ impl Solver<RandomProblem> for Spectral {
         points.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * b.abs().max(1e-300));
         let mut heap = BinaryHeap::new();
         for pair in points.windows(2) {
-            heap.push(kronrod(p, pair[0], pair[1], None)?);
+            heap.push(kronrod(p, modal, pair[0], pair[1], None)?);
         }
         // the tail [wc, inf) as t in (0, 1]
-        let tail_piece = |a: f64, b: f64| kronrod(p, a, b, Some(wc));
+        let tail_piece = |a: f64, b: f64| kronrod(p, modal, a, b, Some(wc));
         let mut tails = BinaryHeap::new();
         tails.push(tail_piece(0.0, 1.0)?);
         let tol = p.tolerance.max(1e-14);
-        for _ in 0..20_000 {
-            let total: f64 = heap.iter().chain(tails.iter()).map(|x: &Piece| x.kq.amax()).fold(0.0, f64::max);
-            let err: f64 = heap.iter().chain(tails.iter()).map(|x| x.err).sum();
-            if err <= tol * total {
+        // running sums: the total so far and its error estimate
+        let nn = sys.n();
+        let mut total = heap.iter().chain(tails.iter()).fold(DMatrix::zeros(nn, nn), |acc, x: &Piece| acc + &x.kq);
+        let mut err: f64 = heap.iter().chain(tails.iter()).map(|x| x.err).sum();
+        for iteration in 0..20_000 {
+            if iteration % 512 == 511 {
+                err = heap.iter().chain(tails.iter()).map(|x| x.err).sum();
+            }
+            if err <= tol * total.amax() {
                 let mut dq = heap.iter().chain(tails.iter()).fold(DMatrix::zeros(sys.n(), sys.n()), |acc, x| acc + &x.kq);
                 let mut dv = heap.iter().chain(tails.iter()).fold(DMatrix::zeros(sys.n(), sys.n()), |acc, x| acc + &x.kv);
                 dq *= 2.0;
@@ -229,16 +296,28 @@ impl Solver<RandomProblem> for Spectral {
             }
             let worst_main = heap.peek().map(|x| x.err).unwrap_or(0.0);
             let worst_tail = tails.peek().map(|x| x.err).unwrap_or(0.0);
-            if worst_main >= worst_tail {
+            let (x, halves) = if worst_main >= worst_tail {
                 let x = heap.pop().expect("non-empty");
                 let m = 0.5 * (x.a + x.b);
-                heap.push(kronrod(p, x.a, m, None)?);
-                heap.push(kronrod(p, m, x.b, None)?);
+                let h = [kronrod(p, modal, x.a, m, None)?, kronrod(p, modal, m, x.b, None)?];
+                (x, (h, true))
             } else {
                 let x = tails.pop().expect("non-empty");
                 let m = 0.5 * (x.a + x.b);
-                tails.push(tail_piece(x.a, m)?);
-                tails.push(tail_piece(m, x.b)?);
+                let h = [tail_piece(x.a, m)?, tail_piece(m, x.b)?];
+                (x, (h, false))
+            };
+            total -= &x.kq;
+            err -= x.err;
+            let (h, main) = halves;
+            for piece in h {
+                total += &piece.kq;
+                err += piece.err;
+                if main {
+                    heap.push(piece);
+                } else {
+                    tails.push(piece);
+                }
             }
         }
         Err(AnalysisError::NoConvergence { what: format!("spectral quadrature did not reach relative error {tol:e} in 20000 subdivisions") })
