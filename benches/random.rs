@@ -15,7 +15,11 @@ fn chain(n: usize, nh: usize) -> String {
     }
     for i in 0..n {
         let other = if i == 0 { "ground".to_string() } else { format!("b{}", i - 1) };
-        s += &format!("[[links]]\nname = \"k{i}\"\nbodies = [\"b{i}\", \"{other}\"]\nstiffness = {}\ndamping = {}\n", 1e4 * (1.0 + (i % 3) as f64), 2.0 + (i % 4) as f64);
+        s += &format!(
+            "[[links]]\nname = \"k{i}\"\nbodies = [\"b{i}\", \"{other}\"]\nstiffness = {}\ndamping = {}\n",
+            1e4 * (1.0 + (i % 3) as f64),
+            2.0 + (i % 4) as f64
+        );
     }
     for h in 0..nh {
         s += &format!("[[excitations]]\nname = \"x{h}\"\nkind = \"random\"\nbody = \"b{}\"\ncorrelation = {{ variance = 1.0, alpha = {}, beta = {} }}\n", (h * 7) % n, 1.0 + h as f64, 5.0 + 3.0 * h as f64);

@@ -17,8 +17,13 @@ fn bench(c: &mut Criterion) {
         let model = engine.load_model(&path).unwrap();
         let base = TransientSettings { t_end: 30.0, dt: 0.01, ..Default::default() };
         for (method, tol) in [("stitching", 1e-8), ("rk45", rk_tol)] {
-            let opts = TransientOptions { method: Some(method.into()), settings: TransientSettings { tolerance: tol, ..base } };
-            g.bench_with_input(BenchmarkId::new(method, n), &n, |b, _| b.iter(|| engine.simulate(&model, &opts).unwrap()));
+            let opts = TransientOptions {
+                method: Some(method.into()),
+                settings: TransientSettings { tolerance: tol, ..base },
+            };
+            g.bench_with_input(BenchmarkId::new(method, n), &n, |b, _| {
+                b.iter(|| engine.simulate(&model, &opts).unwrap())
+            });
         }
     }
     g.finish();

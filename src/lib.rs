@@ -81,7 +81,15 @@ pub struct RandomOptions {
 
 impl Default for RandomOptions {
     fn default() -> Self {
-        RandomOptions { method: None, tolerance: 1e-10, tolerance_percent: 0.1, samples: 16, terms: 128, seed: 0, tau: vec![] }
+        RandomOptions {
+            method: None,
+            tolerance: 1e-10,
+            tolerance_percent: 0.1,
+            samples: 16,
+            terms: 128,
+            seed: 0,
+            tau: vec![],
+        }
     }
 }
 
@@ -130,12 +138,23 @@ impl Engine {
 
     /// The stationary random response of the model's linear part. A model with an
     /// undamped, free or unstable mode has none: the error names the mode.
-    pub fn random(&self, model: &Model, method: Option<&str>, tolerance: f64) -> Result<(RandomProblem, RandomSolution), AnalysisError> {
+    pub fn random(
+        &self,
+        model: &Model,
+        method: Option<&str>,
+        tolerance: f64,
+    ) -> Result<(RandomProblem, RandomSolution), AnalysisError> {
         self.random_with(model, method, tolerance, 0.1)
     }
 
     /// [`Engine::random`] with statistical linearization's stopping rule (percent).
-    pub fn random_with(&self, model: &Model, method: Option<&str>, tolerance: f64, tolerance_percent: f64) -> Result<(RandomProblem, RandomSolution), AnalysisError> {
+    pub fn random_with(
+        &self,
+        model: &Model,
+        method: Option<&str>,
+        tolerance: f64,
+        tolerance_percent: f64,
+    ) -> Result<(RandomProblem, RandomSolution), AnalysisError> {
         self.random_full(model, method, tolerance, tolerance_percent, None)
     }
 
@@ -149,12 +168,24 @@ impl Engine {
         monte_carlo: Option<(usize, usize, u64)>,
     ) -> Result<(RandomProblem, RandomSolution), AnalysisError> {
         let (samples, terms, seed) = monte_carlo.unwrap_or((16, 128, 0));
-        let opts = RandomOptions { method: method.map(str::to_string), tolerance, tolerance_percent, samples, terms, seed, tau: vec![] };
+        let opts = RandomOptions {
+            method: method.map(str::to_string),
+            tolerance,
+            tolerance_percent,
+            samples,
+            terms,
+            seed,
+            tau: vec![],
+        };
         self.random_opts(model, &opts)
     }
 
     /// The stationary random response with every option.
-    pub fn random_opts(&self, model: &Model, o: &RandomOptions) -> Result<(RandomProblem, RandomSolution), AnalysisError> {
+    pub fn random_opts(
+        &self,
+        model: &Model,
+        o: &RandomOptions,
+    ) -> Result<(RandomProblem, RandomSolution), AnalysisError> {
         let method = o.method.as_deref();
         let system = assemble(model)?;
         let modes = self.eigen(model, &EigenOptions::default())?;
@@ -166,7 +197,13 @@ impl Engine {
                     k + 1,
                     -m.mu,
                     m.nu,
-                    if modulus == 0.0 { "a free rigid-body mode" } else if m.mu.abs() <= 1e-12 * modulus { "undamped" } else { "unstable" }
+                    if modulus == 0.0 {
+                        "a free rigid-body mode"
+                    } else if m.mu.abs() <= 1e-12 * modulus {
+                        "undamped"
+                    } else {
+                        "unstable"
+                    }
                 )));
             }
         }
@@ -186,17 +223,28 @@ impl Engine {
     }
 
     /// The transient problem of a model (its equations of motion, random excitations realized).
-    pub fn transient_problem(&self, model: &Model, settings: TransientSettings) -> Result<TransientProblem, AnalysisError> {
+    pub fn transient_problem(
+        &self,
+        model: &Model,
+        settings: TransientSettings,
+    ) -> Result<TransientProblem, AnalysisError> {
         let s = settings;
         if !(s.t_end.is_finite() && s.t_end > 0.0 && s.dt.is_finite() && s.dt > 0.0 && s.dt <= s.t_end) {
-            return Err(AnalysisError::Numerical(format!("need 0 < dt <= t_end, finite; got dt = {}, t_end = {}", s.dt, s.t_end)));
+            return Err(AnalysisError::Numerical(format!(
+                "need 0 < dt <= t_end, finite; got dt = {}, t_end = {}",
+                s.dt, s.t_end
+            )));
         }
         let dynamics = imita_core::dynamics::Dynamics::new(model, assemble(model)?, s.seed, s.terms)?;
         Ok(TransientProblem { model: model.clone(), dynamics, settings })
     }
 
     /// Simulate; returns the chosen method's solution and the output statistics.
-    pub fn simulate(&self, model: &Model, opts: &TransientOptions) -> Result<(TransientSolution, Vec<(String, OutputStats)>), AnalysisError> {
+    pub fn simulate(
+        &self,
+        model: &Model,
+        opts: &TransientOptions,
+    ) -> Result<(TransientSolution, Vec<(String, OutputStats)>), AnalysisError> {
         let problem = self.transient_problem(model, opts.settings)?;
         let solver = self.registry.choose_transient(opts.method.as_deref(), &problem)?;
         let linalg = self.registry.linalg_for(2 * problem.features().n + 1)?;

@@ -160,7 +160,8 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            if e.chain().any(|c| c.downcast_ref::<ModelError>().is_some() || c.downcast_ref::<BadArgument>().is_some()) {
+            if e.chain().any(|c| c.downcast_ref::<ModelError>().is_some() || c.downcast_ref::<BadArgument>().is_some())
+            {
                 ExitCode::from(2)
             } else {
                 ExitCode::from(1)
@@ -195,7 +196,10 @@ fn run(cli: Cli) -> Result<()> {
         Command::Eigen { model, json, omega, shapes, method, linalg } => {
             if let Some(w) = omega {
                 if !(w.is_finite() && w > 0.0) {
-                    return Err(BadArgument(format!("--omega: expected a positive angular frequency (rad/s), found {w}")).into());
+                    return Err(BadArgument(format!(
+                        "--omega: expected a positive angular frequency (rad/s), found {w}"
+                    ))
+                    .into());
                 }
             }
             let m = engine.load_model(&model)?;
@@ -256,13 +260,29 @@ fn run(cli: Cli) -> Result<()> {
                 return Err(BadArgument("--samples must be at least 2 and --terms at least 1".into()).into());
             }
             if !(tolerance_percent.is_finite() && tolerance_percent > 0.0) {
-                return Err(BadArgument(format!("--tolerance-percent: expected a positive number, found {tolerance_percent}")).into());
+                return Err(BadArgument(format!(
+                    "--tolerance-percent: expected a positive number, found {tolerance_percent}"
+                ))
+                .into());
             }
             if !(tolerance.is_finite() && tolerance > 0.0 && tolerance < 1.0) {
                 return Err(BadArgument(format!("--tolerance: expected a number in (0, 1), found {tolerance}")).into());
             }
             let m = engine.load_model(&model)?;
-            let (problem, sol) = engine.random_opts(&m, &imita::RandomOptions { method: auto(&method), tolerance, tolerance_percent, samples, terms, seed, tau: tau.clone() }).with_context(|| format!("random analysis of {model}"))?;
+            let (problem, sol) = engine
+                .random_opts(
+                    &m,
+                    &imita::RandomOptions {
+                        method: auto(&method),
+                        tolerance,
+                        tolerance_percent,
+                        samples,
+                        terms,
+                        seed,
+                        tau: tau.clone(),
+                    },
+                )
+                .with_context(|| format!("random analysis of {model}"))?;
             print_random(&m, &problem, &sol, json);
             if let Some(path) = &plot {
                 let modes = engine.eigen(&m, &imita::EigenOptions::default())?;
@@ -274,8 +294,17 @@ fn run(cli: Cli) -> Result<()> {
                 let nu = modes.modes.iter().map(|md| md.nu).fold(0.0, f64::max);
                 let points = ((20.0 * nu * top / (2.0 * std::f64::consts::PI)).ceil() as usize).clamp(200, 2000);
                 let grid: Vec<f64> = (0..=points).map(|i| top * i as f64 / points as f64).collect();
-                let opts = imita::RandomOptions { method: Some(sol.method.clone()), tolerance, tolerance_percent, samples, terms, seed, tau: grid.clone() };
-                let (_, curves) = engine.random_opts(&m, &opts).with_context(|| format!("correlation functions of {model}"))?;
+                let opts = imita::RandomOptions {
+                    method: Some(sol.method.clone()),
+                    tolerance,
+                    tolerance_percent,
+                    samples,
+                    terms,
+                    seed,
+                    tau: grid.clone(),
+                };
+                let (_, curves) =
+                    engine.random_opts(&m, &opts).with_context(|| format!("correlation functions of {model}"))?;
                 plot::correlations(path, &m, &grid, &curves.correlation).with_context(|| format!("writing {path}"))?;
             }
             Ok(())
@@ -335,7 +364,9 @@ fn check(m: &Model, json: bool) -> Result<()> {
     for e in &m.excitations {
         let at = match e.target {
             Target::Body { body, dof } => format!("{}.{}", m.bodies[body].name, m.structure.dofs()[dof]),
-            Target::Ground { link, axis } => format!("ground end of {} along {}", m.links[link].name, m.structure.axes()[axis]),
+            Target::Ground { link, axis } => {
+                format!("ground end of {} along {}", m.links[link].name, m.structure.axes()[axis])
+            }
         };
         println!("  {}: {} on {at}", e.name, e.law.kind());
     }
@@ -387,7 +418,8 @@ fn print_eigen(m: &Model, sol: &imita::EigenSolution, omega: Option<f64>, json: 
     }
     for (i, md) in sol.modes.iter().enumerate() {
         if let Some(s) = &md.shape {
-            let parts: Vec<String> = coords.iter().zip(s).map(|(c, z)| format!("{c} = {:.6}{:+.6}i", z.re, z.im)).collect();
+            let parts: Vec<String> =
+                coords.iter().zip(s).map(|(c, z)| format!("{c} = {:.6}{:+.6}i", z.re, z.im)).collect();
             println!("shape {}: {}", i + 1, parts.join(", "));
         }
     }
@@ -398,7 +430,13 @@ fn deviation(a: &imita::TransientSolution, b: &imita::TransientSolution) -> f64 
     a.q.iter().zip(&b.q).map(|(x, y)| (x - y).amax()).fold(0.0, f64::max) / scale
 }
 
-fn timed(engine: &Engine, m: &Model, method: &str, settings: imita::TransientSettings, repeats: usize) -> Result<(f64, imita::TransientSolution)> {
+fn timed(
+    engine: &Engine,
+    m: &Model,
+    method: &str,
+    settings: imita::TransientSettings,
+    repeats: usize,
+) -> Result<(f64, imita::TransientSolution)> {
     let opts = imita::TransientOptions { method: Some(method.into()), settings };
     let mut times = Vec::new();
     let mut last = None;
@@ -417,7 +455,13 @@ fn compare_transient(engine: &Engine, m: &Model, t_end: f64, dt: f64, accuracy: 
     let (t_st, st) = timed(engine, m, "stitching", base, repeats)?;
     let (_, tight) = timed(engine, m, "rk45", imita::TransientSettings { tolerance: 1e-13, ..base }, 1)?;
     let st_err = deviation(&st, &tight);
-    println!("model \"{}\": n = {}, t_end = {t_end} s, dt = {dt} s, {} switches, {} impacts", m.name, m.n(), st.switches, st.impacts.len());
+    println!(
+        "model \"{}\": n = {}, t_end = {t_end} s, dt = {dt} s, {} switches, {} impacts",
+        m.name,
+        m.n(),
+        st.switches,
+        st.impacts.len()
+    );
     println!("stitching: {:.3e} s (median of {repeats}), deviation from rk45 at tol 1e-13: {st_err:.2e}", t_st);
     let mut tol = 1e-5;
     while tol >= 1e-13 {
@@ -451,7 +495,8 @@ fn print_random(m: &Model, p: &imita::RandomProblem, sol: &imita::RandomSolution
         let mut v = json!({"method": sol.method, "coordinates": coords, "dispersion": disp, "rms": rms,
             "iterations": sol.iterations, "ignored": p.ignored});
         if !p.tau.is_empty() {
-            let k: Vec<Vec<Vec<f64>>> = sol.correlation.iter().map(|m| (0..n).map(|i| (0..n).map(|j| m[(i, j)]).collect()).collect()).collect();
+            let k: Vec<Vec<Vec<f64>>> =
+                sol.correlation.iter().map(|m| (0..n).map(|i| (0..n).map(|j| m[(i, j)]).collect()).collect()).collect();
             v["correlation"] = json!({"tau": p.tau, "kqq": k});
         }
         if let Some(c) = &sol.confidence {
@@ -461,10 +506,24 @@ fn print_random(m: &Model, p: &imita::RandomProblem, sol: &imita::RandomSolution
         println!("{}", serde_json::to_string_pretty(&v).unwrap());
         return;
     }
-    println!("stationary random response of \"{}\" by {} ({} iteration{})", m.name, sol.method, sol.iterations, if sol.iterations == 1 { "" } else { "s" });
+    println!(
+        "stationary random response of \"{}\" by {} ({} iteration{})",
+        m.name,
+        sol.method,
+        sol.iterations,
+        if sol.iterations == 1 { "" } else { "s" }
+    );
     for (i, c) in coords.iter().enumerate() {
-        let vel = sol.velocity_dispersion.as_ref().map(|d| format!("   rms velocity {:.6e}", d[(i, i)].max(0.0).sqrt())).unwrap_or_default();
-        let ci = sol.confidence.as_ref().map(|h| format!("   variance {:.6e} +- {:.2e} (95%)", sol.dispersion[(i, i)], h[(i, i)])).unwrap_or_default();
+        let vel = sol
+            .velocity_dispersion
+            .as_ref()
+            .map(|d| format!("   rms velocity {:.6e}", d[(i, i)].max(0.0).sqrt()))
+            .unwrap_or_default();
+        let ci = sol
+            .confidence
+            .as_ref()
+            .map(|h| format!("   variance {:.6e} +- {:.2e} (95%)", sol.dispersion[(i, i)], h[(i, i)]))
+            .unwrap_or_default();
         println!("  {c:<16} rms {:.6e}{vel}{ci}", sol.dispersion[(i, i)].max(0.0).sqrt());
     }
     for (name, r) in outs {
@@ -500,21 +559,35 @@ fn write_csv(path: &str, m: &Model, sol: &imita::TransientSolution) -> Result<()
     Ok(())
 }
 
-fn print_transient(m: &Model, sol: &imita::TransientSolution, stats: &[(String, imita::OutputStats)], skip: f64, t_end: f64, json: bool) {
+fn print_transient(
+    m: &Model,
+    sol: &imita::TransientSolution,
+    stats: &[(String, imita::OutputStats)],
+    skip: f64,
+    t_end: f64,
+    json: bool,
+) {
     let coords = m.coordinates();
     let window: Vec<_> = sol.impacts.iter().filter(|i| i.t >= skip).collect();
     let energy: f64 = window.iter().map(|i| i.energy_lost).sum();
     let power = energy / (t_end - skip);
     // one excitation frequency: impacts per period of it
-    let mut freqs: Vec<f64> = m.excitations.iter().filter_map(|e| e.law.harmonics()).flatten().map(|h| h.1).filter(|w| *w > 0.0).collect();
+    let mut freqs: Vec<f64> =
+        m.excitations.iter().filter_map(|e| e.law.harmonics()).flatten().map(|h| h.1).filter(|w| *w > 0.0).collect();
     freqs.dedup();
-    let period = (freqs.len() == 1 && m.excitations.iter().all(|e| !e.law.is_random())).then(|| 2.0 * std::f64::consts::PI / freqs[0]);
+    let period = (freqs.len() == 1 && m.excitations.iter().all(|e| !e.law.is_random()))
+        .then(|| 2.0 * std::f64::consts::PI / freqs[0]);
     let per_period = period.map(|p| window.len() as f64 / ((t_end - skip) / p));
     if json {
         let series = |x: &Vec<nalgebra::DVector<f64>>| -> serde_json::Map<String, serde_json::Value> {
-            coords.iter().enumerate().map(|(i, c)| (c.clone(), json!(x.iter().map(|v| v[i]).collect::<Vec<_>>()))).collect()
+            coords
+                .iter()
+                .enumerate()
+                .map(|(i, c)| (c.clone(), json!(x.iter().map(|v| v[i]).collect::<Vec<_>>())))
+                .collect()
         };
-        let outs: serde_json::Map<String, serde_json::Value> = stats.iter().map(|(n, s)| (n.clone(), json!(s))).collect();
+        let outs: serde_json::Map<String, serde_json::Value> =
+            stats.iter().map(|(n, s)| (n.clone(), json!(s))).collect();
         let v = json!({"method": sol.method, "t": sol.t, "q": series(&sol.q), "v": series(&sol.v),
             "switches": sol.switches, "outputs": outs,
             "impacts": {"count": sol.impacts.len(), "in_window": window.len(), "energy_lost": energy, "power_lost": power,
@@ -523,9 +596,19 @@ fn print_transient(m: &Model, sol: &imita::TransientSolution, stats: &[(String, 
         println!("{}", serde_json::to_string(&v).unwrap());
         return;
     }
-    println!("transient of \"{}\" by {}: {} samples, {} switches, {} impacts", m.name, sol.method, sol.t.len(), sol.switches, sol.impacts.len());
+    println!(
+        "transient of \"{}\" by {}: {} samples, {} switches, {} impacts",
+        m.name,
+        sol.method,
+        sol.t.len(),
+        sol.switches,
+        sol.impacts.len()
+    );
     if !sol.impacts.is_empty() {
-        println!("impacts in [{skip}, {t_end}] s: {}, energy lost {energy:.6e} J, power lost {power:.6e} W", window.len());
+        println!(
+            "impacts in [{skip}, {t_end}] s: {}, energy lost {energy:.6e} J, power lost {power:.6e} W",
+            window.len()
+        );
         if let (Some(p), Some(k)) = (period, per_period) {
             println!("excitation period {p:.6e} s: {k:.3} impacts per period");
         }
@@ -545,8 +628,10 @@ fn methods(r: &imita::Registry, json: bool) {
         let list: Vec<_> = r
             .methods()
             .iter()
-            .map(|m| json!({"name": m.name, "kind": m.kind.as_str(), "origin": m.origin.to_string(),
-                "version": m.version, "description": m.description, "handles": m.handles}))
+            .map(|m| {
+                json!({"name": m.name, "kind": m.kind.as_str(), "origin": m.origin.to_string(),
+                "version": m.version, "description": m.description, "handles": m.handles})
+            })
             .collect();
         println!("{}", serde_json::to_string_pretty(&json!({"methods": list})).unwrap());
         return;

@@ -36,7 +36,12 @@ pub fn history(path: &str, m: &Model, sol: &TransientSolution) -> Result<()> {
             .label(c.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
     }
-    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| anyhow!("{e}"))?;
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
     root.present().map_err(|e| anyhow!("{e}"))?;
     Ok(())
 }
@@ -47,7 +52,11 @@ pub fn link(path: &str, m: &Model, l: &LinkDef) -> Result<()> {
     let axis = l.characteristic.as_ref().or(l.damping_characteristic.as_ref()).map(|c| c.axis).unwrap_or(0);
     let curves: Vec<(&str, f64, Option<&std::sync::Arc<dyn imita::core::Link>>)> = vec![
         ("elastic force against deformation z [m]", l.stiffness[axis], l.characteristic.as_ref().map(|c| &c.law)),
-        ("dissipative force against rate dz/dt [m/s]", l.damping[axis], l.damping_characteristic.as_ref().map(|c| &c.law)),
+        (
+            "dissipative force against rate dz/dt [m/s]",
+            l.damping[axis],
+            l.damping_characteristic.as_ref().map(|c| &c.law),
+        ),
     ];
     let root = SVGBackend::new(path, (1000, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
@@ -67,7 +76,9 @@ pub fn link(path: &str, m: &Model, l: &LinkDef) -> Result<()> {
             .build_cartesian_2d(-span..span, f0..f1)
             .map_err(|e| anyhow!("{e}"))?;
         chart.configure_mesh().y_desc("F [N]").draw().map_err(|e| anyhow!("{e}"))?;
-        chart.draw_series(LineSeries::new(zs.iter().map(|&z| (z, force(z))), BLUE.stroke_width(2))).map_err(|e| anyhow!("{e}"))?;
+        chart
+            .draw_series(LineSeries::new(zs.iter().map(|&z| (z, force(z))), BLUE.stroke_width(2)))
+            .map_err(|e| anyhow!("{e}"))?;
         if let Some(imp) = law.and_then(|f| f.impact()) {
             let g = imp.gap;
             chart.draw_series(LineSeries::new([(g, f0), (g, f1)], RED.stroke_width(2))).map_err(|e| anyhow!("{e}"))?;
@@ -100,7 +111,12 @@ pub fn correlations(path: &str, m: &Model, tau: &[f64], k: &[nalgebra::DMatrix<f
             .label(c.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
     }
-    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| anyhow!("{e}"))?;
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
     root.present().map_err(|e| anyhow!("{e}"))?;
     Ok(())
 }

@@ -73,8 +73,15 @@ fn methods_json_lists_every_kind_with_origin() {
     assert!(o.status.success());
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     let list = v["methods"].as_array().unwrap();
-    for (name, kind) in [("state-space", "eigen"), ("classical", "eigen"), ("faer", "linalg"), ("nalgebra", "linalg"),
-        ("piecewise", "link-law"), ("impact", "link-law"), ("white", "excitation-law")] {
+    for (name, kind) in [
+        ("state-space", "eigen"),
+        ("classical", "eigen"),
+        ("faer", "linalg"),
+        ("nalgebra", "linalg"),
+        ("piecewise", "link-law"),
+        ("impact", "link-law"),
+        ("white", "excitation-law"),
+    ] {
         let m = list.iter().find(|m| m["name"] == name).unwrap_or_else(|| panic!("{name} missing"));
         assert_eq!(m["kind"], kind);
         assert!(m["origin"].as_str().unwrap().starts_with("built-in"));
@@ -117,7 +124,8 @@ stiffness = 500.0
 
 /// Each bad model: (what it guards, model text, pieces the message must hold).
 fn bad_cases() -> Vec<(&'static str, String, Vec<&'static str>)> {
-    let planar_head = "[model]\nname = \"p\"\nstructure = \"planar\"\n[[bodies]]\nname = \"b\"\nmass = 1.0\ninertia = 2.0\n";
+    let planar_head =
+        "[model]\nname = \"p\"\nstructure = \"planar\"\n[[bodies]]\nname = \"b\"\nmass = 1.0\ninertia = 2.0\n";
     vec![
         ("malformed_toml", BASE.replace("[[links]]\nname = \"k2\"", "[[links]\nname = \"k2\""), vec!["malformed TOML", ":19:"]),
         ("unknown_key", BASE.replace("mass = 5.0", "mass = 5.0\nmasss = 1.0"), vec![":12:1", "unknown key `bodies.m2.masss`", "expected one of: name, mass, position"]),

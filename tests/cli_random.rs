@@ -47,8 +47,18 @@ fn random_refuses_what_it_cannot_do() {
     let undamped = model("u.toml", &TWO.replace("damping = 1.5\n", "").replace("damping = 0.1\n", ""));
     let o = imita(&["random", &undamped]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("no stationary response: mode 1"), "{}", String::from_utf8_lossy(&o.stderr));
-    let none = model("n.toml", &TWO.replace("kind = \"random\"\nbody = \"b\"\ncorrelation = { variance = 2.0, alpha = 1.5, beta = 6.0 }", "kind = \"polyharmonic\"\nbody = \"b\"\nharmonics = [{ amplitude = 1.0, frequency = 2.0 }]"));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("no stationary response: mode 1"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let none = model(
+        "n.toml",
+        &TWO.replace(
+            "kind = \"random\"\nbody = \"b\"\ncorrelation = { variance = 2.0, alpha = 1.5, beta = 6.0 }",
+            "kind = \"polyharmonic\"\nbody = \"b\"\nharmonics = [{ amplitude = 1.0, frequency = 2.0 }]",
+        ),
+    );
     let o = imita(&["random", &none]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no random excitation"));

@@ -19,8 +19,21 @@ fn tmp(name: &str) -> String {
 #[test]
 fn simulate_json_follows_the_contract_and_writes_csv_and_svg() {
     let (csv, svg) = (tmp("h.csv"), tmp("h.svg"));
-    let o = imita(&["simulate", &example("crumbling/impact-optimum4.toml"), "--t-end", "2", "--dt", "0.01", "--skip", "1",
-        "--json", "--out", &csv, "--plot", &svg]);
+    let o = imita(&[
+        "simulate",
+        &example("crumbling/impact-optimum4.toml"),
+        "--t-end",
+        "2",
+        "--dt",
+        "0.01",
+        "--skip",
+        "1",
+        "--json",
+        "--out",
+        &csv,
+        "--plot",
+        &svg,
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["method"], "stitching", "auto picks stitching for a piecewise-linear model");
@@ -60,8 +73,12 @@ fn auto_picks_rk45_for_a_smooth_nonlinear_law() {
 #[test]
 fn bad_simulate_arguments_exit_2() {
     let m = example("crumbling/impact-optimum4.toml");
-    for args in [vec!["--t-end", "0", "--dt", "0.1"], vec!["--t-end", "1", "--dt", "2"], vec!["--t-end", "1", "--dt", "0.1", "--skip", "5"],
-        vec!["--t-end", "nan", "--dt", "0.1"]] {
+    for args in [
+        vec!["--t-end", "0", "--dt", "0.1"],
+        vec!["--t-end", "1", "--dt", "2"],
+        vec!["--t-end", "1", "--dt", "0.1", "--skip", "5"],
+        vec!["--t-end", "nan", "--dt", "0.1"],
+    ] {
         let mut all = vec!["simulate", m.as_str()];
         all.extend(args.iter());
         let o = imita(&all);
@@ -78,14 +95,24 @@ fn plot_link_and_compare_transient_run() {
     let o = imita(&["plot-link", &example("pwl-chain/chain-3.toml"), "k1", &svg]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
-    let o = imita(&["compare-transient", &example("pwl-chain/chain-1.toml"), "--t-end", "5", "--dt", "0.01", "--repeats", "1"]);
+    let o = imita(&[
+        "compare-transient",
+        &example("pwl-chain/chain-1.toml"),
+        "--t-end",
+        "5",
+        "--dt",
+        "0.01",
+        "--repeats",
+        "1",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("faster than rk45"));
 }
 
 #[test]
 fn too_many_events_is_a_clear_failed_analysis() {
-    let o = imita(&["simulate", &example("pwl-chain/chain-10.toml"), "--t-end", "3", "--dt", "0.01", "--max-events", "20"]);
+    let o =
+        imita(&["simulate", &example("pwl-chain/chain-10.toml"), "--t-end", "3", "--dt", "0.01", "--max-events", "20"]);
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("more than 20 switches and impacts before t ="), "{err}");

@@ -22,9 +22,15 @@ fn random_chain(rng: &mut ChaCha8Rng, n: usize, classical: bool) -> String {
         let c = if classical { beta * k } else { rng.random_range(0.0..0.05) * k.sqrt() };
         s += &format!("[[links]]\nname = \"k{i}\"\nbodies = [\"b{i}\", \"{other}\"]\nstiffness = {k}\ndamping = {c}\n");
         if classical && alpha > 0.0 {
-            s += &format!("[[links]]\nname = \"a{i}\"\nbodies = [\"b{i}\", \"ground\"]\ndamping = {}\n", alpha * masses[i]);
+            s += &format!(
+                "[[links]]\nname = \"a{i}\"\nbodies = [\"b{i}\", \"ground\"]\ndamping = {}\n",
+                alpha * masses[i]
+            );
         } else if !classical && rng.random_bool(0.3) {
-            s += &format!("[[links]]\nname = \"g{i}\"\nbodies = [\"b{i}\", \"ground\"]\nstiffness = {}\n", 10f64.powf(rng.random_range(2.0..5.0)));
+            s += &format!(
+                "[[links]]\nname = \"g{i}\"\nbodies = [\"b{i}\", \"ground\"]\nstiffness = {}\n",
+                10f64.powf(rng.random_range(2.0..5.0))
+            );
         }
     }
     s

@@ -69,9 +69,18 @@ fn crumbling_machine_reproduces_table_4() {
     let e = engine();
     // (m1, m2, m3/m2, c0, c2), [(mu, tol), (nu, tol)] for modes 3, 2, 1 of the table (ascending nu)
     let cases: [((f64, f64, f64, f64, f64), [(f64, f64, f64, f64); 3]); 3] = [
-        ((210.0, 1870.0, 9.9, 9614e3, 1094e3), [(0.049, 0.0005, 2.2, 0.05), (1.76, 0.005, 63.4, 0.05), (3.55, 0.005, 86.0, 0.05)]),
-        ((220.0, 1700.0, 2.0, 4718e3, 1200e3), [(0.19, 0.005, 4.3, 0.05), (0.69, 0.005, 58.8, 0.05), (4.55, 0.005, 82.7, 0.05)]),
-        ((230.0, 1800.0, 2.5, 5973e3, 1383e3), [(0.15, 0.005, 3.9, 0.05), (0.66, 0.005, 61.7, 0.05), (4.31, 0.005, 87.16, 0.005)]),
+        (
+            (210.0, 1870.0, 9.9, 9614e3, 1094e3),
+            [(0.049, 0.0005, 2.2, 0.05), (1.76, 0.005, 63.4, 0.05), (3.55, 0.005, 86.0, 0.05)],
+        ),
+        (
+            (220.0, 1700.0, 2.0, 4718e3, 1200e3),
+            [(0.19, 0.005, 4.3, 0.05), (0.69, 0.005, 58.8, 0.05), (4.55, 0.005, 82.7, 0.05)],
+        ),
+        (
+            (230.0, 1800.0, 2.5, 5973e3, 1383e3),
+            [(0.15, 0.005, 3.9, 0.05), (0.66, 0.005, 61.7, 0.05), (4.31, 0.005, 87.16, 0.005)],
+        ),
     ];
     for ((m1, m2, r, c0, c2), expect) in cases {
         let model = e.parse_model("table4.toml", &crumbling(m1, m2, r, c0, c2)).unwrap();
@@ -136,7 +145,9 @@ damping = {d3}
 #[test]
 fn proportionally_damped_two_mass_matches_closed_form_even_badly_scaled() {
     let e = engine();
-    for &(k1, k2, m1, m2) in &[(1.0_f64, 1.0_f64, 1.0_f64, 1.0_f64), (1.0, 1e9, 1.0, 1.0), (3.0e4, 2.0e9, 2.5, 0.5), (1e9, 1.0, 1.0, 1.0)] {
+    for &(k1, k2, m1, m2) in
+        &[(1.0_f64, 1.0_f64, 1.0_f64, 1.0_f64), (1.0, 1e9, 1.0, 1.0), (3.0e4, 2.0e9, 2.5, 0.5), (1e9, 1.0, 1.0, 1.0)]
+    {
         let (alpha, beta) = (0.01, 1e-4 / (k1.max(k2) / 1.0).sqrt());
         let model = e.parse_model("two.toml", &two_mass(k1, k2, m1, m2, alpha, beta)).unwrap();
         // det([[k1+k2 - w2 m1, -k2], [-k2, k2 - w2 m2]]) = 0
@@ -149,7 +160,13 @@ fn proportionally_damped_two_mass_matches_closed_form_even_badly_scaled() {
             for (md, (mu, nu)) in sol.modes.iter().zip(expect) {
                 let lam = (mu * mu + nu * nu).sqrt();
                 let err = ((md.mu - mu).powi(2) + (md.nu - nu).powi(2)).sqrt() / lam;
-                assert!(err <= 1e-9, "{} k1={k1} k2={k2}: ({}, {}) vs ({mu}, {nu}): rel {err:.2e}", sol.method, md.mu, md.nu);
+                assert!(
+                    err <= 1e-9,
+                    "{} k1={k1} k2={k2}: ({}, {}) vs ({mu}, {nu}): rel {err:.2e}",
+                    sol.method,
+                    md.mu,
+                    md.nu
+                );
             }
         }
     }

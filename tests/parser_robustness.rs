@@ -47,7 +47,22 @@ displacement = { "b.z" = 0.01 }
 ];
 
 const TOKENS: [&str; 16] = [
-    "nan", "inf", "-inf", "-1", "0", "1e400", "\"\"", "[]", "{}", "[[]]", "\"ground\"", "true", "=", "[", "\"", "0x10",
+    "nan",
+    "inf",
+    "-inf",
+    "-1",
+    "0",
+    "1e400",
+    "\"\"",
+    "[]",
+    "{}",
+    "[[]]",
+    "\"ground\"",
+    "true",
+    "=",
+    "[",
+    "\"",
+    "0x10",
 ];
 
 fn mutate(rng: &mut ChaCha8Rng, text: &str) -> String {
@@ -75,7 +90,10 @@ fn mutate(rng: &mut ChaCha8Rng, text: &str) -> String {
             3 => {
                 let tok = TOKENS[rng.random_range(0..TOKENS.len())];
                 let mut l = lines[i].clone();
-                let at = (0..=l.len()).filter(|&k| l.is_char_boundary(k)).nth(rng.random_range(0..=l.chars().count())).unwrap_or(0);
+                let at = (0..=l.len())
+                    .filter(|&k| l.is_char_boundary(k))
+                    .nth(rng.random_range(0..=l.chars().count()))
+                    .unwrap_or(0);
                 l.insert_str(at, tok);
                 lines[i] = l;
             }

@@ -90,7 +90,8 @@ fn monte_carlo_reproduces_the_fokker_planck_variance() {
     let (_, sl) = eng.random(&model, Some("statlin"), 1e-10).unwrap();
     assert!((sl.dispersion[(0, 0)] - exact).abs() > half, "statlin's linearization error exceeds the interval");
     // the same seed gives the same estimate, another seed another one
-    let quick = |seed| eng.random_full(&model, Some("monte-carlo"), 1e-10, 0.1, Some((2, 16, seed))).unwrap().1.dispersion;
+    let quick =
+        |seed| eng.random_full(&model, Some("monte-carlo"), 1e-10, 0.1, Some((2, 16, seed))).unwrap().1.dispersion;
     assert_eq!(quick(3), quick(3));
     assert_ne!(quick(3), quick(4));
 }

@@ -42,17 +42,34 @@ fn random_chain(rng: &mut ChaCha8Rng, n: usize, nh: usize) -> String {
     for i in 0..n {
         let other = if i == 0 { "ground".to_string() } else { format!("b{}", i - 1) };
         let k = 10f64.powf(rng.random_range(2.0..5.0));
-        s += &format!("[[links]]\nname = \"k{i}\"\nbodies = [\"b{i}\", \"{other}\"]\nstiffness = {k}\ndamping = {}\n", rng.random_range(0.02..0.2) * k.sqrt());
+        s += &format!(
+            "[[links]]\nname = \"k{i}\"\nbodies = [\"b{i}\", \"{other}\"]\nstiffness = {k}\ndamping = {}\n",
+            rng.random_range(0.02..0.2) * k.sqrt()
+        );
         if rng.random_bool(0.3) {
-            s += &format!("[[links]]\nname = \"g{i}\"\nbodies = [\"b{i}\", \"ground\"]\nstiffness = {}\ndamping = {}\n", 10f64.powf(rng.random_range(2.0..4.0)), rng.random_range(0.0..2.0));
+            s += &format!(
+                "[[links]]\nname = \"g{i}\"\nbodies = [\"b{i}\", \"ground\"]\nstiffness = {}\ndamping = {}\n",
+                10f64.powf(rng.random_range(2.0..4.0)),
+                rng.random_range(0.0..2.0)
+            );
         }
     }
     for h in 0..nh {
         let body = rng.random_range(0..n);
         let (a, b) = (rng.random_range(0.5..5.0), rng.random_range(0.0..30.0));
-        let bond = if h > 0 && rng.random_bool(0.4) { format!("source = \"shared\"\nscale = {}\n", rng.random_range(-2.0..2.0)) } else { String::new() };
-        let law = if bond.is_empty() { format!("{{ variance = {}, alpha = {a}, beta = {b} }}", rng.random_range(0.5..10.0)) } else { "{ variance = 3.0, alpha = 2.0, beta = 7.0 }".to_string() };
-        s += &format!("[[excitations]]\nname = \"x{h}\"\nkind = \"random\"\nbody = \"b{body}\"\ncorrelation = {law}\n{bond}");
+        let bond = if h > 0 && rng.random_bool(0.4) {
+            format!("source = \"shared\"\nscale = {}\n", rng.random_range(-2.0..2.0))
+        } else {
+            String::new()
+        };
+        let law = if bond.is_empty() {
+            format!("{{ variance = {}, alpha = {a}, beta = {b} }}", rng.random_range(0.5..10.0))
+        } else {
+            "{ variance = 3.0, alpha = 2.0, beta = 7.0 }".to_string()
+        };
+        s += &format!(
+            "[[excitations]]\nname = \"x{h}\"\nkind = \"random\"\nbody = \"b{body}\"\ncorrelation = {law}\n{bond}"
+        );
     }
     s.replace("source = \"shared\"\nscale", "source = \"shared\"\nscale")
 }
@@ -90,7 +107,9 @@ fn correlation_excited_two_dof_matches_brute_force_quadrature() {
     let model = e.parse_model("2dof.toml", text).unwrap();
     let sys = e.assemble(&model).unwrap();
     let (a, d, b) = (1.5_f64, 2.0_f64, 6.0_f64);
-    let s = |w: f64| (2.0 * a * d * (a * a + b * b) / std::f64::consts::PI) / ((w * w - a * a - b * b).powi(2) + 4.0 * a * a * w * w);
+    let s = |w: f64| {
+        (2.0 * a * d * (a * a + b * b) / std::f64::consts::PI) / ((w * w - a * a - b * b).powi(2) + 4.0 * a * a * w * w)
+    };
     // var of coordinate 1 (body b): 2 * int_0^inf |H_{11}|^2 S, omega = tan(theta)
     let steps = 2_000_000;
     let h = std::f64::consts::FRAC_PI_2 / steps as f64;
@@ -98,7 +117,9 @@ fn correlation_excited_two_dof_matches_brute_force_quadrature() {
     for i in 0..steps {
         let th = (i as f64 + 0.5) * h;
         let w = th.tan();
-        let z = DMatrix::from_fn(2, 2, |r, c| nalgebra::Complex::new(sys.stiffness[(r, c)] - w * w * sys.mass[(r, c)], w * sys.damping[(r, c)]));
+        let z = DMatrix::from_fn(2, 2, |r, c| {
+            nalgebra::Complex::new(sys.stiffness[(r, c)] - w * w * sys.mass[(r, c)], w * sys.damping[(r, c)])
+        });
         let hinv = z.try_inverse().unwrap();
         var += 2.0 * hinv[(1, 1)].norm_sqr() * s(w) * (1.0 + w * w) * h;
     }
@@ -192,7 +213,9 @@ fn no_stationary_response_without_damping_names_the_mode() {
 fn delays_and_road_profiles_need_the_spectral_method() {
     let e = Engine::new().unwrap();
     let base = "[model]\nname = \"two wheels\"\nstructure = \"chain\"\n[[bodies]]\nname = \"f\"\nmass = 40.0\n[[bodies]]\nname = \"r\"\nmass = 40.0\n[[links]]\nname = \"ft\"\nbodies = [\"f\", \"ground\"]\nstiffness = 2e5\ndamping = 300.0\n[[links]]\nname = \"rt\"\nbodies = [\"r\", \"ground\"]\nstiffness = 2e5\ndamping = 300.0\n[[links]]\nname = \"frame\"\nbodies = [\"r\", \"f\"]\nstiffness = 5e4\ndamping = 100.0\n";
-    let wheels = |law: &str, delay: f64| format!("{base}[[excitations]]\nname = \"front\"\nkind = \"random\"\nlink = \"ft\"\n{law}\nsource = \"road\"\n[[excitations]]\nname = \"rear\"\nkind = \"random\"\nlink = \"rt\"\n{law}\nsource = \"road\"\ndelay = {delay}\n");
+    let wheels = |law: &str, delay: f64| {
+        format!("{base}[[excitations]]\nname = \"front\"\nkind = \"random\"\nlink = \"ft\"\n{law}\nsource = \"road\"\n[[excitations]]\nname = \"rear\"\nkind = \"random\"\nlink = \"rt\"\n{law}\nsource = \"road\"\ndelay = {delay}\n")
+    };
     let corr = "correlation = { variance = 1e-4, alpha = 3.0, beta = 10.0 }";
     let m0 = e.parse_model("w.toml", &wheels(corr, 0.0)).unwrap();
     let (a, b) = (solve(&e, &m0, "lyapunov"), solve(&e, &m0, "spectral"));
@@ -206,7 +229,9 @@ fn delays_and_road_profiles_need_the_spectral_method() {
     assert!(frame(&delayed.dispersion) > 1.5 * frame(&b.dispersion));
     // auto picks the one that applies
     assert_eq!(e.random(&md, None, 1e-10).unwrap().1.method, "spectral");
-    let road = e.parse_model("w.toml", &wheels("road = { D = 5.782e-6, u = 2.08, velocity = 19.444, wavelength = 40.0 }", 0.2)).unwrap();
+    let road = e
+        .parse_model("w.toml", &wheels("road = { D = 5.782e-6, u = 2.08, velocity = 19.444, wavelength = 40.0 }", 0.2))
+        .unwrap();
     let err = e.random(&road, Some("lyapunov"), 1e-10).unwrap_err().to_string();
     assert!(err.contains("no finite shaping filter"), "{err}");
     let r = solve(&e, &road, "spectral");
@@ -214,7 +239,8 @@ fn delays_and_road_profiles_need_the_spectral_method() {
 }
 
 fn with_tau(e: &Engine, m: &Model, method: &str, tau: &[f64]) -> imita::RandomSolution {
-    let o = imita::RandomOptions { method: Some(method.into()), tolerance: 1e-11, tau: tau.to_vec(), ..Default::default() };
+    let o =
+        imita::RandomOptions { method: Some(method.into()), tolerance: 1e-11, tau: tau.to_vec(), ..Default::default() };
     e.random_opts(m, &o).unwrap_or_else(|err| panic!("{method}: {err}")).1
 }
 

@@ -96,7 +96,10 @@ fn road_realization_matches_the_density_and_is_seeded() {
     let var: f64 = front.harmonics.iter().map(|h| h.amplitude * h.amplitude / 2.0).sum();
     assert!((var - exact).abs() < 1e-6 * exact, "series variance {var:e} vs {exact:e}");
     // frequencies log-spaced over the band
-    assert!(front.harmonics.windows(2).all(|p| (p[1].frequency / p[0].frequency - (hi / lo).powf(1.0 / 16.0)).abs() < 1e-9));
+    assert!(front
+        .harmonics
+        .windows(2)
+        .all(|p| (p[1].frequency / p[0].frequency - (hi / lo).powf(1.0 / 16.0)).abs() < 1e-9));
     assert_eq!(rear.harmonics.len(), 16);
     // it simulates, reproducibly
     let settings = TransientSettings { t_end: 2.0, dt: 0.01, seed: 5, ..Default::default() };

@@ -46,7 +46,13 @@ fn bilinear_oscillator_period() {
 fn dead_zone_period() {
     let e = Engine::new().unwrap();
     let (d, k, v0) = (0.05_f64, 25.0_f64, 0.4_f64);
-    let law = format!("{{ kind = \"table\", points = [[{}, {}], [{}, 0.0], [{d}, 0.0], [{}, {k}]] }}", -d - 1.0, -k, -d, d + 1.0);
+    let law = format!(
+        "{{ kind = \"table\", points = [[{}, {}], [{}, 0.0], [{d}, 0.0], [{}, {k}]] }}",
+        -d - 1.0,
+        -k,
+        -d,
+        d + 1.0
+    );
     let text = one_mass(&law, v0);
     let period = 4.0 * d / v0 + 2.0 * PI / k.sqrt();
     for (method, err) in [("stitching", 1e-12), ("rk45", 1e-8)] {
@@ -113,8 +119,17 @@ velocity = {{ "m.x" = {v} }}
         let s = run(&e, &text, method, 3.0 * period + 0.1, 0.01, tol);
         assert_eq!(s.impacts.len(), 3, "{method}: {:?}", s.impacts);
         for (k, im) in s.impacts.iter().enumerate() {
-            assert!((im.t - (k + 1) as f64 * period).abs() <= err * 10.0, "{method}: impact {k} at {} vs {}", im.t, (k + 1) as f64 * period);
-            assert!((im.velocity - vi).abs() <= err * vi * 10.0, "{method}: impact {k} velocity {} vs {vi}", im.velocity);
+            assert!(
+                (im.t - (k + 1) as f64 * period).abs() <= err * 10.0,
+                "{method}: impact {k} at {} vs {}",
+                im.t,
+                (k + 1) as f64 * period
+            );
+            assert!(
+                (im.velocity - vi).abs() <= err * vi * 10.0,
+                "{method}: impact {k} velocity {} vs {vi}",
+                im.velocity
+            );
             let lost = 0.5 * (1.0 - rest * rest) * vi * vi;
             assert!((im.energy_lost - lost).abs() <= 1e-6 * lost);
         }
@@ -194,7 +209,10 @@ fn chattering_impacts_come_to_rest_in_a_holding_contact() {
         // the last rebounds, shorter than the stick threshold (rise < 1e-10 of the gap), are skipped: 2e-5 s
         assert!((last.t - t_rest).abs() < 5e-5, "{method}: at rest from {} vs {t_rest}", last.t);
         let first = s.impacts[0];
-        assert!((first.t - (2.0 / g).sqrt()).abs() < 1e-9 && (first.velocity - (2.0 * g).sqrt()).abs() < 1e-8, "{method}: {first:?}");
+        assert!(
+            (first.t - (2.0 / g).sqrt()).abs() < 1e-9 && (first.velocity - (2.0 * g).sqrt()).abs() < 1e-8,
+            "{method}: {first:?}"
+        );
         let (q, v) = (s.q.last().unwrap()[0], s.v.last().unwrap()[0]);
         assert!((q + 1.0).abs() < 1e-9 && v.abs() < 1e-9, "{method}: q = {q}, v = {v}");
         let lost: f64 = s.impacts.iter().map(|i| i.energy_lost).sum();
@@ -203,7 +221,8 @@ fn chattering_impacts_come_to_rest_in_a_holding_contact() {
     // newmark refuses the holding contact with a clear reason
     let model = e.parse_model("ball.toml", &bouncing_ball("")).unwrap();
     let settings = TransientSettings { t_end: 3.0, dt: 0.001, ..Default::default() };
-    let err = e.simulate(&model, &TransientOptions { method: Some("newmark".into()), settings }).unwrap_err().to_string();
+    let err =
+        e.simulate(&model, &TransientOptions { method: Some("newmark".into()), settings }).unwrap_err().to_string();
     assert!(err.contains("chatter to rest"), "{err}");
 }
 

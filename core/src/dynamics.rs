@@ -156,7 +156,13 @@ pub fn realize(
 /// $a_k^2 / 2 = \int_{bin} 2 S(\omega)\,d\omega$ (Simpson's rule, 32 panels), with a
 /// random phase, at the bin's (log) midpoint, or with `jitter` at a random
 /// frequency inside the bin (which makes an ensemble unbiased for any density).
-pub fn realize_in_band(law: &dyn crate::traits::Excitation, band: (f64, f64), terms: usize, jitter: bool, rng: &mut impl Rng) -> Vec<Harmonic> {
+pub fn realize_in_band(
+    law: &dyn crate::traits::Excitation,
+    band: (f64, f64),
+    terms: usize,
+    jitter: bool,
+    rng: &mut impl Rng,
+) -> Vec<Harmonic> {
     let (lo, hi) = band;
     let terms = terms.max(1);
     let log = lo > 0.0;
@@ -263,7 +269,11 @@ impl Dynamics {
                 };
                 // shifted by the delay, scaled: x(t - delay) * scale
                 base.iter()
-                    .map(|h| Harmonic { amplitude: h.amplitude * e.scale, frequency: h.frequency, phase: h.phase - h.frequency * e.delay })
+                    .map(|h| Harmonic {
+                        amplitude: h.amplitude * e.scale,
+                        frequency: h.frequency,
+                        phase: h.phase - h.frequency * e.delay,
+                    })
                     .collect()
             };
             match e.target {
@@ -287,12 +297,24 @@ impl Dynamics {
                 let ground = if link.second == End::Ground { ground_of(l, law.axis) } else { None };
                 if let Some(impact) = law.law.impact() {
                     if on_rate {
-                        return Err(AnalysisError::Unsupported { method: "transient".into(), reason: format!("link {}: an impact law acts on deformation, not on its rate", link.name) });
+                        return Err(AnalysisError::Unsupported {
+                            method: "transient".into(),
+                            reason: format!("link {}: an impact law acts on deformation, not on its rate", link.name),
+                        });
                     }
-                    let inverse_mass = row.iter().map(|&(i, a)| row.iter().map(|&(j, b)| a * mass_inv[(i, j)] * b).sum::<f64>()).sum();
+                    let inverse_mass =
+                        row.iter().map(|&(i, a)| row.iter().map(|&(j, b)| a * mass_inv[(i, j)] * b).sum::<f64>()).sum();
                     impacts.push(ImpactTerm { link: l, axis: law.axis, row, ground, impact, inverse_mass });
                 } else {
-                    laws.push(LawTerm { link: l, axis: law.axis, row, ground, law: law.law.clone(), slope0: law.law.slope_at_zero(), on_rate });
+                    laws.push(LawTerm {
+                        link: l,
+                        axis: law.axis,
+                        row,
+                        ground,
+                        law: law.law.clone(),
+                        slope0: law.law.slope_at_zero(),
+                        on_rate,
+                    });
                 }
             }
         }
@@ -335,7 +357,14 @@ impl Dynamics {
     }
 
     /// Deformation and its rate along a law's or impact's row, ground motion included.
-    pub fn deformation(&self, row: &[(usize, f64)], ground: Option<usize>, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> (f64, f64) {
+    pub fn deformation(
+        &self,
+        row: &[(usize, f64)],
+        ground: Option<usize>,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+    ) -> (f64, f64) {
         let (ug, vg, _) = ground.map(|g| self.ground(g, t)).unwrap_or_default();
         (Self::dot(row, q) - ug, Self::dot(row, v) - vg)
     }
@@ -368,7 +397,13 @@ impl Dynamics {
         let fo = &self.forcings[f];
         let in_window = fo.window.is_none_or(|(a, b)| t >= a && t < b);
         let state = match (self.probe_value(f, t, q, v), &fo.when) {
-            (Some(x), Some(p)) => if p.above { x > 0.0 } else { x < 0.0 },
+            (Some(x), Some(p)) => {
+                if p.above {
+                    x > 0.0
+                } else {
+                    x < 0.0
+                }
+            }
             _ => true,
         };
         in_window && state
@@ -412,7 +447,11 @@ impl Dynamics {
 
     /// Every excitation frequency, for step-size choices.
     pub fn frequencies(&self) -> impl Iterator<Item = f64> + '_ {
-        self.forcings.iter().flat_map(|f| f.harmonics.iter()).chain(self.grounds.iter().flat_map(|g| g.harmonics.iter())).map(|h| h.frequency)
+        self.forcings
+            .iter()
+            .flat_map(|f| f.harmonics.iter())
+            .chain(self.grounds.iter().flat_map(|g| g.harmonics.iter()))
+            .map(|h| h.frequency)
     }
 }
 
@@ -491,7 +530,10 @@ impl Contacts {
             rhs[i] = ag - ri.iter().map(|&(c, x)| x * a[c]).sum::<f64>();
             for (j, &tj) in held.iter().enumerate() {
                 let rj = &d.impacts[tj].row;
-                g[(i, j)] = ri.iter().map(|&(c1, x1)| rj.iter().map(|&(c2, x2)| x1 * d.mass_inv[(c1, c2)] * x2).sum::<f64>()).sum();
+                g[(i, j)] = ri
+                    .iter()
+                    .map(|&(c1, x1)| rj.iter().map(|&(c2, x2)| x1 * d.mass_inv[(c1, c2)] * x2).sum::<f64>())
+                    .sum();
             }
         }
         if let Some(sol) = g.lu().solve(&rhs) {
@@ -549,7 +591,8 @@ impl Contacts {
         let stick = push > 0.0
             && (approach <= 0.0
                 || 2.0 * rebound / push < STICK_TIME_FRACTION * horizon
-                || rebound * rebound / (2.0 * push) < STICK_HEIGHT_FRACTION * self.offset[term].abs().max(im.impact.gap.abs()));
+                || rebound * rebound / (2.0 * push)
+                    < STICK_HEIGHT_FRACTION * self.offset[term].abs().max(im.impact.gap.abs()));
         if approach <= 0.0 && !stick {
             return ContactOutcome::Graze;
         }

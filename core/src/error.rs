@@ -90,9 +90,9 @@ impl ModelError {
     /// The dotted key the error is about, if any.
     pub fn key(&self) -> Option<&str> {
         match self {
-            ModelError::UnknownKey { key, .. }
-            | ModelError::Missing { key, .. }
-            | ModelError::Invalid { key, .. } => Some(key),
+            ModelError::UnknownKey { key, .. } | ModelError::Missing { key, .. } | ModelError::Invalid { key, .. } => {
+                Some(key)
+            }
             _ => None,
         }
     }

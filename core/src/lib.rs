@@ -50,8 +50,8 @@ pub mod transient;
 pub use error::{AnalysisError, Location, ModelError, Unsupported};
 pub use linalg::{DenseLinalg, Eigen, C64};
 pub use traits::{
-    Bounds, Catalog, Context, Excitation, Extreme, Features, Impact, Link, MethodKind, Problem, SearchState, Shaping,
-    Searcher, Solver,
+    Bounds, Catalog, Context, Excitation, Extreme, Features, Impact, Link, MethodKind, Problem, SearchState, Searcher,
+    Shaping, Solver,
 };
 
 /// The engine version, which plugins compare against.

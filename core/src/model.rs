@@ -288,10 +288,7 @@ impl Model {
     /// Generalized coordinate names `<body>.<dof>`, in body order then dof order.
     pub fn coordinates(&self) -> Vec<String> {
         let dofs = self.structure.dofs();
-        self.bodies
-            .iter()
-            .flat_map(|b| dofs.iter().map(move |d| format!("{}.{d}", b.name)))
-            .collect()
+        self.bodies.iter().flat_map(|b| dofs.iter().map(move |d| format!("{}.{d}", b.name))).collect()
     }
 
     /// Number of generalized coordinates.

@@ -32,8 +32,8 @@ pub fn parse_model(file: &str, text: &str, catalog: &dyn Catalog) -> Result<Mode
     header.finish(&["name", "structure"])?;
     let name = header.opt_str("name")?.unwrap_or_default();
     let sv = header.req("structure", "\"chain\", \"planar\" or \"spatial\"")?;
-    let structure = Structure::parse(sv.as_str()?)
-        .ok_or_else(|| sv.error("expected \"chain\", \"planar\" or \"spatial\""))?;
+    let structure =
+        Structure::parse(sv.as_str()?).ok_or_else(|| sv.error("expected \"chain\", \"planar\" or \"spatial\""))?;
 
     let mut p = Parser { structure, catalog, body_index: HashMap::new(), link_index: HashMap::new() };
     let bodies = p.bodies(&root)?;
@@ -232,7 +232,9 @@ impl Parser<'_> {
             let name = name_of(&t, &self.link_index, "link")?;
             let t = t.renamed(format!("links.{name}"));
             let allowed: &[&str] = match self.structure {
-                Structure::Chain => &["name", "bodies", "stiffness", "damping", "characteristic", "damping_characteristic"],
+                Structure::Chain => {
+                    &["name", "bodies", "stiffness", "damping", "characteristic", "damping_characteristic"]
+                }
                 _ => &["name", "bodies", "stiffness", "damping", "at", "characteristic", "damping_characteristic"],
             };
             t.finish(allowed)?;
@@ -307,7 +309,12 @@ impl Parser<'_> {
         }
     }
 
-    fn excitations(&self, root: &Table<'_>, links: &[LinkDef], outputs: &[OutputDef]) -> Result<Vec<ExcitationDef>, ModelError> {
+    fn excitations(
+        &self,
+        root: &Table<'_>,
+        links: &[LinkDef],
+        outputs: &[OutputDef],
+    ) -> Result<Vec<ExcitationDef>, ModelError> {
         let mut out: Vec<ExcitationDef> = Vec::new();
         let mut seen = HashMap::new();
         for t in tables(root, "excitations")? {
@@ -315,7 +322,8 @@ impl Parser<'_> {
             let t = t.renamed(format!("excitations.{name}"));
             let kv = t.req("kind", "\"polyharmonic\" or \"random\"")?;
             let kind = kv.as_str()?;
-            const COMMON: [&str; 10] = ["name", "kind", "body", "link", "dof", "source", "delay", "scale", "window", "when"];
+            const COMMON: [&str; 10] =
+                ["name", "kind", "body", "link", "dof", "source", "delay", "scale", "window", "when"];
             let law: Arc<dyn Excitation> = match kind {
                 "polyharmonic" => {
                     let mut allowed = COMMON.to_vec();
@@ -340,7 +348,11 @@ impl Parser<'_> {
                             format!(
                                 "a random excitation needs exactly one of: {}; found {}",
                                 laws.join(", "),
-                                if present.is_empty() { "none".to_string() } else { present.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ") }
+                                if present.is_empty() {
+                                    "none".to_string()
+                                } else {
+                                    present.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+                                }
                             ),
                         ));
                     }
@@ -373,11 +385,19 @@ impl Parser<'_> {
                     }
                     let axis = match t.get("dof") {
                         Some(d) => self.axis_index(&d)?,
-                        None => if self.structure == Structure::Chain { 0 } else { self.structure.dim() - 1 },
+                        None => {
+                            if self.structure == Structure::Chain {
+                                0
+                            } else {
+                                self.structure.dim() - 1
+                            }
+                        }
                     };
                     Target::Ground { link, axis }
                 }
-                (Some(_), Some(l)) => return Err(l.error("give either `body` (a force) or `link` (a kinematic excitation), not both")),
+                (Some(_), Some(l)) => {
+                    return Err(l.error("give either `body` (a force) or `link` (a kinematic excitation), not both"))
+                }
                 (None, None) => {
                     return Err(ModelError::Missing {
                         at: t.location(),
@@ -430,8 +450,13 @@ impl Parser<'_> {
                             outputs.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", ")
                         ))
                     })?;
-                    if !matches!(outputs[output].kind, OutputKind::Displacement | OutputKind::Velocity | OutputKind::Deformation) {
-                        return Err(ov.error("a state-controlled switch watches a displacement, velocity or deformation output"));
+                    if !matches!(
+                        outputs[output].kind,
+                        OutputKind::Displacement | OutputKind::Velocity | OutputKind::Deformation
+                    ) {
+                        return Err(ov.error(
+                            "a state-controlled switch watches a displacement, velocity or deformation output",
+                        ));
                     }
                     let (above, level) = match (g.get("above"), g.get("below")) {
                         (Some(a), None) => (true, a.as_f64()?),
@@ -451,7 +476,12 @@ impl Parser<'_> {
         Ok(out)
     }
 
-    fn excitation_law(&self, kind: &str, params: &Table<'_>, at: &Value<'_>) -> Result<Arc<dyn Excitation>, ModelError> {
+    fn excitation_law(
+        &self,
+        kind: &str,
+        params: &Table<'_>,
+        at: &Value<'_>,
+    ) -> Result<Arc<dyn Excitation>, ModelError> {
         match self.catalog.excitation_law(kind, params) {
             Some(r) => r,
             None => Err(at.error(format!(

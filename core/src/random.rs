@@ -73,7 +73,12 @@ impl Problem for RandomProblem {
     type Solution = RandomSolution;
     const KIND: MethodKind = MethodKind::Random;
     fn features(&self) -> Features {
-        Features { n: self.system.n(), n_h: self.inputs.len(), n_p: self.model.outputs.len(), n_nonlinear: self.model.features().n_nonlinear }
+        Features {
+            n: self.system.n(),
+            n_h: self.inputs.len(),
+            n_p: self.model.outputs.len(),
+            n_nonlinear: self.model.features().n_nonlinear,
+        }
     }
 }
 
@@ -133,12 +138,36 @@ impl RandomProblem {
                     sources.len() - 1
                 }
             };
-            inputs.push(RandomInput { name: e.name.clone(), pattern, rate_pattern, law: e.law.clone(), source, delay: e.delay, scale: e.scale });
+            inputs.push(RandomInput {
+                name: e.name.clone(),
+                pattern,
+                rate_pattern,
+                law: e.law.clone(),
+                source,
+                delay: e.delay,
+                scale: e.scale,
+            });
         }
         if inputs.is_empty() {
-            return Err(AnalysisError::Unsupported { method: "random".into(), reason: "the model has no random excitation".into() });
+            return Err(AnalysisError::Unsupported {
+                method: "random".into(),
+                reason: "the model has no random excitation".into(),
+            });
         }
-        Ok(RandomProblem { model: model.clone(), system, inputs, sources: sources.len(), ignored, tolerance, tolerance_percent: 0.1, samples: 16, terms: 128, seed: 0, tau: vec![], linearized: false })
+        Ok(RandomProblem {
+            model: model.clone(),
+            system,
+            inputs,
+            sources: sources.len(),
+            ignored,
+            tolerance,
+            tolerance_percent: 0.1,
+            samples: 16,
+            terms: 128,
+            seed: 0,
+            tau: vec![],
+            linearized: false,
+        })
     }
 
     /// The refusal of a linear method for a model with nonlinear links (unless linearized).
@@ -182,16 +211,28 @@ pub fn output_rms(p: &RandomProblem, sol: &RandomSolution) -> Vec<(String, Optio
                     } else {
                         c[base + dof] = 1.0;
                     }
-                    if o.kind == OutputKind::Velocity { sol.velocity_dispersion.as_ref() } else { Some(&sol.dispersion) }
+                    if o.kind == OutputKind::Velocity {
+                        sol.velocity_dispersion.as_ref()
+                    } else {
+                        Some(&sol.dispersion)
+                    }
                 }
                 (OutputKind::Deformation, OutputOf::Link { link, axis }) => {
-                    let kinematic = p.model.excitations.iter().any(|e| matches!(e.target, Target::Ground { link: l, .. } if l == link));
+                    let kinematic = p
+                        .model
+                        .excitations
+                        .iter()
+                        .any(|e| matches!(e.target, Target::Ground { link: l, .. } if l == link));
                     for &(a, i, v) in &p.system.elements[link].jacobian {
                         if a == axis {
                             c[i] += v;
                         }
                     }
-                    if kinematic { None } else { Some(&sol.dispersion) }
+                    if kinematic {
+                        None
+                    } else {
+                        Some(&sol.dispersion)
+                    }
                 }
                 _ => None,
             };

@@ -140,9 +140,7 @@ impl<'a> Table<'a> {
 
     /// The value under `key`, if present.
     pub fn get(&self, key: &str) -> Option<Value<'a>> {
-        self.table
-            .get(key)
-            .map(|value| Value { src: self.src, value, path: join(&self.path, key) })
+        self.table.get(key).map(|value| Value { src: self.src, value, path: join(&self.path, key) })
     }
 
     /// Whether `key` is present.

@@ -29,7 +29,15 @@ pub struct TransientSettings {
 
 impl Default for TransientSettings {
     fn default() -> Self {
-        TransientSettings { t_end: 1.0, dt: 1e-3, tolerance: 1e-8, seed: 0, terms: 16, skip: 0.0, max_events: 1_000_000 }
+        TransientSettings {
+            t_end: 1.0,
+            dt: 1e-3,
+            tolerance: 1e-8,
+            seed: 0,
+            terms: 16,
+            skip: 0.0,
+            max_events: 1_000_000,
+        }
     }
 }
 

@@ -30,11 +30,10 @@ use std::sync::Arc;
 
 use imita_core::eigen::EigenProblem;
 use imita_core::random::RandomProblem;
-use imita_core::transient::TransientProblem;
 use imita_core::reader::Table;
+use imita_core::transient::TransientProblem;
 use imita_core::{
-    AnalysisError, Catalog, DenseLinalg, Excitation, Features, Link, MethodKind, ModelError, Problem, Searcher,
-    Solver,
+    AnalysisError, Catalog, DenseLinalg, Excitation, Features, Link, MethodKind, ModelError, Problem, Searcher, Solver,
 };
 
 #[doc(hidden)]
@@ -219,7 +218,11 @@ impl Registry {
     }
 
     fn unknown(&self, kind: MethodKind, name: &str) -> AnalysisError {
-        AnalysisError::UnknownMethod { kind: kind.to_string(), name: name.to_string(), known: self.names(kind).join(", ") }
+        AnalysisError::UnknownMethod {
+            kind: kind.to_string(),
+            name: name.to_string(),
+            known: self.names(kind).join(", "),
+        }
     }
 
     /// A linear algebra backend by name.
@@ -278,7 +281,11 @@ impl Registry {
 
     /// The random-response method `name` (checked to support the problem), or with
     /// `None` the applicable one of lowest predicted cost.
-    pub fn choose_random(&self, name: Option<&str>, problem: &RandomProblem) -> Result<Box<dyn Solver<RandomProblem>>, AnalysisError> {
+    pub fn choose_random(
+        &self,
+        name: Option<&str>,
+        problem: &RandomProblem,
+    ) -> Result<Box<dyn Solver<RandomProblem>>, AnalysisError> {
         let build = |m: &Registered| match m.factory {
             Factory::Random(f) => Some(f()),
             _ => None,
@@ -296,8 +303,7 @@ impl Registry {
         if let Some(name) = name {
             let m = self.find(kind, name).ok_or_else(|| self.unknown(kind, name))?;
             let s = build(m).ok_or_else(|| self.unknown(kind, name))?;
-            s.supports(problem)
-                .map_err(|r| AnalysisError::Unsupported { method: name.to_string(), reason: r.0 })?;
+            s.supports(problem).map_err(|r| AnalysisError::Unsupported { method: name.to_string(), reason: r.0 })?;
             return Ok(s);
         }
         let features = problem.features();

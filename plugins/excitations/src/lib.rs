@@ -226,17 +226,17 @@ fn build_road(t: &Table<'_>) -> Result<Arc<dyn Excitation>, ModelError> {
 }
 
 submit! { Entry { name: "polyharmonic", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "sum of amplitude cos(frequency t + phase)", handles: "deterministic; force, moment or ground displacement",
-    prior_cost: no_cost, factory: Factory::ExcitationLaw(build_polyharmonic) } }
+description: "sum of amplitude cos(frequency t + phase)", handles: "deterministic; force, moment or ground displacement",
+prior_cost: no_cost, factory: Factory::ExcitationLaw(build_polyharmonic) } }
 submit! { Entry { name: "correlation", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "K = D exp(-alpha|t|)(cos beta t + alpha/beta sin beta|t|)", handles: "stationary random",
-    prior_cost: no_cost, factory: Factory::ExcitationLaw(build_correlation) } }
+description: "K = D exp(-alpha|t|)(cos beta t + alpha/beta sin beta|t|)", handles: "stationary random",
+prior_cost: no_cost, factory: Factory::ExcitationLaw(build_correlation) } }
 submit! { Entry { name: "white", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "white noise of two-sided density S0", handles: "stationary random",
-    prior_cost: no_cost, factory: Factory::ExcitationLaw(build_white) } }
+description: "white noise of two-sided density S0", handles: "stationary random",
+prior_cost: no_cost, factory: Factory::ExcitationLaw(build_white) } }
 submit! { Entry { name: "road", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "road profile D Omega^-u seen at speed V", handles: "stationary random; kinematic (ground link)",
-    prior_cost: no_cost, factory: Factory::ExcitationLaw(build_road) } }
+description: "road profile D Omega^-u seen at speed V", handles: "stationary random; kinematic (ground link)",
+prior_cost: no_cost, factory: Factory::ExcitationLaw(build_road) } }
 
 /// Referenced by the binary so the linker keeps this crate's registrations.
 pub fn linked() {}

@@ -272,13 +272,13 @@ fn make_faer() -> Box<dyn DenseLinalg> {
 }
 
 submit! { Entry { name: "nalgebra", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "nalgebra LU / Cholesky / real Schur with back-substituted eigenvectors",
-    handles: "dense general and symmetric positive definite; small orders",
-    prior_cost: nalgebra_cost, factory: Factory::Linalg(make_nalgebra) } }
+description: "nalgebra LU / Cholesky / real Schur with back-substituted eigenvectors",
+handles: "dense general and symmetric positive definite; small orders",
+prior_cost: nalgebra_cost, factory: Factory::Linalg(make_nalgebra) } }
 submit! { Entry { name: "faer", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "faer blocked LU / Cholesky / eigendecomposition",
-    handles: "dense general and symmetric positive definite; large orders",
-    prior_cost: faer_cost, factory: Factory::Linalg(make_faer) } }
+description: "faer blocked LU / Cholesky / eigendecomposition",
+handles: "dense general and symmetric positive definite; large orders",
+prior_cost: faer_cost, factory: Factory::Linalg(make_faer) } }
 
 /// Referenced by the binary so the linker keeps this crate's registrations.
 pub fn linked() {}

@@ -252,23 +252,26 @@ fn build_impact(t: &Table<'_>) -> Result<Arc<dyn Link>, ModelError> {
         None => false,
     };
     if random && 1.5 * restitution > 1.0 {
-        return Err(t.error("restitution", format!("a random restitution spans +-50%: the nominal must be <= 2/3, found {restitution}")));
+        return Err(t.error(
+            "restitution",
+            format!("a random restitution spans +-50%: the nominal must be <= 2/3, found {restitution}"),
+        ));
     }
     Ok(Arc::new(ImpactLaw(Impact { gap, restitution, layer, random })))
 }
 
 submit! { Entry { name: "piecewise", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "one switch: slope k_in inside, k_out beyond, continuous",
-    handles: "elastic or dissipative; piecewise linear", prior_cost: no_cost, factory: Factory::LinkLaw(build_piecewise) } }
+description: "one switch: slope k_in inside, k_out beyond, continuous",
+handles: "elastic or dissipative; piecewise linear", prior_cost: no_cost, factory: Factory::LinkLaw(build_piecewise) } }
 submit! { Entry { name: "cubic", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "force c z + e z^3", handles: "elastic or dissipative; smooth",
-    prior_cost: no_cost, factory: Factory::LinkLaw(build_cubic) } }
+description: "force c z + e z^3", handles: "elastic or dissipative; smooth",
+prior_cost: no_cost, factory: Factory::LinkLaw(build_cubic) } }
 submit! { Entry { name: "table", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "piecewise linear through points (several switches)", handles: "elastic or dissipative; piecewise linear",
-    prior_cost: no_cost, factory: Factory::LinkLaw(build_table) } }
+description: "piecewise linear through points (several switches)", handles: "elastic or dissipative; piecewise linear",
+prior_cost: no_cost, factory: Factory::LinkLaw(build_table) } }
 submit! { Entry { name: "impact", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "instantaneous impact when the gap closes (restitution)", handles: "elastic only",
-    prior_cost: no_cost, factory: Factory::LinkLaw(build_impact) } }
+description: "instantaneous impact when the gap closes (restitution)", handles: "elastic only",
+prior_cost: no_cost, factory: Factory::LinkLaw(build_impact) } }
 
 /// Referenced by the binary so the linker keeps this crate's registrations.
 pub fn linked() {}

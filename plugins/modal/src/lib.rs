@@ -183,11 +183,11 @@ fn make_classical() -> Box<dyn Solver<EigenProblem>> {
 }
 
 submit! { Entry { name: "state-space", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "balanced eigendecomposition of W (order 2n) with Rayleigh-functional refinement",
-    handles: "any damping, free rigid-body modes", prior_cost: state_space_cost, factory: Factory::Eigen(make_state_space) } }
+description: "balanced eigendecomposition of W (order 2n) with Rayleigh-functional refinement",
+handles: "any damping, free rigid-body modes", prior_cost: state_space_cost, factory: Factory::Eigen(make_state_space) } }
 submit! { Entry { name: "classical", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "symmetric eigenproblem C phi = w^2 A phi (order n) and modal damping",
-    handles: "undamped or classically damped systems only", prior_cost: classical_cost, factory: Factory::Eigen(make_classical) } }
+description: "symmetric eigenproblem C phi = w^2 A phi (order n) and modal damping",
+handles: "undamped or classically damped systems only", prior_cost: classical_cost, factory: Factory::Eigen(make_classical) } }
 
 /// Referenced by the binary so the linker keeps this crate's registrations.
 pub fn linked() {}

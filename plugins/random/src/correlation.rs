@@ -32,11 +32,20 @@ use nalgebra::{DMatrix, DVector};
 pub struct Correlation;
 
 fn solve(a: &DMatrix<f64>, b: &DVector<f64>) -> Result<DVector<f64>, AnalysisError> {
-    a.clone().lu().solve(b).ok_or_else(|| AnalysisError::Singular { what: "correlation method: V_P / V_M system".into() })
+    a.clone()
+        .lu()
+        .solve(b)
+        .ok_or_else(|| AnalysisError::Singular { what: "correlation method: V_P / V_M system".into() })
 }
 
 /// `[[V11, s V12], [-s V12, V11]] [x1; x2] = [r1; r2]` of order 2n.
-fn block_solve(v11: &DMatrix<f64>, v12: &DMatrix<f64>, s: f64, r1: &DVector<f64>, r2: &DVector<f64>) -> Result<(DVector<f64>, DVector<f64>), AnalysisError> {
+fn block_solve(
+    v11: &DMatrix<f64>,
+    v12: &DMatrix<f64>,
+    s: f64,
+    r1: &DVector<f64>,
+    r2: &DVector<f64>,
+) -> Result<(DVector<f64>, DVector<f64>), AnalysisError> {
     let n = v11.nrows();
     let mut m = DMatrix::zeros(2 * n, 2 * n);
     m.view_mut((0, 0), (n, n)).copy_from(v11);
@@ -59,13 +68,23 @@ impl Solver<RandomProblem> for Correlation {
         p.refuse_nonlinear()?;
         for i in &p.inputs {
             if i.law.kind() != "correlation" && i.law.kind() != "white" {
-                return Err(Unsupported(format!("excitation {}: a `{}` law is not of the correlation type (use spectral)", i.name, i.law.kind())));
+                return Err(Unsupported(format!(
+                    "excitation {}: a `{}` law is not of the correlation type (use spectral)",
+                    i.name,
+                    i.law.kind()
+                )));
             }
             if i.rate_pattern.iter().any(|x| *x != 0.0) {
-                return Err(Unsupported(format!("excitation {}: a kinematic input through a damper (use lyapunov or spectral)", i.name)));
+                return Err(Unsupported(format!(
+                    "excitation {}: a kinematic input through a damper (use lyapunov or spectral)",
+                    i.name
+                )));
             }
             if i.delay != 0.0 {
-                return Err(Unsupported(format!("excitation {}: delays between bonded excitations need the spectral method", i.name)));
+                return Err(Unsupported(format!(
+                    "excitation {}: delays between bonded excitations need the spectral method",
+                    i.name
+                )));
             }
         }
         Ok(())
@@ -84,7 +103,12 @@ impl Solver<RandomProblem> for Correlation {
         // (lambda_j^2 A - lambda_j B + C)^-1 for every eigenvalue, as LU factors
         let flipped: Vec<_> = lam
             .iter()
-            .map(|&l| DMatrix::from_fn(n, n, |i, j| C64::new(a[(i, j)], 0.0) * l * l - C64::new(b[(i, j)], 0.0) * l + C64::new(c[(i, j)], 0.0)).lu())
+            .map(|&l| {
+                DMatrix::from_fn(n, n, |i, j| {
+                    C64::new(a[(i, j)], 0.0) * l * l - C64::new(b[(i, j)], 0.0) * l + C64::new(c[(i, j)], 0.0)
+                })
+                .lu()
+            })
             .collect();
         let mut dq = DMatrix::<f64>::zeros(n, n);
         let mut dv = DMatrix::<f64>::zeros(n, n);
@@ -96,10 +120,17 @@ impl Solver<RandomProblem> for Correlation {
             }
             // particular parts of the FCE (tau >= 0: u, tau <= 0: u') and the stitching data
             // X_P(tau) = e^{-al tau} (S1 cos be tau + S2 sin be tau), or e^{-al tau}(S1 + S2 tau) when be = 0
-            let (xp0, xp2, rq, rqd, part): (DMatrix<f64>, DMatrix<f64>, DVector<f64>, DVector<f64>, Option<(DMatrix<f64>, DMatrix<f64>, f64, f64)>) = match p.source_law(s).shaping() {
+            let (xp0, xp2, rq, rqd, part): (
+                DMatrix<f64>,
+                DMatrix<f64>,
+                DVector<f64>,
+                DVector<f64>,
+                Option<(DMatrix<f64>, DMatrix<f64>, f64, f64)>,
+            ) = match p.source_law(s).shaping() {
                 Some(Shaping::White { intensity }) => {
                     // kappa = 0 for tau < 0; at 0+ kappa = 0, kappa' = intensity A^-1 g
-                    let jump = ctx.linalg.solve_spd(a, &DMatrix::from_column_slice(n, 1, (&g * intensity).as_slice()))?;
+                    let jump =
+                        ctx.linalg.solve_spd(a, &DMatrix::from_column_slice(n, 1, (&g * intensity).as_slice()))?;
                     (DMatrix::zeros(n, n), DMatrix::zeros(n, n), DVector::zeros(n), jump.column(0).into_owned(), None)
                 }
                 Some(Shaping::SecondOrder { a1, a0, intensity }) => {
@@ -151,13 +182,17 @@ impl Solver<RandomProblem> for Correlation {
                 z0[i] = C64::new(rqd[i], 0.0);
                 z0[n + i] = C64::new(rq[i], 0.0);
             }
-            let coef = phi_lu.solve(&z0).ok_or_else(|| AnalysisError::Singular { what: "eigenvector matrix of W (defective W)".into() })?;
+            let coef = phi_lu
+                .solve(&z0)
+                .ok_or_else(|| AnalysisError::Singular { what: "eigenvector matrix of W (defective W)".into() })?;
             let gc = g.map(|x| C64::new(x, 0.0));
             let mut xc0 = DMatrix::<C64>::zeros(n, n);
             let mut xc2 = DMatrix::<C64>::zeros(n, n);
             let mut xct: Vec<DMatrix<C64>> = vec![DMatrix::zeros(n, n); p.tau.len()];
             for (j, &l) in lam.iter().enumerate() {
-                let wj = flipped[j].solve(&gc).ok_or_else(|| AnalysisError::Singular { what: format!("lambda^2 A - lambda B + C at lambda = {l}") })?;
+                let wj = flipped[j].solve(&gc).ok_or_else(|| AnalysisError::Singular {
+                    what: format!("lambda^2 A - lambda B + C at lambda = {l}"),
+                })?;
                 // kappa_c(tau) = sum_j x_j a_j e^{lambda_j tau}, x_j the q-part of phi_j
                 let xa = DVector::from_fn(n, |i, _| phi[(n + i, j)] * coef[j]);
                 let term = &wj * xa.transpose();
@@ -171,7 +206,11 @@ impl Solver<RandomProblem> for Correlation {
                 let mut x = xct[k].map(|z| z.re);
                 if let Some((s1, s2, al, be)) = &part {
                     let decay = (-al * t).exp();
-                    x += if *be > 0.0 { (s1 * (be * t).cos() + s2 * (be * t).sin()) * decay } else { (s1 + s2 * t) * decay };
+                    x += if *be > 0.0 {
+                        (s1 * (be * t).cos() + s2 * (be * t).sin()) * decay
+                    } else {
+                        (s1 + s2 * t) * decay
+                    };
                 }
                 correlation[k] += x.transpose();
             }

@@ -71,20 +71,20 @@ pub fn spectral_cost(f: &Features) -> f64 {
 }
 
 submit! { Entry { name: "lyapunov", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "shaping filters + Lyapunov equation (Bartels-Stewart on the real Schur form)",
-    handles: "correlation-type and white excitations, bonded without delay", prior_cost: lyapunov_cost, factory: Factory::Random(make_lyapunov) } }
+description: "shaping filters + Lyapunov equation (Bartels-Stewart on the real Schur form)",
+handles: "correlation-type and white excitations, bonded without delay", prior_cost: lyapunov_cost, factory: Factory::Random(make_lyapunov) } }
 submit! { Entry { name: "correlation", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "the original time-domain correlation method (two correlation equations, stitched at tau = 0)",
-    handles: "correlation-type and white excitations, bonded without delay", prior_cost: correlation_cost, factory: Factory::Random(make_correlation) } }
+description: "the original time-domain correlation method (two correlation equations, stitched at tau = 0)",
+handles: "correlation-type and white excitations, bonded without delay", prior_cost: correlation_cost, factory: Factory::Random(make_correlation) } }
 submit! { Entry { name: "statlin", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "statistical (Gaussian) linearization of the nonlinear links, iterated",
-    handles: "nonlinear elastic and dissipative laws (not impacts)", prior_cost: statlin_cost, factory: Factory::Random(make_statlin) } }
+description: "statistical (Gaussian) linearization of the nonlinear links, iterated",
+handles: "nonlinear elastic and dissipative laws (not impacts)", prior_cost: statlin_cost, factory: Factory::Random(make_statlin) } }
 submit! { Entry { name: "monte-carlo", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "seeded realizations integrated in time; time and ensemble averages, 95% confidence interval",
-    handles: "any law (impacts included), any density, delays", prior_cost: monte_carlo_cost, factory: Factory::Random(make_monte_carlo) } }
+description: "seeded realizations integrated in time; time and ensemble averages, 95% confidence interval",
+handles: "any law (impacts included), any density, delays", prior_cost: monte_carlo_cost, factory: Factory::Random(make_monte_carlo) } }
 submit! { Entry { name: "spectral", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "adaptive Gauss-Kronrod integration of H S H* over frequency",
-    handles: "any spectral density (road profiles included), delays", prior_cost: spectral_cost, factory: Factory::Random(make_spectral) } }
+description: "adaptive Gauss-Kronrod integration of H S H* over frequency",
+handles: "any spectral density (road profiles included), delays", prior_cost: spectral_cost, factory: Factory::Random(make_spectral) } }
 
 /// Referenced by the binary so the linker keeps this crate's registrations.
 pub fn linked() {}

@@ -88,14 +88,26 @@ impl Solver<RandomProblem> for Lyapunov {
         p.refuse_nonlinear()?;
         for i in &p.inputs {
             match i.law.shaping() {
-                None => return Err(Unsupported(format!("excitation {}: a `{}` law has no finite shaping filter (use spectral)", i.name, i.law.kind()))),
+                None => {
+                    return Err(Unsupported(format!(
+                        "excitation {}: a `{}` law has no finite shaping filter (use spectral)",
+                        i.name,
+                        i.law.kind()
+                    )))
+                }
                 Some(Shaping::White { .. }) if i.rate_pattern.iter().any(|x| *x != 0.0) => {
-                    return Err(Unsupported(format!("excitation {}: white noise through a damper has infinite variance", i.name)))
+                    return Err(Unsupported(format!(
+                        "excitation {}: white noise through a damper has infinite variance",
+                        i.name
+                    )))
                 }
                 _ => {}
             }
             if i.delay != 0.0 {
-                return Err(Unsupported(format!("excitation {}: delays between bonded excitations need the spectral method", i.name)));
+                return Err(Unsupported(format!(
+                    "excitation {}: delays between bonded excitations need the spectral method",
+                    i.name
+                )));
             }
         }
         Ok(())
@@ -124,8 +136,12 @@ impl Solver<RandomProblem> for Lyapunov {
         f.view_mut((n, n), (n, n)).copy_from(&(-aib));
         let mut g = DMatrix::zeros(dim, p.sources);
         for inp in &p.inputs {
-            let ap = ctx.linalg.solve_spd(&sys.mass, &DMatrix::from_column_slice(n, 1, (&inp.pattern * inp.scale).as_slice()))?;
-            let ar = ctx.linalg.solve_spd(&sys.mass, &DMatrix::from_column_slice(n, 1, (&inp.rate_pattern * inp.scale).as_slice()))?;
+            let ap = ctx
+                .linalg
+                .solve_spd(&sys.mass, &DMatrix::from_column_slice(n, 1, (&inp.pattern * inp.scale).as_slice()))?;
+            let ar = ctx
+                .linalg
+                .solve_spd(&sys.mass, &DMatrix::from_column_slice(n, 1, (&inp.rate_pattern * inp.scale).as_slice()))?;
             match shapes[inp.source] {
                 Shaping::White { .. } => {
                     for i in 0..n {
@@ -158,7 +174,11 @@ impl Solver<RandomProblem> for Lyapunov {
         let r = &g * q * g.transpose();
         let x = lyapunov(&f, &r)?;
         // K_zz(tau) = e^{F tau} X for tau >= 0
-        let correlation = p.tau.iter().map(|&t| (imita_core::linalg::expm(&(&f * t)) * &x).view((0, 0), (n, n)).into_owned()).collect();
+        let correlation = p
+            .tau
+            .iter()
+            .map(|&t| (imita_core::linalg::expm(&(&f * t)) * &x).view((0, 0), (n, n)).into_owned())
+            .collect();
         Ok(RandomSolution {
             method: self.name().into(),
             dispersion: x.view((0, 0), (n, n)).into_owned(),
@@ -177,8 +197,16 @@ mod tests {
     #[test]
     fn lyapunov_residual_is_small_on_a_random_stable_matrix() {
         // a stable matrix with complex and real eigenvalues
-        let f = DMatrix::from_row_slice(4, 4, &[-1.0, 2.0, 0.0, 0.3, -2.0, -0.5, 0.1, 0.0, 0.0, 0.4, -3.0, 1.0, 0.2, 0.0, -0.7, -2.0]);
-        let r = DMatrix::from_row_slice(4, 4, &[2.0, 0.1, 0.0, 0.0, 0.1, 1.0, 0.2, 0.0, 0.0, 0.2, 3.0, 0.1, 0.0, 0.0, 0.1, 1.0]);
+        let f = DMatrix::from_row_slice(
+            4,
+            4,
+            &[-1.0, 2.0, 0.0, 0.3, -2.0, -0.5, 0.1, 0.0, 0.0, 0.4, -3.0, 1.0, 0.2, 0.0, -0.7, -2.0],
+        );
+        let r = DMatrix::from_row_slice(
+            4,
+            4,
+            &[2.0, 0.1, 0.0, 0.0, 0.1, 1.0, 0.2, 0.0, 0.0, 0.2, 3.0, 0.1, 0.0, 0.0, 0.1, 1.0],
+        );
         let x = lyapunov(&f, &r).unwrap();
         let res = &f * &x + &x * f.transpose() + &r;
         assert!(res.amax() < 1e-13, "{}", res.amax());

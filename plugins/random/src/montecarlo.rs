@@ -28,8 +28,8 @@ pub struct MonteCarlo;
 /// Student's t quantile 0.975 for `dof` degrees of freedom.
 fn t975(dof: usize) -> f64 {
     const T: [f64; 30] = [
-        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110,
-        2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
+        2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
     ];
     if dof == 0 {
         f64::INFINITY
@@ -51,7 +51,11 @@ impl Solver<RandomProblem> for MonteCarlo {
         }
         for i in &p.inputs {
             if i.law.spectral_density(1.0).is_none() {
-                return Err(Unsupported(format!("excitation {}: law `{}` has no spectral density", i.name, i.law.kind())));
+                return Err(Unsupported(format!(
+                    "excitation {}: law `{}` has no spectral density",
+                    i.name,
+                    i.law.kind()
+                )));
             }
         }
         Ok(())
@@ -65,12 +69,22 @@ impl Solver<RandomProblem> for MonteCarlo {
         let mu_min = eig.values.iter().map(|l| -l.re).fold(f64::INFINITY, f64::min);
         let top = eig.values.iter().map(|l| l.norm()).fold(0.0, f64::max);
         if !(mu_min > 0.0) {
-            return Err(AnalysisError::Numerical("monte-carlo: the linear part has an undamped or unstable mode".into()));
+            return Err(AnalysisError::Numerical(
+                "monte-carlo: the linear part has an undamped or unstable mode".into(),
+            ));
         }
         let t_end = 200.0 / mu_min;
         let skip = 10.0 / mu_min;
         let dt = (2.0 * std::f64::consts::PI / top.max(1e-12) / 20.0).min(t_end / 1000.0);
-        let settings = TransientSettings { t_end, dt, tolerance: 1e-7, seed: p.seed, terms: p.terms, skip, max_events: 100_000_000 };
+        let settings = TransientSettings {
+            t_end,
+            dt,
+            tolerance: 1e-7,
+            seed: p.seed,
+            terms: p.terms,
+            skip,
+            max_events: 100_000_000,
+        };
         // the model with only its random excitations, realized here
         let mut model = p.model.clone();
         model.excitations.retain(|e| e.law.is_random());
@@ -89,7 +103,11 @@ impl Solver<RandomProblem> for MonteCarlo {
             })?;
             let tp = TransientProblem { model: model.clone(), dynamics, settings };
             // stitching carries every harmonic as two states: with many harmonics rk45 is the faster
-            let sol = if p.terms <= 16 && stitch.supports(&tp).is_ok() { stitch.solve(&tp, ctx)? } else { rk.solve(&tp, ctx)? };
+            let sol = if p.terms <= 16 && stitch.supports(&tp).is_ok() {
+                stitch.solve(&tp, ctx)?
+            } else {
+                rk.solve(&tp, ctx)?
+            };
             let (mut sq, mut sv) = (DMatrix::<f64>::zeros(n, n), DMatrix::<f64>::zeros(n, n));
             let mut count = 0.0;
             for k in 0..sol.t.len() {
@@ -125,6 +143,13 @@ impl Solver<RandomProblem> for MonteCarlo {
                 half[(i, j)] = t975(p.samples - 1) * (var / r).sqrt();
             }
         }
-        Ok(RandomSolution { method: self.name().into(), dispersion: mq, velocity_dispersion: Some(mv), iterations: p.samples, confidence: Some(half), correlation })
+        Ok(RandomSolution {
+            method: self.name().into(),
+            dispersion: mq,
+            velocity_dispersion: Some(mv),
+            iterations: p.samples,
+            confidence: Some(half),
+            correlation,
+        })
     }
 }

@@ -66,7 +66,9 @@ impl Modal {
         let sys = &p.system;
         let n = sys.n();
         let Some(inv) = e.vectors.clone().try_inverse() else { return Ok(None) };
-        let cond = e.vectors.iter().map(|z| z.norm()).fold(0.0, f64::max) * inv.iter().map(|z| z.norm()).fold(0.0, f64::max) * (2 * n) as f64;
+        let cond = e.vectors.iter().map(|z| z.norm()).fold(0.0, f64::max)
+            * inv.iter().map(|z| z.norm()).fold(0.0, f64::max)
+            * (2 * n) as f64;
         if !(cond.is_finite() && cond < 1e6) {
             return Ok(None);
         }
@@ -93,7 +95,12 @@ fn integrand(p: &RandomProblem, modal: Option<&Modal>, w: f64) -> Result<Stack, 
     let sys = &p.system;
     let n = sys.n();
     let lu = match modal {
-        None => Some(DMatrix::from_fn(n, n, |i, j| C64::new(sys.stiffness[(i, j)] - w * w * sys.mass[(i, j)], w * sys.damping[(i, j)])).lu()),
+        None => Some(
+            DMatrix::from_fn(n, n, |i, j| {
+                C64::new(sys.stiffness[(i, j)] - w * w * sys.mass[(i, j)], w * sys.damping[(i, j)])
+            })
+            .lu(),
+        ),
         Some(_) => None,
     };
     let mut dq = DMatrix::zeros(n, n);
@@ -123,7 +130,8 @@ fn integrand(p: &RandomProblem, modal: Option<&Modal>, w: f64) -> Result<Stack, 
                         b[i] += C64::new(inp.pattern[i], w * inp.rate_pattern[i]) * phase;
                     }
                 }
-                lu.solve(&b).ok_or_else(|| AnalysisError::Singular { what: format!("dynamic stiffness at omega = {w}") })?
+                lu.solve(&b)
+                    .ok_or_else(|| AnalysisError::Singular { what: format!("dynamic stiffness at omega = {w}") })?
             }
             (None, None) => unreachable!(),
         };
@@ -167,7 +175,13 @@ impl Ord for Piece {
 }
 
 /// Gauss-Kronrod on [a, b] of `map(t)`, where the integrand at t is `f(omega(t)) * jac(t)`.
-fn kronrod(p: &RandomProblem, modal: Option<&Modal>, a: f64, b: f64, tail: Option<f64>) -> Result<Piece, AnalysisError> {
+fn kronrod(
+    p: &RandomProblem,
+    modal: Option<&Modal>,
+    a: f64,
+    b: f64,
+    tail: Option<f64>,
+) -> Result<Piece, AnalysisError> {
     let n = p.system.n();
     let (c, h) = (0.5 * (a + b), 0.5 * (b - a));
     let eval = |t: f64| -> Result<Stack, AnalysisError> {
@@ -228,7 +242,11 @@ impl Solver<RandomProblem> for Spectral {
         p.refuse_nonlinear()?;
         for i in &p.inputs {
             if i.law.spectral_density(1.0).is_none() {
-                return Err(Unsupported(format!("excitation {}: law `{}` has no spectral density", i.name, i.law.kind())));
+                return Err(Unsupported(format!(
+                    "excitation {}: law `{}` has no spectral density",
+                    i.name,
+                    i.law.kind()
+                )));
             }
         }
         Ok(())
@@ -285,14 +303,26 @@ impl Solver<RandomProblem> for Spectral {
                 err = heap.iter().chain(tails.iter()).map(|x| x.err).sum();
             }
             if err <= tol * total.amax() {
-                let mut dq = heap.iter().chain(tails.iter()).fold(DMatrix::zeros(sys.n(), sys.n()), |acc, x| acc + &x.kq);
-                let mut dv = heap.iter().chain(tails.iter()).fold(DMatrix::zeros(sys.n(), sys.n()), |acc, x| acc + &x.kv);
+                let mut dq =
+                    heap.iter().chain(tails.iter()).fold(DMatrix::zeros(sys.n(), sys.n()), |acc, x| acc + &x.kq);
+                let mut dv =
+                    heap.iter().chain(tails.iter()).fold(DMatrix::zeros(sys.n(), sys.n()), |acc, x| acc + &x.kv);
                 dq *= 2.0;
                 dv *= 2.0;
                 let correlation = (0..p.tau.len())
-                    .map(|k| heap.iter().chain(tails.iter()).fold(DMatrix::zeros(sys.n(), sys.n()), |acc, x| acc + &x.kt[k]) * 2.0)
+                    .map(|k| {
+                        heap.iter().chain(tails.iter()).fold(DMatrix::zeros(sys.n(), sys.n()), |acc, x| acc + &x.kt[k])
+                            * 2.0
+                    })
                     .collect();
-                return Ok(RandomSolution { method: self.name().into(), dispersion: (&dq + dq.transpose()) * 0.5, velocity_dispersion: Some((&dv + dv.transpose()) * 0.5), iterations: 1, confidence: None, correlation })
+                return Ok(RandomSolution {
+                    method: self.name().into(),
+                    dispersion: (&dq + dq.transpose()) * 0.5,
+                    velocity_dispersion: Some((&dv + dv.transpose()) * 0.5),
+                    iterations: 1,
+                    confidence: None,
+                    correlation,
+                });
             }
             let worst_main = heap.peek().map(|x| x.err).unwrap_or(0.0);
             let worst_tail = tails.peek().map(|x| x.err).unwrap_or(0.0);
@@ -320,6 +350,8 @@ impl Solver<RandomProblem> for Spectral {
                 }
             }
         }
-        Err(AnalysisError::NoConvergence { what: format!("spectral quadrature did not reach relative error {tol:e} in 20000 subdivisions") })
+        Err(AnalysisError::NoConvergence {
+            what: format!("spectral quadrature did not reach relative error {tol:e} in 20000 subdivisions"),
+        })
     }
 }

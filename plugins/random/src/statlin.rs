@@ -22,12 +22,24 @@ use crate::spectral::Spectral;
 pub struct Statlin;
 
 const GL_X: [f64; 8] = [
-    -0.960289856497536, -0.796666477413627, -0.525532409916329, -0.183434642495650,
-    0.183434642495650, 0.525532409916329, 0.796666477413627, 0.960289856497536,
+    -0.960289856497536,
+    -0.796666477413627,
+    -0.525532409916329,
+    -0.183434642495650,
+    0.183434642495650,
+    0.525532409916329,
+    0.796666477413627,
+    0.960289856497536,
 ];
 const GL_W: [f64; 8] = [
-    0.101228536290376, 0.222381034453374, 0.313706645877887, 0.362683783378362,
-    0.362683783378362, 0.313706645877887, 0.222381034453374, 0.101228536290376,
+    0.101228536290376,
+    0.222381034453374,
+    0.313706645877887,
+    0.362683783378362,
+    0.362683783378362,
+    0.313706645877887,
+    0.222381034453374,
+    0.101228536290376,
 ];
 
 /// `E[F(z) z] / sigma^2` for `z ~ N(0, sigma^2)`.
@@ -74,7 +86,10 @@ impl Solver<RandomProblem> for Statlin {
         for l in &p.model.links {
             for law in [&l.characteristic, &l.damping_characteristic].into_iter().flatten() {
                 if law.law.impact().is_some() {
-                    return Err(Unsupported(format!("link {}: impacts are not linearizable (use monte-carlo)", l.name)));
+                    return Err(Unsupported(format!(
+                        "link {}: impacts are not linearizable (use monte-carlo)",
+                        l.name
+                    )));
                 }
             }
         }
@@ -125,13 +140,21 @@ impl Solver<RandomProblem> for Statlin {
             let diag = sol.dispersion.diagonal();
             history.push(diag.max());
             if let Some(prev) = &previous {
-                let change = diag.iter().zip(prev.iter()).map(|(a, b)| ((a - b) / a.abs().max(f64::MIN_POSITIVE)).abs()).fold(0.0, f64::max);
+                let change = diag
+                    .iter()
+                    .zip(prev.iter())
+                    .map(|(a, b)| ((a - b) / a.abs().max(f64::MIN_POSITIVE)).abs())
+                    .fold(0.0, f64::max);
                 if change * 100.0 <= p.tolerance_percent {
                     return Ok(RandomSolution { method: self.name().into(), iterations: iteration, ..sol });
                 }
             }
             for (t, k) in terms.iter().zip(slopes.iter_mut()) {
-                let d = if t.on_rate { sol.velocity_dispersion.as_ref().unwrap_or(&sol.dispersion) } else { &sol.dispersion };
+                let d = if t.on_rate {
+                    sol.velocity_dispersion.as_ref().unwrap_or(&sol.dispersion)
+                } else {
+                    &sol.dispersion
+                };
                 let var = (t.row.transpose() * d * &t.row)[0].max(0.0);
                 *k = gaussian_slope(t.law.as_ref(), var.sqrt());
             }

@@ -132,8 +132,13 @@ pub fn segment(bp: &[f64], x: f64, rate: f64) -> usize {
 /// Whether two watches guard the same breakpoint (in either direction) or the same impact.
 pub fn same_switch(a: Watch, b: Watch) -> bool {
     match (a, b) {
-        (Watch::Breakpoint { law: l1, index: i1, .. }, Watch::Breakpoint { law: l2, index: i2, .. }) => l1 == l2 && i1 == i2,
-        (Watch::Impact { term: a } | Watch::Release { term: a }, Watch::Impact { term: b } | Watch::Release { term: b }) => a == b,
+        (Watch::Breakpoint { law: l1, index: i1, .. }, Watch::Breakpoint { law: l2, index: i2, .. }) => {
+            l1 == l2 && i1 == i2
+        }
+        (
+            Watch::Impact { term: a } | Watch::Release { term: a },
+            Watch::Impact { term: b } | Watch::Release { term: b },
+        ) => a == b,
         (Watch::Gate { forcing: a, .. }, Watch::Gate { forcing: b, .. }) => a == b,
         _ => false,
     }
@@ -162,7 +167,13 @@ pub fn initial_segments(d: &Dynamics, bps: &[Vec<f64>], t: f64, q: &DVector<f64>
 pub fn initial_gates(d: &Dynamics, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> Vec<bool> {
     (0..d.forcings.len())
         .map(|f| match (&d.forcings[f].when, d.probe_value(f, t, q, v)) {
-            (Some(p), Some(x)) => if p.above { x > 0.0 } else { x < 0.0 },
+            (Some(p), Some(x)) => {
+                if p.above {
+                    x > 0.0
+                } else {
+                    x < 0.0
+                }
+            }
             _ => true,
         })
         .collect()
@@ -170,7 +181,8 @@ pub fn initial_gates(d: &Dynamics, t: f64, q: &DVector<f64>, v: &DVector<f64>) -
 
 /// Window boundaries after `t`, ascending.
 pub fn clock_times(d: &Dynamics, t: f64) -> Vec<f64> {
-    let mut out: Vec<f64> = d.forcings.iter().filter_map(|f| f.window).flat_map(|(a, b)| [a, b]).filter(|&x| x > t).collect();
+    let mut out: Vec<f64> =
+        d.forcings.iter().filter_map(|f| f.window).flat_map(|(a, b)| [a, b]).filter(|&x| x > t).collect();
     out.sort_by(f64::total_cmp);
     out.dedup();
     out
@@ -178,7 +190,14 @@ pub fn clock_times(d: &Dynamics, t: f64) -> Vec<f64> {
 
 /// The switching functions active while each law is in `segments`, the contacts
 /// are as in `stuck` and the state switches as in `gates`, at time `t`.
-pub fn watches(d: &Dynamics, bps: &[Vec<f64>], segments: &[usize], stuck: &[bool], gates: &[bool], t: f64) -> Vec<Watch> {
+pub fn watches(
+    d: &Dynamics,
+    bps: &[Vec<f64>],
+    segments: &[usize],
+    stuck: &[bool],
+    gates: &[bool],
+    t: f64,
+) -> Vec<Watch> {
     let mut out = Vec::new();
     for (law, (bp, &j)) in bps.iter().zip(segments).enumerate() {
         if j > 0 {
@@ -203,7 +222,15 @@ pub fn watches(d: &Dynamics, bps: &[Vec<f64>], segments: &[usize], stuck: &[bool
 }
 
 /// The value of a switching function at a state (allowed side negative).
-pub fn switching_value(d: &Dynamics, bps: &[Vec<f64>], contacts: &Contacts, w: Watch, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> f64 {
+pub fn switching_value(
+    d: &Dynamics,
+    bps: &[Vec<f64>],
+    contacts: &Contacts,
+    w: Watch,
+    t: f64,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+) -> f64 {
     match w {
         Watch::Breakpoint { law, index, up } => {
             let x = d.law_argument(law, t, q, v);

@@ -50,16 +50,16 @@ pub fn newmark_cost(_f: &Features) -> f64 {
 }
 
 submit! { Entry { name: "stitching", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "exact solutions of each linear region stitched at the switches",
-    handles: "piecewise-linear laws, impacts, polyharmonic and realized random excitations",
-    prior_cost: stitching_cost, factory: Factory::Transient(make_stitching) } }
+description: "exact solutions of each linear region stitched at the switches",
+handles: "piecewise-linear laws, impacts, polyharmonic and realized random excitations",
+prior_cost: stitching_cost, factory: Factory::Transient(make_stitching) } }
 submit! { Entry { name: "rk45", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "adaptive Dormand-Prince 5(4), dense output, event location",
-    handles: "any law, impacts", prior_cost: rk45_cost, factory: Factory::Transient(make_rk45) } }
+description: "adaptive Dormand-Prince 5(4), dense output, event location",
+handles: "any law, impacts", prior_cost: rk45_cost, factory: Factory::Transient(make_rk45) } }
 submit! { Entry { name: "newmark", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-    description: "average-acceleration Newmark, fixed step dt, Newton iterations",
-    handles: "any law, impacts (located by interpolation); no breakpoint location",
-    prior_cost: newmark_cost, factory: Factory::Transient(make_newmark) } }
+description: "average-acceleration Newmark, fixed step dt, Newton iterations",
+handles: "any law, impacts (located by interpolation); no breakpoint location",
+prior_cost: newmark_cost, factory: Factory::Transient(make_newmark) } }
 
 /// Referenced by the binary so the linker keeps this crate's registrations.
 pub fn linked() {}

@@ -49,7 +49,8 @@ fn step(p: &TransientProblem, st: &State, t: f64, h: f64) -> Result<State, Analy
                 }
             }
         }
-        let dq = kt.lu().solve(&(-r)).ok_or_else(|| AnalysisError::Singular { what: "newmark tangent matrix".into() })?;
+        let dq =
+            kt.lu().solve(&(-r)).ok_or_else(|| AnalysisError::Singular { what: "newmark tangent matrix".into() })?;
         q += &dq;
         if dq.amax() <= 1e-13 * scale.max(q.amax()) {
             let (v, a) = kin(&q);
@@ -75,7 +76,14 @@ impl Solver<TransientProblem> for Newmark {
         let samples = sample_times(s);
         let a0 = d.acceleration(0.0, &d.q0, &d.v0);
         let mut st = State { q: d.q0.clone(), v: d.v0.clone(), a: a0 };
-        let mut sol = TransientSolution { method: self.name().into(), t: vec![0.0], q: vec![st.q.clone()], v: vec![st.v.clone()], switches: 0, impacts: vec![] };
+        let mut sol = TransientSolution {
+            method: self.name().into(),
+            t: vec![0.0],
+            q: vec![st.q.clone()],
+            v: vec![st.v.clone()],
+            switches: 0,
+            impacts: vec![],
+        };
         let mut events = 0usize;
         let mut contacts = Contacts::new(d, s.seed);
         let mut segs: Vec<usize> = (0..d.laws.len())
@@ -107,12 +115,12 @@ impl Solver<TransientProblem> for Newmark {
                     match contacts.contact(d, term, t, &at.q, &mut at.v, s.t_end) {
                         ContactOutcome::Bounce(r) => sol.impacts.push(r),
                         ContactOutcome::Graze => {}
-                        ContactOutcome::Stick(_) => {
-                            return Err(AnalysisError::Unsupported {
-                                method: "newmark".into(),
-                                reason: format!("impacts chatter to rest at t = {t:.9} s: a holding contact needs stitching or rk45"),
-                            })
-                        }
+                        ContactOutcome::Stick(_) => return Err(AnalysisError::Unsupported {
+                            method: "newmark".into(),
+                            reason: format!(
+                                "impacts chatter to rest at t = {t:.9} s: a holding contact needs stitching or rk45"
+                            ),
+                        }),
                     }
                     // nudge the state back to the open side of the gap
                     at.a = d.acceleration(t, &at.q, &at.v);

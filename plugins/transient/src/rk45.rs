@@ -8,7 +8,10 @@ use imita_core::transient::{sample_times, TransientProblem, TransientSolution};
 use imita_core::{AnalysisError, Context, Solver, Unsupported};
 use nalgebra::DVector;
 
-use crate::events::{breakpoints, brent, clock_times, initial_gates, initial_segments, same_switch, switching_value, too_many_events, watches, Watch};
+use crate::events::{
+    breakpoints, brent, clock_times, initial_gates, initial_segments, same_switch, switching_value, too_many_events,
+    watches, Watch,
+};
 
 /// The Dormand-Prince integrator.
 #[derive(Debug, Clone, Copy, Default)]
@@ -24,7 +27,8 @@ const A: [[f64; 6]; 7] = [
     [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
     [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
 ];
-const E: [f64; 7] = [71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0, -1.0 / 40.0];
+const E: [f64; 7] =
+    [71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0, -1.0 / 40.0];
 const D: [f64; 7] = [
     -12715105075.0 / 11282082432.0,
     0.0,
@@ -90,8 +94,10 @@ impl Solver<TransientProblem> for Rk45 {
         let mut gates = initial_gates(d, t, &q, &v);
         let mut ws = watches(d, &bps, &segs, &contacts.stuck, &gates, t);
         ws.retain(|w| !matches!(w, Watch::Clock { .. }));
-        let mut armed: Vec<bool> = ws.iter().map(|&w| switching_value(d, &bps, &contacts, w, t, &q, &v) < 0.0).collect();
-        let mut sol = TransientSolution { method: "rk45".into(), t: vec![], q: vec![], v: vec![], switches: 0, impacts: vec![] };
+        let mut armed: Vec<bool> =
+            ws.iter().map(|&w| switching_value(d, &bps, &contacts, w, t, &q, &v) < 0.0).collect();
+        let mut sol =
+            TransientSolution { method: "rk45".into(), t: vec![], q: vec![], v: vec![], switches: 0, impacts: vec![] };
         let mut next_sample = 0;
         while next_sample < samples.len() && samples[next_sample] <= 0.0 {
             sol.t.push(samples[next_sample]);

@@ -25,7 +25,9 @@ use imita_core::transient::{sample_times, TransientProblem, TransientSolution};
 use imita_core::{AnalysisError, Context, Solver, Unsupported, C64};
 use nalgebra::{DMatrix, DVector};
 
-use crate::events::{breakpoints, brent, clock_times, initial_gates, initial_segments, same_switch, too_many_events, watches, Watch};
+use crate::events::{
+    breakpoints, brent, clock_times, initial_gates, initial_segments, same_switch, too_many_events, watches, Watch,
+};
 
 /// The stitching method.
 #[derive(Debug, Clone, Copy, Default)]
@@ -93,7 +95,9 @@ fn layout(d: &Dynamics) -> Layout {
     let ground_rows: Vec<Vec<(usize, f64)>> = d
         .grounds
         .iter()
-        .map(|g| sys.elements[g.link].jacobian.iter().filter(|(a, _, _)| *a == g.axis).map(|&(_, c, v)| (c, v)).collect())
+        .map(|g| {
+            sys.elements[g.link].jacobian.iter().filter(|(a, _, _)| *a == g.axis).map(|&(_, c, v)| (c, v)).collect()
+        })
         .collect();
     let mut ground_slot = Vec::new();
     for (gi, g) in d.grounds.iter().enumerate() {
@@ -165,7 +169,14 @@ fn layout(d: &Dynamics) -> Layout {
 /// terms, `G = R A^-1 R^T`, the multipliers are `mu = G^-1 (u_g'' - R qdd_free)`,
 /// linear in `Y`; the accelerations become `qdd_free + A^-1 R^T mu`, and each
 /// held term's release function `sign(gap) mu` fills its functional row.
-fn hold_contacts(d: &Dynamics, stuck: &[bool], lay: &Layout, nlaws: usize, m: &mut DMatrix<f64>, funcs: &mut DMatrix<f64>) -> Result<(), AnalysisError> {
+fn hold_contacts(
+    d: &Dynamics,
+    stuck: &[bool],
+    lay: &Layout,
+    nlaws: usize,
+    m: &mut DMatrix<f64>,
+    funcs: &mut DMatrix<f64>,
+) -> Result<(), AnalysisError> {
     let held: Vec<usize> = (0..stuck.len()).filter(|&k| stuck[k]).collect();
     if held.is_empty() {
         return Ok(());
@@ -191,10 +202,9 @@ fn hold_contacts(d: &Dynamics, stuck: &[bool], lay: &Layout, nlaws: usize, m: &m
     let ainv_rt = &d.mass_inv * r.transpose();
     let g = &r * &ainv_rt;
     let mv = m.rows(0, n).into_owned();
-    let mu = g
-        .lu()
-        .solve(&(ug - &r * &mv))
-        .ok_or_else(|| AnalysisError::Singular { what: "holding contacts are redundant (R A^-1 R^T singular)".into() })?;
+    let mu = g.lu().solve(&(ug - &r * &mv)).ok_or_else(|| AnalysisError::Singular {
+        what: "holding contacts are redundant (R A^-1 R^T singular)".into(),
+    })?;
     let new_v = mv + &ainv_rt * &mu;
     m.rows_mut(0, n).copy_from(&new_v);
     for (i, &t) in held.iter().enumerate() {
@@ -225,8 +235,19 @@ fn segment_line(law: &dyn imita_core::Link, bp: &[f64], j: usize) -> (f64, f64) 
 /// The exact propagator of one linear state.
 enum Propagator {
     /// `terms`: the eigenvalue indices summed, with weight 2 for one of each conjugate pair.
-    Modal { lam: Vec<C64>, v: DMatrix<C64>, vinv: DMatrix<C64>, p: DMatrix<C64>, nu: f64, terms: Vec<(usize, f64)> },
-    Expm { m: DMatrix<f64>, nu: f64, funcs: DMatrix<f64> },
+    Modal {
+        lam: Vec<C64>,
+        v: DMatrix<C64>,
+        vinv: DMatrix<C64>,
+        p: DMatrix<C64>,
+        nu: f64,
+        terms: Vec<(usize, f64)>,
+    },
+    Expm {
+        m: DMatrix<f64>,
+        nu: f64,
+        funcs: DMatrix<f64>,
+    },
 }
 
 fn expm_times(m: &DMatrix<f64>, h: f64, y: &DVector<f64>) -> DVector<f64> {
@@ -276,7 +297,12 @@ fn conjugate_terms(lam: &[C64]) -> Vec<(usize, f64)> {
 }
 
 impl Propagator {
-    fn build(mut m: DMatrix<f64>, funcs: DMatrix<f64>, lay: &Layout, ctx: &Context<'_>) -> Result<Propagator, AnalysisError> {
+    fn build(
+        mut m: DMatrix<f64>,
+        funcs: DMatrix<f64>,
+        lay: &Layout,
+        ctx: &Context<'_>,
+    ) -> Result<Propagator, AnalysisError> {
         let original = m.clone();
         let d = balance(&mut m);
         let e = ctx.linalg.eigen(&m)?;
@@ -284,7 +310,9 @@ impl Propagator {
         let dim = lay.dim;
         let v = DMatrix::from_fn(dim, dim, |i, j| e.vectors[(i, j)] * d[i]);
         if let Some(vinv) = v.clone().try_inverse() {
-            let cond = v.iter().map(|x| x.norm()).fold(0.0, f64::max) * vinv.iter().map(|x| x.norm()).fold(0.0, f64::max) * dim as f64;
+            let cond = v.iter().map(|x| x.norm()).fold(0.0, f64::max)
+                * vinv.iter().map(|x| x.norm()).fold(0.0, f64::max)
+                * dim as f64;
             if cond.is_finite() && cond < 1e6 {
                 let p = funcs.map(|x| C64::new(x, 0.0)) * &v;
                 let terms = conjugate_terms(&e.values);
@@ -440,7 +468,15 @@ fn watch_functional(w: Watch, bps: &[Vec<f64>], nlaws: usize, gaps: &[f64], d: &
     }
 }
 
-fn watch_value(w: Watch, vals: &DVector<f64>, rates: &DVector<f64>, bps: &[Vec<f64>], nlaws: usize, gaps: &[f64], d: &Dynamics) -> (f64, f64) {
+fn watch_value(
+    w: Watch,
+    vals: &DVector<f64>,
+    rates: &DVector<f64>,
+    bps: &[Vec<f64>],
+    nlaws: usize,
+    gaps: &[f64],
+    d: &Dynamics,
+) -> (f64, f64) {
     match w {
         Watch::Gate { .. } => {
             let (f, sign, off) = watch_functional(w, bps, nlaws, gaps, d);
@@ -499,7 +535,14 @@ impl Solver<TransientProblem> for Stitching {
         let mut segs = initial_segments(d, &bps, 0.0, &d.q0, &d.v0);
         let mut gates = initial_gates(d, 0.0, &d.q0, &d.v0);
         let mut cache: HashMap<Vec<usize>, Propagator> = HashMap::new();
-        let mut sol = TransientSolution { method: self.name().into(), t: vec![], q: vec![], v: vec![], switches: 0, impacts: vec![] };
+        let mut sol = TransientSolution {
+            method: self.name().into(),
+            t: vec![],
+            q: vec![],
+            v: vec![],
+            switches: 0,
+            impacts: vec![],
+        };
         let mut next_sample = 0;
         let mut t0 = 0.0;
         let mut fired: Option<Watch> = None;
