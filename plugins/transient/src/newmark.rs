@@ -115,12 +115,14 @@ impl Solver<TransientProblem> for Newmark {
                     match contacts.contact(d, term, t, &at.q, &mut at.v, s.t_end) {
                         ContactOutcome::Bounce(r) => sol.impacts.push(r),
                         ContactOutcome::Graze => {}
-                        ContactOutcome::Stick(_) => return Err(AnalysisError::Unsupported {
-                            method: "newmark".into(),
-                            reason: format!(
+                        ContactOutcome::Stick(_) => {
+                            return Err(AnalysisError::Unsupported {
+                                method: "newmark".into(),
+                                reason: format!(
                                 "impacts chatter to rest at t = {t:.9} s: a holding contact needs stitching or rk45"
                             ),
-                        }),
+                            })
+                        }
                     }
                     // nudge the state back to the open side of the gap
                     at.a = d.acceleration(t, &at.q, &at.v);
