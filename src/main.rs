@@ -216,7 +216,7 @@ fn run(cli: Cli) -> Result<()> {
                     m.links.iter().map(|l| l.name.as_str()).collect::<Vec<_>>().join(", ")
                 ))
             })?;
-            plot::link(&file, &m, l).with_context(|| format!("writing {file}"))?;
+            plot::link(&file, l).with_context(|| format!("writing {file}"))?;
             println!("wrote {file}");
             Ok(())
         }

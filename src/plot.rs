@@ -48,7 +48,7 @@ pub fn history(path: &str, m: &Model, sol: &TransientSolution) -> Result<()> {
 
 /// The elastic force (linear part plus law) of a link along its law's axis
 /// against deformation, and the dissipative force against its rate.
-pub fn link(path: &str, m: &Model, l: &LinkDef) -> Result<()> {
+pub fn link(path: &str, l: &LinkDef) -> Result<()> {
     let axis = l.characteristic.as_ref().or(l.damping_characteristic.as_ref()).map(|c| c.axis).unwrap_or(0);
     let curves: Vec<(&str, f64, Option<&std::sync::Arc<dyn imita::core::Link>>)> = vec![
         ("elastic force against deformation z [m]", l.stiffness[axis], l.characteristic.as_ref().map(|c| &c.law)),
@@ -84,7 +84,6 @@ pub fn link(path: &str, m: &Model, l: &LinkDef) -> Result<()> {
             chart.draw_series(LineSeries::new([(g, f0), (g, f1)], RED.stroke_width(2))).map_err(|e| anyhow!("{e}"))?;
         }
     }
-    let _ = m;
     root.present().map_err(|e| anyhow!("{e}"))?;
     Ok(())
 }

@@ -184,6 +184,17 @@ impl RandomProblem {
         }
     }
 
+    /// The refusal of a state-space method for delays between bonded excitations.
+    pub fn refuse_delays(&self) -> Result<(), crate::error::Unsupported> {
+        match self.inputs.iter().find(|i| i.delay != 0.0) {
+            Some(i) => Err(crate::error::Unsupported(format!(
+                "excitation {}: delays between bonded excitations need the spectral method",
+                i.name
+            ))),
+            None => Ok(()),
+        }
+    }
+
     /// The law of a source.
     pub fn source_law(&self, s: usize) -> &dyn Excitation {
         self.inputs.iter().find(|i| i.source == s).expect("every source has an input").law.as_ref()

@@ -90,6 +90,20 @@ pub struct TransientSolution {
     pub impacts: Vec<ImpactRecord>,
 }
 
+impl TransientSolution {
+    /// An empty history by `method`.
+    pub fn new(method: &str) -> Self {
+        TransientSolution { method: method.to_string(), t: vec![], q: vec![], v: vec![], switches: 0, impacts: vec![] }
+    }
+
+    /// Append a sample.
+    pub fn push(&mut self, t: f64, q: DVector<f64>, v: DVector<f64>) {
+        self.t.push(t);
+        self.q.push(q);
+        self.v.push(v);
+    }
+}
+
 /// Statistics of one output over the window.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct OutputStats {

@@ -80,14 +80,8 @@ impl Solver<RandomProblem> for Correlation {
                     i.name
                 )));
             }
-            if i.delay != 0.0 {
-                return Err(Unsupported(format!(
-                    "excitation {}: delays between bonded excitations need the spectral method",
-                    i.name
-                )));
-            }
         }
-        Ok(())
+        p.refuse_delays()
     }
 
     fn solve(&self, p: &RandomProblem, ctx: &Context<'_>) -> Result<RandomSolution, AnalysisError> {

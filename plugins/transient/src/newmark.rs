@@ -76,14 +76,8 @@ impl Solver<TransientProblem> for Newmark {
         let samples = sample_times(s);
         let a0 = d.acceleration(0.0, &d.q0, &d.v0);
         let mut st = State { q: d.q0.clone(), v: d.v0.clone(), a: a0 };
-        let mut sol = TransientSolution {
-            method: self.name().into(),
-            t: vec![0.0],
-            q: vec![st.q.clone()],
-            v: vec![st.v.clone()],
-            switches: 0,
-            impacts: vec![],
-        };
+        let mut sol = TransientSolution::new(self.name());
+        sol.push(0.0, st.q.clone(), st.v.clone());
         let mut events = 0usize;
         let mut contacts = Contacts::new(d, s.seed);
         let mut segs: Vec<usize> = (0..d.laws.len())
@@ -124,7 +118,6 @@ impl Solver<TransientProblem> for Newmark {
                             })
                         }
                     }
-                    // nudge the state back to the open side of the gap
                     at.a = d.acceleration(t, &at.q, &at.v);
                     st = at;
                     events += 1;
@@ -145,9 +138,7 @@ impl Solver<TransientProblem> for Newmark {
                 st = next;
                 t = t_b;
             }
-            sol.t.push(t_b);
-            sol.q.push(st.q.clone());
-            sol.v.push(st.v.clone());
+            sol.push(t_b, st.q.clone(), st.v.clone());
         }
         Ok(sol)
     }

@@ -100,9 +100,7 @@ impl Solver<TransientProblem> for Rk45 {
             TransientSolution { method: "rk45".into(), t: vec![], q: vec![], v: vec![], switches: 0, impacts: vec![] };
         let mut next_sample = 0;
         while next_sample < samples.len() && samples[next_sample] <= 0.0 {
-            sol.t.push(samples[next_sample]);
-            sol.q.push(q.clone());
-            sol.v.push(v.clone());
+            sol.push(samples[next_sample], q.clone(), v.clone());
             next_sample += 1;
         }
         let wmax = d.frequencies().fold(0.0, f64::max);
@@ -205,9 +203,7 @@ impl Solver<TransientProblem> for Rk45 {
             while next_sample < samples.len() && samples[next_sample] <= t_stop + 1e-12 * t_stop.abs() {
                 let th = ((samples[next_sample] - t) / h).clamp(0.0, 1.0);
                 let (q, v) = split(&dense.at(th), n);
-                sol.t.push(samples[next_sample]);
-                sol.q.push(q);
-                sol.v.push(v);
+                sol.push(samples[next_sample], q, v);
                 next_sample += 1;
             }
             let h_next = h * (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
@@ -270,9 +266,7 @@ impl Solver<TransientProblem> for Rk45 {
         }
         while next_sample < samples.len() {
             let (q, v) = split(&y, n);
-            sol.t.push(samples[next_sample]);
-            sol.q.push(q);
-            sol.v.push(v);
+            sol.push(samples[next_sample], q, v);
             next_sample += 1;
         }
         Ok(sol)

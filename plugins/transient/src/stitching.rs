@@ -535,22 +535,13 @@ impl Solver<TransientProblem> for Stitching {
         let mut segs = initial_segments(d, &bps, 0.0, &d.q0, &d.v0);
         let mut gates = initial_gates(d, 0.0, &d.q0, &d.v0);
         let mut cache: HashMap<Vec<usize>, Propagator> = HashMap::new();
-        let mut sol = TransientSolution {
-            method: self.name().into(),
-            t: vec![],
-            q: vec![],
-            v: vec![],
-            switches: 0,
-            impacts: vec![],
-        };
+        let mut sol = TransientSolution::new(self.name());
         let mut next_sample = 0;
         let mut t0 = 0.0;
         let mut fired: Option<Watch> = None;
         let mut events = 0usize;
         let emit = |sol: &mut TransientSolution, t: f64, yy: &DVector<f64>| {
-            sol.t.push(t);
-            sol.v.push(yy.rows(0, n).into_owned());
-            sol.q.push(yy.rows(n, n).into_owned());
+            sol.push(t, yy.rows(n, n).into_owned(), yy.rows(0, n).into_owned())
         };
         'segments: loop {
             let gaps = contacts.offset.clone();
@@ -733,8 +724,7 @@ impl Solver<TransientProblem> for Stitching {
             }
         }
         while next_sample < samples.len() {
-            let yy = y.clone();
-            emit(&mut sol, samples[next_sample], &yy);
+            emit(&mut sol, samples[next_sample], &y);
             next_sample += 1;
         }
         Ok(sol)
