@@ -16,3 +16,13 @@ ev = np.linalg.eigvals(W)
 ev = ev[ev.imag >= 0]
 for e in sorted(ev, key=lambda z: z.imag):
     print(f"({e.real:.15f}, {e.imag:.15f})")
+
+# badly scaled, non-classically damped: ground -(1e9, 10)- m1 = 1e-3 -(1, 0.01)- m2 = 1
+m1, m2, k1, k2, c1, c2 = 1e-3, 1.0, 1e9, 1.0, 10.0, 0.01
+A = np.diag([m1, m2])
+C = np.array([[k1 + k2, -k2], [-k2, k2]])
+B = np.array([[c1 + c2, -c2], [-c2, c2]])
+Ai = np.linalg.inv(A)
+W = np.block([[-Ai @ B, -Ai @ C], [np.eye(2), np.zeros((2, 2))]])
+for e in sorted([z for z in np.linalg.eigvals(W) if z.imag >= 0], key=lambda z: z.imag):
+    print(f"({e.real!r}, {e.imag!r})")

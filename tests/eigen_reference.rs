@@ -298,3 +298,24 @@ stiffness = 8.0
         assert!((osc.nu - 2.0).abs() < 1e-12, "{}: {}", sol.method, osc.nu);
     }
 }
+
+/// Badly scaled and non-classically damped (a contact stiffness of 1e9 beside 1,
+/// masses 1e-3 and 1: frequencies 1 and 1e6 rad/s) against LAPACK dgeev
+/// (scripts/lapack_reference.py), to 1e-9 relative, every method and backend that applies.
+/// (On this case LAPACK itself agrees with the exact quartic roots to 3e-16.)
+#[test]
+fn badly_scaled_non_classical_damping_matches_lapack() {
+    let e = engine();
+    let text = "[model]\nname = \"stiff contact\"\nstructure = \"chain\"\n[[bodies]]\nname = \"a\"\nmass = 1e-3\n[[bodies]]\nname = \"b\"\nmass = 1.0\n[[links]]\nname = \"contact\"\nbodies = [\"a\", \"ground\"]\nstiffness = 1e9\ndamping = 10.0\n[[links]]\nname = \"soft\"\nbodies = [\"b\", \"a\"]\nstiffness = 1.0\ndamping = 0.01\n";
+    let model = e.parse_model("stiff.toml", text).unwrap();
+    let lapack = [(-0.0049999999900005015_f64, 0.9999874994219681_f64), (-5005.000000000007, 999987.4754090174)];
+    let sols = all_solutions(&e, &model);
+    assert_eq!(sols.len(), 2, "classical must refuse, both backends of state-space apply");
+    for sol in sols {
+        for (md, (re, im)) in sol.modes.iter().zip(lapack) {
+            let lam = (re * re + im * im).sqrt();
+            let err = ((-md.mu - re).powi(2) + (md.nu - im).powi(2)).sqrt() / lam;
+            assert!(err <= 1e-9, "{}: ({}, {}) vs ({re}, {im}): {err:.2e}", sol.method, -md.mu, md.nu);
+        }
+    }
+}
