@@ -25,10 +25,18 @@ pub use imita_core::random::{RandomProblem, RandomSolution};
 pub use imita_core::transient::{OutputStats, TransientProblem, TransientSettings, TransientSolution};
 pub use imita_core::{AnalysisError, ModelError};
 pub use imita_registry as registry;
-pub use imita_registry::{Registry, RegistryError};
+pub use imita_registry::{Registry, RegistryError, StoreError};
+
+pub mod train;
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::time::Instant;
 
 use imita_core::assemble::{assemble, LinearSystem};
-use imita_core::{Context, Problem};
+use imita_core::{Context, Features};
+use imita_registry::store::{machine_fingerprint, Opened, Record, Store};
+use imita_registry::{Buildable, Selector};
 
 /// Force the linker to keep every built-in plugin crate (and so its registrations).
 fn link_builtin_plugins() {
@@ -93,21 +101,126 @@ impl Default for RandomOptions {
     }
 }
 
-/// The engine: a registry of methods and the pipeline that uses them.
+/// How an [`Engine`] is set up.
+#[derive(Debug, Clone, Default)]
+pub struct EngineOptions {
+    /// Shared-library plugins to load.
+    pub plugins: Vec<PathBuf>,
+    /// Also load the plugins in the directories of `IMITA_PLUGIN_PATH`.
+    pub plugin_path_env: bool,
+    /// Use a timing database (to choose methods and to record runs).
+    pub use_db: bool,
+    /// The database directory; `None` for the default place (see [`imita_registry::store`]).
+    pub db: Option<PathBuf>,
+}
+
+/// Errors of setting up an engine.
+#[non_exhaustive]
+#[derive(Debug, thiserror::Error)]
+pub enum EngineError {
+    /// Registration or a plugin failed.
+    #[error(transparent)]
+    Registry(#[from] RegistryError),
+    /// The timing database is unusable.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+}
+
+/// The engine: a registry of methods, the timing database that teaches its
+/// selector, and the pipeline that uses them.
 pub struct Engine {
     registry: Registry,
+    store: Option<Store>,
+    warnings: Mutex<Vec<String>>,
 }
 
 impl Engine {
-    /// An engine with every built-in method.
+    /// An engine with every built-in method, choosing by the built-in priors
+    /// (no timing database, no dynamic plugins).
     pub fn new() -> Result<Engine, RegistryError> {
         link_builtin_plugins();
-        Ok(Engine { registry: Registry::builtin()? })
+        Ok(Engine { registry: Registry::builtin()?, store: None, warnings: Mutex::new(vec![]) })
+    }
+
+    /// An engine set up by `o`. A database held by another process is not an
+    /// error: the engine runs on priors without recording, with a warning (see [`Engine::take_warnings`]).
+    pub fn with_options(o: &EngineOptions) -> Result<Engine, EngineError> {
+        let mut engine = Engine::new()?;
+        let mut paths = o.plugins.clone();
+        if o.plugin_path_env {
+            paths.extend(imita_registry::dynamic::from_env());
+        }
+        for p in &paths {
+            engine.registry.load_plugin(p)?;
+        }
+        if o.use_db {
+            let path = match &o.db {
+                Some(p) => p.clone(),
+                None => imita_registry::store::default_path()?,
+            };
+            match Store::open(&path)? {
+                Opened::Ready(store) => {
+                    engine.registry.set_selector(Selector::fit(&store.records()?, &machine_fingerprint()));
+                    engine.store = Some(store);
+                }
+                Opened::Busy { path } => engine.warn(format!(
+                    "warning: timing database {} is in use by another process; running on built-in priors, not recording",
+                    path.display()
+                )),
+            }
+        }
+        Ok(engine)
     }
 
     /// The registry.
     pub fn registry(&self) -> &Registry {
         &self.registry
+    }
+
+    /// The timing database, if one is open.
+    pub fn store(&self) -> Option<&Store> {
+        self.store.as_ref()
+    }
+
+    /// Warnings collected since the last call (a busy database, a record not written).
+    pub fn take_warnings(&self) -> Vec<String> {
+        std::mem::take(&mut *self.warnings.lock().unwrap_or_else(|e| e.into_inner()))
+    }
+
+    fn warn(&self, w: String) {
+        self.warnings.lock().unwrap_or_else(|e| e.into_inner()).push(w);
+    }
+
+    /// Record timings; a failure to write is a warning, never the user's analysis failing.
+    pub fn record(&self, records: &[Record]) {
+        if let Some(store) = &self.store {
+            if let Err(e) = store.record(records) {
+                self.warn(format!("warning: timing not recorded: {e}"));
+            }
+        }
+    }
+
+    /// Solve with method `method`, or with `None` the one the selector predicts
+    /// fastest; an automatic choice records its own timing (the engine keeps training itself).
+    pub fn solve<P: Buildable>(
+        &self,
+        method: Option<&str>,
+        linalg: Option<&str>,
+        problem: &P,
+    ) -> Result<P::Solution, AnalysisError> {
+        let solver = self.registry.choose(method, problem)?;
+        let linalg = match linalg {
+            Some(name) => self.registry.linalg(name)?,
+            None => self.registry.linalg_auto()?,
+        };
+        let start = Instant::now();
+        let sol = solver.solve(problem, &Context { linalg: linalg.as_ref() })?;
+        if method.is_none() {
+            let f: Features = problem.features();
+            let secs = start.elapsed().as_secs_f64();
+            self.record(&[Record::now(P::KIND.as_str(), solver.name(), f, secs, problem.work(), "run")]);
+        }
+        Ok(sol)
     }
 
     /// Read and validate a model file.
@@ -128,12 +241,7 @@ impl Engine {
     /// Eigen analysis of the model's linear part.
     pub fn eigen(&self, model: &Model, opts: &EigenOptions) -> Result<EigenSolution, AnalysisError> {
         let problem = EigenProblem { system: assemble(model)?, features: model.features(), shapes: opts.shapes };
-        let solver = self.registry.choose_eigen(opts.method.as_deref(), &problem)?;
-        let linalg = match &opts.linalg {
-            Some(name) => self.registry.linalg(name)?,
-            None => self.registry.linalg_for(2 * problem.features().n)?,
-        };
-        solver.solve(&problem, &Context { linalg: linalg.as_ref() })
+        self.solve(opts.method.as_deref(), opts.linalg.as_deref(), &problem)
     }
 
     /// The stationary random response of the model's linear part. A model with an
@@ -216,9 +324,7 @@ impl Engine {
         problem.terms = o.terms;
         problem.seed = o.seed;
         problem.tau = o.tau.clone();
-        let solver = self.registry.choose_random(method, &problem)?;
-        let linalg = self.registry.linalg_for(2 * problem.features().n)?;
-        let sol = solver.solve(&problem, &Context { linalg: linalg.as_ref() })?;
+        let sol = self.solve(method, None, &problem)?;
         Ok((problem, sol))
     }
 
@@ -246,9 +352,7 @@ impl Engine {
         opts: &TransientOptions,
     ) -> Result<(TransientSolution, Vec<(String, OutputStats)>), AnalysisError> {
         let problem = self.transient_problem(model, opts.settings)?;
-        let solver = self.registry.choose_transient(opts.method.as_deref(), &problem)?;
-        let linalg = self.registry.linalg_for(2 * problem.features().n + 1)?;
-        let sol = solver.solve(&problem, &Context { linalg: linalg.as_ref() })?;
+        let sol = self.solve(opts.method.as_deref(), None, &problem)?;
         let stats = imita_core::transient::output_stats(&problem, &sol);
         Ok((sol, stats))
     }

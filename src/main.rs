@@ -2,7 +2,9 @@
 //! Exit status: 0 success, 1 failed analysis, 2 bad input.
 
 mod plot;
+mod selector_cli;
 
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context as _, Result};
@@ -15,6 +17,15 @@ use serde_json::json;
 #[derive(Parser)]
 #[command(name = "imita", version, about = "Dynamics of rigid bodies joined by nonlinear massless links")]
 struct Cli {
+    /// Load a shared-library plugin (repeatable); the directories in IMITA_PLUGIN_PATH are searched too.
+    #[arg(long = "plugin", global = true, value_name = "PATH")]
+    plugins: Vec<PathBuf>,
+    /// The timing database (default: $IMITA_HOME, else $XDG_DATA_HOME/imita, else ~/.local/share/imita).
+    #[arg(long, global = true, value_name = "PATH")]
+    db: Option<PathBuf>,
+    /// Use no timing database: choose methods by the built-in priors and record nothing.
+    #[arg(long, global = true)]
+    no_db: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -152,6 +163,69 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Time every applicable method on a planned experiment (Sobol points over the features)
+    /// and store the records, which teach the method selector.
+    Train {
+        /// Kinds to train, comma-separated: linalg, eigen, random, transient (default all).
+        #[arg(long, value_delimiter = ',')]
+        kinds: Vec<String>,
+        /// Wall-clock budget (s).
+        #[arg(long, default_value_t = 120.0)]
+        budget: f64,
+        /// Seed of the synthetic problems.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// What the learned method selector predicts, knows and achieves.
+    Selector {
+        #[command(subcommand)]
+        command: SelectorCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum SelectorCommand {
+    /// Each candidate method's predicted time on a model, and the choice.
+    Explain {
+        /// The model file (TOML).
+        model: String,
+        /// End time of the transient run considered (s).
+        #[arg(long, default_value_t = 1.0)]
+        t_end: f64,
+        /// Output interval of the transient run considered (s).
+        #[arg(long, default_value_t = 1e-3)]
+        dt: f64,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Summarise the timing records.
+    Stats {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// On held-out problems (sizes not in the training design), measure every method and
+    /// report how often the selector picked one within 1.25x of the fastest.
+    Evaluate {
+        /// Held-out problems per kind.
+        #[arg(long, default_value_t = 12)]
+        cases: usize,
+        /// Kinds, comma-separated (default all).
+        #[arg(long, value_delimiter = ',')]
+        kinds: Vec<String>,
+        /// Wall-clock budget (s).
+        #[arg(long, default_value_t = 600.0)]
+        budget: f64,
+        /// Seed of the held-out problems.
+        #[arg(long, default_value_t = 2)]
+        seed: u64,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Remove every timing record.
+    Reset,
 }
 
 fn main() -> ExitCode {
@@ -160,8 +234,11 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            if e.chain().any(|c| c.downcast_ref::<ModelError>().is_some() || c.downcast_ref::<BadArgument>().is_some())
-            {
+            if e.chain().any(|c| {
+                c.downcast_ref::<ModelError>().is_some()
+                    || c.downcast_ref::<BadArgument>().is_some()
+                    || c.downcast_ref::<imita::EngineError>().is_some()
+            }) {
                 ExitCode::from(2)
             } else {
                 ExitCode::from(1)
@@ -172,7 +249,7 @@ fn main() -> ExitCode {
 
 /// A command-line argument with a bad value (exit status 2).
 #[derive(Debug)]
-struct BadArgument(String);
+pub(crate) struct BadArgument(pub(crate) String);
 
 impl std::fmt::Display for BadArgument {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -187,8 +264,25 @@ fn auto(s: &str) -> Option<String> {
 }
 
 fn run(cli: Cli) -> Result<()> {
-    let engine = Engine::new().context("registering methods")?;
-    match cli.command {
+    // only the commands that choose methods use the timing database
+    let chooses = matches!(
+        cli.command,
+        Command::Eigen { .. } | Command::Simulate { .. } | Command::Random { .. } | Command::Train { .. } | Command::Selector { .. }
+    );
+    let opts = imita::EngineOptions { plugins: cli.plugins.clone(), plugin_path_env: true, use_db: chooses && !cli.no_db, db: cli.db.clone() };
+    let engine = Engine::with_options(&opts).context("setting up the engine")?;
+    for w in engine.take_warnings() {
+        eprintln!("{w}");
+    }
+    let result = command(&engine, cli.command);
+    for w in engine.take_warnings() {
+        eprintln!("{w}");
+    }
+    result
+}
+
+fn command(engine: &Engine, command: Command) -> Result<()> {
+    match command {
         Command::Check { model, json } => {
             let m = engine.load_model(&model)?;
             check(&m, json)
@@ -313,6 +407,36 @@ fn run(cli: Cli) -> Result<()> {
             methods(engine.registry(), json);
             Ok(())
         }
+        Command::Train { kinds, budget, seed } => {
+            if !(budget.is_finite() && budget > 0.0) {
+                return Err(BadArgument(format!("--budget: expected a positive number of seconds, found {budget}")).into());
+            }
+            let o = imita::train::TrainOptions { kinds: selector_cli::kinds(&kinds)?, budget, seed, ..Default::default() };
+            selector_cli::train(engine, &o)
+        }
+        Command::Selector { command } => match command {
+            SelectorCommand::Explain { model, t_end, dt, json } => {
+                let m = engine.load_model(&model)?;
+                let settings = imita::TransientSettings { t_end, dt, ..Default::default() };
+                selector_cli::explain(engine, &m, settings, json)
+            }
+            SelectorCommand::Stats { json } => selector_cli::stats(engine, json),
+            SelectorCommand::Evaluate { cases, kinds, budget, seed, json } => {
+                if !(budget.is_finite() && budget > 0.0) {
+                    return Err(BadArgument(format!("--budget: expected a positive number of seconds, found {budget}")).into());
+                }
+                let o = imita::train::TrainOptions { kinds: selector_cli::kinds(&kinds)?, budget, seed, ..Default::default() };
+                selector_cli::evaluate(engine, &o, cases, json)
+            }
+            SelectorCommand::Reset => match engine.store() {
+                Some(s) => {
+                    s.clear()?;
+                    println!("removed every timing record from {}", s.path().display());
+                    Ok(())
+                }
+                None => Err(BadArgument("no timing database is open".into()).into()),
+            },
+        },
     }
 }
 

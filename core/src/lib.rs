@@ -21,6 +21,7 @@
 //! - [`dynamics`]: the equations of motion with nonlinear laws and excitations;
 //! - [`transient`]: the transient problem, its solution and output statistics;
 //! - [`random`]: the stationary random problem and its dispersions;
+//! - [`sobol`]: Sobol (LP-tau) points for planned experiments;
 //! - [`error`]: [`ModelError`] (bad input) and [`AnalysisError`] (failed analysis).
 //!
 //! Core knows no concrete method: laws, solvers, backends and searchers are
@@ -44,6 +45,7 @@ pub mod model;
 pub mod parse;
 pub mod random;
 pub mod reader;
+pub mod sobol;
 pub mod traits;
 pub mod transient;
 
@@ -56,3 +58,9 @@ pub use traits::{
 
 /// The engine version, which plugins compare against.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+/// [`VERSION`], NUL-terminated, for a dynamic plugin's declaration.
+pub const VERSION_NUL: &str = concat!(env!("CARGO_PKG_VERSION"), "\0");
+/// The `rustc --version` this crate was built with (a plugin must match the host's).
+pub const RUSTC_VERSION: &str = env!("IMITA_RUSTC_VERSION");
+/// [`RUSTC_VERSION`], NUL-terminated.
+pub const RUSTC_VERSION_NUL: &str = concat!(env!("IMITA_RUSTC_VERSION"), "\0");

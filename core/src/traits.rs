@@ -193,6 +193,12 @@ pub trait Problem {
     const KIND: MethodKind;
     /// Features for method choice.
     fn features(&self) -> Features;
+    /// Units of work the problem asks for (a transient's output samples; 1
+    /// otherwise): method costs are modelled per unit, so runs of different
+    /// lengths teach the same model.
+    fn work(&self) -> f64 {
+        1.0
+    }
 }
 
 /// What a solver may use besides the problem: the chosen linear algebra backend.

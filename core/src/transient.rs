@@ -58,6 +58,9 @@ impl Problem for TransientProblem {
     fn features(&self) -> Features {
         self.model.features()
     }
+    fn work(&self) -> f64 {
+        (self.settings.t_end / self.settings.dt).max(1.0)
+    }
 }
 
 /// One impact.

@@ -23,10 +23,25 @@
 //! }
 //! ```
 //!
-//! Invariant: only this crate decides which method runs; core knows none.
+//! Methods come from two places: crates linked into the binary (the
+//! [`submit!`] above) and shared libraries loaded at run time
+//! ([`dynamic::load`], declared with [`export_plugin!`]). For each problem
+//! the registry predicts every applicable method's time with the cost models
+//! of [`selector`], fitted to the timing records kept by [`store`], and runs
+//! the fastest.
+//!
+//! Invariants: only this crate decides which method runs (core knows none),
+//! and only this crate reads the timing database.
+
+pub mod dynamic;
+pub mod selector;
+pub mod store;
 
 use std::fmt;
 use std::sync::Arc;
+
+pub use selector::{CostSource, Prediction, Selector};
+pub use store::{Opened, Record, Store, StoreError};
 
 use imita_core::eigen::EigenProblem;
 use imita_core::random::RandomProblem;
@@ -123,6 +138,74 @@ impl fmt::Display for Origin {
     }
 }
 
+/// A shared constructor.
+pub type Ctor<T> = Arc<dyn Fn() -> T + Send + Sync>;
+
+/// How a registered method is constructed. Unlike [`Factory`] these may be
+/// closures: a dynamic plugin's constructors catch panics on its own side.
+#[derive(Clone)]
+pub enum Make {
+    /// A link law (static plugins only).
+    LinkLaw(fn(&Table<'_>) -> Result<Arc<dyn Link>, ModelError>),
+    /// An excitation law (static plugins only).
+    ExcitationLaw(fn(&Table<'_>) -> Result<Arc<dyn Excitation>, ModelError>),
+    /// A dense linear algebra backend.
+    Linalg(Ctor<Box<dyn DenseLinalg>>),
+    /// An eigen solver.
+    Eigen(Ctor<Box<dyn Solver<EigenProblem>>>),
+    /// A transient method.
+    Transient(Ctor<Box<dyn Solver<TransientProblem>>>),
+    /// A random-response method.
+    Random(Ctor<Box<dyn Solver<RandomProblem>>>),
+    /// A searcher.
+    Searcher(Ctor<Box<dyn Searcher>>),
+}
+
+impl From<Factory> for Make {
+    fn from(f: Factory) -> Make {
+        match f {
+            Factory::LinkLaw(f) => Make::LinkLaw(f),
+            Factory::ExcitationLaw(f) => Make::ExcitationLaw(f),
+            Factory::Linalg(f) => Make::Linalg(Arc::new(f)),
+            Factory::Eigen(f) => Make::Eigen(Arc::new(f)),
+            Factory::Transient(f) => Make::Transient(Arc::new(f)),
+            Factory::Random(f) => Make::Random(Arc::new(f)),
+            Factory::Searcher(f) => Make::Searcher(Arc::new(f)),
+        }
+    }
+}
+
+/// The kind of problem a solver solves, for [`Registry::choose`].
+pub trait Buildable: Problem + Sized + 'static {
+    /// The constructor of a method of this problem's kind, if `make` is one.
+    fn constructor(make: &Make) -> Option<&Ctor<Box<dyn Solver<Self>>>>;
+}
+
+impl Buildable for EigenProblem {
+    fn constructor(make: &Make) -> Option<&Ctor<Box<dyn Solver<Self>>>> {
+        match make {
+            Make::Eigen(c) => Some(c),
+            _ => None,
+        }
+    }
+}
+impl Buildable for TransientProblem {
+    fn constructor(make: &Make) -> Option<&Ctor<Box<dyn Solver<Self>>>> {
+        match make {
+            Make::Transient(c) => Some(c),
+            _ => None,
+        }
+    }
+}
+impl Buildable for RandomProblem {
+    fn constructor(make: &Make) -> Option<&Ctor<Box<dyn Solver<Self>>>> {
+        match make {
+            Make::Random(c) => Some(c),
+            _ => None,
+        }
+    }
+}
+
 /// A method in the registry.
 #[derive(Clone)]
 pub struct Registered {
@@ -138,10 +221,26 @@ pub struct Registered {
     pub description: String,
     /// What it handles.
     pub handles: String,
-    /// Built-in cost prior.
-    pub prior_cost: fn(&Features) -> f64,
+    /// Built-in cost prior (seconds), used where no timing records exist.
+    pub prior_cost: Arc<dyn Fn(&Features) -> f64 + Send + Sync>,
     /// Constructor.
-    pub factory: Factory,
+    pub make: Make,
+}
+
+impl Registered {
+    /// A static entry as a registered method.
+    pub fn from_entry(e: &Entry) -> Registered {
+        Registered {
+            name: e.name.to_string(),
+            kind: e.factory.kind(),
+            version: e.version.to_string(),
+            origin: Origin::Builtin(e.origin),
+            description: e.description.to_string(),
+            handles: e.handles.to_string(),
+            prior_cost: Arc::new(e.prior_cost),
+            make: e.factory.into(),
+        }
+    }
 }
 
 /// Errors of registration.
@@ -160,12 +259,25 @@ pub enum RegistryError {
         /// The second origin.
         second: String,
     },
+    /// A shared-library plugin could not be used.
+    #[error(transparent)]
+    Plugin(#[from] dynamic::PluginError),
 }
 
-/// All registered methods.
+/// One candidate in a method choice: its prediction, or why it does not apply.
+#[derive(Debug, Clone)]
+pub struct Candidate {
+    /// The method's name.
+    pub name: String,
+    /// Predicted time, if the method applies.
+    pub prediction: Result<Prediction, String>,
+}
+
+/// All registered methods, and the cost models that choose among them.
 #[derive(Clone, Default)]
 pub struct Registry {
     methods: Vec<Registered>,
+    selector: Selector,
 }
 
 impl Registry {
@@ -175,16 +287,7 @@ impl Registry {
         let mut entries: Vec<&Entry> = inventory::iter::<Entry>.into_iter().collect();
         entries.sort_by_key(|e| (e.factory.kind(), e.name, e.origin));
         for e in entries {
-            r.add(Registered {
-                name: e.name.to_string(),
-                kind: e.factory.kind(),
-                version: e.version.to_string(),
-                origin: Origin::Builtin(e.origin),
-                description: e.description.to_string(),
-                handles: e.handles.to_string(),
-                prior_cost: e.prior_cost,
-                factory: e.factory,
-            })?;
+            r.add(Registered::from_entry(e))?;
         }
         Ok(r)
     }
@@ -203,6 +306,16 @@ impl Registry {
         Ok(())
     }
 
+    /// Load a shared-library plugin and add its methods.
+    pub fn load_plugin(&mut self, path: &std::path::Path) -> Result<Vec<String>, RegistryError> {
+        let methods = dynamic::load(path)?;
+        let names = methods.iter().map(|m| format!("{} {}", m.kind, m.name)).collect();
+        for m in methods {
+            self.add(m)?;
+        }
+        Ok(names)
+    }
+
     /// Every method.
     pub fn methods(&self) -> &[Registered] {
         &self.methods
@@ -211,6 +324,16 @@ impl Registry {
     /// The methods of one kind.
     pub fn of_kind(&self, kind: MethodKind) -> impl Iterator<Item = &Registered> {
         self.methods.iter().filter(move |m| m.kind == kind)
+    }
+
+    /// Use these cost models for choices from now on.
+    pub fn set_selector(&mut self, selector: Selector) {
+        self.selector = selector;
+    }
+
+    /// The cost models in use.
+    pub fn selector(&self) -> &Selector {
+        &self.selector
     }
 
     fn find(&self, kind: MethodKind, name: &str) -> Option<&Registered> {
@@ -227,26 +350,32 @@ impl Registry {
 
     /// A linear algebra backend by name.
     pub fn linalg(&self, name: &str) -> Result<Box<dyn DenseLinalg>, AnalysisError> {
-        match self.find(MethodKind::Linalg, name).map(|m| m.factory) {
-            Some(Factory::Linalg(f)) => Ok(f()),
+        match self.find(MethodKind::Linalg, name).map(|m| &m.make) {
+            Some(Make::Linalg(f)) => Ok(f()),
             _ => Err(self.unknown(MethodKind::Linalg, name)),
         }
     }
 
-    /// The backend with the lowest predicted cost for matrices of order `order`.
-    pub fn linalg_for(&self, order: usize) -> Result<Box<dyn DenseLinalg>, AnalysisError> {
-        let f = Features { n: order, ..Features::default() };
-        let best = self
+    /// Dense linear algebra that sends each operation to the backend predicted
+    /// fastest for its operation and order (see [`selector::Selected`]).
+    pub fn linalg_auto(&self) -> Result<Box<dyn DenseLinalg>, AnalysisError> {
+        let backends: Vec<(Registered, Box<dyn DenseLinalg>)> = self
             .of_kind(MethodKind::Linalg)
-            .min_by(|a, b| (a.prior_cost)(&f).total_cmp(&(b.prior_cost)(&f)))
-            .ok_or_else(|| AnalysisError::NoMethod { kind: "linalg".into(), reasons: "none registered".into() })?;
-        self.linalg(&best.name)
+            .filter_map(|m| match &m.make {
+                Make::Linalg(f) => Some((m.clone(), f())),
+                _ => None,
+            })
+            .collect();
+        if backends.is_empty() {
+            return Err(AnalysisError::NoMethod { kind: "linalg".into(), reasons: "none registered".into() });
+        }
+        Ok(Box::new(self.selector.selected(backends)))
     }
 
     /// A searcher by name.
     pub fn searcher(&self, name: &str) -> Result<Box<dyn Searcher>, AnalysisError> {
-        match self.find(MethodKind::Searcher, name).map(|m| m.factory) {
-            Some(Factory::Searcher(f)) => Ok(f()),
+        match self.find(MethodKind::Searcher, name).map(|m| &m.make) {
+            Some(Make::Searcher(f)) => Ok(f()),
             _ => Err(self.unknown(MethodKind::Searcher, name)),
         }
     }
@@ -258,11 +387,7 @@ impl Registry {
         name: Option<&str>,
         problem: &EigenProblem,
     ) -> Result<Box<dyn Solver<EigenProblem>>, AnalysisError> {
-        let build = |m: &Registered| match m.factory {
-            Factory::Eigen(f) => Some(f()),
-            _ => None,
-        };
-        self.choose(MethodKind::Eigen, name, problem, build)
+        self.choose(name, problem)
     }
 
     /// The transient method `name` (checked to support the problem), or with
@@ -272,11 +397,7 @@ impl Registry {
         name: Option<&str>,
         problem: &TransientProblem,
     ) -> Result<Box<dyn Solver<TransientProblem>>, AnalysisError> {
-        let build = |m: &Registered| match m.factory {
-            Factory::Transient(f) => Some(f()),
-            _ => None,
-        };
-        self.choose(MethodKind::Transient, name, problem, build)
+        self.choose(name, problem)
     }
 
     /// The random-response method `name` (checked to support the problem), or with
@@ -286,57 +407,83 @@ impl Registry {
         name: Option<&str>,
         problem: &RandomProblem,
     ) -> Result<Box<dyn Solver<RandomProblem>>, AnalysisError> {
-        let build = |m: &Registered| match m.factory {
-            Factory::Random(f) => Some(f()),
-            _ => None,
-        };
-        self.choose(MethodKind::Random, name, problem, build)
+        self.choose(name, problem)
     }
 
-    fn choose<P: Problem>(
-        &self,
-        kind: MethodKind,
-        name: Option<&str>,
-        problem: &P,
-        build: impl Fn(&Registered) -> Option<Box<dyn Solver<P>>>,
-    ) -> Result<Box<dyn Solver<P>>, AnalysisError> {
+    /// The method `name` of the problem's kind, checked to support it, or with
+    /// `None` the applicable one of lowest predicted time.
+    pub fn choose<P: Buildable>(&self, name: Option<&str>, problem: &P) -> Result<Box<dyn Solver<P>>, AnalysisError> {
+        let kind = P::KIND;
         if let Some(name) = name {
             let m = self.find(kind, name).ok_or_else(|| self.unknown(kind, name))?;
-            let s = build(m).ok_or_else(|| self.unknown(kind, name))?;
+            let s = P::constructor(&m.make).ok_or_else(|| self.unknown(kind, name))?();
             s.supports(problem).map_err(|r| AnalysisError::Unsupported { method: name.to_string(), reason: r.0 })?;
             return Ok(s);
         }
-        let features = problem.features();
-        let mut reasons = Vec::new();
         let mut best: Option<(f64, Box<dyn Solver<P>>)> = None;
-        for m in self.of_kind(kind) {
-            let Some(s) = build(m) else { continue };
-            match s.supports(problem) {
-                Ok(()) => {
-                    let cost = (m.prior_cost)(&features);
-                    if best.as_ref().is_none_or(|(c, _)| cost < *c) {
-                        best = Some((cost, s));
+        let mut reasons = Vec::new();
+        for (m, s, c) in self.candidates_built(problem) {
+            match c {
+                Ok(p) => {
+                    if best.as_ref().is_none_or(|(b, _)| p.seconds < *b) {
+                        best = Some((p.seconds, s));
                     }
                 }
-                Err(r) => reasons.push(format!("{}: {}", m.name, r.0)),
+                Err(r) => reasons.push(format!("{}: {r}", m.name)),
             }
         }
         best.map(|(_, s)| s)
             .ok_or_else(|| AnalysisError::NoMethod { kind: kind.to_string(), reasons: reasons.join("; ") })
     }
+
+    /// Every method of the problem's kind with its predicted time or refusal,
+    /// fastest first (what `imita selector explain` prints).
+    pub fn candidates<P: Buildable>(&self, problem: &P) -> Vec<Candidate> {
+        let mut out: Vec<Candidate> = self
+            .candidates_built(problem)
+            .into_iter()
+            .map(|(m, _, c)| Candidate { name: m.name.clone(), prediction: c })
+            .collect();
+        out.sort_by(|a, b| match (&a.prediction, &b.prediction) {
+            (Ok(x), Ok(y)) => x.seconds.total_cmp(&y.seconds),
+            (Ok(_), Err(_)) => std::cmp::Ordering::Less,
+            (Err(_), Ok(_)) => std::cmp::Ordering::Greater,
+            _ => std::cmp::Ordering::Equal,
+        });
+        out
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn candidates_built<P: Buildable>(
+        &self,
+        problem: &P,
+    ) -> Vec<(&Registered, Box<dyn Solver<P>>, Result<Prediction, String>)> {
+        let features = problem.features();
+        let mut out = Vec::new();
+        for m in self.of_kind(P::KIND) {
+            let Some(ctor) = P::constructor(&m.make) else { continue };
+            let s = ctor();
+            let c = match s.supports(problem) {
+                Ok(()) => Ok(self.selector.predict(P::KIND.as_str(), m, &features)),
+                Err(r) => Err(r.0),
+            };
+            out.push((m, s, c));
+        }
+        out
+    }
 }
 
 impl Catalog for Registry {
     fn link_law(&self, kind: &str, params: &Table<'_>) -> Option<Result<Arc<dyn Link>, ModelError>> {
-        match self.find(MethodKind::LinkLaw, kind)?.factory {
-            Factory::LinkLaw(f) => Some(f(params)),
+        match self.find(MethodKind::LinkLaw, kind)?.make {
+            Make::LinkLaw(f) => Some(f(params)),
             _ => None,
         }
     }
 
     fn excitation_law(&self, kind: &str, params: &Table<'_>) -> Option<Result<Arc<dyn Excitation>, ModelError>> {
-        match self.find(MethodKind::ExcitationLaw, kind)?.factory {
-            Factory::ExcitationLaw(f) => Some(f(params)),
+        match self.find(MethodKind::ExcitationLaw, kind)?.make {
+            Make::ExcitationLaw(f) => Some(f(params)),
             _ => None,
         }
     }
@@ -362,8 +509,8 @@ mod tests {
             origin: Origin::Builtin(origin),
             description: String::new(),
             handles: String::new(),
-            prior_cost: no_cost,
-            factory: Factory::Linalg(linalg_stub),
+            prior_cost: Arc::new(no_cost),
+            make: Factory::Linalg(linalg_stub).into(),
         }
     }
 

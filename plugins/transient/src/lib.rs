@@ -34,15 +34,15 @@ fn make_newmark() -> Box<dyn Solver<TransientProblem>> {
     Box::new(newmark::Newmark)
 }
 
-/// Prior cost of `stitching` (relative units; `benches/transient.rs`).
+/// Prior cost of `stitching`, seconds per output sample (`benches/transient.rs`).
 pub fn stitching_cost(f: &Features) -> f64 {
     let n = f.n as f64;
-    1.0 + 0.02 * n * n
+    1e-6 * (1.0 + 0.02 * n * n)
 }
-/// Prior cost of `rk45`.
+/// Prior cost of `rk45`, seconds per output sample.
 pub fn rk45_cost(f: &Features) -> f64 {
     let n = f.n as f64;
-    20.0 + 0.3 * n * n
+    1e-6 * (20.0 + 0.3 * n * n)
 }
 /// Prior cost of `newmark` (it is chosen automatically only when asked for by name).
 pub fn newmark_cost(_f: &Features) -> f64 {

@@ -1,0 +1,316 @@
+//! Plugins in shared libraries, loaded at run time with `libloading`.
+//!
+//! A plugin is a `cdylib` crate that registers methods with [`crate::submit!`]
+//! like a built-in one and adds one line, [`crate::export_plugin!`], which
+//! exports the symbol `IMITA_PLUGIN`: a [`Declaration`] with the plugin ABI
+//! version, the imita-core version and the `rustc --version` it was built
+//! with, and its register function. The host reads the ABI version first and
+//! refuses any mismatch with a message showing both sides: the Rust ABI is not
+//! stable, so host and plugin must come from the same compiler and the same
+//! imita-core.
+//!
+//! A plugin links its own copy of the standard library, so a panic in it
+//! cannot unwind into the host: the register function and every call into a
+//! plugin's methods (`supports`, `solve`, linear algebra operations, cost
+//! priors) catch panics on the plugin's side and return them as errors.
+//! Libraries are never unloaded (their code backs the registered methods for
+//! the life of the process). Dynamic plugins may register solvers (eigen,
+//! transient, random) and linear algebra backends; link and excitation laws
+//! and searchers are evaluated in tight loops without a `Result` to carry a
+//! caught panic, and are accepted from linked crates only.
+
+use std::ffi::{c_char, CStr};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use imita_core::eigen::EigenProblem;
+use imita_core::linalg::Eigen;
+use imita_core::random::RandomProblem;
+use imita_core::transient::TransientProblem;
+use imita_core::{AnalysisError, Context, DenseLinalg, Features, MethodKind, Problem, Solver, Unsupported};
+use nalgebra::DMatrix;
+
+use crate::{Entry, Factory, Make, Origin, Registered};
+
+/// The plugin ABI version: the layout of [`Declaration`] and [`Registered`].
+pub const ABI_VERSION: u32 = 1;
+
+/// The exported name of a plugin's declaration.
+pub const SYMBOL: &[u8] = b"IMITA_PLUGIN\0";
+
+/// What a plugin exports as `IMITA_PLUGIN`. The first three fields are
+/// C-compatible so a host can read them before trusting anything else.
+#[repr(C)]
+pub struct Declaration {
+    /// [`ABI_VERSION`] of the plugin's build.
+    pub abi_version: u32,
+    /// The imita-core version, NUL-terminated.
+    pub core_version: *const c_char,
+    /// `rustc --version`, NUL-terminated.
+    pub rustc_version: *const c_char,
+    /// The plugin crate's name, NUL-terminated.
+    pub crate_name: *const c_char,
+    /// Hands each of the plugin's methods to `sink`; a panic is returned as `Err`.
+    pub register: fn(crate_name: &str, sink: &mut dyn FnMut(Registered)) -> Result<(), String>,
+}
+
+// SAFETY: the pointers are to immutable static strings.
+unsafe impl Sync for Declaration {}
+
+/// Export a plugin's declaration; put this once in a `cdylib` plugin crate.
+#[macro_export]
+macro_rules! export_plugin {
+    () => {
+        #[no_mangle]
+        pub static IMITA_PLUGIN: $crate::dynamic::Declaration = $crate::dynamic::Declaration {
+            abi_version: $crate::dynamic::ABI_VERSION,
+            core_version: $crate::dynamic::core_version_nul().as_ptr() as *const ::std::ffi::c_char,
+            rustc_version: $crate::dynamic::rustc_version_nul().as_ptr() as *const ::std::ffi::c_char,
+            crate_name: concat!(env!("CARGO_PKG_NAME"), "\0").as_ptr() as *const ::std::ffi::c_char,
+            register: $crate::dynamic::register_linked,
+        };
+    };
+}
+
+/// The imita-core version this copy was built against, NUL-terminated.
+pub const fn core_version_nul() -> &'static str {
+    imita_core::VERSION_NUL
+}
+
+/// The compiler of this copy, NUL-terminated.
+pub const fn rustc_version_nul() -> &'static str {
+    imita_core::RUSTC_VERSION_NUL
+}
+
+/// Errors of loading a plugin.
+#[non_exhaustive]
+#[derive(Debug, thiserror::Error)]
+pub enum PluginError {
+    /// The library could not be opened.
+    #[error("plugin {path}: cannot load: {message}")]
+    Load {
+        /// The library.
+        path: PathBuf,
+        /// The loader's message.
+        message: String,
+    },
+    /// No `IMITA_PLUGIN` symbol.
+    #[error("plugin {path}: no IMITA_PLUGIN declaration (is it built with imita_registry::export_plugin!()?)")]
+    NoDeclaration {
+        /// The library.
+        path: PathBuf,
+    },
+    /// Built against another ABI, imita-core or compiler.
+    #[error("plugin {path}: {what} mismatch: plugin has {plugin}, host has {host}; rebuild the plugin against this imita")]
+    Mismatch {
+        /// The library.
+        path: PathBuf,
+        /// `ABI version`, `imita-core version` or `rustc version`.
+        what: &'static str,
+        /// The plugin's side.
+        plugin: String,
+        /// The host's side.
+        host: String,
+    },
+    /// Its register function failed or panicked.
+    #[error("plugin {path}: registration failed: {message}")]
+    Register {
+        /// The library.
+        path: PathBuf,
+        /// What happened.
+        message: String,
+    },
+    /// It registered a kind of method that dynamic plugins may not provide.
+    #[error("plugin {path}: method `{name}` is of kind {kind}, which only linked crates may provide (see imita_registry::dynamic)")]
+    Kind {
+        /// The library.
+        path: PathBuf,
+        /// The method.
+        name: String,
+        /// Its kind.
+        kind: MethodKind,
+    },
+}
+
+fn c_str(p: *const c_char) -> String {
+    if p.is_null() {
+        return "(none)".into();
+    }
+    // SAFETY: the declaration's strings are NUL-terminated statics of the loaded library.
+    unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+}
+
+/// Load the plugin at `path` and return its methods, checked and with their origin set.
+pub fn load(path: &Path) -> Result<Vec<Registered>, PluginError> {
+    let shown = path.to_path_buf();
+    // SAFETY: loading runs the library's initializers; a plugin is trusted code the user named.
+    let lib = unsafe { libloading::Library::new(path) }
+        .map_err(|e| PluginError::Load { path: shown.clone(), message: e.to_string() })?;
+    // never unloaded: the registered methods' code lives in it
+    let lib: &'static libloading::Library = Box::leak(Box::new(lib));
+    // SAFETY: the symbol is a static `Declaration`; only its C-compatible head is read before the checks.
+    let decl: &'static Declaration = unsafe {
+        let sym = lib
+            .get::<*const Declaration>(SYMBOL)
+            .map_err(|_| PluginError::NoDeclaration { path: shown.clone() })?;
+        &**sym
+    };
+    let mismatch = |what, plugin: String, host: String| PluginError::Mismatch { path: shown.clone(), what, plugin, host };
+    if decl.abi_version != ABI_VERSION {
+        return Err(mismatch("ABI version", decl.abi_version.to_string(), ABI_VERSION.to_string()));
+    }
+    let core = c_str(decl.core_version);
+    if core != imita_core::VERSION {
+        return Err(mismatch("imita-core version", core, imita_core::VERSION.to_string()));
+    }
+    let rustc = c_str(decl.rustc_version);
+    if rustc != imita_core::RUSTC_VERSION {
+        return Err(mismatch("rustc version", rustc, imita_core::RUSTC_VERSION.to_string()));
+    }
+    let crate_name = c_str(decl.crate_name);
+    let mut got = Vec::new();
+    (decl.register)(&crate_name, &mut |m| got.push(m))
+        .map_err(|message| PluginError::Register { path: shown.clone(), message })?;
+    for m in &mut got {
+        if matches!(m.kind, MethodKind::LinkLaw | MethodKind::ExcitationLaw | MethodKind::Searcher) {
+            return Err(PluginError::Kind { path: shown.clone(), name: m.name.clone(), kind: m.kind });
+        }
+        m.origin = Origin::Plugin(shown.display().to_string());
+    }
+    Ok(got)
+}
+
+/// The `.so` (`.dylib`, `.dll`) files in the directories of `IMITA_PLUGIN_PATH`, sorted.
+pub fn from_env() -> Vec<PathBuf> {
+    let Some(var) = std::env::var_os("IMITA_PLUGIN_PATH") else { return vec![] };
+    let mut out = Vec::new();
+    for dir in std::env::split_paths(&var) {
+        let Ok(rd) = std::fs::read_dir(&dir) else { continue };
+        let mut files: Vec<PathBuf> = rd
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == std::env::consts::DLL_EXTENSION))
+            .collect();
+        files.sort();
+        out.extend(files);
+    }
+    out
+}
+
+fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
+    match p.downcast::<String>() {
+        Ok(s) => *s,
+        Err(p) => match p.downcast::<&'static str>() {
+            Ok(s) => s.to_string(),
+            Err(_) => "a panic without a message".into(),
+        },
+    }
+}
+
+fn guard<T>(plugin: &str, f: impl FnOnce() -> Result<T, AnalysisError>) -> Result<T, AnalysisError> {
+    catch_unwind(AssertUnwindSafe(f)).unwrap_or_else(|p| {
+        Err(AnalysisError::Plugin { plugin: plugin.to_string(), message: format!("panicked: {}", panic_message(p)) })
+    })
+}
+
+/// A plugin's solver whose every call catches panics (on the plugin's side).
+struct GuardedSolver<P: Problem> {
+    inner: Box<dyn Solver<P>>,
+    plugin: Arc<str>,
+}
+
+impl<P: Problem> Solver<P> for GuardedSolver<P> {
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+    fn supports(&self, problem: &P) -> Result<(), Unsupported> {
+        catch_unwind(AssertUnwindSafe(|| self.inner.supports(problem))).unwrap_or_else(|p| {
+            Err(Unsupported(format!("plugin {} panicked in `supports`: {}", self.plugin, panic_message(p))))
+        })
+    }
+    fn solve(&self, problem: &P, ctx: &Context<'_>) -> Result<P::Solution, AnalysisError> {
+        guard(&self.plugin, || self.inner.solve(problem, ctx))
+    }
+}
+
+struct GuardedLinalg {
+    inner: Box<dyn DenseLinalg>,
+    plugin: Arc<str>,
+}
+
+impl DenseLinalg for GuardedLinalg {
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+    fn solve(&self, a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        guard(&self.plugin, || self.inner.solve(a, b))
+    }
+    fn solve_spd(&self, a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        guard(&self.plugin, || self.inner.solve_spd(a, b))
+    }
+    fn eigen(&self, a: &DMatrix<f64>) -> Result<Eigen, AnalysisError> {
+        guard(&self.plugin, || self.inner.eigen(a))
+    }
+    fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
+        guard(&self.plugin, || self.inner.eigen_symmetric(a))
+    }
+}
+
+/// Constructors that panic yield a solver that reports the panic on every call.
+struct Failed(Arc<str>, String);
+
+impl<P: Problem> Solver<P> for Failed {
+    fn name(&self) -> &'static str {
+        "failed-plugin-method"
+    }
+    fn supports(&self, _: &P) -> Result<(), Unsupported> {
+        Err(Unsupported(format!("plugin {} failed to construct the method: {}", self.0, self.1)))
+    }
+    fn solve(&self, _: &P, _: &Context<'_>) -> Result<P::Solution, AnalysisError> {
+        Err(AnalysisError::Plugin { plugin: self.0.to_string(), message: self.1.clone() })
+    }
+}
+
+fn guarded_solver<P: Problem + 'static>(
+    make: fn() -> Box<dyn Solver<P>>,
+    plugin: Arc<str>,
+) -> crate::Ctor<Box<dyn Solver<P>>> {
+    Arc::new(move || match catch_unwind(make) {
+        Ok(inner) => Box::new(GuardedSolver { inner, plugin: plugin.clone() }) as Box<dyn Solver<P>>,
+        Err(p) => Box::new(Failed(plugin.clone(), format!("panicked: {}", panic_message(p)))),
+    })
+}
+
+/// Registers the methods this copy of the registry collected from crate
+/// `crate_name` (a plugin's own, not those of crates it links), each
+/// constructor and call wrapped to catch panics. Exported by [`crate::export_plugin!`].
+pub fn register_linked(crate_name: &str, sink: &mut dyn FnMut(Registered)) -> Result<(), String> {
+    let plugin: Arc<str> = Arc::from(crate_name);
+    let mut out = Vec::new();
+    catch_unwind(AssertUnwindSafe(|| {
+        for e in inventory::iter::<Entry> {
+            if e.origin != crate_name {
+                continue;
+            }
+            let mut m = Registered::from_entry(e);
+            let p = plugin.clone();
+            let prior = e.prior_cost;
+            m.prior_cost = Arc::new(move |f: &Features| catch_unwind(|| prior(f)).unwrap_or(f64::INFINITY));
+            m.make = match e.factory {
+                Factory::Eigen(f) => Make::Eigen(guarded_solver::<EigenProblem>(f, p)),
+                Factory::Transient(f) => Make::Transient(guarded_solver::<TransientProblem>(f, p)),
+                Factory::Random(f) => Make::Random(guarded_solver::<RandomProblem>(f, p)),
+                Factory::Linalg(f) => Make::Linalg(Arc::new(move || {
+                    Box::new(GuardedLinalg { inner: f(), plugin: p.clone() }) as Box<dyn DenseLinalg>
+                })),
+                other => other.into(),
+            };
+            out.push(m);
+        }
+    }))
+    .map_err(|p| format!("panicked: {}", panic_message(p)))?;
+    for m in out {
+        sink(m);
+    }
+    Ok(())
+}

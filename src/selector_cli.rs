@@ -1,0 +1,230 @@
+//! The `train` and `selector` commands: the planned experiment, and what the
+//! learned selector predicts, knows and achieves.
+
+use std::collections::BTreeMap;
+
+use anyhow::{bail, Result};
+use imita::core::eigen::EigenProblem;
+use imita::core::model::Model;
+use imita::registry::store::machine_fingerprint;
+use imita::registry::{Candidate, CostSource};
+use imita::train::{TrainKind, TrainOptions};
+use imita::{Engine, TransientSettings};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+
+use crate::BadArgument;
+
+/// Parse `--kinds`; empty means all.
+pub fn kinds(names: &[String]) -> Result<Vec<TrainKind>> {
+    if names.is_empty() {
+        return Ok(TrainKind::ALL.to_vec());
+    }
+    names
+        .iter()
+        .map(|n| {
+            TrainKind::parse(n).ok_or_else(|| {
+                BadArgument(format!("--kinds: unknown kind `{n}`; expected linalg, eigen, random or transient")).into()
+            })
+        })
+        .collect()
+}
+
+fn need_store(engine: &Engine) -> Result<()> {
+    if engine.store().is_none() {
+        bail!(BadArgument("this command needs the timing database (remove --no-db, or free the database)".into()));
+    }
+    Ok(())
+}
+
+/// `imita train`.
+pub fn train(engine: &Engine, o: &TrainOptions) -> Result<()> {
+    need_store(engine)?;
+    let bar = ProgressBar::new((o.budget * 10.0) as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let stored = engine.train(o, &mut |p| {
+        bar.set_position(((p.elapsed * 10.0) as u64).min((o.budget * 10.0) as u64));
+        bar.set_message(format!("{} points, {} records; {}", p.points, p.records, p.last));
+    })?;
+    bar.finish_and_clear();
+    let path = engine.store().map(|s| s.path().display().to_string()).unwrap_or_default();
+    println!("stored {stored} timing records in {path}");
+    Ok(())
+}
+
+fn candidate_json(c: &Candidate, work: f64) -> serde_json::Value {
+    match &c.prediction {
+        Ok(p) => {
+            let (source, records) = match p.source {
+                CostSource::Fitted(k) => ("fitted", k),
+                CostSource::Prior => ("prior", 0),
+            };
+            json!({"name": c.name, "predicted_seconds": p.seconds * work, "source": source, "records": records})
+        }
+        Err(r) => json!({"name": c.name, "refused": r}),
+    }
+}
+
+fn print_candidates(title: &str, cands: &[Candidate], work: f64) {
+    println!("{title}:");
+    let chosen = cands.iter().position(|c| c.prediction.is_ok());
+    for (i, c) in cands.iter().enumerate() {
+        let mark = if Some(i) == chosen { "->" } else { "  " };
+        match &c.prediction {
+            Ok(p) => {
+                let source = match p.source {
+                    CostSource::Fitted(k) => format!("fitted to {k} records"),
+                    CostSource::Prior => "built-in prior".into(),
+                };
+                println!("  {mark} {:<14} {:>11.3e} s  ({source})", c.name, p.seconds * work);
+            }
+            Err(r) => println!("     {:<14} refused: {r}", c.name),
+        }
+    }
+}
+
+/// `imita selector explain MODEL`.
+pub fn explain(engine: &Engine, m: &Model, settings: TransientSettings, json_out: bool) -> Result<()> {
+    let f = m.features();
+    let mut kinds: Vec<(String, Vec<Candidate>, f64)> = Vec::new();
+    let system = engine.assemble(m)?;
+    let eigen = EigenProblem { system: system.clone(), features: f, shapes: false };
+    kinds.push(("eigen".into(), engine.registry().candidates(&eigen), 1.0));
+    match imita::RandomProblem::new(m, system, 1e-10) {
+        Ok(p) => kinds.push(("random".into(), engine.registry().candidates(&p), 1.0)),
+        Err(e) => kinds.push(("random".into(), vec![Candidate { name: "(all)".into(), prediction: Err(e.to_string()) }], 1.0)),
+    }
+    let tp = engine.transient_problem(m, settings)?;
+    let work = imita::core::Problem::work(&tp);
+    kinds.push(("transient".into(), engine.registry().candidates(&tp), work));
+    let linalg: Vec<_> = ["linalg.solve", "linalg.solve-spd", "linalg.eigen", "linalg.eigen-symmetric"]
+        .iter()
+        .map(|op| {
+            let order = if op.ends_with("spd") { f.n } else { 2 * f.n };
+            let f = imita::core::Features { n: order, ..Default::default() };
+            let mut c: Vec<Candidate> = engine
+                .registry()
+                .of_kind(imita::core::MethodKind::Linalg)
+                .map(|m| Candidate { name: m.name.clone(), prediction: Ok(engine.registry().selector().predict(op, m, &f)) })
+                .collect();
+            c.sort_by(|a, b| {
+                let s = |c: &Candidate| c.prediction.as_ref().map(|p| p.seconds).unwrap_or(f64::INFINITY);
+                s(a).total_cmp(&s(b))
+            });
+            (format!("{op} (order {order})"), c)
+        })
+        .collect();
+    if json_out {
+        let mut out = serde_json::Map::new();
+        for (k, c, w) in kinds.iter() {
+            let choice = c.iter().find(|c| c.prediction.is_ok()).map(|c| c.name.clone());
+            let list: Vec<_> = c.iter().map(|c| candidate_json(c, *w)).collect();
+            out.insert(k.clone(), json!({"choice": choice, "candidates": list}));
+        }
+        for (k, c) in &linalg {
+            let list: Vec<_> = c.iter().map(|c| candidate_json(c, 1.0)).collect();
+            out.insert(k.clone(), json!({"choice": c[0].name, "candidates": list}));
+        }
+        let v = json!({"model": m.name, "features": f, "machine": machine_fingerprint(), "kinds": out});
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!(
+        "model \"{}\": n = {}, n_h = {}, n_p = {}, nonlinear links = {}; machine {}",
+        m.name,
+        f.n,
+        f.n_h,
+        f.n_p,
+        f.n_nonlinear,
+        machine_fingerprint()
+    );
+    for (k, c, w) in &kinds {
+        let title = if k == "transient" {
+            format!("transient (t_end {}, dt {}: {} output samples)", settings.t_end, settings.dt, w)
+        } else {
+            k.clone()
+        };
+        print_candidates(&title, c, *w);
+    }
+    for (k, c) in &linalg {
+        print_candidates(k, c, 1.0);
+    }
+    Ok(())
+}
+
+/// `imita selector stats`.
+pub fn stats(engine: &Engine, json_out: bool) -> Result<()> {
+    need_store(engine)?;
+    let store = engine.store().expect("checked");
+    let records = store.records()?;
+    let here = machine_fingerprint();
+    let mut groups: BTreeMap<(String, String), Vec<&imita::registry::Record>> = BTreeMap::new();
+    let mut machines: BTreeMap<String, usize> = BTreeMap::new();
+    for r in &records {
+        *machines.entry(r.machine.clone()).or_default() += 1;
+        if r.machine == here {
+            groups.entry((r.kind.clone(), r.method.clone())).or_default().push(r);
+        }
+    }
+    let rows: Vec<_> = groups
+        .iter()
+        .map(|((kind, method), rs)| {
+            let mut per: Vec<f64> = rs.iter().map(|r| r.seconds / r.work).collect();
+            per.sort_by(f64::total_cmp);
+            let nmin = rs.iter().map(|r| r.features.n).min().unwrap_or(0);
+            let nmax = rs.iter().map(|r| r.features.n).max().unwrap_or(0);
+            let runs = rs.iter().filter(|r| r.source == "run").count();
+            json!({"kind": kind, "method": method, "records": rs.len(), "from_runs": runs,
+                   "n_min": nmin, "n_max": nmax, "median_seconds_per_work": per[per.len() / 2],
+                   "fitted": rs.len() >= imita::registry::selector::MIN_RECORDS})
+        })
+        .collect();
+    if json_out {
+        let v = json!({"path": store.path().display().to_string(), "records": records.len(),
+                       "machine": here, "machines": machines, "methods": rows});
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!("timing database {}: {} records", store.path().display(), records.len());
+    for (m, k) in &machines {
+        println!("  {k:>6} from {m}{}", if *m == here { " (this machine)" } else { " (not used here)" });
+    }
+    println!("{:<24} {:<14} {:>7} {:>6} {:>9} {:>14}  model", "kind", "method", "records", "runs", "n", "median s/work");
+    for r in rows {
+        println!(
+            "{:<24} {:<14} {:>7} {:>6} {:>4}..{:<4} {:>14.3e}  {}",
+            r["kind"].as_str().unwrap_or(""),
+            r["method"].as_str().unwrap_or(""),
+            r["records"],
+            r["from_runs"],
+            r["n_min"],
+            r["n_max"],
+            r["median_seconds_per_work"].as_f64().unwrap_or(0.0),
+            if r["fitted"].as_bool() == Some(true) { "fitted" } else { "prior (too few records)" }
+        );
+    }
+    Ok(())
+}
+
+/// `imita selector evaluate`.
+pub fn evaluate(engine: &Engine, o: &TrainOptions, cases: usize, json_out: bool) -> Result<()> {
+    let ev = engine.evaluate(o, cases)?;
+    if json_out {
+        let by_kind: serde_json::Map<String, serde_json::Value> =
+            ev.by_kind.iter().map(|(k, s)| (k.clone(), serde_json::to_value(s).unwrap_or_default())).collect();
+        let v = json!({"cases": ev.cases, "within_1_25": ev.within_1_25, "mean_regret": ev.mean_regret,
+                       "by_kind": by_kind, "detail": ev.detail});
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!("{:<24} {:>6} {:>12} {:>12}", "kind", "cases", "within 1.25x", "mean regret");
+    for (k, s) in &ev.by_kind {
+        println!("{k:<24} {:>6} {:>11.1}% {:>11.1}%", s.cases, 100.0 * s.within_1_25, 100.0 * s.mean_regret);
+    }
+    println!("{:<24} {:>6} {:>11.1}% {:>11.1}%", "all", ev.cases, 100.0 * ev.within_1_25, 100.0 * ev.mean_regret);
+    Ok(())
+}
