@@ -1,28 +1,8 @@
 //! The real binary, driven as a user would: the shipped example, JSON
 //! contracts, and every kind of bad input (clear message, exit status 2).
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn imita(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_imita")).args(args).output().expect("run imita")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn temp_model(name: &str, text: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("imita-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
+mod common;
+use common::{imita, stderr, stdout, temp_file};
 
 const EXAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/crumbling/model.toml");
 
@@ -162,9 +142,9 @@ fn bad_cases() -> Vec<(&'static str, String, Vec<&'static str>)> {
 #[test]
 fn bad_models_get_located_errors_and_exit_status_2() {
     for (what, text, pieces) in bad_cases() {
-        let p = temp_model(&format!("{what}.toml"), &text);
+        let p = temp_file(&format!("{what}.toml"), &text);
         for cmd in ["check", "eigen"] {
-            let o = imita(&[cmd, p.to_str().unwrap()]);
+            let o = imita(&[cmd, &p]);
             let err = stderr(&o);
             assert_eq!(o.status.code(), Some(2), "{what} ({cmd}): {err}");
             assert!(err.contains(&format!("{what}.toml:")), "{what}: no file in {err}");
@@ -192,11 +172,11 @@ fn missing_file_and_bad_arguments_exit_2() {
 fn unattached_body_is_a_warning_and_eigen_still_works() {
     let text = format!("{BASE}[[bodies]]\nname = \"loose\"\nmass = 1.0\n");
     // bodies after links are fine in TOML (arrays of tables may interleave)
-    let p = temp_model("loose.toml", &text);
-    let o = imita(&["check", p.to_str().unwrap()]);
+    let p = temp_file("loose.toml", &text);
+    let o = imita(&["check", &p]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("body \"loose\" is attached to nothing"));
-    let o = imita(&["eigen", p.to_str().unwrap(), "--json"]);
+    let o = imita(&["eigen", &p, "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert!(v["modes"].as_array().unwrap().iter().any(|m| m["damping_ratio"].is_null()));

@@ -1,18 +1,7 @@
 //! `imita random` driven as a user would: the JSON contract, method choice and refusals.
 
-use std::process::{Command, Output};
-
-fn imita(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_imita")).args(args).output().expect("run imita")
-}
-
-fn model(name: &str, text: &str) -> String {
-    let dir = std::env::temp_dir().join(format!("imita-cli-random-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.to_string_lossy().into_owned()
-}
+mod common;
+use common::{imita, temp_file as model};
 
 const TWO: &str = "[model]\nname = \"2dof\"\nstructure = \"chain\"\n[[bodies]]\nname = \"a\"\nmass = 3.0\n[[bodies]]\nname = \"b\"\nmass = 1.0\n[[links]]\nname = \"k1\"\nbodies = [\"a\", \"ground\"]\nstiffness = 300.0\ndamping = 1.5\n[[links]]\nname = \"k2\"\nbodies = [\"b\", \"a\"]\nstiffness = 80.0\ndamping = 0.1\n[[excitations]]\nname = \"f\"\nkind = \"random\"\nbody = \"b\"\ncorrelation = { variance = 2.0, alpha = 1.5, beta = 6.0 }\n[[excitations]]\nname = \"drive\"\nkind = \"polyharmonic\"\nbody = \"a\"\nharmonics = [{ amplitude = 1.0, frequency = 3.0 }]\n[[outputs]]\nname = \"stretch\"\nkind = \"deformation\"\nlink = \"k2\"\n[[outputs]]\nname = \"speed\"\nkind = \"velocity\"\nbody = \"b\"\n";
 

@@ -1,19 +1,10 @@
 //! `imita simulate`, `plot-link` and `compare-transient` driven as a user would.
 
-use std::process::{Command, Output};
-
-fn imita(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_imita")).args(args).output().expect("run imita")
-}
-
-fn example(p: &str) -> String {
-    format!("{}/examples/{p}", env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
+use common::{example, imita};
 
 fn tmp(name: &str) -> String {
-    let dir = std::env::temp_dir().join(format!("imita-cli-transient-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name).to_string_lossy().into_owned()
+    common::temp_file(name, "")
 }
 
 #[test]

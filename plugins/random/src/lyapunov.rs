@@ -109,9 +109,36 @@ impl Solver<RandomProblem> for Lyapunov {
 
     fn solve(&self, p: &RandomProblem, ctx: &Context<'_>) -> Result<RandomSolution, AnalysisError> {
         self.supports(p).map_err(|r| AnalysisError::Unsupported { method: self.name().into(), reason: r.0 })?;
+        let aug = Augmented::new(p, ctx)?;
+        let x = lyapunov(&aug.f, &aug.r)?;
+        Ok(aug.solution(p, self.name(), x))
+    }
+}
+
+/// The system augmented with the shaping filters of its excitations:
+/// $\dot z = F z + G w$ with $E[w w^T] = Q \delta$, and $R = G Q G^T$.
+/// Its stationary covariance $X$ solves $F X + X F^T + R = 0$.
+#[derive(Debug, Clone)]
+pub struct Augmented {
+    /// Degrees of freedom of the mechanical system (the first 2n states are q, q').
+    pub n: usize,
+    /// The augmented system matrix.
+    pub f: DMatrix<f64>,
+    /// The covariance intensity of the driving noise, `G Q G^T`.
+    pub r: DMatrix<f64>,
+}
+
+impl Augmented {
+    /// Augment problem `p` (whose excitations all have finite shaping filters; see [`Lyapunov`]'s `supports`).
+    pub fn new(p: &RandomProblem, ctx: &Context<'_>) -> Result<Augmented, AnalysisError> {
         let sys = &p.system;
         let n = sys.n();
-        let shapes: Vec<Shaping> = (0..p.sources).map(|s| p.source_law(s).shaping().expect("checked")).collect();
+        let mut shapes = Vec::with_capacity(p.sources);
+        for s in 0..p.sources {
+            shapes.push(p.source_law(s).shaping().ok_or_else(|| {
+                AnalysisError::Numerical(format!("source {s}: its law has no finite shaping filter"))
+            })?);
+        }
         let mut filter_at = vec![usize::MAX; p.sources];
         let mut dim = 2 * n;
         for (s, sh) in shapes.iter().enumerate() {
@@ -166,21 +193,26 @@ impl Solver<RandomProblem> for Lyapunov {
             }
         }
         let r = &g * q * g.transpose();
-        let x = lyapunov(&f, &r)?;
-        // K_zz(tau) = e^{F tau} X for tau >= 0
+        Ok(Augmented { n, f, r })
+    }
+
+    /// The solution from the augmented covariance `x`: dispersions, and the
+    /// correlation functions $K_{zz}(\tau) = e^{F \tau} X$ at the problem's lags.
+    pub fn solution(&self, p: &RandomProblem, method: &str, x: DMatrix<f64>) -> RandomSolution {
+        let n = self.n;
         let correlation = p
             .tau
             .iter()
-            .map(|&t| (imita_core::linalg::expm(&(&f * t)) * &x).view((0, 0), (n, n)).into_owned())
+            .map(|&t| (imita_core::linalg::expm(&(&self.f * t)) * &x).view((0, 0), (n, n)).into_owned())
             .collect();
-        Ok(RandomSolution {
-            method: self.name().into(),
+        RandomSolution {
+            method: method.into(),
             dispersion: x.view((0, 0), (n, n)).into_owned(),
             velocity_dispersion: Some(x.view((n, n), (n, n)).into_owned()),
             iterations: 1,
             confidence: None,
             correlation,
-        })
+        }
     }
 }
 

@@ -1,0 +1,94 @@
+//! Helpers shared by the tests that drive the `imita` binary.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::OnceLock;
+
+static CALLS: AtomicUsize = AtomicUsize::new(0);
+
+/// A fresh directory under the temp dir, unique to this process and call.
+pub fn fresh_dir(what: &str) -> PathBuf {
+    let k = CALLS.fetch_add(1, Ordering::SeqCst);
+    let d = std::env::temp_dir().join(format!("imita-test-{what}-{}-{k}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The binary, ready to run: with an `IMITA_HOME` of its own (an empty timing
+/// database, so choices come from the built-in priors) and no plugin path.
+pub fn command() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_imita"));
+    c.env("IMITA_HOME", fresh_dir("home")).env_remove("IMITA_PLUGIN_PATH");
+    c
+}
+
+/// Run the binary with `args`.
+pub fn imita(args: &[&str]) -> Output {
+    command().args(args).output().expect("run imita")
+}
+
+/// Its standard output.
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// Its standard error.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A file `name` with `text` in a temp directory of this process.
+pub fn temp_file(name: &str, text: &str) -> String {
+    let dir = std::env::temp_dir().join(format!("imita-test-files-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+/// A path under the shipped examples.
+pub fn example(p: &str) -> String {
+    format!("{}/examples/{p}", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The cargo target directory the binary was built in.
+fn target_dir() -> PathBuf {
+    // <target>/<profile>/imita
+    Path::new(env!("CARGO_BIN_EXE_imita")).parent().and_then(Path::parent).expect("target dir").to_path_buf()
+}
+
+/// Build the shared-library plugins (the example and the two test fixtures)
+/// with the same cargo and profile as the binary, once; returns the directory holding them.
+pub fn plugin_dir() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let exe_dir = Path::new(env!("CARGO_BIN_EXE_imita")).parent().unwrap().to_path_buf();
+        let release = exe_dir.file_name().is_some_and(|n| n == "release");
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let mut c = Command::new(cargo);
+        c.args(["build", "-p", "imita-example-dylib", "-p", "imita-plugin-wrong-version", "-p", "imita-plugin-panicking"])
+            .arg("--target-dir")
+            .arg(target_dir())
+            .current_dir(env!("CARGO_MANIFEST_DIR"));
+        if release {
+            c.arg("--release");
+        }
+        let o = c.output().expect("run cargo build for the plugins");
+        assert!(o.status.success(), "building the plugins failed:\n{}", String::from_utf8_lossy(&o.stderr));
+        exe_dir
+    })
+}
+
+/// The path of plugin library `crate_name` (with dashes).
+pub fn plugin(crate_name: &str) -> String {
+    let file = format!(
+        "{}{}{}",
+        std::env::consts::DLL_PREFIX,
+        crate_name.replace('-', "_"),
+        std::env::consts::DLL_SUFFIX
+    );
+    plugin_dir().join(file).to_string_lossy().into_owned()
+}

@@ -1,0 +1,91 @@
+//! Dynamic plugins through the binary: the example shared library adds a real
+//! method that agrees with the built-in one; bad plugins are refused or
+//! contained, never crash the host.
+
+mod common;
+use common::{command, example, fresh_dir, imita, plugin, stderr, stdout};
+
+fn dispersion(args: &[&str]) -> Vec<f64> {
+    let o = imita(args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    v["dispersion"].as_array().unwrap().iter().flat_map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap())).collect()
+}
+
+#[test]
+fn methods_json_shows_a_loaded_plugin_with_its_path_as_origin() {
+    let lib = plugin("imita-example-dylib");
+    let o = imita(&["--plugin", &lib, "methods", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let m = v["methods"].as_array().unwrap().iter().find(|m| m["name"] == "modal-lyapunov").expect("listed");
+    assert_eq!(m["kind"], "random");
+    assert_eq!(m["origin"], lib.as_str());
+    // the crates the plugin links (imita-random) are not registered a second time
+    assert_eq!(v["methods"].as_array().unwrap().iter().filter(|m| m["name"] == "lyapunov").count(), 1);
+}
+
+#[test]
+fn the_example_plugin_method_agrees_with_bartels_stewart() {
+    let lib = plugin("imita-example-dylib");
+    let model = example("random/two-mass.toml");
+    let want = dispersion(&["random", &model, "--method", "lyapunov", "--json"]);
+    let got = dispersion(&["--plugin", &lib, "random", &model, "--method", "modal-lyapunov", "--json"]);
+    for (a, b) in got.iter().zip(&want) {
+        assert!((a - b).abs() <= 1e-10 * b.abs(), "{a} vs {b}");
+    }
+}
+
+#[test]
+fn plugins_are_found_in_the_directories_of_imita_plugin_path() {
+    let dir = fresh_dir("plugin-path");
+    let lib = plugin("imita-example-dylib");
+    let copy = dir.join(std::path::Path::new(&lib).file_name().unwrap());
+    std::fs::copy(&lib, &copy).unwrap();
+    let o = command().env("IMITA_PLUGIN_PATH", &dir).args(["methods", "--json"]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains(&copy.display().to_string()), "{}", stdout(&o));
+}
+
+#[test]
+fn a_plugin_built_against_another_core_version_is_refused_showing_both_sides() {
+    let o = imita(&["--plugin", &plugin("imita-plugin-wrong-version"), "methods"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("imita-core version mismatch"), "{err}");
+    assert!(err.contains("plugin has 0.0.0-wrong") && err.contains(&format!("host has {}", env!("CARGO_PKG_VERSION"))), "{err}");
+}
+
+#[test]
+fn a_panic_inside_a_plugin_becomes_an_error_and_the_host_survives() {
+    let lib = plugin("imita-plugin-panicking");
+    let model = example("random/two-mass.toml");
+    let o = imita(&["--plugin", &lib, "random", &model, "--method", "panicking"]);
+    // a failed analysis (1), not an abort by signal
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("plugin `imita-plugin-panicking` failed: panicked: this fixture always panics"), "{err}");
+    // and the same process goes on to use other methods
+    let o = imita(&["--plugin", &lib, "random", &model, "--method", "lyapunov"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn loading_a_plugin_twice_is_a_duplicate_naming_both_origins() {
+    let lib = plugin("imita-example-dylib");
+    let dir = fresh_dir("dup");
+    let copy = dir.join("libcopy.so");
+    std::fs::copy(&lib, &copy).unwrap();
+    let o = imita(&["--plugin", &lib, "--plugin", copy.to_str().unwrap(), "methods"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("duplicate random method `modal-lyapunov`"), "{err}");
+    assert!(err.contains(&lib) && err.contains("libcopy.so"), "{err}");
+}
+
+#[test]
+fn a_missing_plugin_file_is_a_clear_error() {
+    let o = imita(&["--plugin", "/nonexistent/libnothing.so", "methods"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("plugin /nonexistent/libnothing.so: cannot load"), "{}", stderr(&o));
+}

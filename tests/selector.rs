@@ -1,0 +1,122 @@
+//! The timing database and the learned selector through the binary:
+//! training, self-recording runs, explain/stats/evaluate contracts, and a
+//! busy or corrupted database.
+
+mod common;
+use common::{example, fresh_dir, imita, stderr, stdout};
+
+fn db() -> String {
+    fresh_dir("db").join("timings.sled").to_string_lossy().into_owned()
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let o = imita(args);
+    assert!(o.status.success(), "{:?}: {}", args, stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", stdout(&o)))
+}
+
+#[test]
+fn training_stores_records_that_the_selector_then_fits() {
+    let db = db();
+    let o = imita(&["--db", &db, "train", "--kinds", "random,linalg", "--budget", "4"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("timing records in"), "{}", stdout(&o));
+    let s = json(&["--db", &db, "selector", "stats", "--json"]);
+    assert!(s["records"].as_u64().unwrap() > 16, "{s}");
+    let methods: Vec<&str> = s["methods"].as_array().unwrap().iter().map(|m| m["method"].as_str().unwrap()).collect();
+    for m in ["lyapunov", "correlation", "nalgebra", "faer"] {
+        assert!(methods.contains(&m), "{m} not trained: {methods:?}");
+    }
+    let e = json(&["--db", &db, "selector", "explain", &example("random/two-mass.toml"), "--json"]);
+    let random = &e["kinds"]["random"];
+    let choice = random["choice"].as_str().unwrap();
+    let cands = random["candidates"].as_array().unwrap();
+    let chosen = cands.iter().find(|c| c["name"] == choice).unwrap();
+    // the choice is the fastest predicted among the applicable
+    for c in cands.iter().filter(|c| c["predicted_seconds"].is_number()) {
+        assert!(chosen["predicted_seconds"].as_f64() <= c["predicted_seconds"].as_f64(), "{e}");
+    }
+    assert!(cands.iter().any(|c| c["source"] == "fitted"), "{e}");
+    assert!(cands.iter().any(|c| c["name"] == "statlin" && c["refused"].is_string()), "{e}");
+}
+
+#[test]
+fn every_automatic_run_records_its_own_timing() {
+    let db = db();
+    let model = example("random/two-mass.toml");
+    for _ in 0..2 {
+        let o = imita(&["--db", &db, "random", &model]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    // a run with a named method is not a choice and is not recorded
+    let o = imita(&["--db", &db, "random", &model, "--method", "spectral"]);
+    assert!(o.status.success());
+    let s = json(&["--db", &db, "selector", "stats", "--json"]);
+    let runs = |kind: &str| -> u64 {
+        s["methods"].as_array().unwrap().iter().filter(|m| m["kind"] == kind).map(|m| m["from_runs"].as_u64().unwrap()).sum()
+    };
+    assert_eq!(runs("random"), 2, "{s}");
+    // every random run, the named one too, checks stability with an automatic eigen analysis
+    assert_eq!(runs("eigen"), 3, "{s}");
+    assert!(s["methods"].as_array().unwrap().iter().all(|m| m["method"] != "spectral"), "{s}");
+}
+
+#[test]
+fn evaluate_json_follows_the_contract() {
+    let db = db();
+    let o = imita(&["--db", &db, "train", "--kinds", "linalg", "--budget", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v = json(&["--db", &db, "selector", "evaluate", "--kinds", "linalg", "--cases", "2", "--json"]);
+    assert!(v["cases"].as_u64().unwrap() >= 4, "{v}");
+    for k in ["within_1_25", "mean_regret"] {
+        let x = v[k].as_f64().unwrap();
+        assert!((0.0..=f64::MAX).contains(&x), "{k} = {x}");
+    }
+    assert!(v["within_1_25"].as_f64().unwrap() <= 1.0);
+    assert!(v["by_kind"]["linalg.solve"]["cases"].as_u64().unwrap() >= 1, "{v}");
+    // held-out sizes are not design levels
+    for c in v["detail"].as_array().unwrap() {
+        let n = c["features"]["n"].as_u64().unwrap() as usize;
+        assert!(!imita::train::is_level(n), "held-out n = {n} is a design level");
+    }
+}
+
+#[test]
+fn a_database_held_by_another_process_is_one_warning_and_the_run_goes_on() {
+    let db = db();
+    let _held = match imita::registry::Store::open(std::path::Path::new(&db)).unwrap() {
+        imita::registry::Opened::Ready(s) => s,
+        imita::registry::Opened::Busy { .. } => panic!("fresh database busy"),
+    };
+    let o = imita(&["--db", &db, "random", &example("random/two-mass.toml"), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("in use by another process") && err.contains(&db), "{err}");
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["dispersion"].is_array());
+}
+
+#[test]
+fn a_corrupted_database_is_a_clear_error_naming_the_path_and_the_reset() {
+    let db = db();
+    std::fs::create_dir_all(&db).unwrap();
+    std::fs::write(std::path::Path::new(&db).join("conf"), b"\x00garbage that is not a sled config").unwrap();
+    std::fs::write(std::path::Path::new(&db).join("db"), vec![0xa5u8; 8192]).unwrap();
+    let o = imita(&["--db", &db, "eigen", &example("crumbling/model.toml")]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains(&db) && err.contains("corrupted") && err.contains("removing that directory"), "{err}");
+    // --no-db still works
+    let o = imita(&["--db", &db, "--no-db", "eigen", &example("crumbling/model.toml")]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn bad_train_arguments_exit_2() {
+    let o = imita(&["--db", &db(), "train", "--kinds", "fft"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("unknown kind `fft`"), "{}", stderr(&o));
+    let o = imita(&["--db", &db(), "train", "--budget", "-1"]);
+    assert_eq!(o.status.code(), Some(2));
+}
