@@ -214,7 +214,7 @@ impl Engine {
             None => self.registry.linalg_auto()?,
         };
         let start = Instant::now();
-        let sol = solver.solve(problem, &Context { linalg: linalg.as_ref() })?;
+        let sol = solver.solve(problem, &Context { linalg: linalg.as_ref(), inner: Some(&self.registry) })?;
         if method.is_none() {
             let f: Features = problem.features();
             let secs = start.elapsed().as_secs_f64();

@@ -315,7 +315,7 @@ impl Engine {
                 continue;
             }
             let Ok(solver) = self.registry.choose(Some(&c.name), p) else { continue };
-            let ctx = Context { linalg: linalg.as_ref() };
+            let ctx = Context { linalg: linalg.as_ref(), inner: Some(&self.registry) };
             if let Ok(seconds) = median_time(o, || solver.solve(p, &ctx).map(|_| ())) {
                 out.push(Measured {
                     kind: P::KIND.as_str().into(),

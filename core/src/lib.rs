@@ -52,7 +52,7 @@ pub mod transient;
 pub use error::{AnalysisError, Location, ModelError, Unsupported};
 pub use linalg::{DenseLinalg, Eigen, C64};
 pub use traits::{
-    Bounds, Catalog, Context, Excitation, Extreme, Features, Impact, Link, MethodKind, Problem, SearchState, Searcher,
+    Bounds, Catalog, Context, Excitation, Extreme, Features, Impact, Inner, Link, MethodKind, Problem, SearchState, Searcher,
     Shaping, Solver,
 };
 

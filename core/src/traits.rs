@@ -201,10 +201,33 @@ pub trait Problem {
     }
 }
 
-/// What a solver may use besides the problem: the chosen linear algebra backend.
+/// What a solver may use besides the problem: the chosen linear algebra
+/// backend, and the registry's choice for sub-problems.
 pub struct Context<'a> {
     /// Dense linear algebra, chosen by the registry for the problem's size.
     pub linalg: &'a dyn DenseLinalg,
+    /// The registry's automatic choice, for methods that solve sub-problems
+    /// (statistical linearization's linear steps); `None` outside an engine.
+    pub inner: Option<&'a dyn Inner>,
+}
+
+impl<'a> Context<'a> {
+    /// A context with a backend and no sub-problem chooser.
+    pub fn new(linalg: &'a dyn DenseLinalg) -> Context<'a> {
+        Context { linalg, inner: None }
+    }
+}
+
+/// Solves sub-problems with the method the registry would choose automatically.
+pub trait Inner: Send + Sync {
+    /// Solve a stationary random problem with the applicable method predicted
+    /// fastest, other than `except` (the caller, to avoid recursion).
+    fn random(
+        &self,
+        problem: &crate::random::RandomProblem,
+        except: &str,
+        ctx: &Context<'_>,
+    ) -> Result<crate::random::RandomSolution, AnalysisError>;
 }
 
 /// An analysis method of one kind.

@@ -473,6 +473,28 @@ impl Registry {
     }
 }
 
+impl imita_core::Inner for Registry {
+    fn random(
+        &self,
+        problem: &RandomProblem,
+        except: &str,
+        ctx: &imita_core::Context<'_>,
+    ) -> Result<imita_core::random::RandomSolution, AnalysisError> {
+        let best = self
+            .candidates_built(problem)
+            .into_iter()
+            .filter(|(m, _, c)| m.name != except && c.is_ok())
+            .min_by(|a, b| {
+                let t = |c: &Result<Prediction, String>| c.as_ref().map(|p| p.seconds).unwrap_or(f64::INFINITY);
+                t(&a.2).total_cmp(&t(&b.2))
+            });
+        match best {
+            Some((_, s, _)) => s.solve(problem, ctx),
+            None => Err(AnalysisError::NoMethod { kind: "random".into(), reasons: format!("nothing but {except} applies") }),
+        }
+    }
+}
+
 impl Catalog for Registry {
     fn link_law(&self, kind: &str, params: &Table<'_>) -> Option<Result<Arc<dyn Link>, ModelError>> {
         match self.find(MethodKind::LinkLaw, kind)?.make {

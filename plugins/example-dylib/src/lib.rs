@@ -113,7 +113,7 @@ mod tests {
     fn agrees_with_bartels_stewart_on_seeded_random_stable_matrices() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
         let linalg = imita_linalg::Nalgebra;
-        let ctx = Context { linalg: &linalg };
+        let ctx = Context::new(&linalg);
         for m in [1usize, 2, 5, 12, 30] {
             // stable: a random matrix shifted left of its spectral abscissa
             let a = DMatrix::from_fn(m, m, |_, _| rng.random_range(-1.0..1.0));
@@ -133,7 +133,7 @@ mod tests {
     #[test]
     fn a_defective_system_is_refused_with_a_reason() {
         let linalg = imita_linalg::Nalgebra;
-        let ctx = Context { linalg: &linalg };
+        let ctx = Context::new(&linalg);
         // a Jordan block: one eigenvector
         let f = DMatrix::from_row_slice(2, 2, &[-1.0, 1.0, 0.0, -1.0]);
         let r = DMatrix::identity(2, 2);

@@ -46,6 +46,9 @@ impl Solver<RandomProblem> for MonteCarlo {
     }
 
     fn supports(&self, p: &RandomProblem) -> Result<(), Unsupported> {
+        if p.linearized {
+            return Err(Unsupported("it integrates the model's own laws, not a linearization of them".into()));
+        }
         if p.samples < 2 {
             return Err(Unsupported("needs at least 2 realizations for a confidence interval".into()));
         }

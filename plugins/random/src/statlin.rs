@@ -8,7 +8,8 @@
 //! breakpoints (Gauss-Legendre). The iteration stops when no dispersion of the
 //! coordinates changes by more than `tolerance_percent`.
 //!
-//! Each linear step is solved by `lyapunov` where it applies, else by `spectral`.
+//! Each linear step is solved by the method the registry predicts fastest
+//! (outside an engine: `lyapunov` where it applies, else `spectral`).
 
 use imita_core::random::{RandomProblem, RandomSolution};
 use imita_core::{AnalysisError, Context, Link, Solver, Unsupported};
@@ -117,7 +118,7 @@ impl Solver<RandomProblem> for Statlin {
         }
         let mut lin = p.clone();
         lin.linearized = true;
-        let inner: &dyn Solver<RandomProblem> = if Lyapunov.supports(&lin).is_ok() { &Lyapunov } else { &Spectral };
+        let fallback: &dyn Solver<RandomProblem> = if Lyapunov.supports(&lin).is_ok() { &Lyapunov } else { &Spectral };
         let mut slopes: Vec<f64> = terms.iter().map(|t| t.law.slope_at_zero()).collect();
         let mut history: Vec<f64> = Vec::new();
         let mut previous: Option<DVector<f64>> = None;
@@ -136,7 +137,10 @@ impl Solver<RandomProblem> for Statlin {
                 }
             }
             lin.system = sys;
-            let sol = inner.solve(&lin, ctx)?;
+            let sol = match ctx.inner {
+                Some(choose) => choose.random(&lin, self.name(), ctx)?,
+                None => fallback.solve(&lin, ctx)?,
+            };
             let diag = sol.dispersion.diagonal();
             history.push(diag.max());
             if let Some(prev) = &previous {
