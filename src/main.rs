@@ -267,9 +267,18 @@ fn run(cli: Cli) -> Result<()> {
     // only the commands that choose methods use the timing database
     let chooses = matches!(
         cli.command,
-        Command::Eigen { .. } | Command::Simulate { .. } | Command::Random { .. } | Command::Train { .. } | Command::Selector { .. }
+        Command::Eigen { .. }
+            | Command::Simulate { .. }
+            | Command::Random { .. }
+            | Command::Train { .. }
+            | Command::Selector { .. }
     );
-    let opts = imita::EngineOptions { plugins: cli.plugins.clone(), plugin_path_env: true, use_db: chooses && !cli.no_db, db: cli.db.clone() };
+    let opts = imita::EngineOptions {
+        plugins: cli.plugins.clone(),
+        plugin_path_env: true,
+        use_db: chooses && !cli.no_db,
+        db: cli.db.clone(),
+    };
     let engine = Engine::with_options(&opts).context("setting up the engine")?;
     for w in engine.take_warnings() {
         eprintln!("{w}");
@@ -409,9 +418,12 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
         }
         Command::Train { kinds, budget, seed } => {
             if !(budget.is_finite() && budget > 0.0) {
-                return Err(BadArgument(format!("--budget: expected a positive number of seconds, found {budget}")).into());
+                return Err(
+                    BadArgument(format!("--budget: expected a positive number of seconds, found {budget}")).into()
+                );
             }
-            let o = imita::train::TrainOptions { kinds: selector_cli::kinds(&kinds)?, budget, seed, ..Default::default() };
+            let o =
+                imita::train::TrainOptions { kinds: selector_cli::kinds(&kinds)?, budget, seed, ..Default::default() };
             selector_cli::train(engine, &o)
         }
         Command::Selector { command } => match command {
@@ -423,9 +435,17 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
             SelectorCommand::Stats { json } => selector_cli::stats(engine, json),
             SelectorCommand::Evaluate { cases, kinds, budget, seed, json } => {
                 if !(budget.is_finite() && budget > 0.0) {
-                    return Err(BadArgument(format!("--budget: expected a positive number of seconds, found {budget}")).into());
+                    return Err(BadArgument(format!(
+                        "--budget: expected a positive number of seconds, found {budget}"
+                    ))
+                    .into());
                 }
-                let o = imita::train::TrainOptions { kinds: selector_cli::kinds(&kinds)?, budget, seed, ..Default::default() };
+                let o = imita::train::TrainOptions {
+                    kinds: selector_cli::kinds(&kinds)?,
+                    budget,
+                    seed,
+                    ..Default::default()
+                };
                 selector_cli::evaluate(engine, &o, cases, json)
             }
             SelectorCommand::Reset => match engine.store() {

@@ -96,7 +96,9 @@ pub fn explain(engine: &Engine, m: &Model, settings: TransientSettings, json_out
     kinds.push(("eigen".into(), engine.registry().candidates(&eigen), 1.0));
     match imita::RandomProblem::new(m, system, 1e-10) {
         Ok(p) => kinds.push(("random".into(), engine.registry().candidates(&p), 1.0)),
-        Err(e) => kinds.push(("random".into(), vec![Candidate { name: "(all)".into(), prediction: Err(e.to_string()) }], 1.0)),
+        Err(e) => {
+            kinds.push(("random".into(), vec![Candidate { name: "(all)".into(), prediction: Err(e.to_string()) }], 1.0))
+        }
     }
     let tp = engine.transient_problem(m, settings)?;
     let work = imita::core::Problem::work(&tp);
@@ -109,7 +111,10 @@ pub fn explain(engine: &Engine, m: &Model, settings: TransientSettings, json_out
             let mut c: Vec<Candidate> = engine
                 .registry()
                 .of_kind(imita::core::MethodKind::Linalg)
-                .map(|m| Candidate { name: m.name.clone(), prediction: Ok(engine.registry().selector().predict(op, m, &f)) })
+                .map(|m| Candidate {
+                    name: m.name.clone(),
+                    prediction: Ok(engine.registry().selector().predict(op, m, &f)),
+                })
                 .collect();
             c.sort_by(|a, b| {
                 let s = |c: &Candidate| c.prediction.as_ref().map(|p| p.seconds).unwrap_or(f64::INFINITY);
@@ -193,7 +198,10 @@ pub fn stats(engine: &Engine, json_out: bool) -> Result<()> {
     for (m, k) in &machines {
         println!("  {k:>6} from {m}{}", if *m == here { " (this machine)" } else { " (not used here)" });
     }
-    println!("{:<24} {:<14} {:>7} {:>6} {:>9} {:>14}  model", "kind", "method", "records", "runs", "n", "median s/work");
+    println!(
+        "{:<24} {:<14} {:>7} {:>6} {:>9} {:>14}  model",
+        "kind", "method", "records", "runs", "n", "median s/work"
+    );
     for r in rows {
         println!(
             "{:<24} {:<14} {:>7} {:>6} {:>4}..{:<4} {:>14.3e}  {}",

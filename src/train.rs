@@ -446,7 +446,11 @@ impl Engine {
                 let sel = self.registry.selector().selected(backends);
                 ops.iter()
                     .map(|(op, a, _)| {
-                        (op.clone(), sel.choice(op, a.nrows()).name().to_string(), Features { n: a.nrows(), ..Default::default() })
+                        (
+                            op.clone(),
+                            sel.choice(op, a.nrows()).name().to_string(),
+                            Features { n: a.nrows(), ..Default::default() },
+                        )
                     })
                     .collect()
             }

@@ -9,7 +9,12 @@ fn dispersion(args: &[&str]) -> Vec<f64> {
     let o = imita(args);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    v["dispersion"].as_array().unwrap().iter().flat_map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap())).collect()
+    v["dispersion"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()))
+        .collect()
 }
 
 #[test]
@@ -53,7 +58,10 @@ fn a_plugin_built_against_another_core_version_is_refused_showing_both_sides() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let err = stderr(&o);
     assert!(err.contains("imita-core version mismatch"), "{err}");
-    assert!(err.contains("plugin has 0.0.0-wrong") && err.contains(&format!("host has {}", env!("CARGO_PKG_VERSION"))), "{err}");
+    assert!(
+        err.contains("plugin has 0.0.0-wrong") && err.contains(&format!("host has {}", env!("CARGO_PKG_VERSION"))),
+        "{err}"
+    );
 }
 
 #[test]

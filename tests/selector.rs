@@ -53,7 +53,13 @@ fn every_automatic_run_records_its_own_timing() {
     assert!(o.status.success());
     let s = json(&["--db", &db, "selector", "stats", "--json"]);
     let runs = |kind: &str| -> u64 {
-        s["methods"].as_array().unwrap().iter().filter(|m| m["kind"] == kind).map(|m| m["from_runs"].as_u64().unwrap()).sum()
+        s["methods"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|m| m["kind"] == kind)
+            .map(|m| m["from_runs"].as_u64().unwrap())
+            .sum()
     };
     assert_eq!(runs("random"), 2, "{s}");
     // every random run, the named one too, checks stability with an automatic eigen analysis

@@ -52,8 +52,8 @@ pub mod transient;
 pub use error::{AnalysisError, Location, ModelError, Unsupported};
 pub use linalg::{DenseLinalg, Eigen, C64};
 pub use traits::{
-    Bounds, Catalog, Context, Excitation, Extreme, Features, Impact, Inner, Link, MethodKind, Problem, SearchState, Searcher,
-    Shaping, Solver,
+    Bounds, Catalog, Context, Excitation, Extreme, Features, Impact, Inner, Link, MethodKind, Problem, SearchState,
+    Searcher, Shaping, Solver,
 };
 
 /// The engine version, which plugins compare against.

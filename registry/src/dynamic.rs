@@ -102,7 +102,9 @@ pub enum PluginError {
         path: PathBuf,
     },
     /// Built against another ABI, imita-core or compiler.
-    #[error("plugin {path}: {what} mismatch: plugin has {plugin}, host has {host}; rebuild the plugin against this imita")]
+    #[error(
+        "plugin {path}: {what} mismatch: plugin has {plugin}, host has {host}; rebuild the plugin against this imita"
+    )]
     Mismatch {
         /// The library.
         path: PathBuf,
@@ -151,12 +153,12 @@ pub fn load(path: &Path) -> Result<Vec<Registered>, PluginError> {
     let lib: &'static libloading::Library = Box::leak(Box::new(lib));
     // SAFETY: the symbol is a static `Declaration`; only its C-compatible head is read before the checks.
     let decl: &'static Declaration = unsafe {
-        let sym = lib
-            .get::<*const Declaration>(SYMBOL)
-            .map_err(|_| PluginError::NoDeclaration { path: shown.clone() })?;
+        let sym =
+            lib.get::<*const Declaration>(SYMBOL).map_err(|_| PluginError::NoDeclaration { path: shown.clone() })?;
         &**sym
     };
-    let mismatch = |what, plugin: String, host: String| PluginError::Mismatch { path: shown.clone(), what, plugin, host };
+    let mismatch =
+        |what, plugin: String, host: String| PluginError::Mismatch { path: shown.clone(), what, plugin, host };
     if decl.abi_version != ABI_VERSION {
         return Err(mismatch("ABI version", decl.abi_version.to_string(), ABI_VERSION.to_string()));
     }

@@ -480,17 +480,17 @@ impl imita_core::Inner for Registry {
         except: &str,
         ctx: &imita_core::Context<'_>,
     ) -> Result<imita_core::random::RandomSolution, AnalysisError> {
-        let best = self
-            .candidates_built(problem)
-            .into_iter()
-            .filter(|(m, _, c)| m.name != except && c.is_ok())
-            .min_by(|a, b| {
+        let best = self.candidates_built(problem).into_iter().filter(|(m, _, c)| m.name != except && c.is_ok()).min_by(
+            |a, b| {
                 let t = |c: &Result<Prediction, String>| c.as_ref().map(|p| p.seconds).unwrap_or(f64::INFINITY);
                 t(&a.2).total_cmp(&t(&b.2))
-            });
+            },
+        );
         match best {
             Some((_, s, _)) => s.solve(problem, ctx),
-            None => Err(AnalysisError::NoMethod { kind: "random".into(), reasons: format!("nothing but {except} applies") }),
+            None => {
+                Err(AnalysisError::NoMethod { kind: "random".into(), reasons: format!("nothing but {except} applies") })
+            }
         }
     }
 }

@@ -138,8 +138,11 @@ impl Selector {
                 .or_default()
                 .push((phi(&r.features), (r.seconds / r.work).ln()));
         }
-        let fits =
-            groups.into_iter().filter(|(_, rows)| rows.len() >= MIN_RECORDS).map(|(k, rows)| (k, Fit::new(&rows))).collect();
+        let fits = groups
+            .into_iter()
+            .filter(|(_, rows)| rows.len() >= MIN_RECORDS)
+            .map(|(k, rows)| (k, Fit::new(&rows)))
+            .collect();
         Selector { fits }
     }
 
@@ -221,7 +224,8 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     fn rec(method: &str, n: usize, nh: usize, seconds: f64, machine: &str) -> Record {
-        let mut r = Record::now("random", method, Features { n, n_h: nh, n_p: 2, n_nonlinear: 0 }, seconds, 1.0, "train");
+        let mut r =
+            Record::now("random", method, Features { n, n_h: nh, n_p: 2, n_nonlinear: 0 }, seconds, 1.0, "train");
         r.machine = machine.into();
         r
     }

@@ -147,7 +147,10 @@ pub fn machine_fingerprint() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|s| {
-            s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|m| m.trim().to_string())
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
         })
         .unwrap_or_else(|| "unknown cpu".into());
     let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
@@ -218,8 +221,8 @@ impl Store {
         let mut out = Vec::new();
         for item in self.records.iter() {
             let (k, v) = item.map_err(|e| self.corrupt(e.to_string()))?;
-            let stored: Stored = serde_json::from_slice(&v)
-                .map_err(|e| self.corrupt(format!("record {}: {e}", hex(&k))))?;
+            let stored: Stored =
+                serde_json::from_slice(&v).map_err(|e| self.corrupt(format!("record {}: {e}", hex(&k))))?;
             match stored {
                 Stored::V1(r) => out.push(r),
             }
@@ -263,7 +266,8 @@ mod tests {
     #[test]
     fn records_survive_reopening() {
         let p = temp("reopen");
-        let r = Record::now("random", "lyapunov", Features { n: 3, n_h: 1, n_p: 2, n_nonlinear: 0 }, 1e-4, 1.0, "train");
+        let r =
+            Record::now("random", "lyapunov", Features { n: 3, n_h: 1, n_p: 2, n_nonlinear: 0 }, 1e-4, 1.0, "train");
         {
             let s = ready(&p);
             s.record(&[r.clone(), r.clone()]).unwrap();

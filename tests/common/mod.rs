@@ -69,10 +69,18 @@ pub fn plugin_dir() -> &'static Path {
         let release = exe_dir.file_name().is_some_and(|n| n == "release");
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let mut c = Command::new(cargo);
-        c.args(["build", "-p", "imita-example-dylib", "-p", "imita-plugin-wrong-version", "-p", "imita-plugin-panicking"])
-            .arg("--target-dir")
-            .arg(target_dir())
-            .current_dir(env!("CARGO_MANIFEST_DIR"));
+        c.args([
+            "build",
+            "-p",
+            "imita-example-dylib",
+            "-p",
+            "imita-plugin-wrong-version",
+            "-p",
+            "imita-plugin-panicking",
+        ])
+        .arg("--target-dir")
+        .arg(target_dir())
+        .current_dir(env!("CARGO_MANIFEST_DIR"));
         if release {
             c.arg("--release");
         }
@@ -84,11 +92,7 @@ pub fn plugin_dir() -> &'static Path {
 
 /// The path of plugin library `crate_name` (with dashes).
 pub fn plugin(crate_name: &str) -> String {
-    let file = format!(
-        "{}{}{}",
-        std::env::consts::DLL_PREFIX,
-        crate_name.replace('-', "_"),
-        std::env::consts::DLL_SUFFIX
-    );
+    let file =
+        format!("{}{}{}", std::env::consts::DLL_PREFIX, crate_name.replace('-', "_"), std::env::consts::DLL_SUFFIX);
     plugin_dir().join(file).to_string_lossy().into_owned()
 }

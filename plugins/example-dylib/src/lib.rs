@@ -60,12 +60,17 @@ pub fn modal_lyapunov(f: &DMatrix<f64>, r: &DMatrix<f64>, ctx: &Context<'_>) -> 
     let v = DMatrix::<C64>::from_fn(m, m, |i, j| eig.vectors[(i, j)] * d[i]);
     let lu = v.clone().lu();
     let vinv = lu.try_inverse().ok_or_else(|| AnalysisError::Singular { what: "eigenvector basis of F".into() })?;
-    let norm1 = |a: &DMatrix<C64>| (0..a.ncols()).map(|j| a.column(j).iter().map(|z| z.norm()).sum::<f64>()).fold(0.0, f64::max);
+    let norm1 = |a: &DMatrix<C64>| {
+        (0..a.ncols()).map(|j| a.column(j).iter().map(|z| z.norm()).sum::<f64>()).fold(0.0, f64::max)
+    };
     let rcond = 1.0 / (norm1(&v) * norm1(&vinv));
     if !(rcond >= MIN_RCOND) {
         return Err(AnalysisError::Unsupported {
             method: "modal-lyapunov".into(),
-            reason: format!("the augmented system is nearly defective (eigenvector condition {:.1e}); use lyapunov", 1.0 / rcond),
+            reason: format!(
+                "the augmented system is nearly defective (eigenvector condition {:.1e}); use lyapunov",
+                1.0 / rcond
+            ),
         });
     }
     let rc = r.map(|x| C64::new(x, 0.0));
