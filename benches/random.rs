@@ -2,8 +2,9 @@
 //! (correlation-type excitations): the measurements behind the registry's
 //! priors and the crossovers written in the README.
 //!
-//! Run: `cargo bench --bench random` (spectral is left out at n = 200: one run
-//! takes minutes there, its quadrature needing thousands of frequencies)
+//! Run: `cargo bench --bench random` (spectral at n = 200 takes some seconds
+//! per run: the chain repeats its pattern, so its modes nearly coincide and
+//! the Hessenberg frequency response is used)
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use imita::Engine;
@@ -35,9 +36,6 @@ fn bench(c: &mut Criterion) {
         for nh in [1usize, 10] {
             let model = engine.parse_model("bench.toml", &chain(n, nh)).unwrap();
             for method in ["lyapunov", "correlation", "spectral"] {
-                if method == "spectral" && n > 50 {
-                    continue;
-                }
                 g.bench_with_input(BenchmarkId::new(method, format!("n{n}_h{nh}")), &n, |b, _| {
                     b.iter(|| engine.random(&model, Some(method), 1e-8).unwrap())
                 });

@@ -98,6 +98,32 @@ fn lyapunov_and_spectral_agree_on_random_chains() {
     }
 }
 
+/// Identical, lightly damped substructures repeat eigenvalues, so the
+/// eigenvector basis of W is singular or nearly so; spectral must then use its
+/// Hessenberg frequency response and still agree with lyapunov.
+#[test]
+fn spectral_agrees_with_lyapunov_on_repeated_modes() {
+    let e = Engine::new().unwrap();
+    let mut s = String::from("[model]\nname = \"twins\"\nstructure = \"chain\"\n");
+    for i in 0..6 {
+        s += &format!("[[bodies]]\nname = \"b{i}\"\nmass = 2.0\n");
+        s += &format!("[[links]]\nname = \"k{i}\"\nbodies = [\"b{i}\", \"ground\"]\nstiffness = 8e3\ndamping = 0.7\n");
+    }
+    for (h, b) in [(0, 0), (1, 3), (2, 5)] {
+        s += &format!(
+            "[[excitations]]\nname = \"x{h}\"\nkind = \"random\"\nbody = \"b{b}\"\ncorrelation = {{ variance = 1.0, alpha = 2.0, beta = 9.0 }}\nsource = \"road\"\nscale = {}\n",
+            1.0 + h as f64
+        );
+    }
+    let model = e.parse_model("twins.toml", &s).unwrap_or_else(|err| panic!("{err}\n{s}"));
+    let a = solve(&e, &model, "lyapunov");
+    let b = solve(&e, &model, "spectral");
+    let r = rel(&b.dispersion, &a.dispersion);
+    assert!(r <= 1e-6, "spectral vs lyapunov {r:e}");
+    let rv = rel(b.velocity_dispersion.as_ref().unwrap(), a.velocity_dispersion.as_ref().unwrap());
+    assert!(rv <= 1e-6, "velocities {rv:e}");
+}
+
 /// An independent check of the spectral integral: tan substitution and a
 /// fine midpoint rule on a 2-DOF system under a correlation-type force.
 #[test]

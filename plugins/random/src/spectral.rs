@@ -5,8 +5,11 @@
 //! holds every resonance $\nu_j$ (with $\nu_j \pm 3\mu_j$) and every corner of the
 //! excitation densities, the tail mapped by $\omega = \omega_c / t$. Any density
 //! and any delay. The frequency response comes from the eigenvectors of W
-//! ($O(n^2)$ per frequency) where they are well conditioned, else from a
-//! complex LU solve of the dynamic stiffness ($O(n^3)$).
+//! ($O(n^2)$ per frequency) where they are well conditioned, else from the
+//! Hessenberg form $W = Q H Q^T$ computed once (Laub's method): per frequency
+//! one $O(n^2)$ solve of $(i\omega I - H) y = Q^T b$ by Gaussian elimination
+//! with adjacent-row pivoting, so nearly repeated eigenvalues (whose
+//! eigenvector basis is ill-conditioned) cost no more than distinct ones.
 
 use std::collections::BinaryHeap;
 
@@ -91,27 +94,119 @@ impl Modal {
     }
 }
 
-fn integrand(p: &RandomProblem, modal: Option<&Modal>, w: f64) -> Result<Stack, AnalysisError> {
+/// The Hessenberg form of the state matrix, for a frequency response in `O(m^2)` (m = 2n).
+struct Hess {
+    h: DMatrix<f64>,
+    /// The first n rows of Q.
+    qq: DMatrix<f64>,
+    /// `Q^T (0, A^-1 p_k)` and `Q^T (0, A^-1 r_k)` of every input.
+    cp: Vec<DVector<f64>>,
+    cr: Vec<DVector<f64>>,
+}
+
+impl Hess {
+    fn new(p: &RandomProblem, ctx: &Context<'_>) -> Result<Hess, AnalysisError> {
+        let sys = &p.system;
+        let n = sys.n();
+        let aib = ctx.linalg.solve_spd(&sys.mass, &sys.damping)?;
+        let aic = ctx.linalg.solve_spd(&sys.mass, &sys.stiffness)?;
+        let mut w = DMatrix::zeros(2 * n, 2 * n);
+        for i in 0..n {
+            w[(i, n + i)] = 1.0;
+        }
+        w.view_mut((n, 0), (n, n)).copy_from(&(-aic));
+        w.view_mut((n, n), (n, n)).copy_from(&(-aib));
+        let (q, h) = nalgebra::linalg::Hessenberg::new(w).unpack();
+        let lift = |v: &DVector<f64>| -> Result<DVector<f64>, AnalysisError> {
+            let a = ctx.linalg.solve_spd(&sys.mass, &DMatrix::from_column_slice(n, 1, v.as_slice()))?;
+            let mut z = DVector::<f64>::zeros(2 * n);
+            for i in 0..n {
+                z[n + i] = a[(i, 0)];
+            }
+            Ok(q.transpose() * z)
+        };
+        let mut cp = Vec::new();
+        let mut cr = Vec::new();
+        for inp in &p.inputs {
+            cp.push(lift(&inp.pattern)?);
+            cr.push(lift(&inp.rate_pattern)?);
+        }
+        Ok(Hess { qq: q.rows(0, n).into_owned(), h, cp, cr })
+    }
+
+    /// Solve `(i w I - H) y_r = rhs_r` for every right-hand side, then return `Q_q y_r`.
+    fn solve(&self, w: f64, mut rhs: Vec<DVector<C64>>) -> Result<Vec<DVector<C64>>, AnalysisError> {
+        let m = self.h.nrows();
+        let s = C64::new(0.0, w);
+        // row-major copy of s I - H (upper Hessenberg)
+        let mut g = vec![C64::new(0.0, 0.0); m * m];
+        for i in 0..m {
+            for j in i.saturating_sub(1)..m {
+                g[i * m + j] = -C64::new(self.h[(i, j)], 0.0);
+            }
+            g[i * m + i] += s;
+        }
+        for k in 0..m.saturating_sub(1) {
+            if g[(k + 1) * m + k].norm() > g[k * m + k].norm() {
+                for j in k..m {
+                    g.swap(k * m + j, (k + 1) * m + j);
+                }
+                for r in rhs.iter_mut() {
+                    r.swap_rows(k, k + 1);
+                }
+            }
+            let piv = g[k * m + k];
+            if piv.norm() == 0.0 {
+                return Err(AnalysisError::Singular { what: format!("i omega I - W at omega = {w}") });
+            }
+            let l = g[(k + 1) * m + k] / piv;
+            if l.norm() != 0.0 {
+                let (top, bottom) = g.split_at_mut((k + 1) * m);
+                let (row_k, row_k1) = (&top[k * m..k * m + m], &mut bottom[..m]);
+                for j in k + 1..m {
+                    row_k1[j] -= l * row_k[j];
+                }
+                for r in rhs.iter_mut() {
+                    let rk = r[k];
+                    r[k + 1] -= l * rk;
+                }
+            }
+        }
+        for r in rhs.iter_mut() {
+            for i in (0..m).rev() {
+                let mut acc = r[i];
+                for j in i + 1..m {
+                    acc -= g[i * m + j] * r[j];
+                }
+                let d = g[i * m + i];
+                if d.norm() == 0.0 {
+                    return Err(AnalysisError::Singular { what: format!("i omega I - W at omega = {w}") });
+                }
+                r[i] = acc / d;
+            }
+        }
+        let qq = self.qq.map(|x| C64::new(x, 0.0));
+        Ok(rhs.into_iter().map(|y| &qq * y).collect())
+    }
+}
+
+/// How the frequency response is computed.
+enum Response {
+    Modal(Modal),
+    Hess(Hess),
+}
+
+fn integrand(p: &RandomProblem, resp: &Response, w: f64) -> Result<Stack, AnalysisError> {
     let sys = &p.system;
     let n = sys.n();
-    let lu = match modal {
-        None => Some(
-            DMatrix::from_fn(n, n, |i, j| {
-                C64::new(sys.stiffness[(i, j)] - w * w * sys.mass[(i, j)], w * sys.damping[(i, j)])
-            })
-            .lu(),
-        ),
-        Some(_) => None,
-    };
-    let mut dq = DMatrix::zeros(n, n);
-    let mut im = DMatrix::zeros(n, n);
-    for s in 0..p.sources {
-        let density = p.source_law(s).spectral_density(w).unwrap_or(0.0);
-        if density == 0.0 {
-            continue;
-        }
-        let u = match (modal, &lu) {
-            (Some(m), _) => {
+    let active: Vec<(usize, f64)> = (0..p.sources)
+        .map(|s| (s, p.source_law(s).spectral_density(w).unwrap_or(0.0)))
+        .filter(|(_, d)| *d != 0.0)
+        .collect();
+    let us: Vec<DVector<C64>> = match resp {
+        Response::Modal(m) => active
+            .iter()
+            .map(|&(s, _)| {
                 let mut c = DVector::<C64>::zeros(2 * n);
                 for (k, inp) in p.inputs.iter().enumerate().filter(|(_, i)| i.source == s) {
                     let phase = C64::new(0.0, -w * inp.delay).exp() * inp.scale;
@@ -121,23 +216,32 @@ fn integrand(p: &RandomProblem, modal: Option<&Modal>, w: f64) -> Result<Stack, 
                     c[j] /= C64::new(0.0, w) - m.lam[j];
                 }
                 &m.xq * c
-            }
-            (None, Some(lu)) => {
-                let mut b = DVector::<C64>::zeros(n);
-                for inp in p.inputs.iter().filter(|i| i.source == s) {
-                    let phase = C64::new(0.0, -w * inp.delay).exp() * inp.scale;
-                    for i in 0..n {
-                        b[i] += C64::new(inp.pattern[i], w * inp.rate_pattern[i]) * phase;
+            })
+            .collect(),
+        Response::Hess(h) => {
+            let rhs = active
+                .iter()
+                .map(|&(s, _)| {
+                    let mut c = DVector::<C64>::zeros(2 * n);
+                    for (k, inp) in p.inputs.iter().enumerate().filter(|(_, i)| i.source == s) {
+                        let phase = C64::new(0.0, -w * inp.delay).exp() * inp.scale;
+                        for j in 0..2 * n {
+                            c[j] += C64::new(h.cp[k][j], w * h.cr[k][j]) * phase;
+                        }
                     }
-                }
-                lu.solve(&b)
-                    .ok_or_else(|| AnalysisError::Singular { what: format!("dynamic stiffness at omega = {w}") })?
-            }
-            (None, None) => unreachable!(),
-        };
-        for i in 0..n {
-            for j in 0..n {
-                let z = u[i] * u[j].conj() * density;
+                    c
+                })
+                .collect();
+            h.solve(w, rhs)?
+        }
+    };
+    let mut dq = DMatrix::zeros(n, n);
+    let mut im = DMatrix::zeros(n, n);
+    for (u, &(_, density)) in us.iter().zip(&active) {
+        for j in 0..n {
+            let uj = u[j].conj() * density;
+            for i in 0..n {
+                let z = u[i] * uj;
                 dq[(i, j)] += z.re;
                 im[(i, j)] += z.im;
             }
@@ -175,24 +279,18 @@ impl Ord for Piece {
 }
 
 /// Gauss-Kronrod on [a, b] of `map(t)`, where the integrand at t is `f(omega(t)) * jac(t)`.
-fn kronrod(
-    p: &RandomProblem,
-    modal: Option<&Modal>,
-    a: f64,
-    b: f64,
-    tail: Option<f64>,
-) -> Result<Piece, AnalysisError> {
+fn kronrod(p: &RandomProblem, resp: &Response, a: f64, b: f64, tail: Option<f64>) -> Result<Piece, AnalysisError> {
     let n = p.system.n();
     let (c, h) = (0.5 * (a + b), 0.5 * (b - a));
     let eval = |t: f64| -> Result<Stack, AnalysisError> {
         match tail {
-            None => integrand(p, modal, t),
+            None => integrand(p, resp, t),
             Some(wc) => {
                 // omega = wc / t, d omega = wc / t^2 dt
                 if t <= 0.0 {
                     return Ok((DMatrix::zeros(n, n), DMatrix::zeros(n, n), vec![DMatrix::zeros(n, n); p.tau.len()]));
                 }
-                let (q, v, ks) = integrand(p, modal, wc / t)?;
+                let (q, v, ks) = integrand(p, resp, wc / t)?;
                 let jac = wc / (t * t);
                 Ok((q * jac, v * jac, ks.into_iter().map(|k| k * jac).collect()))
             }
@@ -256,8 +354,11 @@ impl Solver<RandomProblem> for Spectral {
         let sys = &p.system;
         // resonances of W, for the initial partition
         let eig = sys.state_eigen(ctx.linalg)?;
-        let modal = Modal::new(p, &eig, ctx)?;
-        let modal = modal.as_ref();
+        let resp = match Modal::new(p, &eig, ctx)? {
+            Some(m) => Response::Modal(m),
+            None => Response::Hess(Hess::new(p, ctx)?),
+        };
+        let modal = &resp;
         let mut points = vec![0.0];
         let mut top: f64 = 0.0;
         for l in &eig.values {
@@ -353,5 +454,32 @@ impl Solver<RandomProblem> for Spectral {
         Err(AnalysisError::NoConvergence {
             what: format!("spectral quadrature did not reach relative error {tol:e} in 20000 subdivisions"),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn hessenberg_frequency_response_equals_a_dense_complex_solve() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        for m in [1usize, 2, 7, 30] {
+            let w = DMatrix::from_fn(m, m, |_, _| rng.random_range(-2.0..2.0));
+            let (q, h) = nalgebra::linalg::Hessenberg::new(w.clone()).unpack();
+            let n = m.div_ceil(2);
+            let hess = Hess { qq: q.rows(0, n).into_owned(), h, cp: vec![], cr: vec![] };
+            let b = DVector::from_fn(m, |_, _| C64::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)));
+            for omega in [0.0, 0.7, 3.0, 40.0] {
+                let qc = q.map(|x| C64::new(x, 0.0));
+                let got = hess.solve(omega, vec![qc.adjoint() * &b]).unwrap().remove(0);
+                let g = DMatrix::<C64>::identity(m, m) * C64::new(0.0, omega) - w.map(|x| C64::new(x, 0.0));
+                let want = g.lu().solve(&b).unwrap().rows(0, n).into_owned();
+                let amax = |v: &DVector<C64>| v.iter().map(|z| z.norm()).fold(0.0, f64::max);
+                let err = amax(&(&got - &want)) / amax(&want);
+                assert!(err < 1e-10, "m = {m}, omega = {omega}: {err:e}");
+            }
+        }
     }
 }
