@@ -27,6 +27,7 @@ pub use imita_core::{AnalysisError, ModelError};
 pub use imita_registry as registry;
 pub use imita_registry::{Registry, RegistryError, StoreError};
 
+pub mod search;
 pub mod train;
 
 use std::path::PathBuf;
@@ -46,6 +47,7 @@ fn link_builtin_plugins() {
     imita_modal::linked();
     imita_transient::linked();
     imita_random::linked();
+    imita_search::linked();
 }
 
 /// Options of an eigen analysis.

@@ -2,6 +2,7 @@
 //! Exit status: 0 success, 1 failed analysis, 2 bad input.
 
 mod plot;
+mod search_cli;
 mod selector_cli;
 
 use std::path::PathBuf;
@@ -175,6 +176,67 @@ enum Command {
         /// Seed of the synthetic problems.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+    },
+    /// Global or local search for the extremes of an expression or a test function.
+    Search {
+        /// The objective in x1..xm (exmex syntax: ^ for powers, sin, cos, exp, ln, sqrt, abs, PI, E).
+        #[arg(long, allow_hyphen_values = true)]
+        expr: Option<String>,
+        /// The box: LO:HI per variable, comma-separated.
+        #[arg(long, allow_hyphen_values = true)]
+        bounds: Option<String>,
+        /// A test function of the catalogue (paper, shekel5, hartmann6, rastrigin, branin, ...).
+        #[arg(long)]
+        function: Option<String>,
+        /// Its dimension (functions of any dimension).
+        #[arg(long)]
+        dim: Option<usize>,
+        /// The searcher: globex, supex, random, lptau.
+        #[arg(long, default_value = "globex")]
+        searcher: String,
+        /// Evaluation budget.
+        #[arg(long, default_value_t = 5000)]
+        max_evals: usize,
+        /// Distinct extremes wanted.
+        #[arg(long, default_value_t = 1)]
+        extremes: usize,
+        /// Seed of every random choice.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Worker threads for trial points (default: all cores); results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Draw trial points, subregions and penalty boxes by series (2-D only; SVG).
+        #[arg(long)]
+        plot: Option<String>,
+        /// A searcher setting KEY=VALUE (repeatable); globex: subregions, points, a, b, side,
+        /// precision, penalty, initial_per_dim, restart_per_dim, max_series, polish_per_dim, ...
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// Success rate and evaluations of searchers on the catalogue of test functions over many seeds.
+    BenchSearch {
+        /// Searchers, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "globex,lptau,random,supex")]
+        searchers: Vec<String>,
+        /// Functions, comma-separated (default: the whole catalogue).
+        #[arg(long, value_delimiter = ',')]
+        functions: Vec<String>,
+        /// Seeds 0..N per searcher and function.
+        #[arg(long, default_value_t = 50)]
+        seeds: u64,
+        /// Evaluation budget per run.
+        #[arg(long, default_value_t = 5000)]
+        max_evals: usize,
+        /// A searcher setting KEY=VALUE (repeatable), applied to every searcher of the bench.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
     },
     /// What the learned method selector predicts, knows and achieves.
     Selector {
@@ -425,6 +487,29 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
             let o =
                 imita::train::TrainOptions { kinds: selector_cli::kinds(&kinds)?, budget, seed, ..Default::default() };
             selector_cli::train(engine, &o)
+        }
+        Command::Search { expr, bounds, function, dim, searcher, max_evals, extremes, seed, threads, json, plot, set } => {
+            let a = search_cli::SearchArgs {
+                expr,
+                bounds,
+                function,
+                dim,
+                searcher,
+                max_evals,
+                extremes,
+                seed,
+                threads,
+                json,
+                plot,
+                settings: search_cli::settings(&set)?,
+            };
+            search_cli::run(engine, a)
+        }
+        Command::BenchSearch { searchers, functions, seeds, max_evals, set, json } => {
+            if seeds == 0 || max_evals == 0 {
+                return Err(BadArgument("--seeds and --max-evals must be at least 1".into()).into());
+            }
+            search_cli::bench(engine, &searchers, &functions, seeds, max_evals, &search_cli::settings(&set)?, json)
         }
         Command::Selector { command } => match command {
             SelectorCommand::Explain { model, t_end, dt, json } => {

@@ -1,4 +1,5 @@
-//! SVG plots of the command line (plotters): time histories and link characteristics.
+//! SVG plots of the command line (plotters): time histories, link characteristics,
+//! correlation functions and the stages of a 2-D search.
 
 use anyhow::{anyhow, Result};
 use imita::core::model::{LinkDef, Model};
@@ -116,6 +117,62 @@ pub fn correlations(path: &str, m: &Model, tau: &[f64], k: &[nalgebra::DMatrix<f
         .border_style(BLACK)
         .draw()
         .map_err(|e| anyhow!("{e}"))?;
+    root.present().map_err(|e| anyhow!("{e}"))?;
+    Ok(())
+}
+
+/// The stages of a 2-D search (a quarter, half, three quarters and all of its
+/// series): trial points so far by series, the subregions and penalty boxes of
+/// that stage, and the extremes found.
+pub fn search(
+    path: &str,
+    bounds: &imita::core::Bounds,
+    history: &[(Vec<Vec<f64>>, imita::core::Regions)],
+    extremes: &[imita::core::Extreme],
+) -> Result<()> {
+    if bounds.lower.len() != 2 {
+        return Err(crate::BadArgument(format!(
+            "--plot draws 2-D searches only; this one has {} dimensions",
+            bounds.lower.len()
+        ))
+        .into());
+    }
+    let root = SVGBackend::new(path, (1100, 1000)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let panels = root.split_evenly((2, 2));
+    let total = history.len().max(1);
+    let (x0, x1, y0, y1) = (bounds.lower[0], bounds.upper[0], bounds.lower[1], bounds.upper[1]);
+    for (k, panel) in panels.iter().enumerate() {
+        let upto = (total * (k + 1)).div_ceil(4).min(history.len());
+        let mut chart = ChartBuilder::on(panel)
+            .caption(format!("series 1..{upto} of {}", history.len()), ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(45)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| anyhow!("{e}"))?;
+        chart.configure_mesh().x_desc("x1").y_desc("x2").draw().map_err(|e| anyhow!("{e}"))?;
+        for (s, (points, _)) in history.iter().take(upto).enumerate() {
+            let color = HSLColor(0.66 * (1.0 - s as f64 / total as f64), 0.8, 0.45);
+            chart
+                .draw_series(points.iter().map(|p| Circle::new((p[0], p[1]), 2, color.filled())))
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+        if let Some((_, regions)) = history.get(upto.saturating_sub(1)) {
+            let rect = |b: &imita::core::Bounds| [(b.lower[0], b.lower[1]), (b.upper[0], b.upper[1])];
+            chart
+                .draw_series(regions.subregions.iter().map(|b| Rectangle::new(rect(b), BLACK.stroke_width(1))))
+                .map_err(|e| anyhow!("{e}"))?;
+            chart
+                .draw_series(regions.penalties.iter().map(|b| Rectangle::new(rect(b), RED.mix(0.25).filled())))
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+        if k == 3 {
+            chart
+                .draw_series(extremes.iter().map(|e| Cross::new((e.x[0], e.x[1]), 6, BLACK.stroke_width(2))))
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+    }
     root.present().map_err(|e| anyhow!("{e}"))?;
     Ok(())
 }

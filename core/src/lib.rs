@@ -22,6 +22,7 @@
 //! - [`transient`]: the transient problem, its solution and output statistics;
 //! - [`random`]: the stationary random problem and its dispersions;
 //! - [`sobol`]: Sobol (LP-tau) points for planned experiments;
+//! - [`search`]: the driver of searches (budget, parallel evaluation, observers, checkpoints);
 //! - [`error`]: [`ModelError`] (bad input) and [`AnalysisError`] (failed analysis).
 //!
 //! Core knows no concrete method: laws, solvers, backends and searchers are
@@ -45,6 +46,7 @@ pub mod model;
 pub mod parse;
 pub mod random;
 pub mod reader;
+pub mod search;
 pub mod sobol;
 pub mod traits;
 pub mod transient;
@@ -52,7 +54,7 @@ pub mod transient;
 pub use error::{AnalysisError, Location, ModelError, Unsupported};
 pub use linalg::{DenseLinalg, Eigen, C64};
 pub use traits::{
-    Bounds, Catalog, Context, Excitation, Extreme, Features, Impact, Inner, Link, MethodKind, Problem, SearchState,
+    Bounds, Catalog, Context, Excitation, Extreme, Features, Impact, Inner, Link, MethodKind, Problem, Regions, SearchState,
     Searcher, Shaping, Solver,
 };
 

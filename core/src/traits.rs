@@ -258,17 +258,35 @@ pub struct Extreme {
     pub f: f64,
 }
 
+/// Boxes a search works in, for plots: its current subregions and the
+/// penalty boxes that isolate extremes already found.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Regions {
+    /// Subregions being searched.
+    pub subregions: Vec<Bounds>,
+    /// Penalty boxes around the extremes found.
+    pub penalties: Vec<Bounds>,
+}
+
 /// The running state of a search, driven in series by ask/tell.
 ///
-/// The driver (not the searcher) owns budgets, parallel evaluation,
-/// observers and checkpoints; a state only proposes points and learns values.
+/// The driver (not the searcher; see [`crate::search::drive`]) owns budgets,
+/// parallel evaluation, observers and checkpoints; a state only proposes
+/// points and learns values. Points are in the user's coordinates.
 pub trait SearchState: Send {
     /// The next series of trial points; empty when the search has finished.
     fn ask(&mut self) -> Vec<Vec<f64>>;
-    /// The objective values of the last series (NaN or infinite: undefined there).
+    /// The objective values of the last series, possibly only of its first
+    /// points when the budget ran out (NaN or infinite: undefined there).
     fn tell(&mut self, points: &[Vec<f64>], values: &[f64]);
     /// The distinct extremes found so far, best first.
     fn extremes(&self) -> Vec<Extreme>;
+    /// The boxes it works in now (for plots).
+    fn regions(&self) -> Regions {
+        Regions::default()
+    }
+    /// The whole state as JSON, from which [`Searcher::resume`] continues exactly.
+    fn checkpoint(&self) -> Result<String, AnalysisError>;
 }
 
 /// A search method (global or local) over a box.
@@ -277,4 +295,11 @@ pub trait Searcher: Send + Sync {
     fn name(&self) -> &'static str;
     /// Start a search over `bounds` wanting `extremes` extremes; every random choice comes from `seed`.
     fn start(&self, bounds: &Bounds, extremes: usize, seed: u64) -> Result<Box<dyn SearchState>, AnalysisError>;
+    /// Continue from a [`SearchState::checkpoint`].
+    fn resume(&self, checkpoint: &str) -> Result<Box<dyn SearchState>, AnalysisError>;
+    /// Change one of its settings (`imita search --set key=value`).
+    fn set(&mut self, key: &str, value: f64) -> Result<(), String> {
+        let _ = value;
+        Err(format!("searcher {} has no setting `{key}`", self.name()))
+    }
 }

@@ -1,0 +1,116 @@
+//! The baselines: `random` (pure random search) and `lptau` (LP-tau sampling
+//! with a table of the best points, the parameter-space investigation method).
+//! Both sample in series of `batch` points and report the best distinct
+//! points (at least `separation` apart in the unit cube) as extremes.
+
+use imita_core::sobol::Sobol;
+use imita_core::{AnalysisError, Bounds, Extreme, SearchState, Searcher};
+use serde::{Deserialize, Serialize};
+
+use crate::space::{distinct, from_json, to_json, Space, Stream};
+
+/// Points per series.
+const BATCH: usize = 64;
+/// Separation of distinct extremes (unit cube).
+const SEPARATION: f64 = 0.04;
+/// Size of the table of best points kept.
+const TABLE: usize = 256;
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct SampleState {
+    space: Space,
+    wanted: usize,
+    lptau: bool,
+    rng: Stream,
+    shift: Vec<f64>,
+    drawn: u64,
+    #[serde(skip)]
+    sobol: Option<Sobol>,
+    /// The best points so far (unit cube), best first.
+    table: Vec<(Vec<f64>, f64)>,
+}
+
+impl SampleState {
+    fn new(bounds: &Bounds, wanted: usize, seed: u64, lptau: bool) -> Result<SampleState, AnalysisError> {
+        let space = Space::new(bounds)?;
+        if lptau && space.dim() > imita_core::sobol::MAX_DIM {
+            return Err(AnalysisError::Numerical(format!(
+                "lptau works in up to {} dimensions",
+                imita_core::sobol::MAX_DIM
+            )));
+        }
+        let mut rng = Stream::new(seed);
+        let shift = (0..space.dim()).map(|_| rng.uniform()).collect();
+        Ok(SampleState { space, wanted: wanted.max(1), lptau, rng, shift, drawn: 0, sobol: None, table: vec![] })
+    }
+
+    fn point(&mut self) -> Vec<f64> {
+        if !self.lptau {
+            return (0..self.space.dim()).map(|_| self.rng.uniform()).collect();
+        }
+        if self.sobol.is_none() {
+            let mut s = Sobol::new(self.space.dim()).expect("dimension checked");
+            for _ in 0..self.drawn {
+                s.next_point();
+            }
+            self.sobol = Some(s);
+        }
+        self.drawn += 1;
+        let p = self.sobol.as_mut().expect("built").next_point();
+        p.iter().zip(&self.shift).map(|(x, s)| (x + s).fract()).collect()
+    }
+}
+
+impl SearchState for SampleState {
+    fn ask(&mut self) -> Vec<Vec<f64>> {
+        let units: Vec<Vec<f64>> = (0..BATCH).map(|_| self.point()).collect();
+        units.iter().map(|u| self.space.user(u)).collect()
+    }
+    fn tell(&mut self, points: &[Vec<f64>], values: &[f64]) {
+        for (x, &f) in points.iter().zip(values) {
+            if f.is_finite() {
+                self.table.push((self.space.unit(x), f));
+            }
+        }
+        self.table.sort_by(|a, b| a.1.total_cmp(&b.1));
+        self.table.truncate(TABLE);
+    }
+    fn extremes(&self) -> Vec<Extreme> {
+        distinct(&self.space, &self.table, self.wanted, SEPARATION)
+    }
+    fn checkpoint(&self) -> Result<String, AnalysisError> {
+        to_json(self)
+    }
+}
+
+/// Pure random search.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RandomSearch;
+
+impl Searcher for RandomSearch {
+    fn name(&self) -> &'static str {
+        "random"
+    }
+    fn start(&self, bounds: &Bounds, extremes: usize, seed: u64) -> Result<Box<dyn SearchState>, AnalysisError> {
+        Ok(Box::new(SampleState::new(bounds, extremes, seed, false)?))
+    }
+    fn resume(&self, checkpoint: &str) -> Result<Box<dyn SearchState>, AnalysisError> {
+        Ok(Box::new(from_json::<SampleState>(checkpoint)?))
+    }
+}
+
+/// LP-tau sampling with a table of the best points.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LpTau;
+
+impl Searcher for LpTau {
+    fn name(&self) -> &'static str {
+        "lptau"
+    }
+    fn start(&self, bounds: &Bounds, extremes: usize, seed: u64) -> Result<Box<dyn SearchState>, AnalysisError> {
+        Ok(Box::new(SampleState::new(bounds, extremes, seed, true)?))
+    }
+    fn resume(&self, checkpoint: &str) -> Result<Box<dyn SearchState>, AnalysisError> {
+        Ok(Box::new(from_json::<SampleState>(checkpoint)?))
+    }
+}

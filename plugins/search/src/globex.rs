@@ -1,0 +1,438 @@
+//! `globex`: global search by competing subregions (seed 001, section 2.1;
+//! seed 000, section 2), in the unit cube.
+//!
+//! 1. A planned experiment (Sobol / LP-tau points) covers the region; the best
+//!    $K$ points at least a subregion's half-side apart become support points,
+//!    each the centre of a cubic subregion of side $s_0$.
+//! 2. A series fills every subregion uniformly with $P$ trial points. From the
+//!    series' points and the current supports the best $K$ (distinct) become
+//!    the new supports. Each new support belongs to the old subregion whose
+//!    centre is nearest among those holding it; a subregion left without a
+//!    support is discarded, and around each support a new subregion forms with
+//!    the side of its parent divided by
+//!    $$k_{div} = \max\left(1.05,\; a^{d-1} m^{b/m}\right),$$
+//!    $d$ the number of supports in the parent and $m$ the dimension, so a
+//!    subregion holding several supports shrinks less.
+//! 3. When every side is below the precision $\varepsilon$ the subregions have
+//!    converged to a point: the best support is polished by `supex`, recorded
+//!    as an extreme and isolated by a penalty box (half-side $r_p$), in which no
+//!    further trial point is placed; the search restarts from fresh LP-tau
+//!    points and every earlier trial point outside the penalty boxes, for the
+//!    next extreme, until the number wanted is found.
+//!
+//! Spare budget buys safety: the search goes on for `extra_rounds` more
+//! extremes than wanted and returns the best of all it isolated.
+//!
+//! Defaults ($K = 6$, $P = 5$, $a = 0.9$, $b = 1.5$, $s_0 = 0.45$,
+//! $\varepsilon = 10^{-2}$, $r_p = 0.07$, 24 initial points and 8 per restart
+//! per dimension, 8 extra rounds) were chosen by `imita bench-search` on the
+//! seed's function and Hartmann 6 and Rastrigin (README); all are settable
+//! (`imita search --set a=0.8`).
+
+use imita_core::sobol::Sobol;
+use imita_core::{AnalysisError, Bounds, Extreme, Regions, SearchState, Searcher};
+use serde::{Deserialize, Serialize};
+
+use crate::space::{dist, distinct, from_json, key, to_json, Space, Stream};
+use crate::supex::{Simplex, SupexParams};
+
+/// Settings of Globex.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GlobexParams {
+    /// Subregions (support points) K.
+    pub subregions: usize,
+    /// Trial points per subregion and series P.
+    pub points: usize,
+    /// Contraction constant a (< 1: several supports shrink a subregion less).
+    pub a: f64,
+    /// Contraction constant b.
+    pub b: f64,
+    /// Initial side of a subregion (unit cube).
+    pub side: f64,
+    /// Precision: sides below it have converged.
+    pub precision: f64,
+    /// Half-side of the penalty box around each extreme (unit cube).
+    pub penalty: f64,
+    /// Initial LP-tau points per dimension (0: 24).
+    pub initial_per_dim: usize,
+    /// LP-tau points per dimension at each restart (0: 8).
+    pub restart_per_dim: usize,
+    /// Series cap per extreme.
+    pub max_series: usize,
+    /// Polishing budget per extreme, per dimension.
+    pub polish_per_dim: usize,
+    /// Simplex size at which polishing stops (unit cube).
+    pub polish_xtol: f64,
+    /// Least distance between support points (unit cube, max-norm): each
+    /// subregion holds its own neighbourhood, so several basins converge at once.
+    pub separation: f64,
+    /// How fast the separation shrinks with the widest subregion: `sep = separation (side / s0)^decay`.
+    pub niche_decay: f64,
+    /// Converged supports polished into extremes per round.
+    pub polish_per_round: usize,
+    /// Rounds beyond the extremes wanted (each isolates one more extreme); the
+    /// best `extremes` of all found are returned, so spare budget buys safety.
+    pub extra_rounds: usize,
+}
+
+impl Default for GlobexParams {
+    fn default() -> Self {
+        GlobexParams {
+            subregions: 6,
+            points: 5,
+            a: 0.9,
+            b: 1.5,
+            side: 0.45,
+            precision: 1e-2,
+            penalty: 0.07,
+            initial_per_dim: 24,
+            restart_per_dim: 8,
+            max_series: 60,
+            polish_per_dim: 100,
+            polish_xtol: 1e-7,
+            separation: 0.0,
+            niche_decay: 1.0,
+            polish_per_round: 1,
+            extra_rounds: 8,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Sub {
+    centre: Vec<f64>,
+    f: f64,
+    side: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+enum Phase {
+    /// Waiting for planned-experiment points.
+    Plan,
+    /// Competing subregions.
+    Series { subs: Vec<Sub>, count: usize },
+    /// Polishing the converged supports, best first (the rest wait in `queue`).
+    Polish { simplex: Box<Simplex>, evals: usize, queue: Vec<Sub> },
+    /// Finished.
+    Done,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct GlobexState {
+    params: GlobexParams,
+    space: Space,
+    wanted: usize,
+    rng: Stream,
+    /// Sobol points drawn so far (the generator is rebuilt and advanced on resume).
+    sobol_drawn: u64,
+    /// The seeded random shift of the Sobol points (Cranley-Patterson), so seeds differ in the plan too.
+    shift: Vec<f64>,
+    #[serde(skip)]
+    sobol: Option<Sobol>,
+    /// Every trial point (unit cube) and value.
+    archive: Vec<(Vec<f64>, f64)>,
+    found: Vec<(Vec<f64>, f64)>,
+    phase: Phase,
+    asked: Vec<Vec<f64>>,
+}
+
+impl GlobexState {
+    fn in_penalty(&self, u: &[f64]) -> bool {
+        self.found.iter().any(|(c, _)| dist(c, u) <= self.params.penalty)
+    }
+
+    fn sobol_point(&mut self) -> Vec<f64> {
+        let dim = self.space.dim();
+        if self.sobol.is_none() {
+            let mut s = Sobol::new(dim).expect("dimension checked");
+            for _ in 0..self.sobol_drawn {
+                s.next_point();
+            }
+            self.sobol = Some(s);
+        }
+        self.sobol_drawn += 1;
+        let p = self.sobol.as_mut().expect("built").next_point();
+        p.iter().zip(&self.shift).map(|(x, s)| (x + s).fract()).collect()
+    }
+
+    /// A uniform point of the subregion, outside the penalty boxes (a few tries).
+    fn sample(&mut self, c: &[f64], side: f64) -> Vec<f64> {
+        let mut u = Vec::new();
+        for _ in 0..20 {
+            u = c.iter().map(|ci| (ci + side * (self.rng.uniform() - 0.5)).clamp(0.0, 1.0)).collect();
+            if !self.in_penalty(&u) {
+                break;
+            }
+        }
+        u
+    }
+
+    fn plan_count(&self) -> usize {
+        let m = self.space.dim();
+        let per = if self.found.is_empty() {
+            if self.params.initial_per_dim == 0 {
+                24
+            } else {
+                self.params.initial_per_dim
+            }
+        } else if self.params.restart_per_dim == 0 {
+            8
+        } else {
+            self.params.restart_per_dim
+        };
+        per * m
+    }
+
+    /// Supports for a new round: the best distinct archive points outside the penalty boxes.
+    fn seed_subregions(&mut self) -> Vec<Sub> {
+        let zone = 2.0 * self.params.penalty;
+        let cands: Vec<(Vec<f64>, f64)> = self
+            .archive
+            .iter()
+            .filter(|(u, f)| f.is_finite() && self.found.iter().all(|(c, _)| dist(c, u) > zone))
+            .cloned()
+            .collect();
+        let mut idx: Vec<usize> = (0..cands.len()).collect();
+        idx.sort_by(|&a, &b| cands[a].1.total_cmp(&cands[b].1));
+        let mut subs: Vec<Sub> = Vec::new();
+        for i in idx {
+            if subs.len() == self.params.subregions {
+                break;
+            }
+            if subs.iter().all(|s| dist(&s.centre, &cands[i].0) >= 0.5 * self.params.side) {
+                subs.push(Sub { centre: cands[i].0.clone(), f: cands[i].1, side: self.params.side });
+            }
+        }
+        subs
+    }
+
+    /// Every subregion has converged: polish the best supports, as many as extremes are still wanted.
+    fn rounds(&self) -> usize {
+        self.wanted + self.params.extra_rounds
+    }
+
+    fn converge(&mut self, subs: &[Sub]) {
+        let mut queue: Vec<Sub> = subs.iter().filter(|s| s.f.is_finite()).cloned().collect();
+        queue.sort_by(|a, b| b.f.total_cmp(&a.f)); // best last, popped first
+        let keep = self.params.polish_per_round.min(self.rounds().saturating_sub(self.found.len())).max(1);
+        let skip = queue.len().saturating_sub(keep);
+        queue.drain(..skip);
+        self.polish_next(queue);
+    }
+
+    fn polish_next(&mut self, mut queue: Vec<Sub>) {
+        match queue.pop() {
+            Some(best) => {
+                let step = (4.0 * self.params.precision).max(best.side);
+                let params = SupexParams { step, restarts: 1, xtol: self.params.polish_xtol, ..Default::default() };
+                let simplex = Box::new(Simplex::new(best.centre.clone(), best.f, params));
+                self.phase = Phase::Polish { simplex, evals: 0, queue };
+            }
+            None => self.phase = if self.found.len() >= self.rounds() { Phase::Done } else { Phase::Plan },
+        }
+    }
+
+    fn record(&mut self, u: Vec<f64>, f: f64, queue: Vec<Sub>) {
+        if f.is_finite() && !self.in_penalty(&u) && self.found.len() < self.rounds() {
+            self.found.push((u, f));
+        }
+        self.polish_next(queue);
+    }
+}
+
+impl SearchState for GlobexState {
+    fn ask(&mut self) -> Vec<Vec<f64>> {
+        let units: Vec<Vec<f64>> = loop {
+            match &mut self.phase {
+                Phase::Done => return vec![],
+                Phase::Plan => {
+                    let n = self.plan_count();
+                    let mut pts = Vec::with_capacity(n);
+                    let mut tries = 0;
+                    while pts.len() < n && tries < 50 * n {
+                        let p = self.sobol_point();
+                        tries += 1;
+                        if !self.in_penalty(&p) {
+                            pts.push(p);
+                        }
+                    }
+                    if pts.is_empty() {
+                        self.phase = Phase::Done;
+                        return vec![];
+                    }
+                    break pts;
+                }
+                Phase::Series { subs, .. } => {
+                    let subs = subs.clone();
+                    let per = self.params.points;
+                    let mut pts = Vec::with_capacity(subs.len() * per);
+                    let precision = self.params.precision;
+                    for s in subs.iter().filter(|s| s.side >= precision) {
+                        for _ in 0..per {
+                            pts.push(self.sample(&s.centre, s.side));
+                        }
+                    }
+                    break pts;
+                }
+                Phase::Polish { simplex, evals, queue } => {
+                    let cap = self.params.polish_per_dim * self.space.dim();
+                    let pts = if *evals >= cap { vec![] } else { simplex.ask() };
+                    if pts.is_empty() {
+                        let (x, f) = simplex.best().map(|(x, f)| (x.to_vec(), f)).expect("a vertex");
+                        let queue = std::mem::take(queue);
+                        self.record(x, f, queue);
+                        continue;
+                    }
+                    break pts;
+                }
+            }
+        };
+        self.asked = units.clone();
+        units.iter().map(|u| self.space.user(u)).collect()
+    }
+
+    fn tell(&mut self, points: &[Vec<f64>], values: &[f64]) {
+        let units: Vec<Vec<f64>> = self.asked.iter().take(points.len()).cloned().collect();
+        let got: Vec<(Vec<f64>, f64)> = units.iter().cloned().zip(values.iter().copied()).collect();
+        self.archive.extend(got.iter().cloned());
+        let phase = std::mem::replace(&mut self.phase, Phase::Done);
+        self.phase = match phase {
+            Phase::Plan => {
+                let subs = self.seed_subregions();
+                if subs.is_empty() {
+                    Phase::Plan
+                } else {
+                    Phase::Series { subs, count: 0 }
+                }
+            }
+            Phase::Series { subs, count } => {
+                let m = self.space.dim() as f64;
+                // candidates: this series' points and the current supports
+                let mut cands: Vec<(Vec<f64>, f64)> =
+                    got.iter().filter(|(u, f)| f.is_finite() && !self.in_penalty(u)).cloned().collect();
+                cands.extend(subs.iter().map(|s| (s.centre.clone(), s.f)));
+                cands.sort_by(|a, b| key(a.1).total_cmp(&key(b.1)));
+                // niches early, competition late: the separation shrinks with the subregions
+                let widest = subs.iter().map(|s| s.side).fold(0.0, f64::max);
+                let sep = self.params.separation * (widest / self.params.side).powf(self.params.niche_decay);
+                let mut chosen: Vec<(Vec<f64>, f64)> = Vec::new();
+                for c in cands {
+                    if chosen.len() == self.params.subregions {
+                        break;
+                    }
+                    if chosen.iter().all(|(u, _)| u != &c.0 && dist(u, &c.0) >= sep) {
+                        chosen.push(c);
+                    }
+                }
+                // parents: the nearest old centre among the subregions holding the support
+                let parent_of = |u: &[f64]| -> usize {
+                    let holding = |s: &Sub| dist(&s.centre, u) <= 0.5 * s.side + 1e-12;
+                    (0..subs.len())
+                        .filter(|&i| holding(&subs[i]))
+                        .min_by(|&a, &b| dist(&subs[a].centre, u).total_cmp(&dist(&subs[b].centre, u)))
+                        .unwrap_or_else(|| {
+                            (0..subs.len())
+                                .min_by(|&a, &b| dist(&subs[a].centre, u).total_cmp(&dist(&subs[b].centre, u)))
+                                .expect("non-empty")
+                        })
+                };
+                let parents: Vec<usize> = chosen.iter().map(|(u, _)| parent_of(u)).collect();
+                let new: Vec<Sub> = chosen
+                    .into_iter()
+                    .zip(&parents)
+                    .map(|((u, f), &p)| {
+                        let d = parents.iter().filter(|&&q| q == p).count() as f64;
+                        let kdiv = (self.params.a.powf(d - 1.0) * m.powf(self.params.b / m)).max(1.05);
+                        Sub { centre: u, f, side: (subs[p].side / kdiv).min(self.params.side) }
+                    })
+                    .collect();
+                let converged = new.iter().all(|s| s.side < self.params.precision);
+                if new.is_empty() {
+                    Phase::Plan
+                } else if converged || count + 1 >= self.params.max_series {
+                    self.phase = Phase::Series { subs: new.clone(), count: count + 1 };
+                    self.converge(&new);
+                    std::mem::replace(&mut self.phase, Phase::Done)
+                } else {
+                    Phase::Series { subs: new, count: count + 1 }
+                }
+            }
+            Phase::Polish { mut simplex, evals, queue } => {
+                simplex.tell(&units, values);
+                Phase::Polish { simplex, evals: evals + units.len(), queue }
+            }
+            Phase::Done => Phase::Done,
+        };
+    }
+
+    fn extremes(&self) -> Vec<Extreme> {
+        let mut cands = self.found.clone();
+        if cands.len() < self.wanted {
+            // the best trial points so far stand in for extremes not yet found
+            cands.extend(self.archive.iter().filter(|(u, _)| !self.in_penalty(u)).cloned());
+        }
+        distinct(&self.space, &cands, self.wanted.max(1), self.params.penalty)
+    }
+
+    fn regions(&self) -> Regions {
+        let half = |c: &[f64], h: f64| {
+            let lo: Vec<f64> = c.iter().map(|x| (x - h).max(0.0)).collect();
+            let hi: Vec<f64> = c.iter().map(|x| (x + h).min(1.0)).collect();
+            self.space.user_box(&lo, &hi)
+        };
+        let subregions = match &self.phase {
+            Phase::Series { subs, .. } => subs.iter().map(|s| half(&s.centre, 0.5 * s.side)).collect(),
+            _ => vec![],
+        };
+        let penalties = self.found.iter().map(|(c, _)| half(c, self.params.penalty)).collect();
+        Regions { subregions, penalties }
+    }
+
+    fn checkpoint(&self) -> Result<String, AnalysisError> {
+        to_json(self)
+    }
+}
+
+/// The registered Globex searcher.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Globex {
+    /// Its settings.
+    pub params: GlobexParams,
+}
+
+impl Searcher for Globex {
+    fn name(&self) -> &'static str {
+        "globex"
+    }
+    fn start(&self, bounds: &Bounds, extremes: usize, seed: u64) -> Result<Box<dyn SearchState>, AnalysisError> {
+        let space = Space::new(bounds)?;
+        if space.dim() > imita_core::sobol::MAX_DIM {
+            return Err(AnalysisError::Numerical(format!(
+                "globex works in up to {} dimensions, asked for {}",
+                imita_core::sobol::MAX_DIM,
+                space.dim()
+            )));
+        }
+        let mut rng = Stream::new(seed);
+        let shift = (0..space.dim()).map(|_| rng.uniform()).collect();
+        Ok(Box::new(GlobexState {
+            params: self.params,
+            space,
+            wanted: extremes.max(1),
+            rng,
+            shift,
+            sobol_drawn: 0,
+            sobol: None,
+            archive: vec![],
+            found: vec![],
+            phase: Phase::Plan,
+            asked: vec![],
+        }))
+    }
+    fn resume(&self, checkpoint: &str) -> Result<Box<dyn SearchState>, AnalysisError> {
+        Ok(Box::new(from_json::<GlobexState>(checkpoint)?))
+    }
+    fn set(&mut self, key: &str, value: f64) -> Result<(), String> {
+        crate::space::set_field(&mut self.params, key, value)
+    }
+}

@@ -1,0 +1,187 @@
+//! What every searcher shares: the map between the user's box and the unit
+//! cube the searchers work in, a seeded random stream that checkpoints, and
+//! the choice of distinct extremes.
+
+use imita_core::{AnalysisError, Bounds, Extreme};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+/// The user's box; searchers work in `[0, 1]^m`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Space {
+    /// Lower bounds.
+    pub lo: Vec<f64>,
+    /// Upper bounds.
+    pub hi: Vec<f64>,
+}
+
+impl Space {
+    /// Check and take a box: finite, `lower < upper`, at least one dimension.
+    pub fn new(b: &Bounds) -> Result<Space, AnalysisError> {
+        if b.lower.is_empty() || b.lower.len() != b.upper.len() {
+            return Err(AnalysisError::Numerical(format!(
+                "bounds need as many lower as upper values, at least one: {} and {}",
+                b.lower.len(),
+                b.upper.len()
+            )));
+        }
+        for (i, (l, u)) in b.lower.iter().zip(&b.upper).enumerate() {
+            if !(l.is_finite() && u.is_finite() && l < u) {
+                return Err(AnalysisError::Numerical(format!(
+                    "bounds of x{}: need finite lower < upper, found {l}:{u}",
+                    i + 1
+                )));
+            }
+        }
+        Ok(Space { lo: b.lower.clone(), hi: b.upper.clone() })
+    }
+
+    /// Dimension.
+    pub fn dim(&self) -> usize {
+        self.lo.len()
+    }
+
+    /// A unit-cube point in the user's coordinates.
+    pub fn user(&self, u: &[f64]) -> Vec<f64> {
+        u.iter().zip(self.lo.iter().zip(&self.hi)).map(|(u, (l, h))| l + u.clamp(0.0, 1.0) * (h - l)).collect()
+    }
+
+    /// A user point in the unit cube.
+    pub fn unit(&self, x: &[f64]) -> Vec<f64> {
+        x.iter().zip(self.lo.iter().zip(&self.hi)).map(|(x, (l, h))| ((x - l) / (h - l)).clamp(0.0, 1.0)).collect()
+    }
+
+    /// A unit box in the user's coordinates.
+    pub fn user_box(&self, lo: &[f64], hi: &[f64]) -> Bounds {
+        Bounds { lower: self.user(lo), upper: self.user(hi) }
+    }
+}
+
+/// A seeded random stream whose checkpoint is its seed and position.
+#[derive(Debug, Clone)]
+pub struct Stream(pub ChaCha8Rng);
+
+impl Stream {
+    /// The stream of `seed`.
+    pub fn new(seed: u64) -> Stream {
+        Stream(ChaCha8Rng::seed_from_u64(seed))
+    }
+
+    /// Uniform in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        self.0.random::<f64>()
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+struct StreamState {
+    seed: [u8; 32],
+    pos_hi: u64,
+    pos_lo: u64,
+}
+
+impl Serialize for Stream {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let pos = self.0.get_word_pos();
+        StreamState { seed: self.0.get_seed(), pos_hi: (pos >> 64) as u64, pos_lo: pos as u64 }.serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for Stream {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Stream, D::Error> {
+        let st = StreamState::deserialize(d)?;
+        let mut rng = ChaCha8Rng::from_seed(st.seed);
+        rng.set_word_pos(((st.pos_hi as u128) << 64) | st.pos_lo as u128);
+        Ok(Stream(rng))
+    }
+}
+
+/// A value as searchers compare it: undefined (NaN) is worse than anything.
+pub fn key(f: f64) -> f64 {
+    if f.is_nan() {
+        f64::INFINITY
+    } else {
+        f
+    }
+}
+
+/// Largest coordinate difference (unit cube).
+pub fn dist(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
+
+/// From `(unit point, value)` candidates, the best `k` with finite values that
+/// are at least `sep` apart (unit max-norm), best first, in user coordinates.
+pub fn distinct(space: &Space, cands: &[(Vec<f64>, f64)], k: usize, sep: f64) -> Vec<Extreme> {
+    let mut idx: Vec<usize> = (0..cands.len()).filter(|&i| cands[i].1.is_finite()).collect();
+    idx.sort_by(|&a, &b| cands[a].1.total_cmp(&cands[b].1));
+    let mut out: Vec<usize> = Vec::new();
+    for i in idx {
+        if out.len() == k {
+            break;
+        }
+        if out.iter().all(|&j| dist(&cands[i].0, &cands[j].0) >= sep) {
+            out.push(i);
+        }
+    }
+    out.into_iter().map(|i| Extreme { x: space.user(&cands[i].0), f: cands[i].1 }).collect()
+}
+
+/// The JSON of a state, or an error naming what failed.
+pub fn to_json<T: Serialize>(t: &T) -> Result<String, AnalysisError> {
+    serde_json::to_string(t).map_err(|e| AnalysisError::Numerical(format!("checkpoint: {e}")))
+}
+
+/// A state from its JSON.
+pub fn from_json<T: for<'de> Deserialize<'de>>(s: &str) -> Result<T, AnalysisError> {
+    serde_json::from_str(s).map_err(|e| AnalysisError::Numerical(format!("not a checkpoint of this searcher: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stream_resumes_where_it_was_checkpointed() {
+        let mut a = Stream::new(42);
+        for _ in 0..17 {
+            a.uniform();
+        }
+        let mut b: Stream = serde_json::from_str(&serde_json::to_string(&a).unwrap()).unwrap();
+        for _ in 0..50 {
+            assert_eq!(a.uniform(), b.uniform());
+        }
+    }
+
+    #[test]
+    fn bad_bounds_are_refused_with_the_coordinate() {
+        let e = Space::new(&Bounds { lower: vec![0.0, 2.0], upper: vec![1.0, 1.0] }).unwrap_err().to_string();
+        assert!(e.contains("x2") && e.contains("2:1"), "{e}");
+        assert!(Space::new(&Bounds { lower: vec![f64::NAN], upper: vec![1.0] }).is_err());
+    }
+}
+
+/// Set field `key` of a settings struct from `value` through its serde form
+/// (numbers only), naming the known keys when `key` is not one of them.
+pub fn set_field<T: Serialize + for<'de> Deserialize<'de>>(params: &mut T, key: &str, value: f64) -> Result<(), String> {
+    let mut v = serde_json::to_value(&*params).map_err(|e| e.to_string())?;
+    let obj = v.as_object_mut().ok_or("settings are not a table")?;
+    let Some(slot) = obj.get_mut(key) else {
+        let known: Vec<&String> = obj.keys().collect();
+        return Err(format!("no setting `{key}`; settings: {}", known.iter().map(|k| k.as_str()).collect::<Vec<_>>().join(", ")));
+    };
+    *slot = if slot.is_u64() {
+        if !(value >= 0.0 && value.fract() == 0.0) {
+            return Err(format!("setting `{key}` needs a whole number >= 0, found {value}"));
+        }
+        serde_json::json!(value as u64)
+    } else {
+        if !value.is_finite() {
+            return Err(format!("setting `{key}` needs a finite number, found {value}"));
+        }
+        serde_json::json!(value)
+    };
+    *params = serde_json::from_value(v).map_err(|e| format!("setting `{key}`: {e}"))?;
+    Ok(())
+}

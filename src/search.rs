@@ -1,0 +1,235 @@
+//! Global search from the engine: objectives from expressions (`exmex`) or
+//! the catalogue of test functions, a run of any registered searcher through
+//! the driver, and the bench that measures searchers over many seeds.
+
+use std::collections::BTreeMap;
+use std::ops::ControlFlow;
+
+use exmex::prelude::*;
+use rayon::prelude::*;
+use imita_core::search::{drive, DriveOptions, Outcome, SeriesReport};
+use imita_core::{AnalysisError, Bounds};
+use imita_search::functions::{self, TestFunction};
+use serde::Serialize;
+
+use crate::Engine;
+
+/// An objective the driver can evaluate in parallel.
+pub type BoxedObjective = Box<dyn Fn(&[f64]) -> Result<f64, String> + Sync + Send>;
+
+/// An objective from an expression in the variables `x1..xm`
+/// (`^` is the power; `sin`, `cos`, `exp`, `ln`, `sqrt`, `abs`, ... and `PI`, `E`).
+pub fn expression(text: &str, m: usize) -> Result<BoxedObjective, String> {
+    let expr = exmex::parse::<f64>(text).map_err(|e| format!("--expr: {e}"))?;
+    let mut index = Vec::new();
+    for name in expr.var_names() {
+        let k = name
+            .strip_prefix('x')
+            .and_then(|d| d.parse::<usize>().ok())
+            .filter(|k| (1..=m).contains(k))
+            .ok_or_else(|| format!("--expr: unknown variable `{name}`; expected x1..x{m} (one per bound)"))?;
+        index.push(k - 1);
+    }
+    Ok(Box::new(move |x: &[f64]| {
+        let vals: Vec<f64> = index.iter().map(|&k| x[k]).collect();
+        expr.eval(&vals).map_err(|e| e.to_string())
+    }))
+}
+
+/// An objective from the catalogue.
+pub fn test_function(f: &TestFunction) -> BoxedObjective {
+    let g = f.f;
+    Box::new(move |x: &[f64]| Ok(g(x)))
+}
+
+/// Parse `LO:HI,LO:HI,..`.
+pub fn parse_bounds(text: &str) -> Result<Bounds, String> {
+    let mut b = Bounds { lower: vec![], upper: vec![] };
+    for (i, part) in text.split(',').enumerate() {
+        let (lo, hi) = part
+            .split_once(':')
+            .ok_or_else(|| format!("--bounds: item {} `{part}`: expected LO:HI", i + 1))?;
+        let num = |s: &str| {
+            s.trim().parse::<f64>().map_err(|_| format!("--bounds: item {} `{part}`: `{s}` is not a number", i + 1))
+        };
+        let (l, h) = (num(lo)?, num(hi)?);
+        if !(l.is_finite() && h.is_finite() && l < h) {
+            return Err(format!("--bounds: item {} `{part}`: need finite LO < HI", i + 1));
+        }
+        b.lower.push(l);
+        b.upper.push(h);
+    }
+    Ok(b)
+}
+
+/// A search to run.
+#[derive(Debug, Clone)]
+pub struct SearchSpec {
+    /// The registered searcher.
+    pub searcher: String,
+    /// The box.
+    pub bounds: Bounds,
+    /// Evaluation budget.
+    pub max_evals: usize,
+    /// Extremes wanted.
+    pub extremes: usize,
+    /// Seed.
+    pub seed: u64,
+    /// Worker threads (`None`: all cores).
+    pub threads: Option<usize>,
+    /// Searcher settings (`key`, value), e.g. Globex's `a`, `b`, `points`, `precision`.
+    pub settings: Vec<(String, f64)>,
+}
+
+impl Engine {
+    /// Run a search; `observer` sees every series.
+    pub fn search(
+        &self,
+        spec: &SearchSpec,
+        objective: &(dyn Fn(&[f64]) -> Result<f64, String> + Sync),
+        observer: &mut dyn FnMut(&SeriesReport<'_>) -> ControlFlow<()>,
+    ) -> Result<Outcome, AnalysisError> {
+        let mut searcher = self.registry.searcher(&spec.searcher)?;
+        for (k, v) in &spec.settings {
+            searcher.set(k, *v).map_err(|e| AnalysisError::Numerical(format!("--set {k}={v}: {e}")))?;
+        }
+        let mut state = searcher.start(&spec.bounds, spec.extremes, spec.seed)?;
+        let opts = DriveOptions { max_evals: spec.max_evals, threads: spec.threads };
+        let mut out = drive(searcher.name(), state.as_mut(), objective, &opts, (0, 0), observer, None)?;
+        out.extremes.truncate(spec.extremes.max(1));
+        Ok(out)
+    }
+}
+
+/// One row of the search bench: a searcher on a function over many seeds.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchRow {
+    /// The function.
+    pub function: String,
+    /// The searcher.
+    pub searcher: String,
+    /// Runs (seeds).
+    pub runs: usize,
+    /// Fraction of runs whose best is within the tolerance of the global minimum.
+    pub success: f64,
+    /// Median evaluations until the best first came within the tolerance (successful runs).
+    pub median_evals_to_success: Option<f64>,
+    /// Median evaluations per run.
+    pub median_evals: f64,
+    /// For `paper`: fraction of runs returning all four best extremes (-42.93, -39.93, -39.09, -36.94).
+    pub four_best: Option<f64>,
+}
+
+/// The paper's four best extremes of its function (seed 001, section 2.1), to the printed digits.
+pub const PAPER_FOUR_BEST: [f64; 4] = [-42.93, -39.93, -39.09, -36.94];
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) })
+}
+
+/// Success tolerance: `|f - f*| <= 1e-4 (1 + |f*|)`.
+pub fn tolerance(f_star: f64) -> f64 {
+    1e-4 * (1.0 + f_star.abs())
+}
+
+impl Engine {
+    /// Run `searcher` on `function` for seeds `0..seeds` with a budget each.
+    pub fn bench_search(
+        &self,
+        searcher: &str,
+        function: &TestFunction,
+        seeds: u64,
+        max_evals: usize,
+        extremes: usize,
+        settings: &[(String, f64)],
+    ) -> Result<BenchRow, AnalysisError> {
+        let m = function.default_dim;
+        let f_star = (function.f_star)(m);
+        let tol = tolerance(f_star);
+        let objective = test_function(function);
+        // seeds run in parallel, each search on one thread: the same results as one by one
+        let runs: Vec<(Option<f64>, f64, bool)> = (0..seeds)
+            .into_par_iter()
+            .map(|seed| -> Result<(Option<f64>, f64, bool), AnalysisError> {
+                let spec = SearchSpec {
+                    searcher: searcher.into(),
+                    bounds: (function.bounds)(m),
+                    max_evals,
+                    extremes,
+                    seed,
+                    threads: Some(1),
+                    settings: settings.to_vec(),
+                };
+                let mut first_hit: Option<usize> = None;
+                let out = self.search(&spec, &objective, &mut |r| {
+                    if first_hit.is_none() && r.best.as_ref().is_some_and(|b| (b.f - f_star).abs() <= tol) {
+                        first_hit = Some(r.evaluations);
+                    }
+                    ControlFlow::Continue(())
+                })?;
+                let best = out.extremes.first().map(|e| e.f).unwrap_or(f64::NAN);
+                let hit = ((best - f_star).abs() <= tol).then(|| first_hit.unwrap_or(out.evaluations) as f64);
+                let four = function.name == "paper"
+                    && PAPER_FOUR_BEST.iter().all(|p| out.extremes.iter().any(|e| (e.f - p).abs() <= 0.006));
+                Ok((hit, out.evaluations as f64, four))
+            })
+            .collect::<Result<_, _>>()?;
+        let hits: Vec<f64> = runs.iter().filter_map(|r| r.0).collect();
+        let totals: Vec<f64> = runs.iter().map(|r| r.1).collect();
+        let four = runs.iter().filter(|r| r.2).count();
+        Ok(BenchRow {
+            function: function.name.into(),
+            searcher: searcher.into(),
+            runs: seeds as usize,
+            success: hits.len() as f64 / seeds as f64,
+            median_evals_to_success: median(hits),
+            median_evals: median(totals).unwrap_or(0.0),
+            four_best: (function.name == "paper").then(|| four as f64 / seeds as f64),
+        })
+    }
+}
+
+/// The bench suite: every catalogue function.
+pub fn suite() -> Vec<TestFunction> {
+    functions::catalogue()
+}
+
+/// Group rows by function for printing.
+pub fn by_function(rows: &[BenchRow]) -> BTreeMap<String, Vec<&BenchRow>> {
+    let mut out: BTreeMap<String, Vec<&BenchRow>> = BTreeMap::new();
+    for r in rows {
+        out.entry(r.function.clone()).or_default().push(r);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn expressions_map_x1_to_xm_whatever_their_alphabetical_order() {
+        let f = expression("x10 - 2*x2 + x1^2", 10).unwrap();
+        let mut x = vec![0.0; 10];
+        x[0] = 3.0;
+        x[1] = 1.0;
+        x[9] = 5.0;
+        assert_eq!(f(&x).unwrap(), 5.0 - 2.0 + 9.0);
+        assert!(expression("x1 + y", 2).unwrap_err().contains("unknown variable `y`"));
+        assert!(expression("x3", 2).unwrap_err().contains("x1..x2"));
+        assert!(expression("x1 +* 2", 1).is_err());
+    }
+
+    #[test]
+    fn bounds_are_parsed_with_located_errors() {
+        assert_eq!(parse_bounds("-1:2,0:5").unwrap(), Bounds { lower: vec![-1.0, 0.0], upper: vec![2.0, 5.0] });
+        assert!(parse_bounds("1:0").unwrap_err().contains("item 1"));
+        assert!(parse_bounds("0:1,a:2").unwrap_err().contains("`a` is not a number"));
+        assert!(parse_bounds("0:1,2").unwrap_err().contains("expected LO:HI"));
+    }
+}

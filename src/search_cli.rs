@@ -1,0 +1,152 @@
+//! The `search` and `bench-search` commands.
+
+use std::ops::ControlFlow;
+
+use anyhow::{Context as _, Result};
+use imita::search::{self, SearchSpec};
+use imita::Engine;
+use serde_json::json;
+
+use crate::BadArgument;
+
+/// Options of `imita search`.
+pub struct SearchArgs {
+    pub expr: Option<String>,
+    pub bounds: Option<String>,
+    pub function: Option<String>,
+    pub dim: Option<usize>,
+    pub searcher: String,
+    pub max_evals: usize,
+    pub extremes: usize,
+    pub seed: u64,
+    pub threads: Option<usize>,
+    pub json: bool,
+    pub plot: Option<String>,
+    pub settings: Vec<(String, f64)>,
+}
+
+/// Parse `--set key=value` items.
+pub fn settings(items: &[String]) -> Result<Vec<(String, f64)>> {
+    items
+        .iter()
+        .map(|it| {
+            let (k, v) = it.split_once('=').ok_or_else(|| BadArgument(format!("--set `{it}`: expected KEY=VALUE")))?;
+            let v: f64 = v.trim().parse().map_err(|_| BadArgument(format!("--set `{it}`: `{v}` is not a number")))?;
+            Ok((k.trim().to_string(), v))
+        })
+        .collect()
+}
+
+/// `imita search`.
+pub fn run(engine: &Engine, a: SearchArgs) -> Result<()> {
+    let (objective, bounds, label) = match (&a.expr, &a.function) {
+        (Some(e), None) => {
+            let text = a.bounds.as_deref().ok_or_else(|| BadArgument("--expr needs --bounds LO:HI,..".into()))?;
+            let b = search::parse_bounds(text).map_err(BadArgument)?;
+            let f = search::expression(e, b.lower.len()).map_err(BadArgument)?;
+            (f, b, e.clone())
+        }
+        (None, Some(name)) => {
+            let tf = imita_search_function(name)?;
+            let m = tf.dim(a.dim).map_err(BadArgument)?;
+            let b = match &a.bounds {
+                Some(t) => search::parse_bounds(t).map_err(BadArgument)?,
+                None => (tf.bounds)(m),
+            };
+            if b.lower.len() != m {
+                return Err(BadArgument(format!("--bounds gives {} dimensions, the function has {m}", b.lower.len())).into());
+            }
+            (search::test_function(&tf), b, name.clone())
+        }
+        _ => return Err(BadArgument("give either --expr EXPR --bounds .. or --function NAME [--dim M]".into()).into()),
+    };
+    // settings are checked here so a bad one is bad input (exit 2)
+    let mut probe = engine.registry().searcher(&a.searcher)?;
+    for (k, v) in &a.settings {
+        probe.set(k, *v).map_err(|e| BadArgument(format!("--set {k}={v}: {e}")))?;
+    }
+    if a.max_evals == 0 || a.extremes == 0 {
+        return Err(BadArgument("--max-evals and --extremes must be at least 1".into()).into());
+    }
+    let spec = SearchSpec {
+        searcher: a.searcher.clone(),
+        bounds: bounds.clone(),
+        max_evals: a.max_evals,
+        extremes: a.extremes,
+        seed: a.seed,
+        threads: a.threads,
+        settings: a.settings.clone(),
+    };
+    let mut history = Vec::new();
+    let out = engine
+        .search(&spec, &objective, &mut |r| {
+            if a.plot.is_some() {
+                history.push((r.points.to_vec(), r.regions.clone()));
+            }
+            ControlFlow::Continue(())
+        })
+        .with_context(|| format!("search of {label}"))?;
+    if let Some(path) = &a.plot {
+        crate::plot::search(path, &bounds, &history, &out.extremes).with_context(|| format!("writing {path}"))?;
+    }
+    let best = out.extremes.first().cloned();
+    if a.json {
+        let v = json!({"searcher": a.searcher, "best": best, "extremes": out.extremes, "evaluations": out.evaluations,
+                       "series": out.series, "stop": format!("{:?}", out.stop).to_lowercase()});
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!("{} on {label}: {} evaluations in {} series ({:?})", a.searcher, out.evaluations, out.series, out.stop);
+    for (i, e) in out.extremes.iter().enumerate() {
+        let x: Vec<String> = e.x.iter().map(|v| format!("{v:.6}")).collect();
+        println!("  {}. f = {:.10}  at [{}]", i + 1, e.f, x.join(", "));
+    }
+    Ok(())
+}
+
+fn imita_search_function(name: &str) -> Result<imita_search::functions::TestFunction> {
+    imita_search::functions::by_name(name).ok_or_else(|| {
+        let names: Vec<&str> = imita_search::functions::catalogue().iter().map(|f| f.name).collect();
+        BadArgument(format!("--function: unknown `{name}`; catalogue: {}", names.join(", "))).into()
+    })
+}
+
+/// `imita bench-search`.
+pub fn bench(
+    engine: &Engine,
+    searchers: &[String],
+    functions: &[String],
+    seeds: u64,
+    max_evals: usize,
+    settings: &[(String, f64)],
+    json_out: bool,
+) -> Result<()> {
+    let suite: Vec<_> = if functions.is_empty() {
+        search::suite()
+    } else {
+        functions.iter().map(|n| imita_search_function(n)).collect::<Result<_>>()?
+    };
+    let mut rows = Vec::new();
+    for f in &suite {
+        for s in searchers {
+            let extremes = if f.name == "paper" { 4 } else { 1 };
+            let row = engine.bench_search(s, f, seeds, max_evals, extremes, settings)?;
+            if !json_out {
+                println!(
+                    "{:<16} {:<8} success {:>5.1}%  median evals to success {:>8}  median evals {:>8.0}{}",
+                    row.function,
+                    row.searcher,
+                    100.0 * row.success,
+                    row.median_evals_to_success.map(|v| format!("{v:.0}")).unwrap_or_else(|| "-".into()),
+                    row.median_evals,
+                    row.four_best.map(|v| format!("  four best {:.0}%", 100.0 * v)).unwrap_or_default()
+                );
+            }
+            rows.push(row);
+        }
+    }
+    if json_out {
+        println!("{}", serde_json::to_string_pretty(&json!({"seeds": seeds, "max_evals": max_evals, "rows": rows}))?);
+    }
+    Ok(())
+}

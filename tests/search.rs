@@ -1,0 +1,169 @@
+//! Searchers through the driver and the binary: the JSON contract, the same
+//! results for any thread count, exact resumption from a checkpoint,
+//! undefined regions, and bad input.
+
+mod common;
+use std::ops::ControlFlow;
+
+use common::{imita, stderr, stdout, temp_file};
+use imita::core::search::{drive, Checkpoint, DriveOptions};
+use imita::core::Bounds;
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let o = imita(args);
+    assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", stdout(&o)))
+}
+
+#[test]
+fn search_json_follows_the_contract_with_distinct_sorted_extremes() {
+    let v = json(&["search", "--function", "paper", "--extremes", "4", "--max-evals", "6000", "--seed", "3", "--json"]);
+    assert_eq!(v["searcher"], "globex");
+    let ex = v["extremes"].as_array().unwrap();
+    assert_eq!(ex.len(), 4);
+    let f: Vec<f64> = ex.iter().map(|e| e["f"].as_f64().unwrap()).collect();
+    assert!(f.windows(2).all(|w| w[0] <= w[1]), "{f:?}");
+    for (i, a) in ex.iter().enumerate() {
+        for b in &ex[i + 1..] {
+            let d = a["x"].as_array().unwrap().iter().zip(b["x"].as_array().unwrap()).map(|(p, q)| (p.as_f64().unwrap() - q.as_f64().unwrap()).abs()).fold(0.0, f64::max);
+            assert!(d > 0.5, "extremes not distinct: {a} {b}");
+        }
+    }
+    assert_eq!(v["best"], ex[0]);
+    // the paper's global extreme, X* = [-1.47, 1.54, 1.57, 1.59], f = -42.93
+    assert!((f[0] - (-42.93)).abs() < 0.006, "{f:?}");
+    let x: Vec<f64> = v["best"]["x"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    for (got, want) in x.iter().zip([-1.47, 1.54, 1.57, 1.59]) {
+        assert!((got - want).abs() < 0.006, "{x:?}");
+    }
+    assert!(v["evaluations"].as_u64().unwrap() <= 6000);
+}
+
+#[test]
+fn results_are_identical_for_any_thread_count() {
+    let run = |t: &str| {
+        json(&["search", "--function", "shekel7", "--max-evals", "2000", "--seed", "11", "--threads", t, "--json"])
+    };
+    assert_eq!(run("1"), run("2"));
+}
+
+#[test]
+fn a_search_resumed_from_a_checkpoint_ends_exactly_where_an_uninterrupted_one_does() {
+    let e = imita::Engine::new().unwrap();
+    let f = |x: &[f64]| -> Result<f64, String> { Ok(imita_search_paper(x)) };
+    let bounds = Bounds { lower: vec![-10.0; 4], upper: vec![10.0; 4] };
+    let globex = e.registry().searcher("globex").unwrap();
+    let whole = {
+        let mut s = globex.start(&bounds, 3, 5).unwrap();
+        let opts = DriveOptions { max_evals: 2500, threads: Some(1) };
+        drive("globex", s.as_mut(), &f, &opts, (0, 0), &mut |_| ControlFlow::Continue(()), None).unwrap()
+    };
+    // stop after the 7th series, keeping its checkpoint, then resume from the JSON text
+    let mut saved: Option<Checkpoint> = None;
+    {
+        let mut s = globex.start(&bounds, 3, 5).unwrap();
+        let opts = DriveOptions { max_evals: 2500, threads: Some(2) };
+        let mut keep = |c: &Checkpoint| {
+            if c.series == 7 {
+                saved = Some(c.clone());
+            }
+        };
+        drive("globex", s.as_mut(), &f, &opts, (0, 0), &mut |r| {
+            if r.series == 7 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
+        }, Some(&mut keep))
+        .unwrap();
+    }
+    let cp: Checkpoint = serde_json::from_str(&serde_json::to_string(&saved.unwrap()).unwrap()).unwrap();
+    let mut s = cp.resume(globex.as_ref()).unwrap();
+    let opts = DriveOptions { max_evals: 2500, threads: Some(1) };
+    let resumed =
+        drive("globex", s.as_mut(), &f, &opts, (cp.evaluations, cp.series), &mut |_| ControlFlow::Continue(()), None)
+            .unwrap();
+    assert_eq!(resumed.evaluations, whole.evaluations);
+    assert_eq!(resumed.series, whole.series);
+    assert_eq!(resumed.extremes, whole.extremes);
+    // a checkpoint of another searcher is refused
+    assert!(cp.resume(e.registry().searcher("supex").unwrap().as_ref()).is_err());
+}
+
+fn imita_search_paper(x: &[f64]) -> f64 {
+    let s: f64 = x.iter().enumerate().map(|(i, v)| v * v - (i + 1) as f64 * v).sum();
+    s + 40.0 * x.iter().map(|v| v.sin()).product::<f64>()
+}
+
+#[test]
+fn undefined_regions_and_failing_objectives_are_penalties_not_crashes() {
+    // ln and sqrt are undefined (NaN) for x1 < 0; (x1 - 2)^2 - ln(x1) has its minimum at 1 + sqrt(6)/2
+    for searcher in ["globex", "supex", "random", "lptau"] {
+        let v = json(&[
+            "search", "--expr", "(x1 - 2)^2 - ln(x1) + sqrt(x1) * 0", "--bounds", "-3:5", "--searcher", searcher,
+            "--max-evals", "3000", "--json",
+        ]);
+        let x = v["best"]["x"][0].as_f64().unwrap();
+        assert!((x - (1.0 + 6f64.sqrt() / 2.0)).abs() < 0.02, "{searcher}: {v}");
+    }
+    // the library: an objective that errs or panics somewhere
+    let e = imita::Engine::new().unwrap();
+    let f = |x: &[f64]| -> Result<f64, String> {
+        if x[0] > 0.5 {
+            return Err("undefined".into());
+        }
+        if x[1] > 0.8 {
+            panic!("objective panicked");
+        }
+        Ok((x[0] + 0.2).powi(2) + (x[1] - 0.1).powi(2))
+    };
+    let spec = imita::search::SearchSpec {
+        searcher: "globex".into(),
+        bounds: Bounds { lower: vec![-1.0, -1.0], upper: vec![1.0, 1.0] },
+        max_evals: 2000,
+        extremes: 1,
+        seed: 0,
+        threads: None,
+        settings: vec![],
+    };
+    let out = e.search(&spec, &f, &mut |_| ControlFlow::Continue(())).unwrap();
+    assert!((out.extremes[0].x[0] + 0.2).abs() < 1e-3 && (out.extremes[0].x[1] - 0.1).abs() < 1e-3, "{out:?}");
+}
+
+#[test]
+fn a_2d_search_plot_is_written_and_higher_dimensions_are_refused() {
+    let svg = temp_file("search.svg", "");
+    let o = imita(&["search", "--function", "branin", "--max-evals", "1500", "--plot", &svg]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("<svg") && text.contains("<rect"), "no boxes drawn");
+    let o = imita(&["search", "--function", "paper", "--max-evals", "200", "--plot", &svg]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("2-D searches only"));
+}
+
+#[test]
+fn bad_search_input_exits_2_with_the_reason() {
+    for (args, want) in [
+        (vec!["search", "--expr", "x1 + y", "--bounds", "0:1"], "unknown variable `y`"),
+        (vec!["search", "--expr", "x1", "--bounds", "1:0"], "need finite LO < HI"),
+        (vec!["search", "--expr", "x1"], "--expr needs --bounds"),
+        (vec!["search", "--function", "nope"], "unknown `nope`"),
+        (vec!["search", "--function", "branin", "--dim", "3"], "m = 2 only"),
+        (vec!["search", "--function", "paper", "--set", "wiggle=2"], "no setting `wiggle`"),
+        (vec!["search", "--function", "paper", "--set", "points=1.5"], "whole number"),
+    ] {
+        let o = imita(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{args:?}: {}", stderr(&o));
+    }
+    let o = imita(&["search", "--function", "paper", "--searcher", "simplex"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("unknown method `simplex`"), "{}", stderr(&o));
+}
+
+#[test]
+fn bench_search_json_reports_success_and_evaluations() {
+    let v = json(&["bench-search", "--functions", "branin,camel", "--searchers", "globex,random", "--seeds", "3", "--max-evals", "1500", "--json"]);
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4);
+    let globex_branin = rows.iter().find(|r| r["function"] == "branin" && r["searcher"] == "globex").unwrap();
+    assert_eq!(globex_branin["success"].as_f64(), Some(1.0), "{v}");
+    assert_eq!(globex_branin["runs"], 3);
+}
