@@ -144,7 +144,10 @@ pub fn drive(
         }
         points.truncate(opts.max_evals - evaluations);
         let run = || points.par_iter().map(|x| evaluate(objective, x)).collect::<Vec<f64>>();
+        // one point, or one thread: no hand-over to the pool (the values are the same)
+        let serial = points.len() < 2 || opts.threads == Some(1);
         let values = match &pool {
+            _ if serial => points.iter().map(|x| evaluate(objective, x)).collect(),
             Some(p) => p.install(run),
             None => run(),
         };
@@ -160,7 +163,7 @@ pub fn drive(
             points: &points,
             values: &values,
             regions: state.regions(),
-            best: state.extremes().into_iter().next(),
+            best: state.best(),
         };
         if observer(&report).is_break() {
             break Stop::Interrupted;

@@ -281,6 +281,10 @@ pub trait SearchState: Send {
     fn tell(&mut self, points: &[Vec<f64>], values: &[f64]);
     /// The distinct extremes found so far, best first.
     fn extremes(&self) -> Vec<Extreme>;
+    /// The best point so far (called after every series: keep it cheap).
+    fn best(&self) -> Option<Extreme> {
+        self.extremes().into_iter().next()
+    }
     /// The boxes it works in now (for plots).
     fn regions(&self) -> Regions {
         Regions::default()

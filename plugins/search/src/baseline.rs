@@ -78,6 +78,9 @@ impl SearchState for SampleState {
     fn extremes(&self) -> Vec<Extreme> {
         distinct(&self.space, &self.table, self.wanted, SEPARATION)
     }
+    fn best(&self) -> Option<Extreme> {
+        self.table.first().map(|(u, f)| Extreme { x: self.space.user(u), f: *f })
+    }
     fn checkpoint(&self) -> Result<String, AnalysisError> {
         to_json(self)
     }

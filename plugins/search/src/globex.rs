@@ -131,6 +131,9 @@ struct GlobexState {
     sobol: Option<Sobol>,
     /// Every trial point (unit cube) and value.
     archive: Vec<(Vec<f64>, f64)>,
+    /// The best trial point so far.
+    #[serde(default)]
+    best: Option<(Vec<f64>, f64)>,
     found: Vec<(Vec<f64>, f64)>,
     phase: Phase,
     asked: Vec<Vec<f64>>,
@@ -294,6 +297,11 @@ impl SearchState for GlobexState {
     fn tell(&mut self, points: &[Vec<f64>], values: &[f64]) {
         let units: Vec<Vec<f64>> = self.asked.iter().take(points.len()).cloned().collect();
         let got: Vec<(Vec<f64>, f64)> = units.iter().cloned().zip(values.iter().copied()).collect();
+        for (u, f) in &got {
+            if f.is_finite() && self.best.as_ref().is_none_or(|b| *f < b.1) {
+                self.best = Some((u.clone(), *f));
+            }
+        }
         self.archive.extend(got.iter().cloned());
         let phase = std::mem::replace(&mut self.phase, Phase::Done);
         self.phase = match phase {
@@ -374,6 +382,10 @@ impl SearchState for GlobexState {
         distinct(&self.space, &cands, self.wanted.max(1), self.params.penalty)
     }
 
+    fn best(&self) -> Option<Extreme> {
+        self.best.as_ref().map(|(u, f)| Extreme { x: self.space.user(u), f: *f })
+    }
+
     fn regions(&self) -> Regions {
         let half = |c: &[f64], h: f64| {
             let lo: Vec<f64> = c.iter().map(|x| (x - h).max(0.0)).collect();
@@ -424,6 +436,7 @@ impl Searcher for Globex {
             sobol_drawn: 0,
             sobol: None,
             archive: vec![],
+            best: None,
             found: vec![],
             phase: Phase::Plan,
             asked: vec![],
