@@ -488,7 +488,20 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
                 imita::train::TrainOptions { kinds: selector_cli::kinds(&kinds)?, budget, seed, ..Default::default() };
             selector_cli::train(engine, &o)
         }
-        Command::Search { expr, bounds, function, dim, searcher, max_evals, extremes, seed, threads, json, plot, set } => {
+        Command::Search {
+            expr,
+            bounds,
+            function,
+            dim,
+            searcher,
+            max_evals,
+            extremes,
+            seed,
+            threads,
+            json,
+            plot,
+            set,
+        } => {
             let a = search_cli::SearchArgs {
                 expr,
                 bounds,

@@ -6,10 +6,10 @@ use std::collections::BTreeMap;
 use std::ops::ControlFlow;
 
 use exmex::prelude::*;
-use rayon::prelude::*;
 use imita_core::search::{drive, DriveOptions, Outcome, SeriesReport};
 use imita_core::{AnalysisError, Bounds};
 use imita_search::functions::{self, TestFunction};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::Engine;
@@ -46,9 +46,8 @@ pub fn test_function(f: &TestFunction) -> BoxedObjective {
 pub fn parse_bounds(text: &str) -> Result<Bounds, String> {
     let mut b = Bounds { lower: vec![], upper: vec![] };
     for (i, part) in text.split(',').enumerate() {
-        let (lo, hi) = part
-            .split_once(':')
-            .ok_or_else(|| format!("--bounds: item {} `{part}`: expected LO:HI", i + 1))?;
+        let (lo, hi) =
+            part.split_once(':').ok_or_else(|| format!("--bounds: item {} `{part}`: expected LO:HI", i + 1))?;
         let num = |s: &str| {
             s.trim().parse::<f64>().map_err(|_| format!("--bounds: item {} `{part}`: `{s}` is not a number", i + 1))
         };
@@ -220,8 +219,8 @@ mod tests {
         x[1] = 1.0;
         x[9] = 5.0;
         assert_eq!(f(&x).unwrap(), 5.0 - 2.0 + 9.0);
-        assert!(expression("x1 + y", 2).unwrap_err().contains("unknown variable `y`"));
-        assert!(expression("x3", 2).unwrap_err().contains("x1..x2"));
+        assert!(expression("x1 + y", 2).err().unwrap().contains("unknown variable `y`"));
+        assert!(expression("x3", 2).err().unwrap().contains("x1..x2"));
         assert!(expression("x1 +* 2", 1).is_err());
     }
 

@@ -54,7 +54,9 @@ pub fn run(engine: &Engine, a: SearchArgs) -> Result<()> {
                 None => (tf.bounds)(m),
             };
             if b.lower.len() != m {
-                return Err(BadArgument(format!("--bounds gives {} dimensions, the function has {m}", b.lower.len())).into());
+                return Err(
+                    BadArgument(format!("--bounds gives {} dimensions, the function has {m}", b.lower.len())).into()
+                );
             }
             (search::test_function(&tf), b, name.clone())
         }

@@ -25,7 +25,13 @@ fn search_json_follows_the_contract_with_distinct_sorted_extremes() {
     assert!(f.windows(2).all(|w| w[0] <= w[1]), "{f:?}");
     for (i, a) in ex.iter().enumerate() {
         for b in &ex[i + 1..] {
-            let d = a["x"].as_array().unwrap().iter().zip(b["x"].as_array().unwrap()).map(|(p, q)| (p.as_f64().unwrap() - q.as_f64().unwrap()).abs()).fold(0.0, f64::max);
+            let d = a["x"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .zip(b["x"].as_array().unwrap())
+                .map(|(p, q)| (p.as_f64().unwrap() - q.as_f64().unwrap()).abs())
+                .fold(0.0, f64::max);
             assert!(d > 0.5, "extremes not distinct: {a} {b}");
         }
     }
@@ -68,9 +74,21 @@ fn a_search_resumed_from_a_checkpoint_ends_exactly_where_an_uninterrupted_one_do
                 saved = Some(c.clone());
             }
         };
-        drive("globex", s.as_mut(), &f, &opts, (0, 0), &mut |r| {
-            if r.series == 7 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
-        }, Some(&mut keep))
+        drive(
+            "globex",
+            s.as_mut(),
+            &f,
+            &opts,
+            (0, 0),
+            &mut |r| {
+                if r.series == 7 {
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
+                }
+            },
+            Some(&mut keep),
+        )
         .unwrap();
     }
     let cp: Checkpoint = serde_json::from_str(&serde_json::to_string(&saved.unwrap()).unwrap()).unwrap();
@@ -96,8 +114,16 @@ fn undefined_regions_and_failing_objectives_are_penalties_not_crashes() {
     // ln and sqrt are undefined (NaN) for x1 < 0; (x1 - 2)^2 - ln(x1) has its minimum at 1 + sqrt(6)/2
     for searcher in ["globex", "supex", "random", "lptau"] {
         let v = json(&[
-            "search", "--expr", "(x1 - 2)^2 - ln(x1) + sqrt(x1) * 0", "--bounds", "-3:5", "--searcher", searcher,
-            "--max-evals", "3000", "--json",
+            "search",
+            "--expr",
+            "(x1 - 2)^2 - ln(x1) + sqrt(x1) * 0",
+            "--bounds",
+            "-3:5",
+            "--searcher",
+            searcher,
+            "--max-evals",
+            "3000",
+            "--json",
         ]);
         let x = v["best"]["x"][0].as_f64().unwrap();
         assert!((x - (1.0 + 6f64.sqrt() / 2.0)).abs() < 0.02, "{searcher}: {v}");
@@ -160,7 +186,18 @@ fn bad_search_input_exits_2_with_the_reason() {
 
 #[test]
 fn bench_search_json_reports_success_and_evaluations() {
-    let v = json(&["bench-search", "--functions", "branin,camel", "--searchers", "globex,random", "--seeds", "3", "--max-evals", "1500", "--json"]);
+    let v = json(&[
+        "bench-search",
+        "--functions",
+        "branin,camel",
+        "--searchers",
+        "globex,random",
+        "--seeds",
+        "3",
+        "--max-evals",
+        "1500",
+        "--json",
+    ]);
     let rows = v["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 4);
     let globex_branin = rows.iter().find(|r| r["function"] == "branin" && r["searcher"] == "globex").unwrap();

@@ -32,7 +32,9 @@ impl TestFunction {
     /// The dimension to use for `asked` (None: the default); an error if the function's is fixed and differs.
     pub fn dim(&self, asked: Option<usize>) -> Result<usize, String> {
         match (self.fixed_dim, asked) {
-            (Some(d), Some(a)) if a != d => Err(format!("function {} is defined for m = {d} only, asked m = {a}", self.name)),
+            (Some(d), Some(a)) if a != d => {
+                Err(format!("function {} is defined for m = {d} only, asked m = {a}", self.name))
+            }
             (Some(d), _) => Ok(d),
             (None, Some(0)) => Err("--dim must be at least 1".into()),
             (None, Some(a)) => Ok(a),
@@ -87,11 +89,15 @@ const H6_P: [[f64; 6]; 4] = [
 ];
 
 fn hartmann3(x: &[f64]) -> f64 {
-    -(0..4).map(|i| H_ALPHA[i] * (-(0..3).map(|j| H3_A[i][j] * (x[j] - H3_P[i][j]).powi(2)).sum::<f64>()).exp()).sum::<f64>()
+    -(0..4)
+        .map(|i| H_ALPHA[i] * (-(0..3).map(|j| H3_A[i][j] * (x[j] - H3_P[i][j]).powi(2)).sum::<f64>()).exp())
+        .sum::<f64>()
 }
 
 fn hartmann6(x: &[f64]) -> f64 {
-    -(0..4).map(|i| H_ALPHA[i] * (-(0..6).map(|j| H6_A[i][j] * (x[j] - H6_P[i][j]).powi(2)).sum::<f64>()).exp()).sum::<f64>()
+    -(0..4)
+        .map(|i| H_ALPHA[i] * (-(0..6).map(|j| H6_A[i][j] * (x[j] - H6_P[i][j]).powi(2)).sum::<f64>()).exp())
+        .sum::<f64>()
 }
 
 fn rastrigin(x: &[f64]) -> f64 {
@@ -123,7 +129,8 @@ fn camel(x: &[f64]) -> f64 {
 fn goldstein_price(x: &[f64]) -> f64 {
     let (a, b) = (x[0], x[1]);
     (1.0 + (a + b + 1.0).powi(2) * (19.0 - 14.0 * a + 3.0 * a * a - 14.0 * b + 6.0 * a * b + 3.0 * b * b))
-        * (30.0 + (2.0 * a - 3.0 * b).powi(2) * (18.0 - 32.0 * a + 12.0 * a * a + 48.0 * b - 36.0 * a * b + 27.0 * b * b))
+        * (30.0
+            + (2.0 * a - 3.0 * b).powi(2) * (18.0 - 32.0 * a + 12.0 * a * a + 48.0 * b - 36.0 * a * b + 27.0 * b * b))
 }
 
 fn ackley(x: &[f64]) -> f64 {
@@ -141,7 +148,8 @@ fn rosenbrock(x: &[f64]) -> f64 {
 /// printed X* polished; the tests check it is a stationary point of value -42.93).
 pub const PAPER_F_STAR_4: f64 = -42.925_768_556_253_33;
 /// Where it is attained.
-pub const PAPER_X_STAR_4: [f64; 4] = [-1.471_978_474_752_713_6, 1.543_479_805_036_888_3, 1.567_407_435_100_179_2, 1.591_338_784_154_782_4];
+pub const PAPER_X_STAR_4: [f64; 4] =
+    [-1.471_978_474_752_713_6, 1.543_479_805_036_888_3, 1.567_407_435_100_179_2, 1.591_338_784_154_782_4];
 
 /// The catalogue.
 pub fn catalogue() -> Vec<TestFunction> {

@@ -164,12 +164,19 @@ mod tests {
 
 /// Set field `key` of a settings struct from `value` through its serde form
 /// (numbers only), naming the known keys when `key` is not one of them.
-pub fn set_field<T: Serialize + for<'de> Deserialize<'de>>(params: &mut T, key: &str, value: f64) -> Result<(), String> {
+pub fn set_field<T: Serialize + for<'de> Deserialize<'de>>(
+    params: &mut T,
+    key: &str,
+    value: f64,
+) -> Result<(), String> {
     let mut v = serde_json::to_value(&*params).map_err(|e| e.to_string())?;
     let obj = v.as_object_mut().ok_or("settings are not a table")?;
     let Some(slot) = obj.get_mut(key) else {
         let known: Vec<&String> = obj.keys().collect();
-        return Err(format!("no setting `{key}`; settings: {}", known.iter().map(|k| k.as_str()).collect::<Vec<_>>().join(", ")));
+        return Err(format!(
+            "no setting `{key}`; settings: {}",
+            known.iter().map(|k| k.as_str()).collect::<Vec<_>>().join(", ")
+        ));
     };
     *slot = if slot.is_u64() {
         if !(value >= 0.0 && value.fract() == 0.0) {
