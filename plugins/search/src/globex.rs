@@ -89,7 +89,7 @@ impl Default for GlobexParams {
             restart_per_dim: 8,
             max_series: 60,
             polish_per_dim: 100,
-            polish_xtol: 1e-7,
+            polish_xtol: 1e-6,
             separation: 0.0,
             niche_decay: 1.0,
             polish_per_round: 1,
