@@ -479,14 +479,7 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
             Ok(())
         }
         Command::Train { kinds, budget, seed } => {
-            if !(budget.is_finite() && budget > 0.0) {
-                return Err(
-                    BadArgument(format!("--budget: expected a positive number of seconds, found {budget}")).into()
-                );
-            }
-            let o =
-                imita::train::TrainOptions { kinds: selector_cli::kinds(&kinds)?, budget, seed, ..Default::default() };
-            selector_cli::train(engine, &o)
+            selector_cli::train(engine, &selector_cli::options(&kinds, budget, seed)?)
         }
         Command::Search {
             expr,
@@ -532,19 +525,7 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
             }
             SelectorCommand::Stats { json } => selector_cli::stats(engine, json),
             SelectorCommand::Evaluate { cases, kinds, budget, seed, json } => {
-                if !(budget.is_finite() && budget > 0.0) {
-                    return Err(BadArgument(format!(
-                        "--budget: expected a positive number of seconds, found {budget}"
-                    ))
-                    .into());
-                }
-                let o = imita::train::TrainOptions {
-                    kinds: selector_cli::kinds(&kinds)?,
-                    budget,
-                    seed,
-                    ..Default::default()
-                };
-                selector_cli::evaluate(engine, &o, cases, json)
+                selector_cli::evaluate(engine, &selector_cli::options(&kinds, budget, seed)?, cases, json)
             }
             SelectorCommand::Reset => match engine.store() {
                 Some(s) => {

@@ -30,6 +30,14 @@ pub fn kinds(names: &[String]) -> Result<Vec<TrainKind>> {
         .collect()
 }
 
+/// Training or evaluation settings from `--kinds`, `--budget` and `--seed`.
+pub fn options(kinds_arg: &[String], budget: f64, seed: u64) -> Result<TrainOptions> {
+    if !(budget.is_finite() && budget > 0.0) {
+        bail!(BadArgument(format!("--budget: expected a positive number of seconds, found {budget}")));
+    }
+    Ok(TrainOptions { kinds: kinds(kinds_arg)?, budget, seed, ..Default::default() })
+}
+
 fn need_store(engine: &Engine) -> Result<()> {
     if engine.store().is_none() {
         bail!(BadArgument("this command needs the timing database (remove --no-db, or free the database)".into()));
@@ -103,7 +111,7 @@ pub fn explain(engine: &Engine, m: &Model, settings: TransientSettings, json_out
     let tp = engine.transient_problem(m, settings)?;
     let work = imita::core::Problem::work(&tp);
     kinds.push(("transient".into(), engine.registry().candidates(&tp), work));
-    let linalg: Vec<_> = ["linalg.solve", "linalg.solve-spd", "linalg.eigen", "linalg.eigen-symmetric"]
+    let linalg: Vec<_> = imita::registry::selector::LINALG_OPS
         .iter()
         .map(|op| {
             let order = if op.ends_with("spd") { f.n } else { 2 * f.n };

@@ -22,10 +22,10 @@ use imita_core::eigen::EigenProblem;
 use imita_core::random::RandomProblem;
 use imita_core::sobol::Sobol;
 use imita_core::transient::TransientProblem;
-use imita_core::{AnalysisError, Context, DenseLinalg, Features, MethodKind};
+use imita_core::{AnalysisError, Context, Features};
 use imita_registry::selector::LINALG_OPS;
 use imita_registry::store::Record;
-use imita_registry::{Buildable, Make};
+use imita_registry::Buildable;
 use nalgebra::DMatrix;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -329,16 +329,6 @@ impl Engine {
         out
     }
 
-    fn linalg_backends(&self) -> Vec<(String, Box<dyn DenseLinalg>)> {
-        self.registry
-            .of_kind(MethodKind::Linalg)
-            .filter_map(|m| match &m.make {
-                Make::Linalg(f) => Some((m.name.clone(), f())),
-                _ => None,
-            })
-            .collect()
-    }
-
     fn measure_case(&self, case: &Case, o: &TrainOptions) -> Vec<Measured> {
         match case {
             Case::Eigen(p) => self.measure_all(p, o),
@@ -346,7 +336,7 @@ impl Engine {
             Case::Transient(p) => self.measure_all(p, o),
             Case::Linalg(ops) => {
                 let mut out = Vec::new();
-                for (name, l) in self.linalg_backends() {
+                for (m, l) in self.registry.linalg_backends() {
                     for (op, a, b) in ops {
                         let run = || -> Result<(), AnalysisError> {
                             match op.as_str() {
@@ -358,7 +348,13 @@ impl Engine {
                         };
                         if let Ok(seconds) = median_time(o, run) {
                             let features = Features { n: a.nrows(), ..Features::default() };
-                            out.push(Measured { kind: op.clone(), method: name.clone(), features, seconds, work: 1.0 });
+                            out.push(Measured {
+                                kind: op.clone(),
+                                method: m.name.clone(),
+                                features,
+                                seconds,
+                                work: 1.0,
+                            });
                         }
                     }
                 }
@@ -435,15 +431,7 @@ impl Engine {
             Case::Random(p) => self.choice_of(p),
             Case::Transient(p) => self.choice_of(p),
             Case::Linalg(ops) => {
-                let backends: Vec<_> = self
-                    .registry
-                    .of_kind(MethodKind::Linalg)
-                    .filter_map(|m| match &m.make {
-                        Make::Linalg(f) => Some((m.clone(), f())),
-                        _ => None,
-                    })
-                    .collect();
-                let sel = self.registry.selector().selected(backends);
+                let sel = self.registry.selector().selected(self.registry.linalg_backends());
                 ops.iter()
                     .map(|(op, a, _)| {
                         (

@@ -359,17 +359,21 @@ impl Registry {
     /// Dense linear algebra that sends each operation to the backend predicted
     /// fastest for its operation and order (see [`selector::Selected`]).
     pub fn linalg_auto(&self) -> Result<Box<dyn DenseLinalg>, AnalysisError> {
-        let backends: Vec<(Registered, Box<dyn DenseLinalg>)> = self
-            .of_kind(MethodKind::Linalg)
-            .filter_map(|m| match &m.make {
-                Make::Linalg(f) => Some((m.clone(), f())),
-                _ => None,
-            })
-            .collect();
+        let backends = self.linalg_backends();
         if backends.is_empty() {
             return Err(AnalysisError::NoMethod { kind: "linalg".into(), reasons: "none registered".into() });
         }
         Ok(Box::new(self.selector.selected(backends)))
+    }
+
+    /// Every linear algebra backend, built.
+    pub fn linalg_backends(&self) -> Vec<(Registered, Box<dyn DenseLinalg>)> {
+        self.of_kind(MethodKind::Linalg)
+            .filter_map(|m| match &m.make {
+                Make::Linalg(f) => Some((m.clone(), f())),
+                _ => None,
+            })
+            .collect()
     }
 
     /// A searcher by name.

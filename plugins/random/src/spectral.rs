@@ -97,9 +97,9 @@ impl Modal {
 /// The Hessenberg form of the state matrix, for a frequency response in `O(m^2)` (m = 2n).
 struct Hess {
     h: DMatrix<f64>,
-    /// The first n rows of Q.
+    /// The q-rows of Q.
     qq: DMatrix<f64>,
-    /// `Q^T (0, A^-1 p_k)` and `Q^T (0, A^-1 r_k)` of every input.
+    /// `Q^T (A^-1 p_k, 0)` and `Q^T (A^-1 r_k, 0)` of every input.
     cp: Vec<DVector<f64>>,
     cr: Vec<DVector<f64>>,
 }
@@ -110,18 +110,14 @@ impl Hess {
         let n = sys.n();
         let aib = ctx.linalg.solve_spd(&sys.mass, &sys.damping)?;
         let aic = ctx.linalg.solve_spd(&sys.mass, &sys.stiffness)?;
-        let mut w = DMatrix::zeros(2 * n, 2 * n);
-        for i in 0..n {
-            w[(i, n + i)] = 1.0;
-        }
-        w.view_mut((n, 0), (n, n)).copy_from(&(-aic));
-        w.view_mut((n, n), (n, n)).copy_from(&(-aib));
+        // on z = (q', q): forces enter the first n rows, q is the last n
+        let w = imita_core::assemble::LinearSystem::state_matrix(&aib, &aic);
         let (q, h) = nalgebra::linalg::Hessenberg::new(w).unpack();
         let lift = |v: &DVector<f64>| -> Result<DVector<f64>, AnalysisError> {
             let a = ctx.linalg.solve_spd(&sys.mass, &DMatrix::from_column_slice(n, 1, v.as_slice()))?;
             let mut z = DVector::<f64>::zeros(2 * n);
             for i in 0..n {
-                z[n + i] = a[(i, 0)];
+                z[i] = a[(i, 0)];
             }
             Ok(q.transpose() * z)
         };
@@ -131,7 +127,7 @@ impl Hess {
             cp.push(lift(&inp.pattern)?);
             cr.push(lift(&inp.rate_pattern)?);
         }
-        Ok(Hess { qq: q.rows(0, n).into_owned(), h, cp, cr })
+        Ok(Hess { qq: q.rows(n, n).into_owned(), h, cp, cr })
     }
 
     /// Solve `(i w I - H) y_r = rhs_r` for every right-hand side, then return `Q_q y_r`.

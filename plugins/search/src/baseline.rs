@@ -3,11 +3,10 @@
 //! Both sample in series of `batch` points and report the best distinct
 //! points (at least `separation` apart in the unit cube) as extremes.
 
-use imita_core::sobol::Sobol;
 use imita_core::{AnalysisError, Bounds, Extreme, SearchState, Searcher};
 use serde::{Deserialize, Serialize};
 
-use crate::space::{distinct, from_json, to_json, Space, Stream};
+use crate::space::{distinct, from_json, to_json, ShiftedSobol, Space, Stream};
 
 /// Points per series.
 const BATCH: usize = 64;
@@ -20,12 +19,8 @@ const TABLE: usize = 256;
 struct SampleState {
     space: Space,
     wanted: usize,
-    lptau: bool,
     rng: Stream,
-    shift: Vec<f64>,
-    drawn: u64,
-    #[serde(skip)]
-    sobol: Option<Sobol>,
+    sobol: Option<ShiftedSobol>,
     /// The best points so far (unit cube), best first.
     table: Vec<(Vec<f64>, f64)>,
 }
@@ -33,31 +28,24 @@ struct SampleState {
 impl SampleState {
     fn new(bounds: &Bounds, wanted: usize, seed: u64, lptau: bool) -> Result<SampleState, AnalysisError> {
         let space = Space::new(bounds)?;
-        if lptau && space.dim() > imita_core::sobol::MAX_DIM {
-            return Err(AnalysisError::Numerical(format!(
-                "lptau works in up to {} dimensions",
-                imita_core::sobol::MAX_DIM
-            )));
-        }
         let mut rng = Stream::new(seed);
-        let shift = (0..space.dim()).map(|_| rng.uniform()).collect();
-        Ok(SampleState { space, wanted: wanted.max(1), lptau, rng, shift, drawn: 0, sobol: None, table: vec![] })
+        let sobol = if lptau {
+            Some(ShiftedSobol::new(space.dim(), &mut rng)?)
+        } else {
+            // the same stream position as lptau's after its shift, as before
+            (0..space.dim()).for_each(|_| {
+                rng.uniform();
+            });
+            None
+        };
+        Ok(SampleState { space, wanted: wanted.max(1), rng, sobol, table: vec![] })
     }
 
     fn point(&mut self) -> Vec<f64> {
-        if !self.lptau {
-            return (0..self.space.dim()).map(|_| self.rng.uniform()).collect();
+        match &mut self.sobol {
+            Some(s) => s.next_point(),
+            None => (0..self.space.dim()).map(|_| self.rng.uniform()).collect(),
         }
-        if self.sobol.is_none() {
-            let mut s = Sobol::new(self.space.dim()).expect("dimension checked");
-            for _ in 0..self.drawn {
-                s.next_point();
-            }
-            self.sobol = Some(s);
-        }
-        self.drawn += 1;
-        let p = self.sobol.as_mut().expect("built").next_point();
-        p.iter().zip(&self.shift).map(|(x, s)| (x + s).fract()).collect()
     }
 }
 

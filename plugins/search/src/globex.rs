@@ -29,11 +29,10 @@
 //! seed's function and Hartmann 6 and Rastrigin (README); all are settable
 //! (`imita search --set a=0.8`).
 
-use imita_core::sobol::Sobol;
 use imita_core::{AnalysisError, Bounds, Extreme, Regions, SearchState, Searcher};
 use serde::{Deserialize, Serialize};
 
-use crate::space::{dist, distinct, from_json, key, to_json, Space, Stream};
+use crate::space::{dist, distinct, from_json, key, to_json, ShiftedSobol, Space, Stream};
 use crate::supex::{Simplex, SupexParams};
 
 /// Settings of Globex.
@@ -123,12 +122,8 @@ struct GlobexState {
     space: Space,
     wanted: usize,
     rng: Stream,
-    /// Sobol points drawn so far (the generator is rebuilt and advanced on resume).
-    sobol_drawn: u64,
-    /// The seeded random shift of the Sobol points (Cranley-Patterson), so seeds differ in the plan too.
-    shift: Vec<f64>,
-    #[serde(skip)]
-    sobol: Option<Sobol>,
+    /// The plan's LP-tau points.
+    sobol: ShiftedSobol,
     /// Every trial point (unit cube) and value.
     archive: Vec<(Vec<f64>, f64)>,
     /// The best trial point so far.
@@ -142,20 +137,6 @@ struct GlobexState {
 impl GlobexState {
     fn in_penalty(&self, u: &[f64]) -> bool {
         self.found.iter().any(|(c, _)| dist(c, u) <= self.params.penalty)
-    }
-
-    fn sobol_point(&mut self) -> Vec<f64> {
-        let dim = self.space.dim();
-        if self.sobol.is_none() {
-            let mut s = Sobol::new(dim).expect("dimension checked");
-            for _ in 0..self.sobol_drawn {
-                s.next_point();
-            }
-            self.sobol = Some(s);
-        }
-        self.sobol_drawn += 1;
-        let p = self.sobol.as_mut().expect("built").next_point();
-        p.iter().zip(&self.shift).map(|(x, s)| (x + s).fract()).collect()
     }
 
     /// A uniform point of the subregion, outside the penalty boxes (a few tries).
@@ -253,7 +234,7 @@ impl SearchState for GlobexState {
                     let mut pts = Vec::with_capacity(n);
                     let mut tries = 0;
                     while pts.len() < n && tries < 50 * n {
-                        let p = self.sobol_point();
+                        let p = self.sobol.next_point();
                         tries += 1;
                         if !self.in_penalty(&p) {
                             pts.push(p);
@@ -418,23 +399,14 @@ impl Searcher for Globex {
     }
     fn start(&self, bounds: &Bounds, extremes: usize, seed: u64) -> Result<Box<dyn SearchState>, AnalysisError> {
         let space = Space::new(bounds)?;
-        if space.dim() > imita_core::sobol::MAX_DIM {
-            return Err(AnalysisError::Numerical(format!(
-                "globex works in up to {} dimensions, asked for {}",
-                imita_core::sobol::MAX_DIM,
-                space.dim()
-            )));
-        }
         let mut rng = Stream::new(seed);
-        let shift = (0..space.dim()).map(|_| rng.uniform()).collect();
+        let sobol = ShiftedSobol::new(space.dim(), &mut rng)?;
         Ok(Box::new(GlobexState {
             params: self.params,
             space,
             wanted: extremes.max(1),
             rng,
-            shift,
-            sobol_drawn: 0,
-            sobol: None,
+            sobol,
             archive: vec![],
             best: None,
             found: vec![],

@@ -2,6 +2,7 @@
 //! cube the searchers work in, a seeded random stream that checkpoints, and
 //! the choice of distinct extremes.
 
+use imita_core::sobol::Sobol;
 use imita_core::{AnalysisError, Bounds, Extreme};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -94,6 +95,43 @@ impl<'de> Deserialize<'de> for Stream {
         let mut rng = ChaCha8Rng::from_seed(st.seed);
         rng.set_word_pos(((st.pos_hi as u128) << 64) | st.pos_lo as u128);
         Ok(Stream(rng))
+    }
+}
+
+/// Sobol (LP-tau) points under a seeded random shift (Cranley-Patterson), so
+/// seeds differ in their plans too; checkpoints as the shift and the count drawn.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ShiftedSobol {
+    shift: Vec<f64>,
+    drawn: u64,
+    #[serde(skip)]
+    sobol: Option<Sobol>,
+}
+
+impl ShiftedSobol {
+    /// Points in `dim` dimensions (at most [`imita_core::sobol::MAX_DIM`]), shifted by draws from `rng`.
+    pub fn new(dim: usize, rng: &mut Stream) -> Result<ShiftedSobol, AnalysisError> {
+        if dim > imita_core::sobol::MAX_DIM {
+            return Err(AnalysisError::Numerical(format!(
+                "LP-tau points exist in up to {} dimensions, asked for {dim}",
+                imita_core::sobol::MAX_DIM
+            )));
+        }
+        Ok(ShiftedSobol { shift: (0..dim).map(|_| rng.uniform()).collect(), drawn: 0, sobol: None })
+    }
+
+    /// The next point in the unit cube (the generator is rebuilt and advanced after a resume).
+    pub fn next_point(&mut self) -> Vec<f64> {
+        if self.sobol.is_none() {
+            let mut s = Sobol::new(self.shift.len()).expect("dimension checked");
+            for _ in 0..self.drawn {
+                s.next_point();
+            }
+            self.sobol = Some(s);
+        }
+        self.drawn += 1;
+        let p = self.sobol.as_mut().expect("built").next_point();
+        p.iter().zip(&self.shift).map(|(x, s)| (x + s).fract()).collect()
     }
 }
 
