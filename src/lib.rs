@@ -28,6 +28,7 @@ pub use imita_registry as registry;
 pub use imita_registry::{Registry, RegistryError, StoreError};
 
 pub mod search;
+pub mod task;
 pub mod train;
 
 use std::path::PathBuf;
@@ -134,6 +135,8 @@ pub struct Engine {
     registry: Registry,
     store: Option<Store>,
     warnings: Mutex<Vec<String>>,
+    /// While `Some`, timing records wait here (see [`Engine::defer_records`]).
+    deferred: Mutex<Option<Vec<Record>>>,
 }
 
 impl Engine {
@@ -141,7 +144,12 @@ impl Engine {
     /// (no timing database, no dynamic plugins).
     pub fn new() -> Result<Engine, RegistryError> {
         link_builtin_plugins();
-        Ok(Engine { registry: Registry::builtin()?, store: None, warnings: Mutex::new(vec![]) })
+        Ok(Engine {
+            registry: Registry::builtin()?,
+            store: None,
+            warnings: Mutex::new(vec![]),
+            deferred: Mutex::new(None),
+        })
     }
 
     /// An engine set up by `o`. A database held by another process is not an
@@ -193,8 +201,37 @@ impl Engine {
         self.warnings.lock().unwrap_or_else(|e| e.into_inner()).push(w);
     }
 
+    /// Keep timing records in memory until [`Engine::flush_records`] (an
+    /// optimization writes them once per series, not once per analysis).
+    pub fn defer_records(&self) {
+        let mut d = self.deferred.lock().unwrap_or_else(|e| e.into_inner());
+        d.get_or_insert_with(Vec::new);
+    }
+
+    /// Write the deferred timing records (they go on being deferred).
+    pub fn flush_records(&self) {
+        let records = {
+            let mut d = self.deferred.lock().unwrap_or_else(|e| e.into_inner());
+            d.as_mut().map(std::mem::take).unwrap_or_default()
+        };
+        if !records.is_empty() {
+            self.write_records(&records);
+        }
+    }
+
     /// Record timings; a failure to write is a warning, never the user's analysis failing.
     pub fn record(&self, records: &[Record]) {
+        {
+            let mut d = self.deferred.lock().unwrap_or_else(|e| e.into_inner());
+            if let Some(buf) = d.as_mut() {
+                buf.extend_from_slice(records);
+                return;
+            }
+        }
+        self.write_records(records);
+    }
+
+    fn write_records(&self, records: &[Record]) {
         if let Some(store) = &self.store {
             if let Err(e) = store.record(records) {
                 self.warn(format!("warning: timing not recorded: {e}"));

@@ -4,6 +4,7 @@
 mod plot;
 mod search_cli;
 mod selector_cli;
+mod task_cli;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -238,6 +239,68 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run an optimization task: search for the best compromise designs (stored in the database).
+    Optimize {
+        /// The task file (TOML).
+        task: String,
+        /// The run's name (default: the task's directory and a number).
+        #[arg(long)]
+        run: Option<String>,
+        /// Evaluation budget (default: the task's max_evals).
+        #[arg(long)]
+        max_evals: Option<usize>,
+        /// Seed (default: the task's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads for trial points (default: all cores); results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Continue a stored run, optionally with new binding intervals (re-scored without simulating).
+    Resume {
+        /// The run's name.
+        run: String,
+        /// A new binding interval NAME=LO:HI of a minimized quantity (repeatable).
+        #[arg(long = "binding", value_name = "NAME=LO:HI", allow_hyphen_values = true)]
+        binding: Vec<String>,
+        /// More evaluations (default: up to the task's budget).
+        #[arg(long)]
+        max_evals: Option<usize>,
+        /// Worker threads.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The stored optimization runs.
+    Runs {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// A stored run's best designs.
+    Show {
+        /// The run's name.
+        run: String,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Draw objective.svg, compromise.svg and projections.svg into this directory.
+        #[arg(long)]
+        plot: Option<String>,
+    },
+    /// Write every trial point of a run to CSV.
+    Export {
+        /// The run's name.
+        run: String,
+        /// The CSV file.
+        #[arg(long)]
+        csv: String,
+    },
     /// What the learned method selector predicts, knows and achieves.
     Selector {
         #[command(subcommand)]
@@ -300,6 +363,9 @@ fn main() -> ExitCode {
                 c.downcast_ref::<ModelError>().is_some()
                     || c.downcast_ref::<BadArgument>().is_some()
                     || c.downcast_ref::<imita::EngineError>().is_some()
+                    || c.downcast_ref::<imita::task::TaskError>().is_some_and(|t| {
+                        !matches!(t, imita::task::TaskError::Analysis(_) | imita::task::TaskError::Store(_))
+                    })
             }) {
                 ExitCode::from(2)
             } else {
@@ -334,6 +400,11 @@ fn run(cli: Cli) -> Result<()> {
             | Command::Random { .. }
             | Command::Train { .. }
             | Command::Selector { .. }
+            | Command::Optimize { .. }
+            | Command::Resume { .. }
+            | Command::Runs { .. }
+            | Command::Show { .. }
+            | Command::Export { .. }
     );
     let opts = imita::EngineOptions {
         plugins: cli.plugins.clone(),
@@ -354,6 +425,17 @@ fn run(cli: Cli) -> Result<()> {
 
 fn command(engine: &Engine, command: Command) -> Result<()> {
     match command {
+        Command::Optimize { task, run, max_evals, seed, threads, json } => {
+            let o = imita::task::RunOptions { run, max_evals, seed, threads, progress: !json };
+            task_cli::optimize(engine, &task, &o, json)
+        }
+        Command::Resume { run, binding, max_evals, threads, json } => {
+            let o = imita::task::RunOptions { run: None, max_evals, seed: None, threads, progress: !json };
+            task_cli::resume(engine, &run, &binding, &o, json)
+        }
+        Command::Runs { json } => task_cli::runs(engine, json),
+        Command::Show { run, json, plot } => task_cli::show(engine, &run, json, plot.as_deref()),
+        Command::Export { run, csv } => task_cli::export(engine, &run, &csv),
         Command::Check { model, json } => {
             let m = engine.load_model(&model)?;
             check(&m, json)

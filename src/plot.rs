@@ -176,3 +176,126 @@ pub fn search(
     root.present().map_err(|e| anyhow!("{e}"))?;
     Ok(())
 }
+
+/// A run's plots in `dir`: best F against evaluations (log scale), the MQN of
+/// the best compromises as bars (which quantity binds), and 2-D projections of
+/// the trial points on consecutive pairs of design variables (best points darker).
+pub fn run(
+    dir: &str,
+    task: &imita::task::Task,
+    meta: &imita::registry::RunMeta,
+    rows: &[imita::registry::PointRow],
+    report: &imita::task::RunReport,
+) -> Result<()> {
+    let e = |e: &dyn std::fmt::Display| anyhow!("{e}");
+    std::fs::create_dir_all(dir)?;
+    // 1. best F so far
+    let mut best = f64::INFINITY;
+    let curve: Vec<(f64, f64)> = rows
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| {
+            let f = r.f1 + r.f2 + r.f3;
+            if f < best {
+                best = f;
+            }
+            best.is_finite().then(|| ((i + 1) as f64, best.max(1e-12)))
+        })
+        .collect();
+    let path = format!("{dir}/objective.svg");
+    let root = SVGBackend::new(&path, (900, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(&x))?;
+    let (lo, hi) = range(curve.iter().map(|p| p.1.log10()));
+    let n = rows.len().max(1) as f64;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(format!("run {}: best F against evaluations", meta.id), ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..n, lo..hi)
+        .map_err(|x| e(&x))?;
+    chart.configure_mesh().x_desc("evaluations").y_desc("log10 F").draw().map_err(|x| e(&x))?;
+    chart
+        .draw_series(LineSeries::new(curve.iter().map(|(i, f)| (*i, f.log10())), BLUE.stroke_width(2)))
+        .map_err(|x| e(&x))?;
+    root.present().map_err(|x| e(&x))?;
+
+    // 2. MQN bars of the best compromises
+    let path = format!("{dir}/compromise.svg");
+    let root = SVGBackend::new(&path, (900, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(&x))?;
+    let names: Vec<String> = task.minimized().iter().map(|m| m.name.clone()).collect();
+    let designs = report.best.len().min(5);
+    let groups = names.len().max(1);
+    let mut chart = ChartBuilder::on(&root)
+        .caption("normalized minimized quantities (MQN) of the best designs", ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(60)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..groups as f64, -1.5f64..1.5)
+        .map_err(|x| e(&x))?;
+    chart
+        .configure_mesh()
+        .x_labels(groups)
+        .x_label_formatter(&|x| names.get(x.floor() as usize).cloned().unwrap_or_default())
+        .y_desc("MQN")
+        .draw()
+        .map_err(|x| e(&x))?;
+    for (d, b) in report.best.iter().take(designs).enumerate() {
+        let color = Palette99::pick(d).to_rgba();
+        let w = 0.8 / designs.max(1) as f64;
+        chart
+            .draw_series(names.iter().enumerate().map(|(g, n)| {
+                let v = b.normalized.get(n).copied().unwrap_or(0.0).clamp(-1.5, 1.5);
+                let x0 = g as f64 + 0.1 + d as f64 * w;
+                Rectangle::new([(x0, 0.0), (x0 + w, v)], color.filled())
+            }))
+            .map_err(|x| e(&x))?
+            .label(format!("design {} (F = {:.4e})", d + 1, b.f))
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled()));
+    }
+    if designs > 0 {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|x| e(&x))?;
+    }
+    root.present().map_err(|x| e(&x))?;
+
+    // 3. projections on (x1, x2), (x3, x4), ...
+    let m = task.variables.len();
+    let pairs: Vec<(usize, usize)> = (0..m / 2).map(|k| (2 * k, 2 * k + 1)).take(6).collect();
+    let pairs = if pairs.is_empty() { vec![(0, 0)] } else { pairs };
+    let path = format!("{dir}/projections.svg");
+    let cols = pairs.len().min(3);
+    let rows_n = pairs.len().div_ceil(cols);
+    let root = SVGBackend::new(&path, (400 * cols as u32, 400 * rows_n as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(&x))?;
+    let areas = root.split_evenly((rows_n, cols));
+    let mut order: Vec<usize> = (0..rows.len()).collect();
+    order.sort_by(|a, b| {
+        (rows[*b].f1 + rows[*b].f2 + rows[*b].f3).total_cmp(&(rows[*a].f1 + rows[*a].f2 + rows[*a].f3))
+    });
+    let top = rows.len() / 10;
+    for ((i, j), area) in pairs.iter().zip(areas.iter()) {
+        let (vi, vj) = (&task.variables[*i], &task.variables[*j]);
+        let mut chart = ChartBuilder::on(area)
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(55)
+            .build_cartesian_2d(vi.min..vi.max, vj.min..vj.max)
+            .map_err(|x| e(&x))?;
+        chart.configure_mesh().x_desc(vi.name.as_str()).y_desc(vj.name.as_str()).draw().map_err(|x| e(&x))?;
+        chart
+            .draw_series(order.iter().enumerate().map(|(rank, &k)| {
+                let good = rank + top >= rows.len();
+                let style = if good { RED.filled() } else { BLUE.mix(0.25).filled() };
+                Circle::new((rows[k].x[*i], rows[k].x[*j]), if good { 3 } else { 2 }, style)
+            }))
+            .map_err(|x| e(&x))?;
+    }
+    root.present().map_err(|x| e(&x))?;
+    Ok(())
+}

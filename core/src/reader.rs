@@ -213,6 +213,11 @@ impl<'a> Value<'a> {
         self.src.locate(self.value.span().start)
     }
 
+    /// The value's byte range in the source text.
+    pub fn span(&self) -> Range<usize> {
+        self.value.span()
+    }
+
     /// An error at this value.
     pub fn error(&self, message: impl Into<String>) -> ModelError {
         ModelError::Invalid { at: self.location(), key: self.path.clone(), message: message.into() }

@@ -299,6 +299,19 @@ pub trait Searcher: Send + Sync {
     fn name(&self) -> &'static str;
     /// Start a search over `bounds` wanting `extremes` extremes; every random choice comes from `seed`.
     fn start(&self, bounds: &Bounds, extremes: usize, seed: u64) -> Result<Box<dyn SearchState>, AnalysisError>;
+    /// Start again from points already evaluated (`(x, f)`, user coordinates),
+    /// ranked by values that may differ from those of the search that made them
+    /// (the dialog's new binding intervals). By default the history is ignored.
+    fn start_from(
+        &self,
+        bounds: &Bounds,
+        extremes: usize,
+        seed: u64,
+        history: &[(Vec<f64>, f64)],
+    ) -> Result<Box<dyn SearchState>, AnalysisError> {
+        let _ = history;
+        self.start(bounds, extremes, seed)
+    }
     /// Continue from a [`SearchState::checkpoint`].
     fn resume(&self, checkpoint: &str) -> Result<Box<dyn SearchState>, AnalysisError>;
     /// Change one of its settings (`imita search --set key=value`).

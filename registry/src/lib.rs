@@ -34,12 +34,14 @@
 //! and only this crate reads the timing database.
 
 pub mod dynamic;
+pub mod runs;
 pub mod selector;
 pub mod store;
 
 use std::fmt;
 use std::sync::Arc;
 
+pub use runs::{PointRow, RunMeta};
 pub use selector::{CostSource, Prediction, Selector};
 pub use store::{Opened, Record, Store, StoreError};
 

@@ -127,7 +127,7 @@ pub enum Opened {
 
 /// The timing database.
 pub struct Store {
-    db: sled::Db,
+    pub(crate) db: sled::Db,
     records: sled::Tree,
     path: PathBuf,
 }
@@ -201,7 +201,7 @@ impl Store {
         &self.path
     }
 
-    fn corrupt(&self, detail: String) -> StoreError {
+    pub(crate) fn corrupt(&self, detail: String) -> StoreError {
         StoreError::Corrupt { path: self.path.clone(), detail }
     }
 

@@ -414,6 +414,38 @@ impl Searcher for Globex {
             asked: vec![],
         }))
     }
+    /// The history stands for the initial planned experiment: the competing
+    /// subregions form around its best distinct points.
+    fn start_from(
+        &self,
+        bounds: &Bounds,
+        extremes: usize,
+        seed: u64,
+        history: &[(Vec<f64>, f64)],
+    ) -> Result<Box<dyn SearchState>, AnalysisError> {
+        let space = Space::new(bounds)?;
+        let mut rng = Stream::new(seed);
+        let sobol = ShiftedSobol::new(space.dim(), &mut rng)?;
+        let archive: Vec<(Vec<f64>, f64)> = history.iter().map(|(x, f)| (space.unit(x), *f)).collect();
+        let best = archive.iter().filter(|(_, f)| f.is_finite()).min_by(|a, b| a.1.total_cmp(&b.1)).cloned();
+        let mut state = GlobexState {
+            params: self.params,
+            space,
+            wanted: extremes.max(1),
+            rng,
+            sobol,
+            archive,
+            best,
+            found: vec![],
+            phase: Phase::Plan,
+            asked: vec![],
+        };
+        let subs = state.seed_subregions();
+        if !subs.is_empty() {
+            state.phase = Phase::Series { subs, count: 0 };
+        }
+        Ok(Box::new(state))
+    }
     fn resume(&self, checkpoint: &str) -> Result<Box<dyn SearchState>, AnalysisError> {
         Ok(Box::new(from_json::<GlobexState>(checkpoint)?))
     }

@@ -282,6 +282,21 @@ impl Searcher for Supex {
         let x0 = (0..space.dim()).map(|_| rng.uniform()).collect();
         Ok(Box::new(SupexState { space, simplex: Simplex::new(x0, f64::NAN, self.params) }))
     }
+    /// Start from the best point of the history.
+    fn start_from(
+        &self,
+        bounds: &Bounds,
+        extremes: usize,
+        seed: u64,
+        history: &[(Vec<f64>, f64)],
+    ) -> Result<Box<dyn SearchState>, AnalysisError> {
+        let Some((x, f)) = history.iter().filter(|(_, f)| f.is_finite()).min_by(|a, b| a.1.total_cmp(&b.1)) else {
+            return self.start(bounds, extremes, seed);
+        };
+        let space = Space::new(bounds)?;
+        let x0 = space.unit(x);
+        Ok(Box::new(SupexState { space, simplex: Simplex::new(x0, *f, self.params) }))
+    }
     fn resume(&self, checkpoint: &str) -> Result<Box<dyn SearchState>, AnalysisError> {
         Ok(Box::new(from_json::<SupexState>(checkpoint)?))
     }

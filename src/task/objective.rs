@@ -1,0 +1,131 @@
+//! The objective of the three-step strategy (seed 001, eqs. 52-60):
+//!
+//! $$F = F_1 + F_2 + F_3,$$
+//! $$F_1 = P_1 [\text{any } PC_i \notin [PC_{\min i}, PC_{\max i}]] + \sum_i d(PC_i)^2,$$
+//! $$F_2 = P_2 [\text{any } MQ_i \notin [MQ_{\min i}, MQ_{\max i}]] + \sum_i d(MQ_i)^2,$$
+//! $$F_3 = \max_i |MQN_i|, \quad MQN_i = A_i + B_i MQ_i,$$
+//!
+//! with $d$ the distance outside the interval, $P_1 = 10^6$, $P_2 = 10^4$ and
+//! $A_i, B_i$ mapping the binding interval onto $[-1, 1]$. With a criterion
+//! instead of minimized quantities, $F_3$ is the criterion's value. A point
+//! whose simulation failed has $F_1$ = the `failed` penalty (1e7 by default) and
+//! keeps its reason. Binding intervals enter only $F_3$, so a stored point is
+//! re-scored under new ones from its state variables alone.
+
+use std::collections::BTreeMap;
+
+use exmex::prelude::*;
+
+use super::spec::{Goal, Task};
+
+/// The three parts of F.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Parts {
+    /// Pure constraints.
+    pub f1: f64,
+    /// Side constraints of the minimized quantities.
+    pub f2: f64,
+    /// The compromise (max |MQN|) or the criterion.
+    pub f3: f64,
+}
+
+impl Parts {
+    /// F.
+    pub fn total(&self) -> f64 {
+        self.f1 + self.f2 + self.f3
+    }
+
+    /// The step of the strategy a point with these parts is in: 1 outside the
+    /// pure-constraint region, 2 outside the side-constraint region, else 3.
+    pub fn step(&self) -> u8 {
+        if self.f1 > 0.0 {
+            1
+        } else if self.f2 > 0.0 {
+            2
+        } else {
+            3
+        }
+    }
+}
+
+fn outside(v: f64, min: f64, max: f64) -> f64 {
+    if v < min {
+        min - v
+    } else if v > max {
+        v - max
+    } else {
+        0.0
+    }
+}
+
+/// The penalty part of a group of bounds: `p0` if any is violated, plus the squared violations.
+fn penalty<'a>(p0: f64, items: impl Iterator<Item = (f64, f64, f64)> + 'a) -> f64 {
+    let mut any = false;
+    let mut sum = 0.0;
+    for (v, min, max) in items {
+        let d = if v.is_nan() { f64::INFINITY } else { outside(v, min, max) };
+        if d > 0.0 {
+            any = true;
+            sum += d * d;
+        }
+    }
+    if any {
+        p0 + sum
+    } else {
+        0.0
+    }
+}
+
+/// A criterion compiled once.
+pub struct Scorer {
+    criterion: Option<(exmex::FlatEx<f64>, Vec<String>)>,
+}
+
+impl Scorer {
+    /// Compile the task's criterion, if it has one.
+    pub fn new(task: &Task) -> Result<Scorer, String> {
+        let criterion = match &task.goal {
+            Goal::Criterion { braced, vars, .. } => {
+                Some((exmex::parse::<f64>(braced).map_err(|e| e.to_string())?, vars.clone()))
+            }
+            Goal::Minimize(_) => None,
+        };
+        Ok(Scorer { criterion })
+    }
+
+    /// The parts of F for simulated state variables (`None`: the simulation failed),
+    /// under `bindings` (name -> interval) overriding the task's.
+    pub fn score(
+        &self,
+        task: &Task,
+        state: Option<&BTreeMap<String, f64>>,
+        bindings: &BTreeMap<String, [f64; 2]>,
+    ) -> Parts {
+        let Some(state) = state else {
+            return Parts { f1: task.penalties.failed, f2: 0.0, f3: 0.0 };
+        };
+        let get = |s: &str| state.get(s).copied().unwrap_or(f64::NAN);
+        let p = &task.penalties;
+        let f1 = penalty(p.pure, task.constraints.iter().map(|c| (get(&c.state), c.min, c.max)));
+        let mqs = task.minimized();
+        let f2 = penalty(p.side, mqs.iter().map(|m| (get(&m.side.state), m.side.min, m.side.max)));
+        let f3 = match &self.criterion {
+            Some((expr, vars)) => {
+                let vals: Vec<f64> = vars.iter().map(|v| get(v)).collect();
+                expr.eval(&vals).unwrap_or(f64::NAN)
+            }
+            None => mqs
+                .iter()
+                .map(|m| {
+                    let b = bindings.get(&m.name).copied().unwrap_or(m.binding);
+                    m.normalized(get(&m.side.state), b).abs()
+                })
+                .fold(0.0, |a: f64, b: f64| if a.is_nan() || b.is_nan() { f64::NAN } else { a.max(b) }),
+        };
+        // an undefined compromise (a state the analyses could not give) ranks with the failures
+        if !f3.is_finite() {
+            return Parts { f1: p.failed, f2, f3: 0.0 };
+        }
+        Parts { f1, f2, f3 }
+    }
+}

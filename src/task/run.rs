@@ -1,0 +1,452 @@
+//! Runs of an optimization task: the search driven over the task's objective,
+//! every series committed to the results database (points, state variables,
+//! checkpoint) in one transaction, resumption after an interruption, and the
+//! dialog's re-binding: new binding intervals re-score every stored point from
+//! its state variables (no simulation) and the searcher starts again from the
+//! re-ranked points.
+
+use std::cell::RefCell;
+use std::collections::{BTreeMap, HashMap};
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+use imita_core::search::{drive, Checkpoint, DriveOptions, SeriesReport, Stop};
+use imita_core::{AnalysisError, Bounds, Extreme, ModelError, SearchState};
+use imita_registry::{PointRow, RunMeta, StoreError};
+use serde::Serialize;
+
+use super::design::Template;
+use super::evaluate::state_at;
+use super::objective::{Parts, Scorer};
+use super::spec::Task;
+use crate::Engine;
+
+/// Errors of a task run.
+#[non_exhaustive]
+#[derive(Debug, thiserror::Error)]
+pub enum TaskError {
+    /// The task or its model is bad input.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The search could not run.
+    #[error(transparent)]
+    Analysis(#[from] AnalysisError),
+    /// The results database failed.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// Runs need the results database.
+    #[error("optimization runs are kept in the database: drop --no-db (or pass --db PATH); {0}")]
+    NoDatabase(String),
+    /// No such run.
+    #[error("no run `{id}` in the database; runs: {known}")]
+    UnknownRun {
+        /// The name asked for.
+        id: String,
+        /// The names stored.
+        known: String,
+    },
+    /// A run of that name exists.
+    #[error("a run `{0}` already exists: resume it with `imita resume {0}` or choose another --run")]
+    RunExists(String),
+    /// A bad argument (a binding interval).
+    #[error("{0}")]
+    Argument(String),
+}
+
+/// How to run.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// The run's name (default: the task file's stem and a number).
+    pub run: Option<String>,
+    /// Evaluation budget: total for a new run, additional for a resumed one.
+    pub max_evals: Option<usize>,
+    /// Seed (default: the task's).
+    pub seed: Option<u64>,
+    /// Worker threads (default: all cores).
+    pub threads: Option<usize>,
+    /// Draw a progress bar on a terminal.
+    pub progress: bool,
+}
+
+/// One of the best designs.
+#[derive(Debug, Clone, Serialize)]
+pub struct Best {
+    /// Design variables by name.
+    pub x: BTreeMap<String, f64>,
+    /// F.
+    #[serde(rename = "F")]
+    pub f: f64,
+    /// F1.
+    #[serde(rename = "F1")]
+    pub f1: f64,
+    /// F2.
+    #[serde(rename = "F2")]
+    pub f2: f64,
+    /// F3.
+    #[serde(rename = "F3")]
+    pub f3: f64,
+    /// State variables.
+    pub state: BTreeMap<String, f64>,
+    /// Normalized minimized quantities (MQN) by name.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub normalized: BTreeMap<String, f64>,
+}
+
+/// What a run (or a resumption) reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunReport {
+    /// The run's name.
+    pub run: String,
+    /// Evaluations stored for the run (across resumptions).
+    pub evaluations: usize,
+    /// The strategy step of the best point: 1, 2 or 3.
+    pub step: u8,
+    /// The distinct extremes found, best first.
+    pub best: Vec<Best>,
+    /// Simulations made by this invocation (re-scoring makes none).
+    pub simulations: usize,
+    /// Why it stopped: `finished`, `budget` or `interrupted`.
+    pub stop: String,
+}
+
+fn key(x: &[f64]) -> Vec<u64> {
+    x.iter().map(|v| v.to_bits()).collect()
+}
+
+fn stop_name(s: Stop) -> &'static str {
+    match s {
+        Stop::Finished => "finished",
+        Stop::Budget => "budget",
+        Stop::Interrupted => "interrupted",
+    }
+}
+
+fn now() -> u64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0)
+}
+
+impl Task {
+    /// The search box.
+    pub fn bounds(&self) -> Bounds {
+        Bounds {
+            lower: self.variables.iter().map(|v| v.min).collect(),
+            upper: self.variables.iter().map(|v| v.max).collect(),
+        }
+    }
+}
+
+/// A stored run with its task, ready to continue or to show.
+pub struct Stored {
+    /// The run.
+    pub meta: RunMeta,
+    /// Its task, rebuilt from the stored texts.
+    pub task: Task,
+}
+
+impl Engine {
+    fn results(&self) -> Result<&imita_registry::Store, TaskError> {
+        self.store().ok_or_else(|| {
+            TaskError::NoDatabase(
+                self.take_warnings().join("; ").trim_start_matches("warning: ").to_string().replace("\n", " "),
+            )
+        })
+    }
+
+    /// Read a task file (and its model) through this engine's catalogue.
+    pub fn load_task(&self, file: &str) -> Result<Task, ModelError> {
+        Task::read(file, &|f, t| self.parse_model(f, t))
+    }
+
+    /// A stored run and its task.
+    pub fn stored_run(&self, id: &str) -> Result<Stored, TaskError> {
+        let store = self.results()?;
+        let Some(meta) = store.run(id)? else {
+            let known: Vec<String> = store.runs()?.into_iter().map(|m| m.id).collect();
+            return Err(TaskError::UnknownRun {
+                id: id.into(),
+                known: if known.is_empty() { "none".into() } else { known.join(", ") },
+            });
+        };
+        let missing = |what: &str| StoreError::Corrupt {
+            path: store.path().to_path_buf(),
+            detail: format!("run {id}: its {what} text is missing"),
+        };
+        let task_text = store.text(&meta.task_hash)?.ok_or_else(|| missing("task"))?;
+        let model_text = store.text(&meta.model_hash)?.ok_or_else(|| missing("model"))?;
+        let template = Template { file: meta.model_file.clone(), text: model_text };
+        let task = Task::parse(&meta.task_file, &task_text, template, &|f, t| self.parse_model(f, t))?;
+        Ok(Stored { meta, task })
+    }
+
+    /// Start a run of the task in `file`.
+    pub fn optimize(&self, file: &str, o: &RunOptions) -> Result<RunReport, TaskError> {
+        let store = self.results()?;
+        let task = self.load_task(file)?;
+        let id = match &o.run {
+            Some(r) => {
+                if r.is_empty() || r.contains('\0') {
+                    return Err(TaskError::Argument(format!("--run `{r}`: expected a non-empty name")));
+                }
+                if store.run(r)?.is_some() {
+                    return Err(TaskError::RunExists(r.clone()));
+                }
+                r.clone()
+            }
+            None => {
+                let stem = std::path::Path::new(file)
+                    .parent()
+                    .and_then(|p| p.file_name())
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "run".into());
+                let mut k = 1;
+                while store.run(&format!("{stem}-{k}"))?.is_some() {
+                    k += 1;
+                }
+                format!("{stem}-{k}")
+            }
+        };
+        let seed = o.seed.unwrap_or(task.seed);
+        let meta = RunMeta {
+            id,
+            task_file: file.to_string(),
+            task_hash: store.put_text(&task.text)?,
+            model_hash: store.put_text(&task.template.text)?,
+            model_file: task.template.file.clone(),
+            created: now(),
+            evaluations: 0,
+            series: 0,
+            step: 1,
+            status: "running".into(),
+            checkpoint: String::new(),
+            bindings: BTreeMap::new(),
+            rebinds: 0,
+            extremes: String::new(),
+        };
+        let searcher = self.task_searcher(&task)?;
+        let mut state = searcher.start(&task.bounds(), task.extremes, seed)?;
+        store.commit_series(&meta, &[])?;
+        let budget = o.max_evals.unwrap_or(task.max_evals);
+        self.run_loop(&task, meta, state.as_mut(), budget, o)
+    }
+
+    /// Continue a stored run; with `bindings`, re-score it under the new binding intervals first.
+    pub fn resume(&self, id: &str, bindings: &[(String, [f64; 2])], o: &RunOptions) -> Result<RunReport, TaskError> {
+        let Stored { mut meta, task } = self.stored_run(id)?;
+        let store = self.results()?;
+        let searcher = self.task_searcher(&task)?;
+        let names: Vec<&str> = task.minimized().iter().map(|m| m.name.as_str()).collect();
+        for (name, [lo, hi]) in bindings {
+            if !names.contains(&name.as_str()) {
+                return Err(TaskError::Argument(format!(
+                    "--binding {name}: no minimized quantity `{name}`; the task's are: {}",
+                    if names.is_empty() { "none (it has a criterion)".to_string() } else { names.join(", ") }
+                )));
+            }
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(TaskError::Argument(format!("--binding {name}={lo}:{hi}: expected finite LO < HI")));
+            }
+            meta.bindings.insert(name.clone(), [*lo, *hi]);
+        }
+        let mut state: Box<dyn SearchState> = if bindings.is_empty() {
+            let cp: Checkpoint = serde_json::from_str(&meta.checkpoint).map_err(|e| StoreError::Corrupt {
+                path: store.path().to_path_buf(),
+                detail: format!("run {id}: checkpoint: {e}"),
+            })?;
+            cp.resume(searcher.as_ref())?
+        } else {
+            // re-score every stored point from its state variables: no simulation
+            let scorer = Scorer::new(&task).map_err(TaskError::Argument)?;
+            let rows = store.points(id)?;
+            let history: Vec<(Vec<f64>, f64)> = rows
+                .iter()
+                .map(|r| {
+                    let st = if r.failure.is_some() { None } else { Some(&r.state) };
+                    (r.x.clone(), scorer.score(&task, st, &meta.bindings).total())
+                })
+                .collect();
+            meta.rebinds += 1;
+            let seed =
+                o.seed.unwrap_or(task.seed).wrapping_add(0x9e37_79b9_7f4a_7c15u64.wrapping_mul(meta.rebinds as u64));
+            searcher.start_from(&task.bounds(), task.extremes, seed, &history)?
+        };
+        meta.status = "running".into();
+        let budget = meta.evaluations + o.max_evals.unwrap_or(task.max_evals.saturating_sub(meta.evaluations));
+        self.run_loop(&task, meta, state.as_mut(), budget, o)
+    }
+
+    fn task_searcher(&self, task: &Task) -> Result<Box<dyn imita_core::Searcher>, TaskError> {
+        let mut s = self.registry().searcher(&task.searcher)?;
+        for (k, v) in &task.settings {
+            s.set(k, *v).map_err(|e| TaskError::Argument(format!("{}: task.settings.{k} = {v}: {e}", task.file)))?;
+        }
+        Ok(s)
+    }
+
+    fn run_loop(
+        &self,
+        task: &Task,
+        mut meta: RunMeta,
+        state: &mut dyn SearchState,
+        budget: usize,
+        o: &RunOptions,
+    ) -> Result<RunReport, TaskError> {
+        let store = self.results()?;
+        let scorer = Scorer::new(task).map_err(TaskError::Argument)?;
+        let cache: Mutex<HashMap<Vec<u64>, Result<BTreeMap<String, f64>, String>>> = Mutex::new(HashMap::new());
+        let sims = AtomicUsize::new(0);
+        let bindings = meta.bindings.clone();
+        let objective = |x: &[f64]| -> Result<f64, String> {
+            let r = state_at(self, task, x);
+            sims.fetch_add(1, Ordering::Relaxed);
+            let parts = scorer.score(task, r.as_ref().ok(), &bindings);
+            cache.lock().unwrap_or_else(|e| e.into_inner()).insert(key(x), r);
+            Ok(parts.total())
+        };
+        self.defer_records();
+        let bar = if o.progress {
+            let b = indicatif::ProgressBar::new(budget as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} evaluations  {msg}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b.set_position(meta.evaluations as u64);
+            b
+        } else {
+            indicatif::ProgressBar::hidden()
+        };
+        let progress = (meta.evaluations, meta.series);
+        let last_cp: RefCell<Option<Checkpoint>> = RefCell::new(None);
+        let mut failure: Option<TaskError> = None;
+        let mut best: Option<Parts> = None;
+        let mut on_cp = |cp: &Checkpoint| *last_cp.borrow_mut() = Some(cp.clone());
+        let mut observer = |r: &SeriesReport<'_>| -> ControlFlow<()> {
+            let mut cache = cache.lock().unwrap_or_else(|e| e.into_inner());
+            let first = r.evaluations - r.points.len();
+            let rows: Vec<PointRow> = r
+                .points
+                .iter()
+                .enumerate()
+                .map(|(i, x)| {
+                    let got = cache.get(&key(x)).cloned().unwrap_or_else(|| Err("the simulation panicked".into()));
+                    let parts = scorer.score(task, got.as_ref().ok(), &bindings);
+                    if best.is_none_or(|b| parts.total() < b.total()) {
+                        best = Some(parts);
+                    }
+                    PointRow {
+                        seq: (first + i) as u64,
+                        series: r.series,
+                        x: x.clone(),
+                        state: got.as_ref().cloned().unwrap_or_default(),
+                        f1: parts.f1,
+                        f2: parts.f2,
+                        f3: parts.f3,
+                        failure: got.err(),
+                    }
+                })
+                .collect();
+            cache.clear();
+            meta.evaluations = r.evaluations;
+            meta.series = r.series;
+            if let Some(b) = best {
+                meta.step = meta.step.max(b.step());
+            }
+            if let Some(cp) = last_cp.borrow_mut().take() {
+                meta.checkpoint = serde_json::to_string(&cp).unwrap_or_default();
+            }
+            if let Err(e) = store.commit_series(&meta, &rows) {
+                failure = Some(e.into());
+                return ControlFlow::Break(());
+            }
+            self.flush_records();
+            bar.set_position(r.evaluations as u64);
+            if let Some(b) = best {
+                bar.set_message(format!(
+                    "step {}  F = {:.6e} (F1 {:.3e}, F2 {:.3e}, F3 {:.4})  extremes {}",
+                    b.step(),
+                    b.total(),
+                    b.f1,
+                    b.f2,
+                    b.f3,
+                    r.regions.penalties.len()
+                ));
+            }
+            ControlFlow::Continue(())
+        };
+        let opts = DriveOptions { max_evals: budget, threads: o.threads };
+        let searcher_name = task.searcher.clone();
+        let out = drive(&searcher_name, state, &objective, &opts, progress, &mut observer, Some(&mut on_cp));
+        bar.finish_and_clear();
+        if let Some(e) = failure {
+            return Err(e);
+        }
+        let out = out?;
+        meta.status = stop_name(out.stop).into();
+        meta.extremes = serde_json::to_string(&out.extremes).unwrap_or_default();
+        if meta.checkpoint.is_empty() {
+            meta.checkpoint = serde_json::to_string(&Checkpoint {
+                searcher: task.searcher.clone(),
+                evaluations: meta.evaluations,
+                series: meta.series,
+                state: state.checkpoint()?,
+            })
+            .unwrap_or_default();
+        }
+        store.commit_series(&meta, &[])?;
+        let mut report = self.report(task, &meta, &out.extremes)?;
+        report.simulations = sims.load(Ordering::Relaxed);
+        report.stop = meta.status.clone();
+        Ok(report)
+    }
+
+    /// The report of a stored run: its extremes with their parts and state variables.
+    pub fn report(&self, task: &Task, meta: &RunMeta, extremes: &[Extreme]) -> Result<RunReport, TaskError> {
+        let store = self.results()?;
+        let rows = store.points(&meta.id)?;
+        let scorer = Scorer::new(task).map_err(TaskError::Argument)?;
+        let by_x: HashMap<Vec<u64>, &PointRow> = rows.iter().map(|r| (key(&r.x), r)).collect();
+        let mut chosen: Vec<&PointRow> = extremes.iter().filter_map(|e| by_x.get(&key(&e.x)).copied()).collect();
+        let rescored = |r: &PointRow| {
+            let st = if r.failure.is_some() { None } else { Some(&r.state) };
+            scorer.score(task, st, &meta.bindings)
+        };
+        if let Some(top) = rows.iter().min_by(|a, b| rescored(a).total().total_cmp(&rescored(b).total())) {
+            if !chosen.iter().any(|c| c.seq == top.seq) {
+                chosen.push(top);
+            }
+        }
+        let mut best: Vec<Best> = chosen
+            .into_iter()
+            .map(|r| {
+                let p = rescored(r);
+                let normalized = task
+                    .minimized()
+                    .iter()
+                    .filter_map(|m| {
+                        let b = meta.bindings.get(&m.name).copied().unwrap_or(m.binding);
+                        r.state.get(&m.side.state).map(|v| (m.name.clone(), m.normalized(*v, b)))
+                    })
+                    .collect();
+                Best {
+                    x: task.variables.iter().zip(&r.x).map(|(v, x)| (v.name.clone(), *x)).collect(),
+                    f: p.total(),
+                    f1: p.f1,
+                    f2: p.f2,
+                    f3: p.f3,
+                    state: r.state.clone(),
+                    normalized,
+                }
+            })
+            .collect();
+        best.sort_by(|a, b| a.f.total_cmp(&b.f));
+        let step = best.first().map(|b| Parts { f1: b.f1, f2: b.f2, f3: b.f3 }.step()).unwrap_or(1);
+        Ok(RunReport {
+            run: meta.id.clone(),
+            evaluations: meta.evaluations,
+            step,
+            best,
+            simulations: 0,
+            stop: meta.status.clone(),
+        })
+    }
+}
