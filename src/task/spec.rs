@@ -220,7 +220,7 @@ fn pair(v: &Value<'_>) -> Result<[f64; 2], ModelError> {
 }
 
 /// Split a criterion into state names and brace them for exmex: every maximal
-/// run of `[A-Za-z0-9_.]` starting with a letter that is a state name.
+/// run of `[A-Za-z0-9_.]` starting with a letter that is a state name or holds a dot.
 fn brace_states(text: &str, states: &BTreeSet<String>) -> (String, Vec<String>) {
     let mut out = String::new();
     let mut used = Vec::new();
@@ -242,7 +242,8 @@ fn brace_states(text: &str, states: &BTreeSet<String>) -> (String, Vec<String>) 
                 i += 1;
             }
             let word: String = chars[start..i].iter().collect();
-            if states.contains(&word) {
+            // a dotted word is a state name (known or not: exmex then names the unknown one)
+            if states.contains(&word) || word.contains('.') {
                 out.push('{');
                 out.push_str(&word);
                 out.push('}');
@@ -436,12 +437,15 @@ impl Task {
         let mt = tables(&root, "minimize")?;
         let goal = match (mt.is_empty(), root.get("criterion")) {
             (false, Some(_)) => {
-                return Err(root.error("criterion", "give either [[minimize]] entries or a criterion, not both"))
+                return Err(root.error("criterion", "give either [[minimize]] entries or a [criterion], not both"))
             }
             (true, None) => {
-                return Err(root.error("minimize", "expected [[minimize]] entries or a criterion = \"expression\""))
+                return Err(root.error("minimize", "expected [[minimize]] entries or a [criterion] with an expression"))
             }
-            (true, Some(cv)) => {
+            (true, Some(ct)) => {
+                let ct = ct.as_table()?;
+                ct.finish(&["expression"])?;
+                let cv = ct.req("expression", "an expression over state variables")?;
                 let text = cv.as_str()?.to_string();
                 let (braced, _) = brace_states(&text, &known);
                 let expr = exmex::parse::<f64>(&braced).map_err(|e| bad(&cv, format!("criterion: {e}")))?;

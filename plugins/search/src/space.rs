@@ -166,19 +166,48 @@ pub fn distinct(space: &Space, cands: &[(Vec<f64>, f64)], k: usize, sep: f64) ->
     out.into_iter().map(|i| Extreme { x: space.user(&cands[i].0), f: cands[i].1 }).collect()
 }
 
-/// The JSON of a state, or an error naming what failed.
+/// The checkpoint text of a state: CBOR in hexadecimal. (JSON has no NaN or
+/// infinity, and a search state holds both: unevaluated vertices, "no best yet".)
 pub fn to_json<T: Serialize>(t: &T) -> Result<String, AnalysisError> {
-    serde_json::to_string(t).map_err(|e| AnalysisError::Numerical(format!("checkpoint: {e}")))
+    let mut bytes = Vec::new();
+    ciborium::into_writer(t, &mut bytes).map_err(|e| AnalysisError::Numerical(format!("checkpoint: {e}")))?;
+    let mut out = String::with_capacity(5 + 2 * bytes.len());
+    out.push_str("cbor:");
+    for b in bytes {
+        out.push_str(&format!("{b:02x}"));
+    }
+    Ok(out)
 }
 
-/// A state from its JSON.
+/// A state from its checkpoint text.
 pub fn from_json<T: for<'de> Deserialize<'de>>(s: &str) -> Result<T, AnalysisError> {
-    serde_json::from_str(s).map_err(|e| AnalysisError::Numerical(format!("not a checkpoint of this searcher: {e}")))
+    let bad = |m: String| AnalysisError::Numerical(format!("not a checkpoint of this searcher: {m}"));
+    let hex = s.strip_prefix("cbor:").ok_or_else(|| bad("no `cbor:` prefix".into()))?;
+    if hex.len() % 2 != 0 || !hex.is_ascii() {
+        return Err(bad("odd or non-ASCII hexadecimal".into()));
+    }
+    let bytes = (0..hex.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&hex[i..i + 2], 16))
+        .collect::<Result<Vec<u8>, _>>()
+        .map_err(|e| bad(e.to_string()))?;
+    ciborium::from_reader(bytes.as_slice()).map_err(|e| bad(e.to_string()))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn checkpoints_keep_nan_and_infinities_bit_for_bit() {
+        let v: Vec<(Vec<f64>, f64)> = vec![(vec![0.1, f64::NAN], f64::INFINITY), (vec![-0.0], f64::NEG_INFINITY)];
+        let back: Vec<(Vec<f64>, f64)> = from_json(&to_json(&v).unwrap()).unwrap();
+        let bits = |v: &Vec<(Vec<f64>, f64)>| -> Vec<u64> {
+            v.iter().flat_map(|(x, f)| x.iter().chain([f]).map(|y| y.to_bits())).collect()
+        };
+        assert_eq!(bits(&back), bits(&v));
+        assert!(from_json::<Vec<f64>>("{}").is_err());
+    }
 
     #[test]
     fn a_stream_resumes_where_it_was_checkpointed() {

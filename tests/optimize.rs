@@ -1,0 +1,378 @@
+//! Optimization tasks: the three parts of F on hand-made cases, resumption
+//! after a kill, re-scoring after a binding change without simulating, bad
+//! task files, and the power-unit example.
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use common::{command, example, fresh_dir, stderr, stdout};
+use imita::task::{Scorer, Task};
+use serde_json::Value;
+
+const MODEL: &str = r#"
+[model]
+name = "two masses"
+structure = "chain"
+
+[[bodies]]
+name = "m1"
+mass = 10.0
+
+[[bodies]]
+name = "m2"
+mass = 2.0
+
+[[links]]
+name = "k1"
+bodies = ["m1", "ground"]
+stiffness = 4.0e4
+damping = 40.0
+
+[[links]]
+name = "k2"
+bodies = ["m2", "m1"]
+stiffness = 2.0e3
+damping = 8.0
+
+[[excitations]]
+name = "drive"
+kind = "polyharmonic"
+body = "m1"
+harmonics = [{ amplitude = 100.0, frequency = 60.0 }]
+
+[[outputs]]
+name = "x1"
+kind = "displacement"
+body = "m1"
+
+[[outputs]]
+name = "f2"
+kind = "force"
+link = "k2"
+"#;
+
+const TASK: &str = r#"
+[task]
+name = "absorber"
+model = "model.toml"
+seed = 3
+max_evals = 400
+extremes = 2
+
+[[variables]]
+name = "k2"
+path = "links.k2.stiffness"
+bounds = [1.0e3, 2.0e4]
+
+[[variables]]
+name = "m2"
+path = "bodies.m2.mass"
+bounds = [0.5, 4.0]
+
+[[analyses]]
+name = "modes"
+kind = "eigen"
+
+[[analyses]]
+name = "run"
+kind = "transient"
+t_end = 3.0
+dt = 0.002
+skip = 2.0
+
+[[constraints]]
+state = "modes.f1"
+min = 3.0
+max = 12.0
+
+[[minimize]]
+name = "x1"
+state = "run.x1.swing"
+max = 1e-2
+normalize = "zero"
+binding = [0.0, 1e-2]
+
+[[minimize]]
+name = "f2"
+state = "run.f2.swing"
+max = 300.0
+normalize = "zero"
+binding = [0.0, 300.0]
+"#;
+
+/// A task directory with the model and the task (edited by `edit`).
+fn task_dir(edit: impl Fn(&str) -> String) -> String {
+    let d = fresh_dir("task");
+    std::fs::write(d.join("model.toml"), MODEL).unwrap();
+    std::fs::write(d.join("task.toml"), edit(TASK)).unwrap();
+    d.join("task.toml").to_string_lossy().into_owned()
+}
+
+fn run(db: &Path, args: &[&str]) -> std::process::Output {
+    command().arg("--db").arg(db).args(args).output().expect("run imita")
+}
+
+fn json(o: &std::process::Output) -> Value {
+    assert!(o.status.success(), "imita failed: {}\n{}", stderr(o), stdout(o));
+    serde_json::from_str(&stdout(o)).unwrap_or_else(|e| panic!("not JSON ({e}): {}", stdout(o)))
+}
+
+fn parse_task(file: &str) -> Task {
+    let engine = imita::Engine::new().unwrap();
+    engine.load_task(file).unwrap()
+}
+
+#[test]
+fn the_three_parts_of_f_on_hand_made_states() {
+    let task = parse_task(&task_dir(|t| t.to_string()));
+    let scorer = Scorer::new(&task).unwrap();
+    let none = BTreeMap::new();
+    let state = |f1: f64, x1: f64, f2: f64| {
+        BTreeMap::from([
+            ("modes.f1".to_string(), f1),
+            ("run.x1.swing".to_string(), x1),
+            ("run.f2.swing".to_string(), f2),
+        ])
+    };
+    // inside everything: F1 = F2 = 0, F3 = max |MQ / binding max|
+    let p = scorer.score(&task, Some(&state(5.0, 5e-3, 60.0)), &none);
+    assert_eq!((p.f1, p.f2), (0.0, 0.0));
+    assert!((p.f3 - 0.5).abs() < 1e-15, "{p:?}");
+    // a pure constraint violated by 1 Hz below: 1e6 + 1^2
+    let p = scorer.score(&task, Some(&state(2.0, 1e-3, 15.0)), &none);
+    assert_eq!(p.f1, 1e6 + 1.0);
+    assert_eq!(p.step(), 1);
+    // above the upper limit by 0.5 Hz
+    assert_eq!(scorer.score(&task, Some(&state(12.5, 1e-3, 15.0)), &none).f1, 1e6 + 0.25);
+    // a side constraint violated by 10 N: F2 = 1e4 + 100, F3 still counts it (310/300)
+    let p = scorer.score(&task, Some(&state(5.0, 1e-3, 310.0)), &none);
+    assert_eq!((p.f1, p.f2), (0.0, 1e4 + 100.0));
+    assert!((p.f3 - 310.0 / 300.0).abs() < 1e-15);
+    assert_eq!(p.step(), 2);
+    // new binding interval for f2: [0, 30] -> MQN = 15/30
+    let b = BTreeMap::from([("f2".to_string(), [0.0, 30.0])]);
+    let p = scorer.score(&task, Some(&state(5.0, 1e-4, 15.0)), &b);
+    assert!((p.f3 - 0.5).abs() < 1e-15, "{p:?}");
+    // a failed simulation: the failure level, below every simulated point
+    let p = scorer.score(&task, None, &none);
+    assert_eq!(p.f1, 1e7);
+    // a missing state variable (the analysis did not give it) counts as violated
+    let mut s = state(5.0, 1e-3, 15.0);
+    s.remove("modes.f1");
+    assert!(scorer.score(&task, Some(&s), &none).f1 >= 1e6);
+}
+
+#[test]
+fn interval_normalization_maps_the_binding_interval_to_plus_minus_one() {
+    let file = task_dir(|t| t.replace("normalize = \"zero\"\nbinding = [0.0, 300.0]", "binding = [10.0, 50.0]"));
+    let task = parse_task(&file);
+    let scorer = Scorer::new(&task).unwrap();
+    let s = |f2: f64| {
+        BTreeMap::from([
+            ("modes.f1".to_string(), 5.0),
+            ("run.x1.swing".to_string(), 0.0),
+            ("run.f2.swing".to_string(), f2),
+        ])
+    };
+    for (f2, want) in [(10.0, 1.0), (50.0, 1.0), (30.0, 0.0), (20.0, 0.5)] {
+        let p = scorer.score(&task, Some(&s(f2)), &BTreeMap::new());
+        assert!((p.f3 - want).abs() < 1e-12, "f2 = {f2}: {p:?}");
+    }
+}
+
+#[test]
+fn a_run_finds_designs_inside_every_constraint_and_stores_every_point() {
+    let db = fresh_dir("db");
+    let file = task_dir(|t| t.to_string());
+    let r = json(&run(&db, &["optimize", &file, "--run", "a", "--json"]));
+    assert_eq!(r["run"], "a");
+    assert_eq!(r["evaluations"], 400);
+    assert_eq!(r["step"], 3);
+    let best = r["best"].as_array().unwrap();
+    assert!(!best.is_empty());
+    let fs: Vec<f64> = best.iter().map(|b| b["F"].as_f64().unwrap()).collect();
+    assert!(fs.windows(2).all(|w| w[0] <= w[1]), "sorted by F: {fs:?}");
+    let b = &best[0];
+    assert_eq!((b["F1"].as_f64(), b["F2"].as_f64()), (Some(0.0), Some(0.0)));
+    let f1 = b["state"]["modes.f1"].as_f64().unwrap();
+    assert!((3.0..=12.0).contains(&f1));
+    // F3 recomputed here from the state: max of swing / binding max
+    let f3 =
+        (b["state"]["run.x1.swing"].as_f64().unwrap() / 1e-2).max(b["state"]["run.f2.swing"].as_f64().unwrap() / 300.0);
+    assert!((b["F3"].as_f64().unwrap() - f3).abs() < 1e-12);
+    for k in ["k2", "m2"] {
+        assert!(b["x"][k].is_f64());
+    }
+    // every evaluated point is in the export
+    let csv = db.join("a.csv");
+    let o = run(&db, &["export", "a", "--csv", csv.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().count(), 401);
+    assert!(text.lines().next().unwrap().starts_with("seq,series,k2,m2,F,F1,F2,F3,failure,"));
+    // runs lists it; show reports the same best
+    let runs = json(&run(&db, &["runs", "--json"]));
+    assert_eq!(runs["runs"][0]["run"], "a");
+    let shown = json(&run(&db, &["show", "a", "--json"]));
+    assert_eq!(shown["best"][0]["F"], r["best"][0]["F"]);
+    // the plots
+    let plots = db.join("plots");
+    let o = run(&db, &["show", "a", "--plot", plots.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["objective.svg", "compromise.svg", "projections.svg"] {
+        assert!(std::fs::metadata(plots.join(f)).unwrap().len() > 1000, "{f}");
+    }
+}
+
+#[test]
+fn a_killed_run_resumes_losing_at_most_the_series_in_progress() {
+    let db = fresh_dir("db");
+    // a budget it cannot finish in the time it is given
+    let file = task_dir(|t| t.replace("max_evals = 400", "max_evals = 1000000"));
+    let mut child =
+        command().arg("--db").arg(&db).args(["optimize", &file, "--run", "k", "--json"]).spawn().expect("spawn imita");
+    std::thread::sleep(std::time::Duration::from_millis(2500));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let shown = json(&run(&db, &["runs", "--json"]));
+    let stored = shown["runs"][0]["evaluations"].as_u64().unwrap() as usize;
+    assert!(stored > 0, "nothing stored in 2.5 s");
+    let before = db.join("before.csv");
+    assert!(run(&db, &["export", "k", "--csv", before.to_str().unwrap()]).status.success());
+    let before = std::fs::read_to_string(&before).unwrap();
+    assert_eq!(before.lines().count(), stored + 1, "every stored evaluation is a stored point");
+    // resume for 150 more: the count continues, nothing is lost
+    let r = json(&run(&db, &["resume", "k", "--max-evals", "150", "--json"]));
+    assert_eq!(r["evaluations"].as_u64().unwrap() as usize, stored + 150);
+    assert_eq!(r["simulations"], 150);
+    let after = db.join("after.csv");
+    assert!(run(&db, &["export", "k", "--csv", after.to_str().unwrap()]).status.success());
+    let after = std::fs::read_to_string(&after).unwrap();
+    assert!(after.starts_with(&before), "the stored points are not kept as they were");
+    // and the resumed run is the run that was never interrupted
+    let total = (stored + 150).to_string();
+    let fresh = json(&run(&db, &["optimize", &file, "--run", "whole", "--max-evals", &total, "--json"]));
+    let whole = db.join("whole.csv");
+    assert!(run(&db, &["export", "whole", "--csv", whole.to_str().unwrap()]).status.success());
+    let whole = std::fs::read_to_string(&whole).unwrap();
+    let first_difference = whole.lines().zip(after.lines()).position(|(a, b)| a != b);
+    assert_eq!(first_difference, None, "resumed and uninterrupted runs differ");
+    assert_eq!(whole.lines().count(), after.lines().count());
+    assert_eq!(fresh["best"], r["best"]);
+}
+
+#[test]
+fn a_binding_change_rescores_every_point_without_simulating() {
+    let db = fresh_dir("db");
+    let file = task_dir(|t| t.to_string());
+    let first = json(&run(&db, &["optimize", &file, "--run", "b", "--max-evals", "300", "--json"]));
+    assert_eq!(first["simulations"], 300);
+    // tighten the force's binding interval: re-scored, no new simulation
+    let r = json(&run(&db, &["resume", "b", "--binding", "f2=0:20", "--max-evals", "0", "--json"]));
+    assert_eq!(r["simulations"], 0);
+    assert_eq!(r["evaluations"], 300);
+    let b = &r["best"][0];
+    let x1 = b["state"]["run.x1.swing"].as_f64().unwrap();
+    let f2 = b["state"]["run.f2.swing"].as_f64().unwrap();
+    assert!((b["F3"].as_f64().unwrap() - (x1 / 1e-2).max(f2 / 20.0)).abs() < 1e-12);
+    // the new best is the best stored point under the new interval
+    let csv = db.join("b.csv");
+    assert!(run(&db, &["export", "b", "--csv", csv.to_str().unwrap()]).status.success());
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let head: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (cx, cf, cp1, cp2) = (col("run.x1.swing"), col("run.f2.swing"), col("F1"), col("F2"));
+    let best = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|f| f[cp1] == "0e0" && f[cp2] == "0e0")
+        .map(|f| (f[cx].parse::<f64>().unwrap() / 1e-2).max(f[cf].parse::<f64>().unwrap() / 20.0))
+        .fold(f64::INFINITY, f64::min);
+    assert!(b["F3"].as_f64().unwrap() <= best + 1e-15, "best {} vs stored {best}", b["F3"]);
+    // continuing the dialog simulates only the new points
+    let r = json(&run(&db, &["resume", "b", "--binding", "f2=0:20", "--max-evals", "90", "--json"]));
+    assert_eq!(r["simulations"], 90);
+    assert_eq!(r["evaluations"], 390);
+    // a binding of something that is not a minimized quantity
+    let o = run(&db, &["resume", "b", "--binding", "nothing=0:1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no minimized quantity `nothing`"), "{}", stderr(&o));
+}
+
+fn refused(edit: impl Fn(&str) -> String, needles: &[&str]) {
+    let db = fresh_dir("db");
+    let file = task_dir(edit);
+    let o = run(&db, &["optimize", &file]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    for n in needles {
+        assert!(e.contains(n), "`{n}` not in: {e}");
+    }
+    assert!(!e.contains("panicked"), "{e}");
+}
+
+#[test]
+fn a_bad_path_is_refused_with_the_valid_paths_nearby() {
+    refused(
+        |t| t.replace("path = \"links.k2.stiffness\"", "path = \"links.k2.stifness\""),
+        &["task.toml:", "variables[0].path", "no number at `links.k2.stifness`", "links.k2.stiffness"],
+    );
+    refused(|t| t.replace("path = \"bodies.m2.mass\"", "path = \"bodies.m9.mass\""), &["bodies.m2.mass"]);
+}
+
+#[test]
+fn bounds_with_min_above_max_are_refused() {
+    refused(
+        |t| t.replace("bounds = [0.5, 4.0]", "bounds = [4.0, 0.5]"),
+        &["task.toml:", "variables[1].bounds", "min <= max"],
+    );
+}
+
+#[test]
+fn an_output_that_does_not_exist_is_refused() {
+    refused(
+        |t| t.replace("state = \"run.f2.swing\"", "state = \"run.f3.swing\""),
+        &["task.toml:", "minimize[1].state", "unknown state variable `run.f3.swing`", "run.f2.swing"],
+    );
+    refused(|t| t.replace("[[minimize]]\nname = \"x1\"", "[[minimize]]\nnme = \"x1\""), &["unknown key", "nme"]);
+}
+
+#[test]
+fn a_criterion_over_state_variables_is_the_compromise() {
+    let file = task_dir(|t| {
+        let cut = t.find("[[minimize]]").unwrap();
+        format!("{}[criterion]\nexpression = \"run.x1.rms / 0.001 + (run.f2.rms / 30)^2\"\n", &t[..cut])
+    });
+    let task = parse_task(&file);
+    let scorer = Scorer::new(&task).unwrap();
+    let s = BTreeMap::from([
+        ("modes.f1".to_string(), 5.0),
+        ("run.x1.rms".to_string(), 2e-3),
+        ("run.f2.rms".to_string(), 15.0),
+    ]);
+    let p = scorer.score(&task, Some(&s), &BTreeMap::new());
+    assert!((p.f3 - 2.25).abs() < 1e-12, "{p:?}");
+    refused(
+        |t| {
+            let cut = t.find("[[minimize]]").unwrap();
+            format!("{}[criterion]\nexpression = \"run.x9.rms * 2\"\n", &t[..cut])
+        },
+        &["criterion", "unknown state variable"],
+    );
+}
+
+#[test]
+fn power_unit_example_meets_every_pure_and_side_constraint() {
+    let db = fresh_dir("db");
+    let r = json(&run(&db, &["optimize", &example("power-unit/task.toml"), "--max-evals", "1500", "--json"]));
+    let b = &r["best"][0];
+    assert_eq!((b["F1"].as_f64(), b["F2"].as_f64()), (Some(0.0), Some(0.0)), "{b}");
+    for k in 1..=6 {
+        let f = b["state"][format!("modes.f{k}")].as_f64().unwrap();
+        assert!((10.0..=19.0).contains(&f), "f{k} = {f}");
+    }
+    assert_eq!(b["x"].as_object().unwrap().len(), 18);
+}
