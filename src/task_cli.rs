@@ -152,7 +152,8 @@ pub fn export(engine: &Engine, run: &str, file: &str) -> Result<()> {
     let task = &stored.task;
     let mut out = std::io::BufWriter::new(std::fs::File::create(file).with_context(|| format!("creating {file}"))?);
     let mut head: Vec<String> = vec!["seq".into(), "series".into()];
-    head.extend(task.variables.iter().map(|v| v.name.clone()));
+    // design variables as `x.<name>` (a variable may be called F)
+    head.extend(task.variables.iter().map(|v| format!("x.{}", v.name)));
     head.extend(["F", "F1", "F2", "F3", "failure"].map(String::from));
     head.extend(task.states.iter().cloned());
     writeln!(out, "{}", head.iter().map(|h| csv_field(h)).collect::<Vec<_>>().join(","))?;

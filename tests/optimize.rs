@@ -211,7 +211,7 @@ fn a_run_finds_designs_inside_every_constraint_and_stores_every_point() {
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().count(), 401);
-    assert!(text.lines().next().unwrap().starts_with("seq,series,k2,m2,F,F1,F2,F3,failure,"));
+    assert!(text.lines().next().unwrap().starts_with("seq,series,x.k2,x.m2,F,F1,F2,F3,failure,"));
     // runs lists it; show reports the same best
     let runs = json(&run(&db, &["runs", "--json"]));
     assert_eq!(runs["runs"][0]["run"], "a");

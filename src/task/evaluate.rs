@@ -3,7 +3,6 @@
 
 use std::collections::BTreeMap;
 
-use super::design::Slot;
 use super::spec::{AnalysisKind, Task};
 use crate::{EigenOptions, Engine, RandomOptions, TransientOptions};
 
@@ -11,8 +10,7 @@ use crate::{EigenOptions, Engine, RandomOptions, TransientOptions};
 pub fn state_at(engine: &Engine, task: &Task, x: &[f64]) -> Result<BTreeMap<String, f64>, String> {
     let mut state = BTreeMap::new();
     for a in &task.analyses {
-        let mut slots: Vec<&Slot> = task.variables.iter().map(|v| &v.slot).collect();
-        let mut values = x.to_vec();
+        let (mut slots, mut values) = task.writes(x)?;
         for (s, v) in &a.sets {
             slots.push(s);
             values.push(*v);

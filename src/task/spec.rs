@@ -19,12 +19,25 @@ use super::design::{nearby, Slot, Template};
 pub struct Variable {
     /// Its name.
     pub name: String,
-    /// Where it writes in the model.
-    pub slot: Slot,
+    /// Where it writes in the model (`None`: it only enters derived quantities).
+    pub slot: Option<Slot>,
     /// Lower bound.
     pub min: f64,
     /// Upper bound.
     pub max: f64,
+}
+
+/// A model number computed from the design variables (`m3 = ratio * m2`, `gap = -delta`).
+#[derive(Debug, Clone)]
+pub struct Derived {
+    /// Where it writes in the model.
+    pub slot: Slot,
+    /// The expression as written.
+    pub text: String,
+    /// The compiled expression.
+    pub expr: exmex::FlatEx<f64>,
+    /// Index of each of its variables (in exmex's order) among the design variables.
+    pub vars: Vec<usize>,
 }
 
 /// What an analysis computes.
@@ -150,6 +163,8 @@ pub struct Task {
     pub template: Template,
     /// Design variables.
     pub variables: Vec<Variable>,
+    /// Numbers derived from them.
+    pub derived: Vec<Derived>,
     /// Analyses per trial point.
     pub analyses: Vec<Analysis>,
     /// Pure constraints.
@@ -253,7 +268,8 @@ fn brace_states(text: &str, states: &BTreeSet<String>) -> (String, Vec<String>) 
             }
             continue;
         }
-        out.push(c);
+        // exmex reads one line: line breaks of a multi-line criterion are blanks
+        out.push(if c.is_whitespace() { ' ' } else { c });
         i += 1;
     }
     (out, used)
@@ -283,7 +299,7 @@ impl Task {
     ) -> Result<Task, ModelError> {
         let doc = Document::parse(file, text)?;
         let root = doc.root();
-        root.finish(&["task", "variables", "analyses", "constraints", "minimize", "criterion", "penalties"])?;
+        root.finish(&["task", "variables", "derived", "analyses", "constraints", "minimize", "criterion", "penalties"])?;
         let task = root.req("task", "a [task] table with the model file")?.as_table()?;
         task.finish(&["name", "model", "searcher", "seed", "max_evals", "extremes", "settings"])?;
         let name = task.opt_str("name")?.unwrap_or_default();
@@ -327,17 +343,50 @@ impl Task {
             if !seen.insert(vname.clone()) {
                 return Err(bad(&nv, format!("variable `{vname}` is defined twice")));
             }
-            let pv = t.req("path", "a path into the model, like `links.S1.stiffness[2]`")?;
-            let slot = resolve_one(&template, &pv)?;
+            let slot = match t.get("path") {
+                Some(pv) => {
+                    let slot = resolve_one(&template, &pv)?;
+                    if taken(&variables, &[], &slot) {
+                        return Err(bad(&pv, format!("`{}` is already a design variable", slot.path)));
+                    }
+                    Some(slot)
+                }
+                None => None,
+            };
             let bv = t.req("bounds", "[min, max]")?;
             let [min, max] = pair(&bv)?;
             if min == max {
                 return Err(bad(&bv, "expected min < max"));
             }
-            if variables.iter().any(|v: &Variable| v.slot.span == slot.span) {
-                return Err(bad(&pv, format!("`{}` is already a design variable", slot.path)));
-            }
             variables.push(Variable { name: vname, slot, min, max });
+        }
+
+        // derived model numbers
+        let mut derived = Vec::new();
+        for t in tables(&root, "derived")? {
+            t.finish(&["path", "expression"])?;
+            let pv = t.req("path", "a path into the model")?;
+            let slot = resolve_one(&template, &pv)?;
+            if taken(&variables, &derived, &slot) {
+                return Err(bad(&pv, format!("`{}` is already written by a design variable or a derived number", slot.path)));
+            }
+            let ev = t.req("expression", "an expression over design-variable names")?;
+            let text = ev.as_str()?.to_string();
+            let expr = exmex::parse::<f64>(&text).map_err(|e| bad(&ev, format!("expression: {e}")))?;
+            let mut vars = Vec::new();
+            for n in exmex::Express::var_names(&expr) {
+                let k = variables.iter().position(|v| v.name == *n).ok_or_else(|| {
+                    bad(
+                        &ev,
+                        format!(
+                            "unknown design variable `{n}`; the variables are: {}",
+                            variables.iter().map(|v| v.name.as_str()).collect::<Vec<_>>().join(", ")
+                        ),
+                    )
+                })?;
+                vars.push(k);
+            }
+            derived.push(Derived { slot, text, expr, vars });
         }
 
         // analyses
@@ -387,8 +436,8 @@ impl Task {
                     let v = st.req(&k, "a number")?;
                     let x = v.as_f64()?;
                     let slot = resolve_path(&template, &k, &v)?;
-                    if variables.iter().any(|var| var.slot.span == slot.span) {
-                        return Err(bad(&v, format!("`{k}` is a design variable; an analysis cannot fix it")));
+                    if taken(&variables, &derived, &slot) {
+                        return Err(bad(&v, format!("`{k}` is a design variable or derived; an analysis cannot fix it")));
                     }
                     sets.push((slot, x));
                 }
@@ -518,6 +567,7 @@ impl Task {
             name,
             template,
             variables,
+            derived,
             analyses,
             constraints,
             goal,
@@ -531,6 +581,29 @@ impl Task {
         })
     }
 
+    /// The model numbers a trial point writes: every design variable with a
+    /// path, and every derived number, for design vector `x`.
+    pub fn writes(&self, x: &[f64]) -> Result<(Vec<&Slot>, Vec<f64>), String> {
+        let mut slots = Vec::new();
+        let mut values = Vec::new();
+        for (v, xi) in self.variables.iter().zip(x) {
+            if let Some(s) = &v.slot {
+                slots.push(s);
+                values.push(*xi);
+            }
+        }
+        for d in &self.derived {
+            let args: Vec<f64> = d.vars.iter().map(|&k| x[k]).collect();
+            let y = exmex::Express::eval(&d.expr, &args).map_err(|e| format!("{}: {e}", d.text))?;
+            if !y.is_finite() {
+                return Err(format!("derived `{}` = {} is {y}", d.slot.path, d.text));
+            }
+            slots.push(&d.slot);
+            values.push(y);
+        }
+        Ok((slots, values))
+    }
+
     /// The minimized quantities (empty for a criterion).
     pub fn minimized(&self) -> &[Minimized] {
         match &self.goal {
@@ -538,6 +611,11 @@ impl Task {
             Goal::Criterion { .. } => &[],
         }
     }
+}
+
+/// Whether a design variable or a derived number already writes at `slot`.
+fn taken(variables: &[Variable], derived: &[Derived], slot: &Slot) -> bool {
+    variables.iter().filter_map(|v| v.slot.as_ref()).chain(derived.iter().map(|d| &d.slot)).any(|s| s.span == slot.span)
 }
 
 fn resolve_path(template: &Template, path: &str, at: &Value<'_>) -> Result<Slot, ModelError> {
