@@ -27,6 +27,7 @@ pub use imita_core::{AnalysisError, ModelError};
 pub use imita_registry as registry;
 pub use imita_registry::{Registry, RegistryError, StoreError};
 
+pub mod identify;
 pub mod search;
 pub mod task;
 pub mod train;
@@ -49,6 +50,7 @@ fn link_builtin_plugins() {
     imita_transient::linked();
     imita_random::linked();
     imita_search::linked();
+    imita_disint::linked();
 }
 
 /// Options of an eigen analysis.

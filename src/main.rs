@@ -1,6 +1,7 @@
 //! The `imita` command line: a thin layer over the `imita` library.
 //! Exit status: 0 success, 1 failed analysis, 2 bad input.
 
+mod identify_cli;
 mod plot;
 mod search_cli;
 mod selector_cli;
@@ -301,6 +302,50 @@ enum Command {
         #[arg(long)]
         csv: String,
     },
+    /// Identify a link characteristic from measured realizations (Disint).
+    Identify {
+        /// Realizations (CSV with a header row).
+        files: Vec<String>,
+        /// Columns: z=COL,v=COL,force=COL (names or 1-based indices); or a=COL[,external=COL] with --mass.
+        #[arg(long)]
+        signals: String,
+        /// The body's mass when the force follows from its acceleration: F = external - mass a.
+        #[arg(long)]
+        mass: Option<f64>,
+        /// Basis families, comma-separated (default: every registered one: powers, abs, sign, deadzone, saturation, pwl, products).
+        #[arg(long, value_delimiter = ',')]
+        bank: Vec<String>,
+        /// A realization held out of the identification, to report the fit on.
+        #[arg(long)]
+        validate: Option<String>,
+        /// Savitzky-Golay half-width (samples) for smoothing z and z' (0: none).
+        #[arg(long, default_value_t = 0)]
+        smooth: usize,
+        /// Drop samples whose rate is within this many noise levels of zero (0: keep all).
+        #[arg(long, default_value_t = 3.0)]
+        slow_band: f64,
+        /// A term is kept if it lowers the external criterion by more than this fraction.
+        #[arg(long, default_value_t = 0.05)]
+        min_gain: f64,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Draw measured against modelled force (SVG).
+        #[arg(long)]
+        plot: Option<String>,
+    },
+    /// Identification of known characteristics from seeded noisy simulations: Disint against plain least squares.
+    BenchIdentify {
+        /// Seeded trials per case.
+        #[arg(long, default_value_t = 40)]
+        trials: u64,
+        /// Measurement noise, a fraction of each signal's rms.
+        #[arg(long, default_value_t = 0.02)]
+        noise: f64,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// What the learned method selector predicts, knows and achieves.
     Selector {
         #[command(subcommand)]
@@ -434,6 +479,22 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
             task_cli::resume(engine, &run, &binding, &o, json)
         }
         Command::Runs { json } => task_cli::runs(engine, json),
+        Command::Identify { files, signals, mass, bank, validate, smooth, slow_band, min_gain, json, plot } => {
+            let a = identify_cli::IdentifyArgs {
+                files,
+                signals,
+                mass,
+                bank,
+                validate,
+                smooth,
+                slow_band,
+                min_gain,
+                json,
+                plot,
+            };
+            identify_cli::run(engine, a)
+        }
+        Command::BenchIdentify { trials, noise, json } => identify_cli::bench(engine, trials, noise, json),
         Command::Show { run, json, plot } => task_cli::show(engine, &run, json, plot.as_deref()),
         Command::Export { run, csv } => task_cli::export(engine, &run, &csv),
         Command::Check { model, json } => {

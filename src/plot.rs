@@ -299,3 +299,48 @@ pub fn run(
     root.present().map_err(|x| e(&x))?;
     Ok(())
 }
+
+/// Measured against modelled force, sample by sample, for every realization.
+pub fn identification(
+    path: &str,
+    data: &[imita::identify::Realization],
+    model: &dyn Fn(f64, f64) -> f64,
+) -> Result<()> {
+    let root = SVGBackend::new(path, (1000, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let (lo, hi) = range(data.iter().flat_map(|r| r.f.iter().copied()));
+    let n = data.iter().map(|r| r.f.len()).max().unwrap_or(1) as f64;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("measured (thin) and modelled (thick) link force", ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..n, lo..hi)
+        .map_err(|e| anyhow!("{e}"))?;
+    chart.configure_mesh().x_desc("sample").y_desc("force").draw().map_err(|e| anyhow!("{e}"))?;
+    for (k, r) in data.iter().enumerate() {
+        let color = Palette99::pick(k).to_rgba();
+        chart
+            .draw_series(LineSeries::new(
+                r.f.iter().enumerate().map(|(i, f)| (i as f64, *f)),
+                color.mix(0.4).stroke_width(1),
+            ))
+            .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .draw_series(LineSeries::new(
+                (0..r.f.len()).map(|i| (i as f64, model(r.z[i], r.v[i]))),
+                color.stroke_width(2),
+            ))
+            .map_err(|e| anyhow!("{e}"))?
+            .label(r.name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
+    root.present().map_err(|e| anyhow!("{e}"))?;
+    Ok(())
+}

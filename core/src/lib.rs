@@ -54,8 +54,8 @@ pub mod transient;
 pub use error::{AnalysisError, Location, ModelError, Unsupported};
 pub use linalg::{DenseLinalg, Eigen, C64};
 pub use traits::{
-    Bounds, Catalog, Context, Excitation, Extreme, Features, Impact, Inner, Link, MethodKind, Problem, Regions,
-    SearchState, Searcher, Shaping, Solver,
+    Basis, BasisFamily, Bounds, Catalog, Context, Excitation, Extreme, Features, Impact, Inner, Link, MethodKind,
+    Problem, Reads, Regions, SearchState, Searcher, Shaping, Solver,
 };
 
 /// The engine version, which plugins compare against.

@@ -29,11 +29,13 @@ pub enum MethodKind {
     Random,
     /// Global or local search ([`Searcher`]).
     Searcher,
+    /// A family of elementary functions for identification ([`BasisFamily`]).
+    Basis,
 }
 
 impl MethodKind {
     /// Every kind, in display order.
-    pub const ALL: [MethodKind; 7] = [
+    pub const ALL: [MethodKind; 8] = [
         MethodKind::LinkLaw,
         MethodKind::ExcitationLaw,
         MethodKind::Linalg,
@@ -41,6 +43,7 @@ impl MethodKind {
         MethodKind::Transient,
         MethodKind::Random,
         MethodKind::Searcher,
+        MethodKind::Basis,
     ];
 
     /// The name used on the command line and in JSON.
@@ -53,6 +56,7 @@ impl MethodKind {
             MethodKind::Transient => "transient",
             MethodKind::Random => "random",
             MethodKind::Searcher => "searcher",
+            MethodKind::Basis => "basis",
         }
     }
 
@@ -319,4 +323,52 @@ pub trait Searcher: Send + Sync {
         let _ = value;
         Err(format!("searcher {} has no setting `{key}`", self.name()))
     }
+}
+
+/// What an elementary function of identification reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reads {
+    /// Only the deformation `z` (an elastic law).
+    Deformation,
+    /// Only the rate `z'` (a dissipative law).
+    Rate,
+    /// Both (not expressible as one law of the model format).
+    Both,
+}
+
+/// One elementary function `phi(z, z')` of a bank.
+pub trait Basis: Send + Sync + fmt::Debug {
+    /// Its name with its parameter, e.g. `deadzone(z; 0.012)`.
+    fn name(&self) -> String;
+    /// Its value.
+    fn eval(&self, z: f64, v: f64) -> f64;
+    /// What it reads.
+    fn reads(&self) -> Reads;
+    /// Its switch point, if it has one that identification may refine.
+    fn switch(&self) -> Option<f64> {
+        None
+    }
+    /// The same function with another switch point.
+    fn with_switch(&self, s: f64) -> Option<Box<dyn Basis>> {
+        let _ = s;
+        None
+    }
+    /// Arguments where it is not smooth (kinks, jumps), for tabulating it.
+    fn breakpoints(&self) -> Vec<f64> {
+        vec![]
+    }
+    /// Whether it jumps (is discontinuous) at its breakpoints.
+    fn jumps(&self) -> bool {
+        false
+    }
+}
+
+/// A family of elementary functions (`powers`, `deadzone`, ...), registered
+/// as a plugin of kind [`MethodKind::Basis`]: it spans the measured ranges
+/// with its members (a grid of switch points where it has one).
+pub trait BasisFamily: Send + Sync {
+    /// The family's registered name.
+    fn name(&self) -> &'static str;
+    /// Its members for data with `max |z| = z_max` and `max |z'| = v_max`.
+    fn members(&self, z_max: f64, v_max: f64) -> Vec<Box<dyn Basis>>;
 }

@@ -175,7 +175,8 @@ pub fn load(path: &Path) -> Result<Vec<Registered>, PluginError> {
     (decl.register)(&crate_name, &mut |m| got.push(m))
         .map_err(|message| PluginError::Register { path: shown.clone(), message })?;
     for m in &mut got {
-        if matches!(m.kind, MethodKind::LinkLaw | MethodKind::ExcitationLaw | MethodKind::Searcher) {
+        if matches!(m.kind, MethodKind::LinkLaw | MethodKind::ExcitationLaw | MethodKind::Searcher | MethodKind::Basis)
+        {
             return Err(PluginError::Kind { path: shown.clone(), name: m.name.clone(), kind: m.kind });
         }
         m.origin = Origin::Plugin(shown.display().to_string());

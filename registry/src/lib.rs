@@ -50,7 +50,8 @@ use imita_core::random::RandomProblem;
 use imita_core::reader::Table;
 use imita_core::transient::TransientProblem;
 use imita_core::{
-    AnalysisError, Catalog, DenseLinalg, Excitation, Features, Link, MethodKind, ModelError, Problem, Searcher, Solver,
+    AnalysisError, BasisFamily, Catalog, DenseLinalg, Excitation, Features, Link, MethodKind, ModelError, Problem,
+    Searcher, Solver,
 };
 
 #[doc(hidden)]
@@ -73,6 +74,8 @@ pub enum Factory {
     Random(fn() -> Box<dyn Solver<RandomProblem>>),
     /// A searcher.
     Searcher(fn() -> Box<dyn Searcher>),
+    /// A family of elementary functions for identification.
+    Basis(fn() -> Box<dyn BasisFamily>),
 }
 
 impl Factory {
@@ -86,6 +89,7 @@ impl Factory {
             Factory::Transient(_) => MethodKind::Transient,
             Factory::Random(_) => MethodKind::Random,
             Factory::Searcher(_) => MethodKind::Searcher,
+            Factory::Basis(_) => MethodKind::Basis,
         }
     }
 }
@@ -161,6 +165,8 @@ pub enum Make {
     Random(Ctor<Box<dyn Solver<RandomProblem>>>),
     /// A searcher.
     Searcher(Ctor<Box<dyn Searcher>>),
+    /// A basis family (static plugins only).
+    Basis(fn() -> Box<dyn BasisFamily>),
 }
 
 impl From<Factory> for Make {
@@ -173,6 +179,7 @@ impl From<Factory> for Make {
             Factory::Transient(f) => Make::Transient(Arc::new(f)),
             Factory::Random(f) => Make::Random(Arc::new(f)),
             Factory::Searcher(f) => Make::Searcher(Arc::new(f)),
+            Factory::Basis(f) => Make::Basis(f),
         }
     }
 }
@@ -376,6 +383,14 @@ impl Registry {
                 _ => None,
             })
             .collect()
+    }
+
+    /// A basis family (identification's bank) by name.
+    pub fn basis_family(&self, name: &str) -> Result<Box<dyn BasisFamily>, AnalysisError> {
+        match self.find(MethodKind::Basis, name).map(|m| &m.make) {
+            Some(Make::Basis(f)) => Ok(f()),
+            _ => Err(self.unknown(MethodKind::Basis, name)),
+        }
     }
 
     /// A searcher by name.

@@ -299,7 +299,16 @@ impl Task {
     ) -> Result<Task, ModelError> {
         let doc = Document::parse(file, text)?;
         let root = doc.root();
-        root.finish(&["task", "variables", "derived", "analyses", "constraints", "minimize", "criterion", "penalties"])?;
+        root.finish(&[
+            "task",
+            "variables",
+            "derived",
+            "analyses",
+            "constraints",
+            "minimize",
+            "criterion",
+            "penalties",
+        ])?;
         let task = root.req("task", "a [task] table with the model file")?.as_table()?;
         task.finish(&["name", "model", "searcher", "seed", "max_evals", "extremes", "settings"])?;
         let name = task.opt_str("name")?.unwrap_or_default();
@@ -368,7 +377,10 @@ impl Task {
             let pv = t.req("path", "a path into the model")?;
             let slot = resolve_one(&template, &pv)?;
             if taken(&variables, &derived, &slot) {
-                return Err(bad(&pv, format!("`{}` is already written by a design variable or a derived number", slot.path)));
+                return Err(bad(
+                    &pv,
+                    format!("`{}` is already written by a design variable or a derived number", slot.path),
+                ));
             }
             let ev = t.req("expression", "an expression over design-variable names")?;
             let text = ev.as_str()?.to_string();
@@ -437,7 +449,10 @@ impl Task {
                     let x = v.as_f64()?;
                     let slot = resolve_path(&template, &k, &v)?;
                     if taken(&variables, &derived, &slot) {
-                        return Err(bad(&v, format!("`{k}` is a design variable or derived; an analysis cannot fix it")));
+                        return Err(bad(
+                            &v,
+                            format!("`{k}` is a design variable or derived; an analysis cannot fix it"),
+                        ));
                     }
                     sets.push((slot, x));
                 }
