@@ -27,7 +27,10 @@ pub use imita_core::{AnalysisError, ModelError};
 pub use imita_registry as registry;
 pub use imita_registry::{Registry, RegistryError, StoreError};
 
+pub mod farm;
 pub mod identify;
+#[cfg(feature = "mpi")]
+pub mod mpi;
 pub mod search;
 pub mod task;
 pub mod train;

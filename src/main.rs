@@ -2,6 +2,8 @@
 //! Exit status: 0 success, 1 failed analysis, 2 bad input.
 
 mod identify_cli;
+#[cfg(feature = "mpi")]
+mod mpi_cli;
 mod plot;
 mod search_cli;
 mod selector_cli;
@@ -19,7 +21,7 @@ use serde_json::json;
 
 #[derive(Parser)]
 #[command(name = "imita", version, about = "Dynamics of rigid bodies joined by nonlinear massless links")]
-struct Cli {
+pub(crate) struct Cli {
     /// Load a shared-library plugin (repeatable); the directories in IMITA_PLUGIN_PATH are searched too.
     #[arg(long = "plugin", global = true, value_name = "PATH")]
     plugins: Vec<PathBuf>,
@@ -29,12 +31,16 @@ struct Cli {
     /// Use no timing database: choose methods by the built-in priors and record nothing.
     #[arg(long, global = true)]
     no_db: bool,
+    /// Evaluate trial points on the ranks of an MPI job (`mpirun -n N imita optimize TASK --mpi`;
+    /// optimize, resume and search; needs a build with `--features mpi`).
+    #[arg(long, global = true)]
+    mpi: bool,
     #[command(subcommand)]
     command: Command,
 }
 
 #[derive(Subcommand)]
-enum Command {
+pub(crate) enum Command {
     /// Validate a model and print a summary.
     Check {
         /// The model file (TOML).
@@ -218,6 +224,9 @@ enum Command {
         /// precision, penalty, initial_per_dim, restart_per_dim, max_series, polish_per_dim, ...
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// CPU work added to every evaluation (ms): a stand-in for a costly simulation in benchmarks.
+        #[arg(long, default_value_t = 0.0)]
+        busy_ms: f64,
     },
     /// Success rate and evaluations of searchers on the catalogue of test functions over many seeds.
     BenchSearch {
@@ -437,6 +446,17 @@ fn auto(s: &str) -> Option<String> {
 }
 
 fn run(cli: Cli) -> Result<()> {
+    if cli.mpi {
+        #[cfg(feature = "mpi")]
+        return mpi_cli::run(cli);
+        #[cfg(not(feature = "mpi"))]
+        return Err(BadArgument(
+            "--mpi: this imita was built without MPI; build it with `cargo build --release --features mpi` \
+             (needs OpenMPI and libclang: Debian libopenmpi-dev openmpi-bin libclang-dev)"
+                .into(),
+        )
+        .into());
+    }
     // only the commands that choose methods use the timing database
     let chooses = matches!(
         cli.command,
@@ -472,11 +492,11 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
     match command {
         Command::Optimize { task, run, max_evals, seed, threads, json } => {
             let o = imita::task::RunOptions { run, max_evals, seed, threads, progress: !json };
-            task_cli::optimize(engine, &task, &o, json)
+            task_cli::optimize(engine, &task, &o, json, None)
         }
         Command::Resume { run, binding, max_evals, threads, json } => {
             let o = imita::task::RunOptions { run: None, max_evals, seed: None, threads, progress: !json };
-            task_cli::resume(engine, &run, &binding, &o, json)
+            task_cli::resume(engine, &run, &binding, &o, json, None)
         }
         Command::Runs { json } => task_cli::runs(engine, json),
         Command::Identify { files, signals, mass, bank, validate, smooth, slow_band, min_gain, json, plot } => {
@@ -637,6 +657,7 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
             json,
             plot,
             set,
+            busy_ms,
         } => {
             let a = search_cli::SearchArgs {
                 expr,
@@ -651,8 +672,9 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
                 json,
                 plot,
                 settings: search_cli::settings(&set)?,
+                busy_ms,
             };
-            search_cli::run(engine, a)
+            search_cli::run(engine, a, None)
         }
         Command::BenchSearch { searchers, functions, seeds, max_evals, set, json } => {
             if seeds == 0 || max_evals == 0 {

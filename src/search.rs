@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use std::ops::ControlFlow;
 
 use exmex::prelude::*;
-use imita_core::search::{drive, DriveOptions, Outcome, SeriesReport};
+use imita_core::search::{drive, drive_series, DriveOptions, Outcome, SeriesReport};
 use imita_core::{AnalysisError, Bounds};
 use imita_search::functions::{self, TestFunction};
 use rayon::prelude::*;
@@ -88,13 +88,34 @@ impl Engine {
         objective: &(dyn Fn(&[f64]) -> Result<f64, String> + Sync),
         observer: &mut dyn FnMut(&SeriesReport<'_>) -> ControlFlow<()>,
     ) -> Result<Outcome, AnalysisError> {
+        self.search_with(spec, objective, observer, None)
+    }
+
+    /// [`Engine::search`] with the trial points of every series evaluated by `farm`
+    /// (whose work is [`crate::farm::value_work`] of the same objective).
+    pub fn search_with(
+        &self,
+        spec: &SearchSpec,
+        objective: &(dyn Fn(&[f64]) -> Result<f64, String> + Sync),
+        observer: &mut dyn FnMut(&SeriesReport<'_>) -> ControlFlow<()>,
+        farm: Option<&dyn crate::farm::Farm>,
+    ) -> Result<Outcome, AnalysisError> {
         let mut searcher = self.registry.searcher(&spec.searcher)?;
         for (k, v) in &spec.settings {
             searcher.set(k, *v).map_err(|e| AnalysisError::Numerical(format!("--set {k}={v}: {e}")))?;
         }
         let mut state = searcher.start(&spec.bounds, spec.extremes, spec.seed)?;
-        let opts = DriveOptions { max_evals: spec.max_evals, threads: spec.threads };
-        let mut out = drive(searcher.name(), state.as_mut(), objective, &opts, (0, 0), observer, None)?;
+        let mut out = match farm {
+            None => {
+                let opts = DriveOptions { max_evals: spec.max_evals, threads: spec.threads };
+                drive(searcher.name(), state.as_mut(), objective, &opts, (0, 0), observer, None)?
+            }
+            Some(farm) => {
+                let mut farmed =
+                    |points: &[Vec<f64>]| farm.map(points).iter().map(|t| crate::farm::value_result(t)).collect();
+                drive_series(searcher.name(), state.as_mut(), &mut farmed, spec.max_evals, (0, 0), observer, None)?
+            }
+        };
         out.extremes.truncate(spec.extremes.max(1));
         Ok(out)
     }

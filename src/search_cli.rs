@@ -23,6 +23,8 @@ pub struct SearchArgs {
     pub json: bool,
     pub plot: Option<String>,
     pub settings: Vec<(String, f64)>,
+    /// CPU work added to every evaluation (ms), for benchmarks of parallel evaluation.
+    pub busy_ms: f64,
 }
 
 /// Parse `--set key=value` items.
@@ -37,8 +39,11 @@ pub fn settings(items: &[String]) -> Result<Vec<(String, f64)>> {
         .collect()
 }
 
-/// `imita search`.
-pub fn run(engine: &Engine, a: SearchArgs) -> Result<()> {
+/// The objective, box and label of `imita search`'s arguments.
+pub fn objective(a: &SearchArgs) -> Result<(search::BoxedObjective, imita::core::Bounds, String)> {
+    if !(a.busy_ms.is_finite() && a.busy_ms >= 0.0) {
+        return Err(BadArgument(format!("--busy-ms: expected a non-negative number, found {}", a.busy_ms)).into());
+    }
     let (objective, bounds, label) = match (&a.expr, &a.function) {
         (Some(e), None) => {
             let text = a.bounds.as_deref().ok_or_else(|| BadArgument("--expr needs --bounds LO:HI,..".into()))?;
@@ -62,6 +67,26 @@ pub fn run(engine: &Engine, a: SearchArgs) -> Result<()> {
         }
         _ => return Err(BadArgument("give either --expr EXPR --bounds .. or --function NAME [--dim M]".into()).into()),
     };
+    if a.busy_ms > 0.0 {
+        let busy = std::time::Duration::from_secs_f64(a.busy_ms / 1000.0);
+        let inner = objective;
+        let objective: search::BoxedObjective = Box::new(move |x: &[f64]| {
+            // spin (not sleep): the cost of a simulation occupies a core
+            let t = std::time::Instant::now();
+            let mut acc = 0.0f64;
+            while t.elapsed() < busy {
+                acc = std::hint::black_box(acc + 1.0);
+            }
+            inner(x)
+        });
+        return Ok((objective, bounds, label));
+    }
+    Ok((objective, bounds, label))
+}
+
+/// `imita search` (`farm`: the ranks of an MPI job).
+pub fn run(engine: &Engine, a: SearchArgs, farm: Option<&dyn imita::farm::Farm>) -> Result<()> {
+    let (objective, bounds, label) = objective(&a)?;
     // settings are checked here so a bad one is bad input (exit 2)
     let mut probe = engine.registry().searcher(&a.searcher)?;
     for (k, v) in &a.settings {
@@ -81,12 +106,17 @@ pub fn run(engine: &Engine, a: SearchArgs) -> Result<()> {
     };
     let mut history = Vec::new();
     let out = engine
-        .search(&spec, &objective, &mut |r| {
-            if a.plot.is_some() {
-                history.push((r.points.to_vec(), r.regions.clone()));
-            }
-            ControlFlow::Continue(())
-        })
+        .search_with(
+            &spec,
+            &objective,
+            &mut |r| {
+                if a.plot.is_some() {
+                    history.push((r.points.to_vec(), r.regions.clone()));
+                }
+                ControlFlow::Continue(())
+            },
+            farm,
+        )
         .with_context(|| format!("search of {label}"))?;
     if let Some(path) = &a.plot {
         crate::plot::search(path, &bounds, &history, &out.extremes).with_context(|| format!("writing {path}"))?;

@@ -3,6 +3,7 @@
 use std::io::Write as _;
 
 use anyhow::{Context as _, Result};
+use imita::farm::Farm;
 use imita::task::{RunOptions, RunReport, Task};
 use imita::Engine;
 use serde_json::json;
@@ -78,18 +79,25 @@ pub fn print_report(task: &Task, r: &RunReport, json: bool) {
     }
 }
 
-/// `imita optimize`.
-pub fn optimize(engine: &Engine, task: &str, o: &RunOptions, json: bool) -> Result<()> {
-    let r = engine.optimize(task, o)?;
+/// `imita optimize` (`farm`: the ranks of an MPI job).
+pub fn optimize(engine: &Engine, task: &str, o: &RunOptions, json: bool, farm: Option<&dyn Farm>) -> Result<()> {
+    let r = engine.optimize_with(task, o, farm)?;
     let stored = engine.stored_run(&r.run)?;
     print_report(&stored.task, &r, json);
     Ok(())
 }
 
 /// `imita resume`.
-pub fn resume(engine: &Engine, run: &str, binding: &[String], o: &RunOptions, json: bool) -> Result<()> {
+pub fn resume(
+    engine: &Engine,
+    run: &str,
+    binding: &[String],
+    o: &RunOptions,
+    json: bool,
+    farm: Option<&dyn Farm>,
+) -> Result<()> {
     let b = bindings(binding)?;
-    let r = engine.resume(run, &b, o)?;
+    let r = engine.resume_with(run, &b, o, farm)?;
     let stored = engine.stored_run(&r.run)?;
     print_report(&stored.task, &r, json);
     Ok(())

@@ -18,7 +18,7 @@ fn json(args: &[&str]) -> serde_json::Value {
 #[test]
 fn training_stores_records_that_the_selector_then_fits() {
     let db = db();
-    let o = imita(&["--db", &db, "train", "--kinds", "random,linalg", "--budget", "4"]);
+    let o = imita(&["--db", &db, "train", "--kinds", "random,linalg", "--budget", "8"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("timing records in"), "{}", stdout(&o));
     let s = json(&["--db", &db, "selector", "stats", "--json"]);

@@ -112,9 +112,15 @@ pub fn evaluate(objective: Objective<'_>, x: &[f64]) -> f64 {
     }
 }
 
+/// Evaluates a whole series of trial points, values in point order (NaN where
+/// undefined): local threads in [`drive`], or a farm of processes (MPI) that
+/// the embedding application supplies to [`drive_series`].
+pub type SeriesEvaluator<'a> = &'a mut dyn FnMut(&[Vec<f64>]) -> Vec<f64>;
+
 /// Run `state` until it finishes, the budget runs out or `observer` breaks.
 /// `progress` counts evaluations and series made before (when resuming).
 /// `checkpoint`, if given, receives a [`Checkpoint`] after every series.
+/// The trial points of a series are evaluated on `opts.threads` threads.
 pub fn drive(
     searcher: &str,
     state: &mut dyn SearchState,
@@ -122,7 +128,7 @@ pub fn drive(
     opts: &DriveOptions,
     progress: (usize, usize),
     observer: &mut dyn FnMut(&SeriesReport<'_>) -> ControlFlow<()>,
-    mut checkpoint: Option<&mut dyn FnMut(&Checkpoint)>,
+    checkpoint: Option<&mut dyn FnMut(&Checkpoint)>,
 ) -> Result<Outcome, AnalysisError> {
     let pool = match opts.threads {
         Some(t) => Some(
@@ -133,24 +139,48 @@ pub fn drive(
         ),
         None => None,
     };
+    let mut local = |points: &[Vec<f64>]| -> Vec<f64> {
+        let run = || points.par_iter().map(|x| evaluate(objective, x)).collect::<Vec<f64>>();
+        // one point, or one thread: no hand-over to the pool (the values are the same)
+        let serial = points.len() < 2 || opts.threads == Some(1);
+        match &pool {
+            _ if serial => points.iter().map(|x| evaluate(objective, x)).collect(),
+            Some(p) => p.install(run),
+            None => run(),
+        }
+    };
+    drive_series(searcher, state, &mut local, opts.max_evals, progress, observer, checkpoint)
+}
+
+/// [`drive`] with the series evaluated by `evaluate` (for example by the ranks of an MPI job).
+pub fn drive_series(
+    searcher: &str,
+    state: &mut dyn SearchState,
+    evaluate: SeriesEvaluator<'_>,
+    max_evals: usize,
+    progress: (usize, usize),
+    observer: &mut dyn FnMut(&SeriesReport<'_>) -> ControlFlow<()>,
+    mut checkpoint: Option<&mut dyn FnMut(&Checkpoint)>,
+) -> Result<Outcome, AnalysisError> {
     let (mut evaluations, mut series) = progress;
     let stop = loop {
-        if evaluations >= opts.max_evals {
+        if evaluations >= max_evals {
             break Stop::Budget;
         }
         let mut points = state.ask();
         if points.is_empty() {
             break Stop::Finished;
         }
-        points.truncate(opts.max_evals - evaluations);
-        let run = || points.par_iter().map(|x| evaluate(objective, x)).collect::<Vec<f64>>();
-        // one point, or one thread: no hand-over to the pool (the values are the same)
-        let serial = points.len() < 2 || opts.threads == Some(1);
-        let values = match &pool {
-            _ if serial => points.iter().map(|x| evaluate(objective, x)).collect(),
-            Some(p) => p.install(run),
-            None => run(),
-        };
+        points.truncate(max_evals - evaluations);
+        let values: Vec<f64> =
+            evaluate(&points).into_iter().map(|v| if v.is_finite() { v } else { f64::NAN }).collect();
+        if values.len() != points.len() {
+            return Err(AnalysisError::Numerical(format!(
+                "the evaluator returned {} values for {} points",
+                values.len(),
+                points.len()
+            )));
+        }
         state.tell(&points, &values);
         evaluations += points.len();
         series += 1;

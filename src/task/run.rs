@@ -11,7 +11,7 @@ use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-use imita_core::search::{drive, Checkpoint, DriveOptions, SeriesReport, Stop};
+use imita_core::search::{drive, drive_series, Checkpoint, DriveOptions, SeriesReport, Stop};
 use imita_core::{AnalysisError, Bounds, Extreme, ModelError, SearchState};
 use imita_registry::{PointRow, RunMeta, StoreError};
 use serde::Serialize;
@@ -20,6 +20,7 @@ use super::design::Template;
 use super::evaluate::state_at;
 use super::objective::{Parts, Scorer};
 use super::spec::Task;
+use crate::farm::Farm;
 use crate::Engine;
 
 /// Errors of a task run.
@@ -181,6 +182,11 @@ impl Engine {
 
     /// Start a run of the task in `file`.
     pub fn optimize(&self, file: &str, o: &RunOptions) -> Result<RunReport, TaskError> {
+        self.optimize_with(file, o, None)
+    }
+
+    /// [`Engine::optimize`] with the trial points of every series evaluated by `farm`.
+    pub fn optimize_with(&self, file: &str, o: &RunOptions, farm: Option<&dyn Farm>) -> Result<RunReport, TaskError> {
         let store = self.results()?;
         let task = self.load_task(file)?;
         let id = match &o.run {
@@ -227,11 +233,22 @@ impl Engine {
         let mut state = searcher.start(&task.bounds(), task.extremes, seed)?;
         store.commit_series(&meta, &[])?;
         let budget = o.max_evals.unwrap_or(task.max_evals);
-        self.run_loop(&task, meta, state.as_mut(), budget, o)
+        self.run_loop(&task, meta, state.as_mut(), budget, o, farm)
     }
 
     /// Continue a stored run; with `bindings`, re-score it under the new binding intervals first.
     pub fn resume(&self, id: &str, bindings: &[(String, [f64; 2])], o: &RunOptions) -> Result<RunReport, TaskError> {
+        self.resume_with(id, bindings, o, None)
+    }
+
+    /// [`Engine::resume`] with the trial points of every series evaluated by `farm`.
+    pub fn resume_with(
+        &self,
+        id: &str,
+        bindings: &[(String, [f64; 2])],
+        o: &RunOptions,
+        farm: Option<&dyn Farm>,
+    ) -> Result<RunReport, TaskError> {
         let Stored { mut meta, task } = self.stored_run(id)?;
         let store = self.results()?;
         let searcher = self.task_searcher(&task)?;
@@ -272,7 +289,7 @@ impl Engine {
         };
         meta.status = "running".into();
         let budget = meta.evaluations + o.max_evals.unwrap_or(task.max_evals.saturating_sub(meta.evaluations));
-        self.run_loop(&task, meta, state.as_mut(), budget, o)
+        self.run_loop(&task, meta, state.as_mut(), budget, o, farm)
     }
 
     fn task_searcher(&self, task: &Task) -> Result<Box<dyn imita_core::Searcher>, TaskError> {
@@ -290,6 +307,7 @@ impl Engine {
         state: &mut dyn SearchState,
         budget: usize,
         o: &RunOptions,
+        farm: Option<&dyn Farm>,
     ) -> Result<RunReport, TaskError> {
         let store = self.results()?;
         let scorer = Scorer::new(task).map_err(TaskError::Argument)?;
@@ -373,9 +391,31 @@ impl Engine {
             }
             ControlFlow::Continue(())
         };
-        let opts = DriveOptions { max_evals: budget, threads: o.threads };
         let searcher_name = task.searcher.clone();
-        let out = drive(&searcher_name, state, &objective, &opts, progress, &mut observer, Some(&mut on_cp));
+        let out = match farm {
+            None => {
+                let opts = DriveOptions { max_evals: budget, threads: o.threads };
+                drive(&searcher_name, state, &objective, &opts, progress, &mut observer, Some(&mut on_cp))
+            }
+            Some(farm) => {
+                // the work of a point comes back as text: its state variables go into the cache
+                let mut farmed = |points: &[Vec<f64>]| -> Vec<f64> {
+                    let texts = farm.map(points);
+                    points
+                        .iter()
+                        .zip(texts)
+                        .map(|(x, t)| {
+                            let r = crate::farm::task_result(&t);
+                            sims.fetch_add(1, Ordering::Relaxed);
+                            let parts = scorer.score(task, r.as_ref().ok(), &bindings);
+                            cache.lock().unwrap_or_else(|e| e.into_inner()).insert(key(x), r);
+                            parts.total()
+                        })
+                        .collect()
+                };
+                drive_series(&searcher_name, state, &mut farmed, budget, progress, &mut observer, Some(&mut on_cp))
+            }
+        };
         bar.finish_and_clear();
         if let Some(e) = failure {
             return Err(e);
