@@ -33,7 +33,7 @@ use imita_core::{AnalysisError, Bounds, Extreme, Regions, SearchState, Searcher}
 use serde::{Deserialize, Serialize};
 
 use crate::space::{dist, distinct, from_json, key, to_json, ShiftedSobol, Space, Stream};
-use crate::supex::{Simplex, SupexParams};
+use crate::supex::{Compass, Simplex, SupexParams};
 
 /// Settings of Globex.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -72,6 +72,10 @@ pub struct GlobexParams {
     /// Rounds beyond the extremes wanted (each isolates one more extreme); the
     /// best `extremes` of all found are returned, so spare budget buys safety.
     pub extra_rounds: usize,
+    /// The polisher: 0 Nelder-Mead (fewest evaluations), 1 compass search (2m
+    /// points per series: parallel, for costly objectives on many cores or ranks).
+    #[serde(default)]
+    pub polisher: usize,
 }
 
 impl Default for GlobexParams {
@@ -93,6 +97,7 @@ impl Default for GlobexParams {
             niche_decay: 1.0,
             polish_per_round: 1,
             extra_rounds: 8,
+            polisher: 0,
         }
     }
 }
@@ -104,6 +109,36 @@ struct Sub {
     side: f64,
 }
 
+/// The local method that polishes a converged support.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+enum Polisher {
+    /// Nelder-Mead (one or two points per series).
+    Simplex(Simplex),
+    /// Compass search (2m points per series: parallel).
+    Compass(Compass),
+}
+
+impl Polisher {
+    fn ask(&mut self) -> Vec<Vec<f64>> {
+        match self {
+            Polisher::Simplex(s) => s.ask(),
+            Polisher::Compass(c) => c.ask(),
+        }
+    }
+    fn tell(&mut self, points: &[Vec<f64>], values: &[f64]) {
+        match self {
+            Polisher::Simplex(s) => s.tell(points, values),
+            Polisher::Compass(c) => c.tell(points, values),
+        }
+    }
+    fn best(&self) -> Option<(&[f64], f64)> {
+        match self {
+            Polisher::Simplex(s) => s.best(),
+            Polisher::Compass(c) => c.best(),
+        }
+    }
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize)]
 enum Phase {
     /// Waiting for planned-experiment points.
@@ -111,7 +146,7 @@ enum Phase {
     /// Competing subregions.
     Series { subs: Vec<Sub>, count: usize },
     /// Polishing the converged supports, best first (the rest wait in `queue`).
-    Polish { simplex: Box<Simplex>, evals: usize, queue: Vec<Sub> },
+    Polish { simplex: Box<Polisher>, evals: usize, queue: Vec<Sub> },
     /// Finished.
     Done,
 }
@@ -209,7 +244,11 @@ impl GlobexState {
             Some(best) => {
                 let step = (4.0 * self.params.precision).max(best.side);
                 let params = SupexParams { step, restarts: 1, xtol: self.params.polish_xtol, ..Default::default() };
-                let simplex = Box::new(Simplex::new(best.centre.clone(), best.f, params));
+                let simplex = Box::new(if self.params.polisher == 1 {
+                    Polisher::Compass(Compass::new(best.centre.clone(), best.f, step, self.params.polish_xtol))
+                } else {
+                    Polisher::Simplex(Simplex::new(best.centre.clone(), best.f, params))
+                });
                 self.phase = Phase::Polish { simplex, evals: 0, queue };
             }
             None => self.phase = if self.found.len() >= self.rounds() { Phase::Done } else { Phase::Plan },

@@ -359,3 +359,103 @@ mod tests {
         assert!(v < 1e-8, "{v}");
     }
 }
+
+/// A compass (coordinate pattern) search in the unit cube: each step polls the
+/// `2m` points `x +- h e_i` at once (one parallel series), moves to the best
+/// if it improves, else halves `h`; it stops when `h < xtol`. Slower than a
+/// simplex per evaluation, but every series is `2m` independent points.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Compass {
+    x: Vec<f64>,
+    f: f64,
+    h: f64,
+    xtol: f64,
+    pending: Vec<Vec<f64>>,
+    evaluated_start: bool,
+}
+
+impl Compass {
+    /// A search from unit point `x0` whose value `f0` is known (or NaN), with first step `h`.
+    pub fn new(x0: Vec<f64>, f0: f64, h: f64, xtol: f64) -> Compass {
+        Compass { x: x0, f: f0, h: h.max(xtol), xtol, pending: vec![], evaluated_start: !f0.is_nan() }
+    }
+
+    /// The best point so far.
+    pub fn best(&self) -> Option<(&[f64], f64)> {
+        Some((self.x.as_slice(), self.f))
+    }
+
+    /// The next points (unit cube); empty when done.
+    pub fn ask(&mut self) -> Vec<Vec<f64>> {
+        if !self.evaluated_start {
+            self.pending = vec![self.x.clone()];
+            return self.pending.clone();
+        }
+        if self.h < self.xtol {
+            return vec![];
+        }
+        let mut pts = Vec::with_capacity(2 * self.x.len());
+        for i in 0..self.x.len() {
+            for s in [1.0, -1.0] {
+                let mut y = self.x.clone();
+                y[i] = (y[i] + s * self.h).clamp(0.0, 1.0);
+                if y[i] != self.x[i] {
+                    pts.push(y);
+                }
+            }
+        }
+        if pts.is_empty() {
+            self.h = 0.0;
+        }
+        self.pending = pts.clone();
+        pts
+    }
+
+    /// Learn the values of the points last asked.
+    pub fn tell(&mut self, points: &[Vec<f64>], values: &[f64]) {
+        if !self.evaluated_start {
+            self.evaluated_start = true;
+            if let Some(v) = values.first() {
+                self.f = *v;
+            }
+            self.pending.clear();
+            return;
+        }
+        let best = points.iter().zip(values).min_by(|a, b| key(*a.1).total_cmp(&key(*b.1)));
+        match best {
+            Some((y, fy)) if key(*fy) < key(self.f) => {
+                self.x = y.clone();
+                self.f = *fy;
+            }
+            _ => self.h *= 0.5,
+        }
+        // a partial series (the budget ran out) still counts as a poll
+        self.pending.clear();
+    }
+}
+
+#[cfg(test)]
+mod compass_tests {
+    use super::*;
+
+    #[test]
+    fn compass_search_converges_on_a_bounded_quadratic_with_parallel_polls() {
+        let f = |x: &[f64]| (x[0] - 0.3).powi(2) + 2.0 * (x[1] - 0.8).powi(2) + (x[2] - 1.2).powi(2);
+        let mut c = Compass::new(vec![0.5, 0.5, 0.5], f64::NAN, 0.25, 1e-9);
+        let mut evals = 0;
+        loop {
+            let pts = c.ask();
+            if pts.is_empty() {
+                break;
+            }
+            assert!(pts.len() == 1 || pts.len() >= 4, "a poll is a parallel series");
+            let vals: Vec<f64> = pts.iter().map(|p| f(p)).collect();
+            evals += pts.len();
+            c.tell(&pts, &vals);
+            assert!(evals < 5000);
+        }
+        let (x, _) = c.best().unwrap();
+        // the third coordinate is held at the bound 1
+        assert!((x[0] - 0.3).abs() < 1e-8 && (x[1] - 0.8).abs() < 1e-8 && (x[2] - 1.0).abs() < 1e-12, "{x:?}");
+    }
+}
