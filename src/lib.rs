@@ -213,14 +213,17 @@ impl Engine {
         d.get_or_insert_with(Vec::new);
     }
 
-    /// Write the deferred timing records (they go on being deferred).
+    /// Write the deferred timing records without flushing the database (they go
+    /// on being deferred; the caller's next flush, a run's series commit, persists them).
     pub fn flush_records(&self) {
         let records = {
             let mut d = self.deferred.lock().unwrap_or_else(|e| e.into_inner());
             d.as_mut().map(std::mem::take).unwrap_or_default()
         };
-        if !records.is_empty() {
-            self.write_records(&records);
+        if let (false, Some(store)) = (records.is_empty(), &self.store) {
+            if let Err(e) = store.record_unflushed(&records) {
+                self.warn(format!("warning: timing not recorded: {e}"));
+            }
         }
     }
 

@@ -69,9 +69,9 @@ fn a_search_resumed_from_a_checkpoint_ends_exactly_where_an_uninterrupted_one_do
     {
         let mut s = globex.start(&bounds, 3, 5).unwrap();
         let opts = DriveOptions { max_evals: 2500, threads: Some(2) };
-        let mut keep = |c: &Checkpoint| {
+        let mut keep = |c: &imita::core::search::Checkpointer<'_>| {
             if c.series == 7 {
-                saved = Some(c.clone());
+                saved = Some(c.checkpoint().unwrap());
             }
         };
         drive(

@@ -90,6 +90,29 @@ pub struct Checkpoint {
     pub state: String,
 }
 
+/// A series' checkpoint, built only when asked for: building one serializes
+/// the whole state, which may be large (Globex keeps every trial point).
+pub struct Checkpointer<'a> {
+    searcher: &'a str,
+    /// Evaluations so far.
+    pub evaluations: usize,
+    /// Series so far.
+    pub series: usize,
+    state: &'a dyn SearchState,
+}
+
+impl Checkpointer<'_> {
+    /// The checkpoint.
+    pub fn checkpoint(&self) -> Result<Checkpoint, AnalysisError> {
+        Ok(Checkpoint {
+            searcher: self.searcher.to_string(),
+            evaluations: self.evaluations,
+            series: self.series,
+            state: self.state.checkpoint()?,
+        })
+    }
+}
+
 impl Checkpoint {
     /// Resume the state with `searcher` (which must be the one named).
     pub fn resume(&self, searcher: &dyn Searcher) -> Result<Box<dyn SearchState>, AnalysisError> {
@@ -119,7 +142,7 @@ pub type SeriesEvaluator<'a> = &'a mut dyn FnMut(&[Vec<f64>]) -> Vec<f64>;
 
 /// Run `state` until it finishes, the budget runs out or `observer` breaks.
 /// `progress` counts evaluations and series made before (when resuming).
-/// `checkpoint`, if given, receives a [`Checkpoint`] after every series.
+/// `checkpoint`, if given, is offered a [`Checkpointer`] after every series.
 /// The trial points of a series are evaluated on `opts.threads` threads.
 pub fn drive(
     searcher: &str,
@@ -128,7 +151,7 @@ pub fn drive(
     opts: &DriveOptions,
     progress: (usize, usize),
     observer: &mut dyn FnMut(&SeriesReport<'_>) -> ControlFlow<()>,
-    checkpoint: Option<&mut dyn FnMut(&Checkpoint)>,
+    checkpoint: Option<&mut dyn FnMut(&Checkpointer<'_>)>,
 ) -> Result<Outcome, AnalysisError> {
     let pool = match opts.threads {
         Some(t) => Some(
@@ -160,7 +183,7 @@ pub fn drive_series(
     max_evals: usize,
     progress: (usize, usize),
     observer: &mut dyn FnMut(&SeriesReport<'_>) -> ControlFlow<()>,
-    mut checkpoint: Option<&mut dyn FnMut(&Checkpoint)>,
+    mut checkpoint: Option<&mut dyn FnMut(&Checkpointer<'_>)>,
 ) -> Result<Outcome, AnalysisError> {
     let (mut evaluations, mut series) = progress;
     let stop = loop {
@@ -185,7 +208,7 @@ pub fn drive_series(
         evaluations += points.len();
         series += 1;
         if let Some(cp) = checkpoint.as_deref_mut() {
-            cp(&Checkpoint { searcher: searcher.to_string(), evaluations, series, state: state.checkpoint()? });
+            cp(&Checkpointer { searcher, evaluations, series, state: &*state });
         }
         let report = SeriesReport {
             series,

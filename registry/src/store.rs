@@ -207,12 +207,18 @@ impl Store {
 
     /// Store records (and flush them to disk).
     pub fn record(&self, records: &[Record]) -> Result<(), StoreError> {
+        self.record_unflushed(records)?;
+        self.db.flush().map_err(|e| self.corrupt(e.to_string()))?;
+        Ok(())
+    }
+
+    /// Store records without flushing: the next flush (a run's series commit) persists them.
+    pub fn record_unflushed(&self, records: &[Record]) -> Result<(), StoreError> {
         for r in records {
             let id = self.db.generate_id().map_err(|e| self.corrupt(e.to_string()))?;
             let bytes = serde_json::to_vec(&Stored::V1(r.clone())).map_err(|e| self.corrupt(e.to_string()))?;
             self.records.insert(id.to_be_bytes(), bytes).map_err(|e| self.corrupt(e.to_string()))?;
         }
-        self.db.flush().map_err(|e| self.corrupt(e.to_string()))?;
         Ok(())
     }
 

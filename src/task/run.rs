@@ -11,7 +11,7 @@ use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-use imita_core::search::{drive, drive_series, Checkpoint, DriveOptions, SeriesReport, Stop};
+use imita_core::search::{drive, drive_series, Checkpoint, Checkpointer, DriveOptions, SeriesReport, Stop};
 use imita_core::{AnalysisError, Bounds, Extreme, ModelError, SearchState};
 use imita_registry::{PointRow, RunMeta, StoreError};
 use serde::Serialize;
@@ -233,7 +233,7 @@ impl Engine {
         let mut state = searcher.start(&task.bounds(), task.extremes, seed)?;
         store.commit_series(&meta, &[])?;
         let budget = o.max_evals.unwrap_or(task.max_evals);
-        self.run_loop(&task, meta, state.as_mut(), budget, o, farm)
+        self.run_loop(&task, meta, state.as_mut(), budget, o, farm, (0, 0), HashMap::new())
     }
 
     /// Continue a stored run; with `bindings`, re-score it under the new binding intervals first.
@@ -265,12 +265,21 @@ impl Engine {
             }
             meta.bindings.insert(name.clone(), [*lo, *hi]);
         }
-        let mut state: Box<dyn SearchState> = if bindings.is_empty() {
+        let mut replay = HashMap::new();
+        let (mut state, progress): (Box<dyn SearchState>, (usize, usize)) = if bindings.is_empty() {
             let cp: Checkpoint = serde_json::from_str(&meta.checkpoint).map_err(|e| StoreError::Corrupt {
                 path: store.path().to_path_buf(),
                 detail: format!("run {id}: checkpoint: {e}"),
             })?;
-            cp.resume(searcher.as_ref())?
+            // points stored after the checkpoint are asked again: they replay from the database
+            for r in store.points(id)?.into_iter().filter(|r| r.seq as usize >= cp.evaluations) {
+                let got = match r.failure {
+                    Some(f) => Err(f),
+                    None => Ok(r.state),
+                };
+                replay.insert(key(&r.x), got);
+            }
+            (cp.resume(searcher.as_ref())?, (cp.evaluations, cp.series))
         } else {
             // re-score every stored point from its state variables: no simulation
             let scorer = Scorer::new(&task).map_err(TaskError::Argument)?;
@@ -285,11 +294,11 @@ impl Engine {
             meta.rebinds += 1;
             let seed =
                 o.seed.unwrap_or(task.seed).wrapping_add(0x9e37_79b9_7f4a_7c15u64.wrapping_mul(meta.rebinds as u64));
-            searcher.start_from(&task.bounds(), task.extremes, seed, &history)?
+            (searcher.start_from(&task.bounds(), task.extremes, seed, &history)?, (meta.evaluations, meta.series))
         };
         meta.status = "running".into();
         let budget = meta.evaluations + o.max_evals.unwrap_or(task.max_evals.saturating_sub(meta.evaluations));
-        self.run_loop(&task, meta, state.as_mut(), budget, o, farm)
+        self.run_loop(&task, meta, state.as_mut(), budget, o, farm, progress, replay)
     }
 
     fn task_searcher(&self, task: &Task) -> Result<Box<dyn imita_core::Searcher>, TaskError> {
@@ -308,15 +317,23 @@ impl Engine {
         budget: usize,
         o: &RunOptions,
         farm: Option<&dyn Farm>,
+        progress: (usize, usize),
+        replay: HashMap<Vec<u64>, Result<BTreeMap<String, f64>, String>>,
     ) -> Result<RunReport, TaskError> {
         let store = self.results()?;
         let scorer = Scorer::new(task).map_err(TaskError::Argument)?;
         let cache: Mutex<HashMap<Vec<u64>, Result<BTreeMap<String, f64>, String>>> = Mutex::new(HashMap::new());
         let sims = AtomicUsize::new(0);
         let bindings = meta.bindings.clone();
+        let replayed = |x: &[f64]| replay.get(&key(x)).cloned();
         let objective = |x: &[f64]| -> Result<f64, String> {
-            let r = state_at(self, task, x);
-            sims.fetch_add(1, Ordering::Relaxed);
+            let r = match replayed(x) {
+                Some(r) => r,
+                None => {
+                    sims.fetch_add(1, Ordering::Relaxed);
+                    state_at(self, task, x)
+                }
+            };
             let parts = scorer.score(task, r.as_ref().ok(), &bindings);
             cache.lock().unwrap_or_else(|e| e.into_inner()).insert(key(x), r);
             Ok(parts.total())
@@ -333,11 +350,18 @@ impl Engine {
         } else {
             indicatif::ProgressBar::hidden()
         };
-        let progress = (meta.evaluations, meta.series);
         let last_cp: RefCell<Option<Checkpoint>> = RefCell::new(None);
+        // the checkpoint (the searcher's whole state, growing with its archive) is
+        // stored at most once a second; points after it replay on resumption
+        let cp_written: std::cell::Cell<Option<std::time::Instant>> = std::cell::Cell::new(None);
         let mut failure: Option<TaskError> = None;
         let mut best: Option<Parts> = None;
-        let mut on_cp = |cp: &Checkpoint| *last_cp.borrow_mut() = Some(cp.clone());
+        let mut on_cp = |c: &Checkpointer<'_>| {
+            if cp_written.get().is_none_or(|t: std::time::Instant| t.elapsed().as_secs_f64() >= 1.0) {
+                *last_cp.borrow_mut() = c.checkpoint().ok();
+                cp_written.set(Some(std::time::Instant::now()));
+            }
+        };
         let mut observer = |r: &SeriesReport<'_>| -> ControlFlow<()> {
             let mut cache = cache.lock().unwrap_or_else(|e| e.into_inner());
             let first = r.evaluations - r.points.len();
@@ -364,19 +388,20 @@ impl Engine {
                 })
                 .collect();
             cache.clear();
-            meta.evaluations = r.evaluations;
-            meta.series = r.series;
+            meta.evaluations = meta.evaluations.max(r.evaluations);
+            meta.series = meta.series.max(r.series);
             if let Some(b) = best {
                 meta.step = meta.step.max(b.step());
             }
             if let Some(cp) = last_cp.borrow_mut().take() {
                 meta.checkpoint = serde_json::to_string(&cp).unwrap_or_default();
             }
+            // the timing records ride on the series' flush
+            self.flush_records();
             if let Err(e) = store.commit_series(&meta, &rows) {
                 failure = Some(e.into());
                 return ControlFlow::Break(());
             }
-            self.flush_records();
             bar.set_position(r.evaluations as u64);
             if let Some(b) = best {
                 bar.set_message(format!(
@@ -400,13 +425,19 @@ impl Engine {
             Some(farm) => {
                 // the work of a point comes back as text: its state variables go into the cache
                 let mut farmed = |points: &[Vec<f64>]| -> Vec<f64> {
-                    let texts = farm.map(points);
+                    // only what the database cannot replay goes to the farm
+                    let fresh: Vec<Vec<f64>> = points.iter().filter(|x| replayed(x).is_none()).cloned().collect();
+                    let mut texts = farm.map(&fresh).into_iter();
                     points
                         .iter()
-                        .zip(texts)
-                        .map(|(x, t)| {
-                            let r = crate::farm::task_result(&t);
-                            sims.fetch_add(1, Ordering::Relaxed);
+                        .map(|x| {
+                            let r = match replayed(x) {
+                                Some(r) => r,
+                                None => {
+                                    sims.fetch_add(1, Ordering::Relaxed);
+                                    crate::farm::task_result(&texts.next().unwrap_or_default())
+                                }
+                            };
                             let parts = scorer.score(task, r.as_ref().ok(), &bindings);
                             cache.lock().unwrap_or_else(|e| e.into_inner()).insert(key(x), r);
                             parts.total()
@@ -423,15 +454,14 @@ impl Engine {
         let out = out?;
         meta.status = stop_name(out.stop).into();
         meta.extremes = serde_json::to_string(&out.extremes).unwrap_or_default();
-        if meta.checkpoint.is_empty() {
-            meta.checkpoint = serde_json::to_string(&Checkpoint {
-                searcher: task.searcher.clone(),
-                evaluations: meta.evaluations,
-                series: meta.series,
-                state: state.checkpoint()?,
-            })
-            .unwrap_or_default();
-        }
+        // the final state, always (the last series' checkpoint may have been skipped)
+        meta.checkpoint = serde_json::to_string(&Checkpoint {
+            searcher: task.searcher.clone(),
+            evaluations: out.evaluations,
+            series: out.series,
+            state: state.checkpoint()?,
+        })
+        .unwrap_or_default();
         store.commit_series(&meta, &[])?;
         let mut report = self.report(task, &meta, &out.extremes)?;
         report.simulations = sims.load(Ordering::Relaxed);
