@@ -232,14 +232,16 @@ pub fn run(
         .margin(12)
         .x_label_area_size(60)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..groups as f64, -1.5f64..1.5)
+        .build_cartesian_2d(0.0..groups as f64, -1.5f64..2.3)
         .map_err(|x| e(&x))?;
+    chart.configure_mesh().x_labels(0).disable_x_mesh().y_desc("MQN").draw().map_err(|x| e(&x))?;
+    // the quantity's name under its group of bars
     chart
-        .configure_mesh()
-        .x_labels(groups)
-        .x_label_formatter(&|x| names.get(x.floor() as usize).cloned().unwrap_or_default())
-        .y_desc("MQN")
-        .draw()
+        .draw_series(
+            names.iter().enumerate().map(|(g, n)| {
+                Text::new(n.clone(), (g as f64 + 0.3, -1.35), ("sans-serif", 14).into_font().color(&BLACK))
+            }),
+        )
         .map_err(|x| e(&x))?;
     for (d, b) in report.best.iter().take(designs).enumerate() {
         let color = Palette99::pick(d).to_rgba();
@@ -257,6 +259,7 @@ pub fn run(
     if designs > 0 {
         chart
             .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .draw()
