@@ -303,43 +303,42 @@ pub fn run(
     Ok(())
 }
 
-/// Measured against modelled force, sample by sample, for every realization.
+/// Modelled against measured force, one dot per sample and a colour per
+/// realization, with the diagonal a perfect model would lie on.
 pub fn identification(
     path: &str,
     data: &[imita::identify::Realization],
     model: &dyn Fn(f64, f64) -> f64,
 ) -> Result<()> {
-    let root = SVGBackend::new(path, (1000, 600)).into_drawing_area();
+    let root = SVGBackend::new(path, (800, 760)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
     let (lo, hi) = range(data.iter().flat_map(|r| r.f.iter().copied()));
-    let n = data.iter().map(|r| r.f.len()).max().unwrap_or(1) as f64;
     let mut chart = ChartBuilder::on(&root)
-        .caption("measured (thin) and modelled (thick) link force", ("sans-serif", 22))
+        .caption("modelled against measured link force", ("sans-serif", 22))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(70)
-        .build_cartesian_2d(0.0..n, lo..hi)
+        .build_cartesian_2d(lo..hi, lo..hi)
         .map_err(|e| anyhow!("{e}"))?;
-    chart.configure_mesh().x_desc("sample").y_desc("force").draw().map_err(|e| anyhow!("{e}"))?;
+    chart.configure_mesh().x_desc("measured").y_desc("modelled").draw().map_err(|e| anyhow!("{e}"))?;
+    chart.draw_series(LineSeries::new([(lo, lo), (hi, hi)], BLACK.stroke_width(1))).map_err(|e| anyhow!("{e}"))?;
     for (k, r) in data.iter().enumerate() {
         let color = Palette99::pick(k).to_rgba();
+        // at most 4000 dots per realization
+        let stride = (r.f.len() / 4000).max(1);
         chart
-            .draw_series(LineSeries::new(
-                r.f.iter().enumerate().map(|(i, f)| (i as f64, *f)),
-                color.mix(0.4).stroke_width(1),
-            ))
-            .map_err(|e| anyhow!("{e}"))?;
-        chart
-            .draw_series(LineSeries::new(
-                (0..r.f.len()).map(|i| (i as f64, model(r.z[i], r.v[i]))),
-                color.stroke_width(2),
-            ))
+            .draw_series(
+                (0..r.f.len())
+                    .step_by(stride)
+                    .map(|i| Circle::new((r.f[i], model(r.z[i], r.v[i])), 1, color.mix(0.5).filled())),
+            )
             .map_err(|e| anyhow!("{e}"))?
             .label(r.name.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+            .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
     }
     chart
         .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .draw()
