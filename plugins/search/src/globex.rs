@@ -23,11 +23,13 @@
 //! Spare budget buys safety: the search goes on for `extra_rounds` more
 //! extremes than wanted and returns the best of all it isolated.
 //!
-//! Defaults ($K = 6$, $P = 5$, $a = 0.9$, $b = 1.5$, $s_0 = 0.45$,
+//! Defaults ($K = \mathrm{clamp}(3m, 6, 24)$, $P = 5$ for $m \le 2$ else 4, $a = 0.9$, $b = 1.5$, $s_0 = 0.45$,
 //! $\varepsilon = 10^{-2}$, $r_p = 0.07$, 24 initial points and 8 per restart
-//! per dimension, 8 extra rounds) were chosen by `imita bench-search` on the
-//! seed's function and Hartmann 6 and Rastrigin (README); all are settable
-//! (`imita search --set a=0.8`).
+//! per dimension, 8 extra rounds) were chosen by `imita bench-search` over the
+//! whole catalogue (README: against a fixed K = 6, P = 5 the dimension rule
+//! lifts the seed's function to 100%, Hartmann 6 from 62% to 96%, Ackley and
+//! Rosenbrock to 100%, keeping the 2-D functions as they were);
+//! all are settable (`imita search --set a=0.8`).
 
 use imita_core::{AnalysisError, Bounds, Extreme, Regions, SearchState, Searcher};
 use serde::{Deserialize, Serialize};
@@ -38,9 +40,9 @@ use crate::supex::{Compass, Simplex, SupexParams};
 /// Settings of Globex.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GlobexParams {
-    /// Subregions (support points) K.
+    /// Subregions (support points) K; 0: by dimension, `clamp(3 m, 6, 24)`.
     pub subregions: usize,
-    /// Trial points per subregion and series P.
+    /// Trial points per subregion and series P; 0: by dimension, 5 for m <= 2, else 4.
     pub points: usize,
     /// Contraction constant a (< 1: several supports shrink a subregion less).
     pub a: f64,
@@ -78,11 +80,24 @@ pub struct GlobexParams {
     pub polisher: usize,
 }
 
+impl GlobexParams {
+    /// The settings for `m` arguments, the automatic ones resolved.
+    pub fn resolved(mut self, m: usize) -> GlobexParams {
+        if self.subregions == 0 {
+            self.subregions = (3 * m).clamp(6, 24);
+        }
+        if self.points == 0 {
+            self.points = if m <= 2 { 5 } else { 4 };
+        }
+        self
+    }
+}
+
 impl Default for GlobexParams {
     fn default() -> Self {
         GlobexParams {
-            subregions: 6,
-            points: 5,
+            subregions: 0,
+            points: 0,
             a: 0.9,
             b: 1.5,
             side: 0.45,
@@ -441,7 +456,7 @@ impl Searcher for Globex {
         let mut rng = Stream::new(seed);
         let sobol = ShiftedSobol::new(space.dim(), &mut rng)?;
         Ok(Box::new(GlobexState {
-            params: self.params,
+            params: self.params.resolved(space.dim()),
             space,
             wanted: extremes.max(1),
             rng,
@@ -468,7 +483,7 @@ impl Searcher for Globex {
         let archive: Vec<(Vec<f64>, f64)> = history.iter().map(|(x, f)| (space.unit(x), *f)).collect();
         let best = archive.iter().filter(|(_, f)| f.is_finite()).min_by(|a, b| a.1.total_cmp(&b.1)).cloned();
         let mut state = GlobexState {
-            params: self.params,
+            params: self.params.resolved(space.dim()),
             space,
             wanted: extremes.max(1),
             rng,
