@@ -340,6 +340,10 @@ struct Segment<'a> {
     a: DVector<C64>,
     cre: Vec<f64>,
     cim: Vec<f64>,
+    /// Expm only: states already propagated, `(h, y(h))` in increasing `h` from `(0, y0)`.
+    /// A new `y(h)` starts from the nearest one below `h`, so the cost of a sample does
+    /// not grow with the segment's length (a long segment would make the run quadratic).
+    known: std::cell::RefCell<Vec<(f64, DVector<f64>)>>,
 }
 
 impl<'a> Segment<'a> {
@@ -357,9 +361,12 @@ impl<'a> Segment<'a> {
                         cim[f * dim + j] = c.im;
                     }
                 }
-                Segment { prop, y0, a, cre, cim }
+                Segment { prop, y0, a, cre, cim, known: Default::default() }
             }
-            Propagator::Expm { .. } => Segment { prop, y0, a: DVector::zeros(0), cre: vec![], cim: vec![] },
+            Propagator::Expm { .. } => {
+                let known = std::cell::RefCell::new(vec![(0.0, y0.clone())]);
+                Segment { prop, y0, a: DVector::zeros(0), cre: vec![], cim: vec![], known }
+            }
         }
     }
 
@@ -377,7 +384,19 @@ impl<'a> Segment<'a> {
                 }
                 out
             }
-            Propagator::Expm { m, .. } => expm_times(m, h, &self.y0),
+            Propagator::Expm { m, .. } => {
+                if h <= 0.0 {
+                    return expm_times(m, h, &self.y0);
+                }
+                let mut known = self.known.borrow_mut();
+                let k = known.partition_point(|(hk, _)| *hk <= h).saturating_sub(1);
+                let (hk, yk) = &known[k];
+                let y = expm_times(m, h - hk, yk);
+                if k + 1 == known.len() {
+                    known.push((h, y.clone()));
+                }
+                y
+            }
         }
     }
 
