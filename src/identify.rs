@@ -3,8 +3,6 @@
 //! result as a link characteristic of the model format; synthetic
 //! realizations simulated from known characteristics for tests and the bench.
 
-use std::collections::BTreeMap;
-
 use imita_core::{Basis, Reads};
 pub use imita_disint::select::Realization;
 use imita_disint::select::{self, Identified, SelectParams};
@@ -530,9 +528,4 @@ fn contribution(t: &select::Term, data: &[Realization]) -> f64 {
 
 fn significant(m: &Identified, data: &[Realization]) -> f64 {
     m.terms.iter().filter(|t| contribution(t, data) > 0.01).count() as f64
-}
-
-/// Names of the terms, for messages.
-pub fn term_names(terms: &[TermReport]) -> BTreeMap<String, f64> {
-    terms.iter().map(|t| (t.name.clone(), t.coefficient)).collect()
 }

@@ -488,6 +488,43 @@ fn run(cli: Cli) -> Result<()> {
     result
 }
 
+/// The arguments of `imita search` (an error for any other command).
+pub(crate) fn search_args(command: Command) -> Result<search_cli::SearchArgs> {
+    let Command::Search {
+        expr,
+        bounds,
+        function,
+        dim,
+        searcher,
+        max_evals,
+        extremes,
+        seed,
+        threads,
+        json,
+        plot,
+        set,
+        busy_ms,
+    } = command
+    else {
+        return Err(BadArgument("not a search command".into()).into());
+    };
+    Ok(search_cli::SearchArgs {
+        expr,
+        bounds,
+        function,
+        dim,
+        searcher,
+        max_evals,
+        extremes,
+        seed,
+        threads,
+        json,
+        plot,
+        settings: search_cli::settings(&set)?,
+        busy_ms,
+    })
+}
+
 fn command(engine: &Engine, command: Command) -> Result<()> {
     match command {
         Command::Optimize { task, run, max_evals, seed, threads, json } => {
@@ -644,38 +681,7 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
         Command::Train { kinds, budget, seed } => {
             selector_cli::train(engine, &selector_cli::options(&kinds, budget, seed)?)
         }
-        Command::Search {
-            expr,
-            bounds,
-            function,
-            dim,
-            searcher,
-            max_evals,
-            extremes,
-            seed,
-            threads,
-            json,
-            plot,
-            set,
-            busy_ms,
-        } => {
-            let a = search_cli::SearchArgs {
-                expr,
-                bounds,
-                function,
-                dim,
-                searcher,
-                max_evals,
-                extremes,
-                seed,
-                threads,
-                json,
-                plot,
-                settings: search_cli::settings(&set)?,
-                busy_ms,
-            };
-            search_cli::run(engine, a, None)
-        }
+        cmd @ Command::Search { .. } => search_cli::run(engine, search_args(cmd)?, None),
         Command::BenchSearch { searchers, functions, seeds, max_evals, set, json } => {
             if seeds == 0 || max_evals == 0 {
                 return Err(BadArgument("--seeds and --max-evals must be at least 1".into()).into());

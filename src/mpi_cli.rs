@@ -9,7 +9,7 @@ use imita::mpi::{Cluster, Setup};
 use imita::task::{RunOptions, Task};
 use imita::Engine;
 
-use crate::{search_cli, task_cli, BadArgument, Cli, Command};
+use crate::{search_args, search_cli, task_cli, BadArgument, Cli, Command};
 
 /// Run `cli` as one rank of the job.
 pub fn run(cli: Cli) -> Result<()> {
@@ -58,48 +58,13 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             Err(e) => (Err(e.into()), started(Setup::Abort)),
         },
-        Command::Search {
-            expr,
-            bounds,
-            function,
-            dim,
-            searcher,
-            max_evals,
-            extremes,
-            seed,
-            threads,
-            json,
-            plot,
-            set,
-            busy_ms,
-        } => {
-            let settings = match search_cli::settings(&set) {
-                Ok(s) => s,
-                Err(e) => return Err(e).inspect_err(|_| cluster.setup(&Setup::Abort)),
-            };
-            let a = search_cli::SearchArgs {
-                expr,
-                bounds,
-                function,
-                dim,
-                searcher,
-                max_evals,
-                extremes,
-                seed,
-                threads,
-                json,
-                plot,
-                settings,
-                busy_ms,
-            };
-            match search_cli::objective(&a) {
-                Ok(_) => {
-                    let running = started(Setup::Search);
-                    (search_cli::run(&engine, a, workers), running)
-                }
-                Err(e) => (Err(e), started(Setup::Abort)),
+        cmd @ Command::Search { .. } => match search_args(cmd).and_then(|a| search_cli::objective(&a).map(|_| a)) {
+            Ok(a) => {
+                let running = started(Setup::Search);
+                (search_cli::run(&engine, a, workers), running)
             }
-        }
+            Err(e) => (Err(e), started(Setup::Abort)),
+        },
         _ => (Err(BadArgument("--mpi works with optimize, resume and search".into()).into()), started(Setup::Abort)),
     };
     if running {
@@ -127,44 +92,9 @@ fn worker(engine: &Engine, cluster: &Cluster, command: Command) {
                 }
             }
         }
-        Setup::Search => {
-            let Command::Search {
-                expr,
-                bounds,
-                function,
-                dim,
-                searcher,
-                max_evals,
-                extremes,
-                seed,
-                threads,
-                json,
-                plot,
-                set,
-                busy_ms,
-            } = command
-            else {
-                return cluster.serve(&|_| "null".into());
-            };
-            let a = search_cli::SearchArgs {
-                expr,
-                bounds,
-                function,
-                dim,
-                searcher,
-                max_evals,
-                extremes,
-                seed,
-                threads,
-                json,
-                plot,
-                settings: search_cli::settings(&set).unwrap_or_default(),
-                busy_ms,
-            };
-            match search_cli::objective(&a) {
-                Ok((objective, _, _)) => cluster.serve(&|x| farm::value_work(&objective, x)),
-                Err(_) => cluster.serve(&|_| "null".into()),
-            }
-        }
+        Setup::Search => match search_args(command).and_then(|a| search_cli::objective(&a)) {
+            Ok((objective, _, _)) => cluster.serve(&|x| farm::value_work(&objective, x)),
+            Err(_) => cluster.serve(&|_| "null".into()),
+        },
     }
 }

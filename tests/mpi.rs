@@ -11,42 +11,7 @@ use std::process::{Command, Output};
 
 use common::{fresh_dir, plugin, stderr, stdout};
 
-const MODEL: &str = r#"
-[model]
-name = "two masses"
-structure = "chain"
-
-[[bodies]]
-name = "m1"
-mass = 10.0
-
-[[bodies]]
-name = "m2"
-mass = 2.0
-
-[[links]]
-name = "k1"
-bodies = ["m1", "ground"]
-stiffness = 4.0e4
-damping = 40.0
-
-[[links]]
-name = "k2"
-bodies = ["m2", "m1"]
-stiffness = 2.0e3
-damping = 8.0
-
-[[excitations]]
-name = "drive"
-kind = "polyharmonic"
-body = "m1"
-harmonics = [{ amplitude = 100.0, frequency = 60.0 }]
-
-[[outputs]]
-name = "x1"
-kind = "displacement"
-body = "m1"
-"#;
+const MODEL: &str = common::TWO_MASS_MODEL;
 
 /// A task whose m2 bound reaches negative masses: part of the box fails (a model error).
 const TASK: &str = r#"

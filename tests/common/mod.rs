@@ -96,3 +96,47 @@ pub fn plugin(crate_name: &str) -> String {
         format!("{}{}{}", std::env::consts::DLL_PREFIX, crate_name.replace('-', "_"), std::env::consts::DLL_SUFFIX);
     plugin_dir().join(file).to_string_lossy().into_owned()
 }
+
+/// A body on a spring with a tuned absorber: the model of the optimization tests
+/// (outputs `x1`, the body's displacement, and `f2`, the absorber spring's force).
+pub const TWO_MASS_MODEL: &str = r#"
+[model]
+name = "two masses"
+structure = "chain"
+
+[[bodies]]
+name = "m1"
+mass = 10.0
+
+[[bodies]]
+name = "m2"
+mass = 2.0
+
+[[links]]
+name = "k1"
+bodies = ["m1", "ground"]
+stiffness = 4.0e4
+damping = 40.0
+
+[[links]]
+name = "k2"
+bodies = ["m2", "m1"]
+stiffness = 2.0e3
+damping = 8.0
+
+[[excitations]]
+name = "drive"
+kind = "polyharmonic"
+body = "m1"
+harmonics = [{ amplitude = 100.0, frequency = 60.0 }]
+
+[[outputs]]
+name = "x1"
+kind = "displacement"
+body = "m1"
+
+[[outputs]]
+name = "f2"
+kind = "force"
+link = "k2"
+"#;

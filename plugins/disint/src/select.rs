@@ -256,17 +256,19 @@ fn check(data: &[Realization]) -> Result<(), String> {
     Ok(())
 }
 
-/// Coefficients minimising the worst realization's error, with standard errors.
-fn final_fit(terms: &[Box<dyn Basis>], data: &[Realization]) -> (Vec<f64>, Vec<f64>) {
+/// Coefficients with standard errors: with `minimax`, those minimising the worst
+/// realization's relative error (iteratively reweighted); else plain least squares.
+fn final_fit(terms: &[Box<dyn Basis>], data: &[Realization], minimax: bool) -> (Vec<f64>, Vec<f64>) {
     let bank: Vec<&dyn Basis> = terms.iter().map(|t| t.as_ref()).collect();
     let scale = scales(&bank, data);
     let whole: Vec<(&Realization, std::ops::Range<usize>)> = data.iter().map(|r| (r, 0..r.f.len())).collect();
     let us = units(&bank, &scale, &whole);
     let s: Vec<usize> = (0..bank.len()).collect();
     let on: Vec<usize> = (0..us.len()).collect();
-    let mut w: Vec<f64> = us.iter().map(|u| 1.0 / u.ff.max(f64::MIN_POSITIVE)).collect();
+    let mut w: Vec<f64> =
+        if minimax { us.iter().map(|u| 1.0 / u.ff.max(f64::MIN_POSITIVE)).collect() } else { vec![1.0; us.len()] };
     let mut best: Option<(f64, DVector<f64>)> = None;
-    for _ in 0..40 {
+    for _ in 0..if minimax { 40 } else { 1 } {
         let c = fit_subset(&us, &s, &on, &w);
         let errs: Vec<f64> = us.iter().map(|u| rel_err(u, &s, &c)).collect();
         let worst = errs.iter().fold(0.0f64, |m, e| m.max(*e));
@@ -615,7 +617,7 @@ pub fn identify(bank: Vec<Box<dyn Basis>>, data: &[Realization], p: &SelectParam
     let mut terms_of_pool = std::mem::take(&mut pool.terms);
     let chosen: Vec<Box<dyn Basis>> =
         best.1.iter().map(|&j| std::mem::replace(&mut terms_of_pool[j], Box::new(Zero))).collect();
-    let (coef, se) = final_fit(&chosen, data);
+    let (coef, se) = final_fit(&chosen, data, true);
     let terms: Vec<Term> = chosen
         .into_iter()
         .zip(coef.iter().zip(&se))
@@ -629,7 +631,7 @@ pub fn identify(bank: Vec<Box<dyn Basis>>, data: &[Realization], p: &SelectParam
 /// Plain least squares on the whole bank (the comparison the README reports).
 pub fn least_squares(bank: Vec<Box<dyn Basis>>, data: &[Realization]) -> Result<Identified, String> {
     check(data)?;
-    let (coef, se) = final_fit_plain(&bank, data);
+    let (coef, se) = final_fit(&bank, data, false);
     let terms: Vec<Term> = bank
         .into_iter()
         .zip(coef.iter().zip(&se))
@@ -638,18 +640,6 @@ pub fn least_squares(bank: Vec<Box<dyn Basis>>, data: &[Realization]) -> Result<
     let mut out = Identified { terms, fits: vec![], path: vec![] };
     out.fits = data.iter().map(|r| out.fit(r)).collect();
     Ok(out)
-}
-
-fn final_fit_plain(terms: &[Box<dyn Basis>], data: &[Realization]) -> (Vec<f64>, Vec<f64>) {
-    let bank: Vec<&dyn Basis> = terms.iter().map(|t| t.as_ref()).collect();
-    let scale = scales(&bank, data);
-    let whole: Vec<(&Realization, std::ops::Range<usize>)> = data.iter().map(|r| (r, 0..r.f.len())).collect();
-    let us = units(&bank, &scale, &whole);
-    let s: Vec<usize> = (0..bank.len()).collect();
-    let on: Vec<usize> = (0..us.len()).collect();
-    let w = vec![1.0; us.len()];
-    let c = fit_subset(&us, &s, &on, &w);
-    ((0..s.len()).map(|k| c[k] * scale[k]).collect(), vec![f64::NAN; s.len()])
 }
 
 #[derive(Debug)]
