@@ -204,3 +204,13 @@ fn bench_search_json_reports_success_and_evaluations() {
     assert_eq!(globex_branin["success"].as_f64(), Some(1.0), "{v}");
     assert_eq!(globex_branin["runs"], 3);
 }
+
+#[test]
+fn globex_returns_the_papers_four_best_extremes_of_its_function() {
+    // seed 001, section 2.1: -42.93, -39.93, -39.09, -36.94 (the bench matches each within 0.006)
+    let v = json(&["bench-search", "--functions", "paper", "--searchers", "globex", "--seeds", "20", "--json"]);
+    let row = &v["rows"][0];
+    assert_eq!(row["success"].as_f64(), Some(1.0), "{v}");
+    assert!(row["four_best"].as_f64().unwrap() >= 0.85, "{v}");
+    assert!(row["median_evals_to_success"].as_f64().unwrap() <= 1500.0, "{v}");
+}

@@ -15,7 +15,8 @@
 //!    subregion holding several supports shrinks less.
 //! 3. When every side is below the precision $\varepsilon$ the subregions have
 //!    converged to a point: the best support is polished by `supex`, recorded
-//!    as an extreme and isolated by a penalty box (half-side $r_p$), in which no
+//!    as an extreme (or, if polishing slid into a known extreme's box, kept in
+//!    its place when better) and isolated by a penalty box (half-side $r_p$), in which no
 //!    further trial point is placed; the search restarts from fresh LP-tau
 //!    points and every earlier trial point outside the penalty boxes, for the
 //!    next extreme, until the number wanted is found.
@@ -24,16 +25,20 @@
 //! extremes than wanted and returns the best of all it isolated.
 //!
 //! Defaults ($K = \mathrm{clamp}(3m, 6, 24)$, $P = 5$ for $m \le 2$ else 4, $a = 0.9$, $b = 1.5$, $s_0 = 0.45$,
-//! $\varepsilon = 10^{-2}$, $r_p = 0.07$, 24 initial points and 8 per restart
-//! per dimension, 8 extra rounds) were chosen by `imita bench-search` over the
-//! whole catalogue (README: against a fixed K = 6, P = 5 the dimension rule
-//! lifts the seed's function to 100%, Hartmann 6 from 62% to 96%, Ackley and
-//! Rosenbrock to 100%, keeping the 2-D functions as they were);
+//! $\varepsilon = 3 \cdot 10^{-2}$, $r_p = 0.07$, 24 initial points and 8 per restart
+//! per dimension, 8 extra rounds; polishing stops when the simplex is below
+//! $10^{-6}$ of the box or its values spread less than $10^{-7} (1 + |f|)$,
+//! at most 250 evaluations per dimension) were chosen by `imita bench-search`
+//! over the whole catalogue (README: against a fixed K = 6, P = 5 the dimension
+//! rule lifts the seed's function to 100%, Hartmann 6 from 62% to 96%; the
+//! coarser precision with the value-spread stop makes a round about a quarter
+//! cheaper, which buys the rounds that return the seed's four best extremes);
 //! all are settable (`imita search --set a=0.8`).
 
 use imita_core::{AnalysisError, Bounds, Extreme, Regions, SearchState, Searcher};
 use serde::{Deserialize, Serialize};
 
+use crate::quad::Quad;
 use crate::space::{dist, distinct, from_json, key, to_json, ShiftedSobol, Space, Stream};
 use crate::supex::{Compass, Simplex, SupexParams};
 
@@ -74,11 +79,25 @@ pub struct GlobexParams {
     /// Rounds beyond the extremes wanted (each isolates one more extreme); the
     /// best `extremes` of all found are returned, so spare budget buys safety.
     pub extra_rounds: usize,
-    /// The polisher: 0 Nelder-Mead (fewest evaluations), 1 compass search (2m
-    /// points per series: parallel, for costly objectives on many cores or ranks).
+    /// The polisher: 0 automatic (the quadratic model for m <= 8, else
+    /// Nelder-Mead), 1 compass search (2m points per series: parallel, for
+    /// costly objectives on many ranks), 2 the quadratic model ([`crate::quad`]:
+    /// design batches of (m+1)(m+2)/2 - 1 points, then two per series), 3 Nelder-Mead
+    /// (one or two points per series).
     #[serde(default)]
     pub polisher: usize,
+    /// Relative spread of the simplex's values at which polishing stops.
+    #[serde(default = "polish_ftol")]
+    pub polish_ftol: f64,
 }
+
+fn polish_ftol() -> f64 {
+    1e-7
+}
+
+/// The largest dimension the automatic polisher gives the quadratic model (its
+/// fit costs grow as m^6; above it the simplex polishes).
+pub const QUAD_MAX_DIM: usize = 8;
 
 impl GlobexParams {
     /// The settings for `m` arguments, the automatic ones resolved.
@@ -88,6 +107,9 @@ impl GlobexParams {
         }
         if self.points == 0 {
             self.points = if m <= 2 { 5 } else { 4 };
+        }
+        if self.polisher == 0 {
+            self.polisher = if m <= QUAD_MAX_DIM { 2 } else { 3 };
         }
         self
     }
@@ -101,18 +123,19 @@ impl Default for GlobexParams {
             a: 0.9,
             b: 1.5,
             side: 0.45,
-            precision: 1e-2,
+            precision: 3e-2,
             penalty: 0.07,
             initial_per_dim: 24,
             restart_per_dim: 8,
             max_series: 60,
-            polish_per_dim: 100,
+            polish_per_dim: 250,
             polish_xtol: 1e-6,
             separation: 0.0,
             niche_decay: 1.0,
             polish_per_round: 1,
             extra_rounds: 8,
             polisher: 0,
+            polish_ftol: 1e-7,
         }
     }
 }
@@ -131,6 +154,8 @@ enum Polisher {
     Simplex(Simplex),
     /// Compass search (2m points per series: parallel).
     Compass(Compass),
+    /// Quadratic-model trust region (two points per series, design batches between).
+    Quad(Quad),
 }
 
 impl Polisher {
@@ -138,18 +163,21 @@ impl Polisher {
         match self {
             Polisher::Simplex(s) => s.ask(),
             Polisher::Compass(c) => c.ask(),
+            Polisher::Quad(q) => q.ask(),
         }
     }
     fn tell(&mut self, points: &[Vec<f64>], values: &[f64]) {
         match self {
             Polisher::Simplex(s) => s.tell(points, values),
             Polisher::Compass(c) => c.tell(points, values),
+            Polisher::Quad(q) => q.tell(points, values),
         }
     }
     fn best(&self) -> Option<(&[f64], f64)> {
         match self {
             Polisher::Simplex(s) => s.best(),
             Polisher::Compass(c) => c.best(),
+            Polisher::Quad(q) => q.best(),
         }
     }
 }
@@ -185,8 +213,13 @@ struct GlobexState {
 }
 
 impl GlobexState {
+    /// The penalty box holding `u`, if any.
+    fn box_of(&self, u: &[f64]) -> Option<usize> {
+        self.found.iter().position(|(c, _)| dist(c, u) <= self.params.penalty)
+    }
+
     fn in_penalty(&self, u: &[f64]) -> bool {
-        self.found.iter().any(|(c, _)| dist(c, u) <= self.params.penalty)
+        self.box_of(u).is_some()
     }
 
     /// A uniform point of the subregion, outside the penalty boxes (a few tries).
@@ -258,11 +291,23 @@ impl GlobexState {
         match queue.pop() {
             Some(best) => {
                 let step = (4.0 * self.params.precision).max(best.side);
-                let params = SupexParams { step, restarts: 1, xtol: self.params.polish_xtol, ..Default::default() };
-                let simplex = Box::new(if self.params.polisher == 1 {
-                    Polisher::Compass(Compass::new(best.centre.clone(), best.f, step, self.params.polish_xtol))
-                } else {
-                    Polisher::Simplex(Simplex::new(best.centre.clone(), best.f, params))
+                let params =
+                    SupexParams { step, restarts: 1, xtol: self.params.polish_xtol, ftol: self.params.polish_ftol };
+                let simplex = Box::new(match self.params.polisher {
+                    1 => Polisher::Compass(Compass::new(best.centre.clone(), best.f, step, self.params.polish_xtol)),
+                    2 => {
+                        let near: Vec<(Vec<f64>, f64)> =
+                            self.archive.iter().filter(|(u, _)| dist(u, &best.centre) <= 2.0 * step).cloned().collect();
+                        Polisher::Quad(Quad::new(
+                            best.centre.clone(),
+                            best.f,
+                            step,
+                            self.params.polish_xtol,
+                            self.params.polish_ftol,
+                            near,
+                        ))
+                    }
+                    _ => Polisher::Simplex(Simplex::new(best.centre.clone(), best.f, params)),
                 });
                 self.phase = Phase::Polish { simplex, evals: 0, queue };
             }
@@ -271,8 +316,15 @@ impl GlobexState {
     }
 
     fn record(&mut self, u: Vec<f64>, f: f64, queue: Vec<Sub>) {
-        if f.is_finite() && !self.in_penalty(&u) && self.found.len() < self.rounds() {
-            self.found.push((u, f));
+        match self.box_of(&u) {
+            // polishing left the round's basin for a known one: keep the better of the two
+            Some(i) => {
+                if f < self.found[i].1 {
+                    self.found[i] = (u, f);
+                }
+            }
+            None if f.is_finite() && self.found.len() < self.rounds() => self.found.push((u, f)),
+            None => {}
         }
         self.polish_next(queue);
     }

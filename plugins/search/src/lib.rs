@@ -26,6 +26,7 @@
 pub mod baseline;
 pub mod functions;
 pub mod globex;
+pub mod quad;
 pub mod space;
 pub mod supex;
 
