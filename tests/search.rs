@@ -214,3 +214,22 @@ fn globex_returns_the_papers_four_best_extremes_of_its_function() {
     assert!(row["four_best"].as_f64().unwrap() >= 0.85, "{v}");
     assert!(row["median_evals_to_success"].as_f64().unwrap() <= 1500.0, "{v}");
 }
+
+#[test]
+fn globex_finds_the_minima_of_rippled_bowls_griewank_and_rastrigin() {
+    // the response surface of the planned experiment points to the bowl's centre
+    let v = json(&[
+        "bench-search",
+        "--functions",
+        "griewank,rastrigin",
+        "--searchers",
+        "globex",
+        "--seeds",
+        "20",
+        "--json",
+    ]);
+    let rows = v["rows"].as_array().unwrap();
+    let success = |name: &str| rows.iter().find(|r| r["function"] == name).unwrap()["success"].as_f64().unwrap();
+    assert!(success("griewank") >= 0.9, "{v}");
+    assert!(success("rastrigin") >= 0.6, "{v}");
+}

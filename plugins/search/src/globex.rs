@@ -1,9 +1,13 @@
 //! `globex`: global search by competing subregions (seed 001, section 2.1;
 //! seed 000, section 2), in the unit cube.
 //!
-//! 1. A planned experiment (Sobol / LP-tau points) covers the region; the best
-//!    $K$ points at least a subregion's half-side apart become support points,
-//!    each the centre of a cubic subregion of side $s_0$.
+//! 1. A planned experiment (Sobol / LP-tau points) covers the region. For
+//!    $m \le 8$ its response surface follows: a quadratic fitted by least
+//!    squares to every planned point so far ([`crate::quad::surface_minimizer`]);
+//!    its minimizer is evaluated and polished into an extreme first (a bowl
+//!    under ripples, as in Rastrigin's or Griewank's function, points to its
+//!    centre). Then the best $K$ points at least a subregion's half-side apart
+//!    become support points, each the centre of a cubic subregion of side $s_0$.
 //! 2. A series fills every subregion uniformly with $P$ trial points. From the
 //!    series' points and the current supports the best $K$ (distinct) become
 //!    the new supports. Each new support belongs to the old subregion whose
@@ -14,7 +18,9 @@
 //!    $d$ the number of supports in the parent and $m$ the dimension, so a
 //!    subregion holding several supports shrinks less.
 //! 3. When every side is below the precision $\varepsilon$ the subregions have
-//!    converged to a point: the best support is polished by `supex`, recorded
+//!    converged to a point: the best support is polished (by the quadratic
+//!    model of [`crate::quad`] for $m \le 8$, handing over to `supex`'s simplex
+//!    if the function proves rough to it; above $m = 8$ by the simplex), recorded
 //!    as an extreme (or, if polishing slid into a known extreme's box, kept in
 //!    its place when better) and isolated by a penalty box (half-side $r_p$), in which no
 //!    further trial point is placed; the search restarts from fresh LP-tau
@@ -26,13 +32,11 @@
 //!
 //! Defaults ($K = \mathrm{clamp}(3m, 6, 24)$, $P = 5$ for $m \le 2$ else 4, $a = 0.9$, $b = 1.5$, $s_0 = 0.45$,
 //! $\varepsilon = 3 \cdot 10^{-2}$, $r_p = 0.07$, 24 initial points and 8 per restart
-//! per dimension, 8 extra rounds; polishing stops when the simplex is below
+//! per dimension, 16 extra rounds; polishing stops when the simplex is below
 //! $10^{-6}$ of the box or its values spread less than $10^{-7} (1 + |f|)$,
-//! at most 250 evaluations per dimension) were chosen by `imita bench-search`
-//! over the whole catalogue (README: against a fixed K = 6, P = 5 the dimension
-//! rule lifts the seed's function to 100%, Hartmann 6 from 62% to 96%; the
-//! coarser precision with the value-spread stop makes a round about a quarter
-//! cheaper, which buys the rounds that return the seed's four best extremes);
+//! at most 250 evaluations per dimension, 100 for the response surface's
+//! minimizer) were chosen by `imita bench-search` over the whole catalogue
+//! (README "Global search" gives the measured effect of each step);
 //! all are settable (`imita search --set a=0.8`).
 
 use imita_core::{AnalysisError, Bounds, Extreme, Regions, SearchState, Searcher};
@@ -89,14 +93,30 @@ pub struct GlobexParams {
     /// Relative spread of the simplex's values at which polishing stops.
     #[serde(default = "polish_ftol")]
     pub polish_ftol: f64,
+    /// The response surface: every round's planned experiment is followed by
+    /// a quadratic fitted to all planned points so far, whose minimizer is
+    /// polished into an extreme before the subregions compete. 0 automatic
+    /// (on for m <= 8, where the quadratic's (m+1)(m+2)/2 terms are few
+    /// against the plan), 1 on, 2 off.
+    #[serde(default)]
+    pub surface: usize,
+    /// Polishing budget of the response surface's minimizer, per dimension.
+    #[serde(default = "surface_polish_per_dim")]
+    pub surface_polish_per_dim: usize,
+}
+
+fn surface_polish_per_dim() -> usize {
+    100
 }
 
 fn polish_ftol() -> f64 {
     1e-7
 }
 
-/// The largest dimension the automatic polisher gives the quadratic model (its
-/// fit costs grow as m^6; above it the simplex polishes).
+/// The largest dimension for which the automatic settings use quadratic
+/// models (the polisher and the response surface; a fit costs of the order of
+/// m^6, and needs (m+1)(m+2)/2 points; above it the simplex polishes and no
+/// response surface is fitted).
 pub const QUAD_MAX_DIM: usize = 8;
 
 impl GlobexParams {
@@ -111,7 +131,15 @@ impl GlobexParams {
         if self.polisher == 0 {
             self.polisher = if m <= QUAD_MAX_DIM { 2 } else { 3 };
         }
+        if self.surface == 0 {
+            self.surface = if m <= QUAD_MAX_DIM { 1 } else { 2 };
+        }
         self
+    }
+
+    /// The polishing simplex's settings for a first edge `step`.
+    fn simplex(&self, step: f64) -> SupexParams {
+        SupexParams { step, restarts: 1, xtol: self.polish_xtol, ftol: self.polish_ftol }
     }
 }
 
@@ -133,9 +161,11 @@ impl Default for GlobexParams {
             separation: 0.0,
             niche_decay: 1.0,
             polish_per_round: 1,
-            extra_rounds: 8,
+            extra_rounds: 16,
             polisher: 0,
             polish_ftol: 1e-7,
+            surface: 0,
+            surface_polish_per_dim: 100,
         }
     }
 }
@@ -159,6 +189,16 @@ enum Polisher {
 }
 
 impl Polisher {
+    /// A quadratic model on a function rough at its scale hands over to the simplex.
+    fn settle(&mut self, params: SupexParams) {
+        if let Polisher::Quad(q) = self {
+            if q.rough() {
+                let (x, f) = q.best().map(|(x, f)| (x.to_vec(), f)).expect("a point");
+                *self = Polisher::Simplex(Simplex::new(x, f, params));
+            }
+        }
+    }
+
     fn ask(&mut self) -> Vec<Vec<f64>> {
         match self {
             Polisher::Simplex(s) => s.ask(),
@@ -186,6 +226,8 @@ impl Polisher {
 enum Phase {
     /// Waiting for planned-experiment points.
     Plan,
+    /// Waiting for the response surface's minimizer.
+    Surface(Vec<f64>),
     /// Competing subregions.
     Series { subs: Vec<Sub>, count: usize },
     /// Polishing the converged supports, best first (the rest wait in `queue`).
@@ -207,6 +249,12 @@ struct GlobexState {
     /// The best trial point so far.
     #[serde(default)]
     best: Option<(Vec<f64>, f64)>,
+    /// The planned experiments' points (uniform over the region): the response surface's data.
+    #[serde(default)]
+    plan: Vec<(Vec<f64>, f64)>,
+    /// The competing subregions start once the polishing under way ends.
+    #[serde(default)]
+    series_after_polish: bool,
     found: Vec<(Vec<f64>, f64)>,
     phase: Phase,
     asked: Vec<Vec<f64>>,
@@ -273,6 +321,15 @@ impl GlobexState {
         subs
     }
 
+    fn after_plan(&mut self) -> Phase {
+        let subs = self.seed_subregions();
+        if subs.is_empty() {
+            Phase::Plan
+        } else {
+            Phase::Series { subs, count: 0 }
+        }
+    }
+
     /// Every subregion has converged: polish the best supports, as many as extremes are still wanted.
     fn rounds(&self) -> usize {
         self.wanted + self.params.extra_rounds
@@ -291,8 +348,7 @@ impl GlobexState {
         match queue.pop() {
             Some(best) => {
                 let step = (4.0 * self.params.precision).max(best.side);
-                let params =
-                    SupexParams { step, restarts: 1, xtol: self.params.polish_xtol, ftol: self.params.polish_ftol };
+                let params = self.params.simplex(step);
                 let simplex = Box::new(match self.params.polisher {
                     1 => Polisher::Compass(Compass::new(best.centre.clone(), best.f, step, self.params.polish_xtol)),
                     2 => {
@@ -310,6 +366,10 @@ impl GlobexState {
                     _ => Polisher::Simplex(Simplex::new(best.centre.clone(), best.f, params)),
                 });
                 self.phase = Phase::Polish { simplex, evals: 0, queue };
+            }
+            None if self.series_after_polish => {
+                self.series_after_polish = false;
+                self.phase = self.after_plan();
             }
             None => self.phase = if self.found.len() >= self.rounds() { Phase::Done } else { Phase::Plan },
         }
@@ -352,6 +412,7 @@ impl SearchState for GlobexState {
                     }
                     break pts;
                 }
+                Phase::Surface(u) => break vec![u.clone()],
                 Phase::Series { subs, .. } => {
                     let subs = subs.clone();
                     let per = self.params.points;
@@ -365,7 +426,13 @@ impl SearchState for GlobexState {
                     break pts;
                 }
                 Phase::Polish { simplex, evals, queue } => {
-                    let cap = self.params.polish_per_dim * self.space.dim();
+                    let per = if self.series_after_polish {
+                        self.params.surface_polish_per_dim
+                    } else {
+                        self.params.polish_per_dim
+                    };
+                    let cap = per * self.space.dim();
+                    simplex.settle(self.params.simplex(4.0 * self.params.precision));
                     let pts = if *evals >= cap { vec![] } else { simplex.ask() };
                     if pts.is_empty() {
                         let (x, f) = simplex.best().map(|(x, f)| (x.to_vec(), f)).expect("a vertex");
@@ -392,14 +459,21 @@ impl SearchState for GlobexState {
         self.archive.extend(got.iter().cloned());
         let phase = std::mem::replace(&mut self.phase, Phase::Done);
         self.phase = match phase {
-            Phase::Plan => {
-                let subs = self.seed_subregions();
-                if subs.is_empty() {
-                    Phase::Plan
-                } else {
-                    Phase::Series { subs, count: 0 }
+            Phase::Plan => match {
+                self.plan.extend(got.iter().cloned());
+                crate::quad::surface_minimizer(&self.plan)
+            } {
+                Some(u) if self.params.surface == 1 && !self.in_penalty(&u) => Phase::Surface(u),
+                _ => self.after_plan(),
+            },
+            Phase::Surface(u) => match values.first() {
+                Some(&f) if f.is_finite() => {
+                    self.series_after_polish = true;
+                    self.polish_next(vec![Sub { centre: u, f, side: 0.0 }]);
+                    std::mem::replace(&mut self.phase, Phase::Done)
                 }
-            }
+                _ => self.after_plan(),
+            },
             Phase::Series { subs, count } => {
                 let m = self.space.dim() as f64;
                 // candidates: this series' points and the current supports
@@ -515,6 +589,8 @@ impl Searcher for Globex {
             sobol,
             archive: vec![],
             best: None,
+            plan: vec![],
+            series_after_polish: false,
             found: vec![],
             phase: Phase::Plan,
             asked: vec![],
@@ -542,6 +618,8 @@ impl Searcher for Globex {
             sobol,
             archive,
             best,
+            plan: vec![],
+            series_after_polish: false,
             found: vec![],
             phase: Phase::Plan,
             asked: vec![],

@@ -5,8 +5,9 @@
 //! [`imita_core::SearchState`] interface:
 //!
 //! - [`globex::Globex`] (`globex`): global search by competing subregions,
-//!   returning several distinct extremes, each polished by supex and isolated
-//!   by a penalty box;
+//!   returning several distinct extremes, each polished (by the quadratic
+//!   model of [`quad`] for m <= 8, else by supex's simplex) and isolated by a
+//!   penalty box;
 //! - [`supex::Supex`] (`supex`): bounded Nelder-Mead, standalone or polishing;
 //! - [`baseline::RandomSearch`] (`random`) and [`baseline::LpTau`] (`lptau`):
 //!   the baselines.

@@ -6,19 +6,24 @@
 //! Around the incumbent $x$ with trust radius $r$, a full quadratic
 //! $$q(s) = c + g^\top s + \tfrac12 s^\top H s, \qquad y = x + r s,$$
 //! is fitted by least squares to the evaluated points with
-//! $\lVert s \rVert_\infty \le 2$, at most $6p$ of them spread over the
-//! distances from $x$ (at least
-//! $p = (m+1)(m+2)/2$ of them, well
-//! poised; otherwise a batch of design points $x \pm r e_i$,
-//! $x + r(e_i + e_j)$ is asked first). The model is minimized over
+//! $\lVert s \rVert_\infty \le 2$ (at most $6p$ of them, spread over the
+//! distances from $x$), provided there are at least $p = (m+1)(m+2)/2$ and
+//! they are well poised; otherwise a batch of design points $x \pm r e_i$,
+//! $x + r(e_i + e_j)$ is asked first. The model is minimized over
 //! $\lVert s \rVert_\infty \le 1$ within the box (projected gradient from the
 //! centre and from the clipped Newton point); the batch holds the model's
 //! minimizer and its half step. A batch that improves the incumbent moves it
 //! (the radius doubles when the step was long and the model predicted well,
 //! halves when it predicted badly); one that does not halves the radius.
-//! Polishing ends when the radius falls below `xtol` or when both the model's
-//! predicted decrease and the last actual change are below
-//! `ftol (1 + |f|)`.
+//! It converges when the radius falls below `xtol`, or when the model
+//! predicts a gain below `ftol (1 + |f|)` and has proved itself (its last
+//! step gained 0.5 to 1.5 times the prediction, or it was fitted to a fresh
+//! design); it then restarts once at a tenth of the first radius with a
+//! fresh model, if the start gained anything.
+//!
+//! [`Quad::rough`] says when the function is not for a quadratic model (three
+//! steps in a row gained less than a tenth of the prediction, none ever half
+//! of it): Globex then hands the polishing over to the simplex.
 
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -44,6 +49,10 @@ pub struct Quad {
     trusted: bool,
     /// Design batches asked in a row (the fit still failing shrinks the radius).
     designs: usize,
+    /// Model steps in a row whose gain fell short of a tenth of the prediction.
+    misses: usize,
+    /// Whether some model step gained at least half its prediction.
+    proven: bool,
     /// Restarts left (a fresh model at a tenth of the first radius once converged).
     restarts: usize,
     /// The first radius.
@@ -111,6 +120,67 @@ impl Model {
     }
 }
 
+/// Least-squares quadratic through `points` in the scaled coordinates
+/// `s = (y - x) / r` (values relative to `f_ref`); None when there are fewer
+/// than `(m+1)(m+2)/2` or they are badly poised.
+fn fit(points: &[&(Vec<f64>, f64)], x: &[f64], r: f64, f_ref: f64) -> Option<Model> {
+    let m = x.len();
+    let p = terms(m);
+    if points.len() < p {
+        return None;
+    }
+    let row = |s: &[f64]| -> Vec<f64> {
+        let mut row = Vec::with_capacity(p);
+        row.push(1.0);
+        row.extend_from_slice(s);
+        for i in 0..m {
+            for j in i..m {
+                row.push(if i == j { 0.5 * s[i] * s[i] } else { s[i] * s[j] });
+            }
+        }
+        row
+    };
+    let rows: Vec<Vec<f64>> =
+        points.iter().map(|(y, _)| row(&y.iter().zip(x).map(|(a, b)| (a - b) / r).collect::<Vec<_>>())).collect();
+    let a = DMatrix::from_fn(rows.len(), p, |i, j| rows[i][j]);
+    let b = DVector::from_iterator(points.len(), points.iter().map(|(_, f)| f - f_ref));
+    let svd = a.svd(true, true);
+    let (smax, smin) = svd.singular_values.iter().fold((0.0f64, f64::INFINITY), |(hi, lo), &v| (hi.max(v), lo.min(v)));
+    if !(smin > 1e-6 * smax) {
+        return None;
+    }
+    let c = svd.solve(&b, 0.0).ok()?;
+    if c.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let g = c.as_slice()[1..=m].to_vec();
+    let mut h = vec![vec![0.0; m]; m];
+    let mut k = 1 + m;
+    for i in 0..m {
+        for j in i..m {
+            h[i][j] = c[k];
+            h[j][i] = c[k];
+            k += 1;
+        }
+    }
+    Some(Model { g, h })
+}
+
+/// The least of a quadratic fitted by least squares to `points` over the
+/// whole unit cube (a response surface of a planned experiment); None when
+/// the points cannot carry a quadratic (too few, badly poised).
+pub fn surface_minimizer(points: &[(Vec<f64>, f64)]) -> Option<Vec<f64>> {
+    let m = points.first()?.0.len();
+    let finite: Vec<&(Vec<f64>, f64)> = points.iter().filter(|(_, f)| f.is_finite()).collect();
+    let cap = 6 * terms(m);
+    let chosen: Vec<&(Vec<f64>, f64)> =
+        if finite.len() <= cap { finite } else { (0..cap).map(|i| finite[i * finite.len() / cap]).collect() };
+    let centre = vec![0.5; m];
+    let model = fit(&chosen, &centre, 0.5, 0.0)?;
+    let s = model.minimize(&vec![-1.0; m], &vec![1.0; m]);
+    Some(s.iter().map(|v| (0.5 + 0.5 * v).clamp(0.0, 1.0)).collect())
+}
+
 fn terms(m: usize) -> usize {
     (m + 1) * (m + 2) / 2
 }
@@ -135,6 +205,8 @@ impl Quad {
             long_step: false,
             trusted: false,
             designs: 0,
+            misses: 0,
+            proven: false,
             restarts: 1,
             radius0: radius.max(xtol),
             f_start: f0,
@@ -149,6 +221,13 @@ impl Quad {
     /// The best point so far.
     pub fn best(&self) -> Option<(&[f64], f64)> {
         Some((self.x.as_slice(), self.f))
+    }
+
+    /// Whether the function looks rough to the model: three steps in a row
+    /// gained less than a tenth of their prediction, and no step ever gained
+    /// half of it (a smooth function's model proves itself within a few steps).
+    pub fn rough(&self) -> bool {
+        self.misses >= 3 && !self.proven
     }
 
     /// The points the model is fitted to: within twice the radius, at most `6 p` spread over the distances.
@@ -167,50 +246,7 @@ impl Quad {
 
     /// Fit the quadratic to the points near the incumbent; None when too few or badly poised.
     fn fit(&self) -> Option<Model> {
-        let m = self.x.len();
-        let near = self.near();
-        let p = terms(m);
-        if near.len() < p {
-            return None;
-        }
-        let row = |s: &[f64]| -> Vec<f64> {
-            let mut r = Vec::with_capacity(p);
-            r.push(1.0);
-            r.extend_from_slice(s);
-            for i in 0..m {
-                for j in i..m {
-                    r.push(if i == j { 0.5 * s[i] * s[i] } else { s[i] * s[j] });
-                }
-            }
-            r
-        };
-        let rows: Vec<Vec<f64>> = near
-            .iter()
-            .map(|(y, _)| row(&y.iter().zip(&self.x).map(|(a, b)| (a - b) / self.radius).collect::<Vec<_>>()))
-            .collect();
-        let a = DMatrix::from_fn(rows.len(), p, |i, j| rows[i][j]);
-        let b = DVector::from_iterator(near.len(), near.iter().map(|(_, f)| f - self.f));
-        let svd = a.svd(true, true);
-        let (smax, smin) =
-            svd.singular_values.iter().fold((0.0f64, f64::INFINITY), |(hi, lo), &v| (hi.max(v), lo.min(v)));
-        if !(smin > 1e-6 * smax) {
-            return None;
-        }
-        let c = svd.solve(&b, 0.0).ok()?;
-        if c.iter().any(|v| !v.is_finite()) {
-            return None;
-        }
-        let g = c.as_slice()[1..=m].to_vec();
-        let mut h = vec![vec![0.0; m]; m];
-        let mut k = 1 + m;
-        for i in 0..m {
-            for j in i..m {
-                h[i][j] = c[k];
-                h[j][i] = c[k];
-                k += 1;
-            }
-        }
-        Some(Model { g, h })
+        fit(&self.near(), &self.x, self.radius, self.f)
     }
 
     /// The interpolation design around the incumbent: `x +- r e_i`, `x + r (e_i + e_j)`.
@@ -220,9 +256,10 @@ impl Quad {
         let at = |d: &[(usize, f64)]| -> Vec<f64> {
             let mut y = self.x.clone();
             for &(i, s) in d {
-                // where the box ends, twice the step inward (distinct from the -s point)
+                // where the box ends, half the step inward (distinct from the -s point,
+                // and every design point stays within 2r of any other)
                 let v = y[i] + s * r;
-                y[i] = if (0.0..=1.0).contains(&v) { v } else { (y[i] - 2.0 * s * r).clamp(0.0, 1.0) };
+                y[i] = if (0.0..=1.0).contains(&v) { v } else { (y[i] - 0.5 * s * r).clamp(0.0, 1.0) };
             }
             y
         };
@@ -332,6 +369,8 @@ impl Quad {
         let actual = key(before) - key(self.f);
         let ratio = actual / self.predicted;
         self.trusted = (0.5..=1.5).contains(&ratio);
+        self.misses = if ratio < 0.1 { self.misses + 1 } else { 0 };
+        self.proven |= ratio >= 0.5;
         if actual > 0.0 {
             if ratio > 0.75 && self.long_step {
                 self.radius = (2.0 * self.radius).min(0.5);
@@ -356,6 +395,7 @@ mod tests {
         let mut q = Quad::new(x0, f64::NAN, radius, 1e-9, 1e-12, vec![]);
         let (mut evals, mut batches) = (0, 0);
         loop {
+            assert!(!q.rough(), "a smooth function judged rough");
             let pts = q.ask();
             if pts.is_empty() {
                 break;
@@ -400,5 +440,48 @@ mod tests {
         };
         let (x, v, evals, _) = run(&f, vec![0.3, 0.6], 0.05);
         assert!(v < 1e-10 && (x[0] - 0.75).abs() < 1e-5 && (x[1] - 0.75).abs() < 1e-5, "{x:?} {v} after {evals}");
+    }
+
+    #[test]
+    fn a_discontinuous_function_is_judged_rough_and_a_smooth_one_is_not() {
+        // a staircase with seeded jumps: no quadratic predicts it at any scale
+        let f = |x: &[f64]| {
+            let cell: u64 =
+                x.iter().map(|v| (v * 1e4).floor() as u64).fold(17, |h, c| h.wrapping_mul(31).wrapping_add(c));
+            let jump = (cell.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40) as f64 / (1u64 << 24) as f64;
+            x.iter().map(|v| (v - 0.4).powi(2)).sum::<f64>() + 0.5 * jump
+        };
+        let mut q = Quad::new(vec![0.6, 0.6, 0.6], f64::NAN, 0.1, 1e-9, 1e-12, vec![]);
+        let mut evals = 0;
+        while !q.rough() {
+            let pts = q.ask();
+            assert!(!pts.is_empty() && evals < 500, "never judged rough ({evals} evaluations)");
+            let vals: Vec<f64> = pts.iter().map(|p| f(p)).collect();
+            evals += pts.len();
+            q.tell(&pts, &vals);
+        }
+    }
+
+    #[test]
+    fn the_response_surface_sees_a_bowl_through_its_ripples() {
+        // a bowl centred at (0.3, 0.7, 0.55) under ripples of a tenth of its depth, on seeded uniform points
+        let c = [0.3, 0.7, 0.55];
+        let f = |x: &[f64]| {
+            x.iter().zip(&c).map(|(v, c)| (v - c).powi(2) + 0.02 * (1.0 - (40.0 * (v - c)).cos())).sum::<f64>()
+        };
+        let mut rng = crate::space::Stream::new(7);
+        let pts: Vec<(Vec<f64>, f64)> = (0..120)
+            .map(|_| {
+                let x: Vec<f64> = (0..3).map(|_| rng.uniform()).collect();
+                let v = f(&x);
+                (x, v)
+            })
+            .collect();
+        let u = surface_minimizer(&pts).unwrap();
+        for (ui, ci) in u.iter().zip(&c) {
+            assert!((ui - ci).abs() < 0.05, "{u:?}");
+        }
+        // too few points for a quadratic in 3 dimensions (10 terms)
+        assert!(surface_minimizer(&pts[..9]).is_none());
     }
 }
