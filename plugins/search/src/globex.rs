@@ -34,7 +34,7 @@
 //! $\varepsilon = 3 \cdot 10^{-2}$, $r_p = 0.07$, 24 initial points and 8 per restart
 //! per dimension, 16 extra rounds; polishing stops when the simplex is below
 //! $10^{-6}$ of the box or its values spread less than $10^{-7} (1 + |f|)$,
-//! at most 250 evaluations per dimension, 100 for the response surface's
+//! at most 250 evaluations per dimension, 25 for the response surface's
 //! minimizer) were chosen by `imita bench-search` over the whole catalogue
 //! (README "Global search" gives the measured effect of each step);
 //! all are settable (`imita search --set a=0.8`).
@@ -106,7 +106,7 @@ pub struct GlobexParams {
 }
 
 fn surface_polish_per_dim() -> usize {
-    100
+    25
 }
 
 fn polish_ftol() -> f64 {
@@ -165,7 +165,7 @@ impl Default for GlobexParams {
             polisher: 0,
             polish_ftol: 1e-7,
             surface: 0,
-            surface_polish_per_dim: 100,
+            surface_polish_per_dim: 25,
         }
     }
 }
@@ -189,6 +189,11 @@ enum Polisher {
 }
 
 impl Polisher {
+    /// Whether a quadratic model finds the function rough ([`Quad::rough`]).
+    fn rough(&self) -> bool {
+        matches!(self, Polisher::Quad(q) if q.rough())
+    }
+
     /// A quadratic model on a function rough at its scale hands over to the simplex.
     fn settle(&mut self, params: SupexParams) {
         if let Polisher::Quad(q) = self {
@@ -432,6 +437,19 @@ impl SearchState for GlobexState {
                         self.params.polish_per_dim
                     };
                     let cap = per * self.space.dim();
+                    let m = self.space.dim();
+                    let plan_best = self.plan.iter().map(|p| key(p.1)).fold(f64::INFINITY, f64::min);
+                    let behind = *evals >= 10 * m && simplex.best().is_some_and(|(_, f)| key(f) > plan_best);
+                    if self.series_after_polish && (simplex.rough() || behind || *evals >= cap) {
+                        // the response surface presumed a smooth bowl: where its model proves
+                        // rough, its minimizer stays behind the plan's best point after 10 m
+                        // evaluations, or its budget ends before it converges, it is not worth
+                        // more (and no penalty box may hide the basin it was heading for);
+                        // the subregions compete now
+                        self.series_after_polish = false;
+                        self.phase = self.after_plan();
+                        continue;
+                    }
                     simplex.settle(self.params.simplex(4.0 * self.params.precision));
                     let pts = if *evals >= cap { vec![] } else { simplex.ask() };
                     if pts.is_empty() {
