@@ -479,9 +479,9 @@ impl SearchState for GlobexState {
         self.phase = match phase {
             Phase::Plan => match {
                 self.plan.extend(got.iter().cloned());
-                crate::quad::surface_minimizer(&self.plan)
+                (self.params.surface == 1).then(|| crate::quad::surface_minimizer(&self.plan)).flatten()
             } {
-                Some(u) if self.params.surface == 1 && !self.in_penalty(&u) => Phase::Surface(u),
+                Some(u) if !self.in_penalty(&u) => Phase::Surface(u),
                 _ => self.after_plan(),
             },
             Phase::Surface(u) => match values.first() {
