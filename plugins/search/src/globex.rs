@@ -431,16 +431,15 @@ impl SearchState for GlobexState {
                     break pts;
                 }
                 Phase::Polish { simplex, evals, queue } => {
-                    let per = if self.series_after_polish {
-                        self.params.surface_polish_per_dim
-                    } else {
-                        self.params.polish_per_dim
-                    };
-                    let cap = per * self.space.dim();
                     let m = self.space.dim();
-                    let plan_best = self.plan.iter().map(|p| key(p.1)).fold(f64::INFINITY, f64::min);
-                    let behind = *evals >= 10 * m && simplex.best().is_some_and(|(_, f)| key(f) > plan_best);
-                    if self.series_after_polish && (simplex.rough() || behind || *evals >= cap) {
+                    let surface = self.series_after_polish;
+                    let per = if surface { self.params.surface_polish_per_dim } else { self.params.polish_per_dim };
+                    let cap = per * m;
+                    let behind = || {
+                        let plan_best = self.plan.iter().map(|p| key(p.1)).fold(f64::INFINITY, f64::min);
+                        *evals >= 10 * m && simplex.best().is_some_and(|(_, f)| key(f) > plan_best)
+                    };
+                    if surface && (simplex.rough() || *evals >= cap || behind()) {
                         // the response surface presumed a smooth bowl: where its model proves
                         // rough, its minimizer stays behind the plan's best point after 10 m
                         // evaluations, or its budget ends before it converges, it is not worth

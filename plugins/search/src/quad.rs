@@ -171,14 +171,20 @@ fn fit(points: &[&(Vec<f64>, f64)], x: &[f64], r: f64, f_ref: f64) -> Option<Mod
 /// the points cannot carry a quadratic (too few, badly poised).
 pub fn surface_minimizer(points: &[(Vec<f64>, f64)]) -> Option<Vec<f64>> {
     let m = points.first()?.0.len();
-    let finite: Vec<&(Vec<f64>, f64)> = points.iter().filter(|(_, f)| f.is_finite()).collect();
-    let cap = 6 * terms(m);
-    let chosen: Vec<&(Vec<f64>, f64)> =
-        if finite.len() <= cap { finite } else { (0..cap).map(|i| finite[i * finite.len() / cap]).collect() };
+    let chosen = thin(points.iter().filter(|(_, f)| f.is_finite()).collect(), 6 * terms(m));
     let centre = vec![0.5; m];
     let model = fit(&chosen, &centre, 0.5, 0.0)?;
     let s = model.minimize(&vec![-1.0; m], &vec![1.0; m]);
     Some(s.iter().map(|v| (0.5 + 0.5 * v).clamp(0.0, 1.0)).collect())
+}
+
+/// At most `cap` of `points`, every k-th in their order (all when there are few).
+fn thin(points: Vec<&(Vec<f64>, f64)>, cap: usize) -> Vec<&(Vec<f64>, f64)> {
+    let n = points.len();
+    if n <= cap {
+        return points;
+    }
+    (0..cap).map(|i| points[i * n / cap]).collect()
 }
 
 fn terms(m: usize) -> usize {
@@ -235,13 +241,8 @@ impl Quad {
         let mut near: Vec<(f64, &(Vec<f64>, f64))> =
             self.pts.iter().map(|p| (dist(&p.0, &self.x), p)).filter(|(d, _)| *d <= 2.0 * self.radius).collect();
         near.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let cap = 6 * terms(self.x.len());
-        if near.len() <= cap {
-            return near.into_iter().map(|(_, p)| p).collect();
-        }
-        // every k-th by distance: the spread of the region is kept (its far points carry the trend)
-        let n = near.len();
-        (0..cap).map(|i| near[i * n / cap].1).collect()
+        // ordered by distance, so the thinning keeps the region's spread (its far points carry the trend)
+        thin(near.into_iter().map(|(_, p)| p).collect(), 6 * terms(self.x.len()))
     }
 
     /// Fit the quadratic to the points near the incumbent; None when too few or badly poised.
