@@ -50,15 +50,10 @@ fn task_dir(task: &str) -> String {
 }
 
 fn task_dir_with(task: &str, model: &str) -> String {
-    let d = fresh_dir("mpi-task");
-    std::fs::write(d.join("model.toml"), model).unwrap();
-    std::fs::write(d.join("task.toml"), task).unwrap();
-    d.join("task.toml").to_string_lossy().into_owned()
+    common::task_dir("mpi-task", model, task)
 }
 
-fn serial(db: &Path, args: &[&str]) -> Output {
-    common::command().arg("--db").arg(db).args(args).output().expect("run imita")
-}
+use common::with_db as serial;
 
 fn mpirun(n: usize, db: &Path, args: &[&str]) -> Command {
     let mut c = Command::new("mpirun");

@@ -5,7 +5,6 @@
 mod common;
 
 use std::collections::BTreeMap;
-use std::path::Path;
 
 use common::{command, example, fresh_dir, stderr, stdout};
 use imita::task::{Scorer, Task};
@@ -64,15 +63,10 @@ binding = [0.0, 300.0]
 
 /// A task directory with the model and the task (edited by `edit`).
 fn task_dir(edit: impl Fn(&str) -> String) -> String {
-    let d = fresh_dir("task");
-    std::fs::write(d.join("model.toml"), MODEL).unwrap();
-    std::fs::write(d.join("task.toml"), edit(TASK)).unwrap();
-    d.join("task.toml").to_string_lossy().into_owned()
+    common::task_dir("task", MODEL, &edit(TASK))
 }
 
-fn run(db: &Path, args: &[&str]) -> std::process::Output {
-    command().arg("--db").arg(db).args(args).output().expect("run imita")
-}
+use common::with_db as run;
 
 fn json(o: &std::process::Output) -> Value {
     assert!(o.status.success(), "imita failed: {}\n{}", stderr(o), stdout(o));

@@ -49,6 +49,22 @@ pub fn temp_file(name: &str, text: &str) -> String {
     p.to_string_lossy().into_owned()
 }
 
+/// A fresh directory holding `model.toml` and `task.toml` (whose `model` key
+/// names `model.toml`); the task file's path.
+#[allow(dead_code)]
+pub fn task_dir(what: &str, model: &str, task: &str) -> String {
+    let d = fresh_dir(what);
+    std::fs::write(d.join("model.toml"), model).unwrap();
+    std::fs::write(d.join("task.toml"), task).unwrap();
+    d.join("task.toml").to_string_lossy().into_owned()
+}
+
+/// imita with the database at `db`.
+#[allow(dead_code)]
+pub fn with_db(db: &Path, args: &[&str]) -> Output {
+    command().arg("--db").arg(db).args(args).output().expect("run imita")
+}
+
 /// A path under the shipped examples.
 pub fn example(p: &str) -> String {
     format!("{}/examples/{p}", env!("CARGO_MANIFEST_DIR"))
