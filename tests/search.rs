@@ -233,3 +233,26 @@ fn globex_finds_the_minima_of_rippled_bowls_griewank_and_rastrigin() {
     assert!(success("griewank") >= 0.9, "{v}");
     assert!(success("rastrigin") >= 0.6, "{v}");
 }
+
+#[test]
+fn globex_sweeps_the_axes_of_an_extreme_so_schwefel_and_rastrigin_are_solved() {
+    // their failed runs end one coordinate off (Schwefel -302.5 for 420.97,
+    // Rastrigin +-1 for 0); the coordinate sweep through each new best extreme
+    // moves it. scipy's differential evolution: 92% at 3003, 78% at 4201
+    let v = json(&[
+        "bench-search",
+        "--functions",
+        "schwefel,rastrigin",
+        "--searchers",
+        "globex",
+        "--seeds",
+        "20",
+        "--json",
+    ]);
+    let rows = v["rows"].as_array().unwrap();
+    for (name, de_median) in [("schwefel", 3003.0), ("rastrigin", 4201.0)] {
+        let row = rows.iter().find(|r| r["function"] == name).unwrap();
+        assert!(row["success"].as_f64().unwrap() >= 0.95, "{v}");
+        assert!(row["median_evals_to_success"].as_f64().unwrap() <= de_median, "{v}");
+    }
+}

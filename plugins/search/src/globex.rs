@@ -26,13 +26,21 @@
 //!    further trial point is placed; the search restarts from fresh LP-tau
 //!    points and every earlier trial point outside the penalty boxes, for the
 //!    next extreme, until the number wanted is found.
+//! 4. Each new best extreme is swept along the axes ([`crate::sweep`]: $L$
+//!    points per axis through it, the lines' minima refined by parabolic
+//!    steps); the best line point that beats it, one coordinate changed, is
+//!    polished into an extreme, which is swept in turn if it is the new best.
+//!    The sweep's points stay out of the archive the rounds start from (as
+//!    supports they would crowd the extreme's axes). This moves the one or
+//!    two coordinates a polished extreme has in a wrong basin, as on
+//!    Schwefel's and Rastrigin's functions.
 //!
 //! Spare budget buys safety: the search goes on for `extra_rounds` more
 //! extremes than wanted and returns the best of all it isolated.
 //!
 //! Defaults ($K = \mathrm{clamp}(3m, 6, 24)$, $P = 5$ for $m \le 2$ else 4, $a = 0.9$, $b = 1.5$, $s_0 = 0.45$,
 //! $\varepsilon = 3 \cdot 10^{-2}$, $r_p = 0.07$, 24 initial points and 8 per restart
-//! per dimension, 16 extra rounds; polishing stops when the simplex is below
+//! per dimension, 16 extra rounds, $L = 24$ sweep points per axis; polishing stops when the simplex is below
 //! $10^{-6}$ of the box or its values spread less than $10^{-7} (1 + |f|)$,
 //! at most 250 evaluations per dimension, 25 for the response surface's
 //! minimizer) were chosen by `imita bench-search` over the whole catalogue
@@ -45,6 +53,12 @@ use serde::{Deserialize, Serialize};
 use crate::quad::Quad;
 use crate::space::{dist, distinct, from_json, key, to_json, ShiftedSobol, Space, Stream};
 use crate::supex::{Compass, Simplex, SupexParams};
+use crate::sweep::{Sweep, SweepParams};
+
+/// Line minima refined per axis in a coordinate sweep.
+const SWEEP_BRACKETS: usize = 4;
+/// Refinement rounds of a coordinate sweep.
+const SWEEP_ROUNDS: usize = 6;
 
 /// Settings of Globex.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -103,6 +117,15 @@ pub struct GlobexParams {
     /// Polishing budget of the response surface's minimizer, per dimension.
     #[serde(default = "surface_polish_per_dim")]
     pub surface_polish_per_dim: usize,
+    /// Points per axis of the coordinate sweep ([`crate::sweep`]) through
+    /// every new best extreme, whose best improving line point is polished
+    /// into an extreme; 0: no sweeps.
+    #[serde(default = "sweep_points")]
+    pub sweep: usize,
+}
+
+fn sweep_points() -> usize {
+    24
 }
 
 fn surface_polish_per_dim() -> usize {
@@ -166,6 +189,7 @@ impl Default for GlobexParams {
             polish_ftol: 1e-7,
             surface: 0,
             surface_polish_per_dim: 25,
+            sweep: 24,
         }
     }
 }
@@ -227,6 +251,17 @@ impl Polisher {
     }
 }
 
+/// What a polish is for.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+enum Purpose {
+    /// A round's converged support.
+    Round,
+    /// The response surface's minimizer (capped, abandoned when the surface misleads).
+    Surface,
+    /// A coordinate sweep's best line point.
+    Sweep,
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize)]
 enum Phase {
     /// Waiting for planned-experiment points.
@@ -236,7 +271,9 @@ enum Phase {
     /// Competing subregions.
     Series { subs: Vec<Sub>, count: usize },
     /// Polishing the converged supports, best first (the rest wait in `queue`).
-    Polish { simplex: Box<Polisher>, evals: usize, queue: Vec<Sub> },
+    Polish { simplex: Box<Polisher>, evals: usize, queue: Vec<Sub>, purpose: Purpose },
+    /// Sweeping the axes through the best extreme.
+    Sweep(Box<Sweep>),
     /// Finished.
     Done,
 }
@@ -260,6 +297,9 @@ struct GlobexState {
     /// The competing subregions start once the polishing under way ends.
     #[serde(default)]
     series_after_polish: bool,
+    /// The extremes swept through.
+    #[serde(default)]
+    swept: Vec<Vec<f64>>,
     found: Vec<(Vec<f64>, f64)>,
     phase: Phase,
     asked: Vec<Vec<f64>>,
@@ -346,10 +386,10 @@ impl GlobexState {
         let keep = self.params.polish_per_round.min(self.rounds().saturating_sub(self.found.len())).max(1);
         let skip = queue.len().saturating_sub(keep);
         queue.drain(..skip);
-        self.polish_next(queue);
+        self.polish_next(queue, Purpose::Round);
     }
 
-    fn polish_next(&mut self, mut queue: Vec<Sub>) {
+    fn polish_next(&mut self, mut queue: Vec<Sub>, purpose: Purpose) {
         match queue.pop() {
             Some(best) => {
                 let step = (4.0 * self.params.precision).max(best.side);
@@ -370,17 +410,37 @@ impl GlobexState {
                     }
                     _ => Polisher::Simplex(Simplex::new(best.centre.clone(), best.f, params)),
                 });
-                self.phase = Phase::Polish { simplex, evals: 0, queue };
+                self.phase = Phase::Polish { simplex, evals: 0, queue, purpose };
             }
-            None if self.series_after_polish => {
-                self.series_after_polish = false;
-                self.phase = self.after_plan();
-            }
-            None => self.phase = if self.found.len() >= self.rounds() { Phase::Done } else { Phase::Plan },
+            None => self.chain_end(),
         }
     }
 
-    fn record(&mut self, u: Vec<f64>, f: f64, queue: Vec<Sub>) {
+    /// The polishing under way has ended: sweep the axes through a new best
+    /// extreme, else go on with the round's subregions or the next round.
+    fn chain_end(&mut self) {
+        let best = self.found.iter().min_by(|a, b| key(a.1).total_cmp(&key(b.1))).cloned();
+        match best {
+            // once per extreme: a re-polished extreme has moved within its box
+            Some((u, f)) if self.params.sweep > 0 && self.swept.iter().all(|s| dist(s, &u) > self.params.penalty) => {
+                self.swept.push(u.clone());
+                let params = SweepParams {
+                    points: self.params.sweep,
+                    brackets: SWEEP_BRACKETS,
+                    rounds: SWEEP_ROUNDS,
+                    exclude: self.params.penalty,
+                };
+                self.phase = Phase::Sweep(Box::new(Sweep::new(u, f, params, &mut self.rng)));
+            }
+            _ if self.series_after_polish => {
+                self.series_after_polish = false;
+                self.phase = self.after_plan();
+            }
+            _ => self.phase = if self.found.len() >= self.rounds() { Phase::Done } else { Phase::Plan },
+        }
+    }
+
+    fn record(&mut self, u: Vec<f64>, f: f64, queue: Vec<Sub>, purpose: Purpose) {
         match self.box_of(&u) {
             // polishing left the round's basin for a known one: keep the better of the two
             Some(i) => {
@@ -391,7 +451,7 @@ impl GlobexState {
             None if f.is_finite() && self.found.len() < self.rounds() => self.found.push((u, f)),
             None => {}
         }
-        self.polish_next(queue);
+        self.polish_next(queue, purpose);
     }
 }
 
@@ -430,9 +490,24 @@ impl SearchState for GlobexState {
                     }
                     break pts;
                 }
-                Phase::Polish { simplex, evals, queue } => {
+                Phase::Sweep(sweep) => {
+                    let pts = sweep.ask();
+                    if pts.is_empty() {
+                        let best = sweep.candidates().into_iter().next();
+                        match best {
+                            Some((centre, f)) => self.polish_next(vec![Sub { centre, f, side: 0.0 }], Purpose::Sweep),
+                            None => {
+                                // the sweep's origin is already swept: this ends the chain
+                                self.chain_end();
+                            }
+                        }
+                        continue;
+                    }
+                    break pts;
+                }
+                Phase::Polish { simplex, evals, queue, purpose } => {
                     let m = self.space.dim();
-                    let surface = self.series_after_polish;
+                    let surface = *purpose == Purpose::Surface;
                     let per = if surface { self.params.surface_polish_per_dim } else { self.params.polish_per_dim };
                     let cap = per * m;
                     let behind = || {
@@ -453,8 +528,8 @@ impl SearchState for GlobexState {
                     let pts = if *evals >= cap { vec![] } else { simplex.ask() };
                     if pts.is_empty() {
                         let (x, f) = simplex.best().map(|(x, f)| (x.to_vec(), f)).expect("a vertex");
-                        let queue = std::mem::take(queue);
-                        self.record(x, f, queue);
+                        let (queue, purpose) = (std::mem::take(queue), *purpose);
+                        self.record(x, f, queue, purpose);
                         continue;
                     }
                     break pts;
@@ -473,7 +548,11 @@ impl SearchState for GlobexState {
                 self.best = Some((u.clone(), *f));
             }
         }
-        self.archive.extend(got.iter().cloned());
+        if !matches!(self.phase, Phase::Sweep(_)) {
+            // a sweep's points lie on the axes through an extreme: as a round's
+            // supports they would crowd its neighbourhood
+            self.archive.extend(got.iter().cloned());
+        }
         let phase = std::mem::replace(&mut self.phase, Phase::Done);
         self.phase = match phase {
             Phase::Plan => match {
@@ -486,7 +565,7 @@ impl SearchState for GlobexState {
             Phase::Surface(u) => match values.first() {
                 Some(&f) if f.is_finite() => {
                     self.series_after_polish = true;
-                    self.polish_next(vec![Sub { centre: u, f, side: 0.0 }]);
+                    self.polish_next(vec![Sub { centre: u, f, side: 0.0 }], Purpose::Surface);
                     std::mem::replace(&mut self.phase, Phase::Done)
                 }
                 _ => self.after_plan(),
@@ -543,9 +622,13 @@ impl SearchState for GlobexState {
                     Phase::Series { subs: new, count: count + 1 }
                 }
             }
-            Phase::Polish { mut simplex, evals, queue } => {
+            Phase::Polish { mut simplex, evals, queue, purpose } => {
                 simplex.tell(&units, values);
-                Phase::Polish { simplex, evals: evals + units.len(), queue }
+                Phase::Polish { simplex, evals: evals + units.len(), queue, purpose }
+            }
+            Phase::Sweep(mut sweep) => {
+                sweep.tell(values);
+                Phase::Sweep(sweep)
             }
             Phase::Done => Phase::Done,
         };
@@ -608,6 +691,7 @@ impl Searcher for Globex {
             best: None,
             plan: vec![],
             series_after_polish: false,
+            swept: vec![],
             found: vec![],
             phase: Phase::Plan,
             asked: vec![],
@@ -637,6 +721,7 @@ impl Searcher for Globex {
             best,
             plan: vec![],
             series_after_polish: false,
+            swept: vec![],
             found: vec![],
             phase: Phase::Plan,
             asked: vec![],

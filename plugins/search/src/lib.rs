@@ -30,6 +30,7 @@ pub mod globex;
 pub mod quad;
 pub mod space;
 pub mod supex;
+pub mod sweep;
 
 use imita_core::Searcher;
 use imita_registry::{no_cost, submit, Entry, Factory};
