@@ -493,13 +493,10 @@ impl SearchState for GlobexState {
                 Phase::Sweep(sweep) => {
                     let pts = sweep.ask();
                     if pts.is_empty() {
-                        let best = sweep.candidates().into_iter().next();
-                        match best {
+                        match sweep.candidates().into_iter().next() {
                             Some((centre, f)) => self.polish_next(vec![Sub { centre, f, side: 0.0 }], Purpose::Sweep),
-                            None => {
-                                // the sweep's origin is already swept: this ends the chain
-                                self.chain_end();
-                            }
+                            // nothing better along the axes (the origin is marked swept)
+                            None => self.chain_end(),
                         }
                         continue;
                     }
