@@ -79,6 +79,18 @@ fn a_panic_inside_a_plugin_becomes_an_error_and_the_host_survives() {
 }
 
 #[test]
+fn a_plugin_linear_algebra_whose_constructor_panics_becomes_an_error() {
+    let lib = plugin("imita-plugin-panicking");
+    let model = example("random/two-mass.toml");
+    let o = imita(&["--plugin", &lib, "eigen", &model, "--linalg", "panicking-linalg"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("panicked: this fixture's linear algebra cannot be built"), "{err}");
+    let o = imita(&["--plugin", &lib, "eigen", &model, "--linalg", "nalgebra"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
 fn loading_a_plugin_twice_is_a_duplicate_naming_both_origins() {
     let lib = plugin("imita-example-dylib");
     let dir = fresh_dir("dup");

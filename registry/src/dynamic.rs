@@ -259,7 +259,7 @@ impl DenseLinalg for GuardedLinalg {
     }
 }
 
-/// Constructors that panic yield a solver that reports the panic on every call.
+/// Constructors that panic yield a method that reports the panic on every call.
 struct Failed(Arc<str>, String);
 
 impl<P: Problem> Solver<P> for Failed {
@@ -270,7 +270,31 @@ impl<P: Problem> Solver<P> for Failed {
         Err(Unsupported(format!("plugin {} failed to construct the method: {}", self.0, self.1)))
     }
     fn solve(&self, _: &P, _: &Context<'_>) -> Result<P::Solution, AnalysisError> {
-        Err(AnalysisError::Plugin { plugin: self.0.to_string(), message: self.1.clone() })
+        Err(self.error())
+    }
+}
+
+impl DenseLinalg for Failed {
+    fn name(&self) -> &'static str {
+        "failed-plugin-method"
+    }
+    fn solve(&self, _: &DMatrix<f64>, _: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        Err(self.error())
+    }
+    fn solve_spd(&self, _: &DMatrix<f64>, _: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        Err(self.error())
+    }
+    fn eigen(&self, _: &DMatrix<f64>) -> Result<Eigen, AnalysisError> {
+        Err(self.error())
+    }
+    fn eigen_symmetric(&self, _: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
+        Err(self.error())
+    }
+}
+
+impl Failed {
+    fn error(&self) -> AnalysisError {
+        AnalysisError::Plugin { plugin: self.0.to_string(), message: self.1.clone() }
     }
 }
 
@@ -303,8 +327,9 @@ pub fn register_linked(crate_name: &str, sink: &mut dyn FnMut(Registered)) -> Re
                 Factory::Eigen(f) => Make::Eigen(guarded_solver::<EigenProblem>(f, p)),
                 Factory::Transient(f) => Make::Transient(guarded_solver::<TransientProblem>(f, p)),
                 Factory::Random(f) => Make::Random(guarded_solver::<RandomProblem>(f, p)),
-                Factory::Linalg(f) => Make::Linalg(Arc::new(move || {
-                    Box::new(GuardedLinalg { inner: f(), plugin: p.clone() }) as Box<dyn DenseLinalg>
+                Factory::Linalg(f) => Make::Linalg(Arc::new(move || match catch_unwind(f) {
+                    Ok(inner) => Box::new(GuardedLinalg { inner, plugin: p.clone() }) as Box<dyn DenseLinalg>,
+                    Err(e) => Box::new(Failed(p.clone(), format!("panicked: {}", panic_message(e)))),
                 })),
                 other => other.into(),
             };
