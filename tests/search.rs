@@ -153,6 +153,36 @@ fn undefined_regions_and_failing_objectives_are_penalties_not_crashes() {
 }
 
 #[test]
+fn globex_never_evaluates_a_point_twice() {
+    // minima on the bounds: polishers clamp vertices and design points onto
+    // them (216 repeated points in 3000 before the searcher answered repeats itself)
+    let e = imita::Engine::new().unwrap();
+    let seen = std::sync::Mutex::new(std::collections::HashSet::new());
+    let repeats = std::sync::atomic::AtomicUsize::new(0);
+    let f = |x: &[f64]| -> Result<f64, String> {
+        let key: Vec<u64> = x.iter().map(|v| v.to_bits()).collect();
+        if !seen.lock().unwrap().insert(key) {
+            repeats.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
+        Ok(-x[0] - 0.5 * x[1] + 0.3 * (5.0 * x[0]).sin() * (3.0 * x[1]).cos() + x[2] * x[2])
+    };
+    for seed in 0..4 {
+        let spec = imita::search::SearchSpec {
+            searcher: "globex".into(),
+            bounds: Bounds { lower: vec![-1.0; 3], upper: vec![1.0; 3] },
+            max_evals: 3000,
+            extremes: 2,
+            seed,
+            threads: None,
+            settings: vec![],
+        };
+        let out = e.search(&spec, &f, &mut |_| ControlFlow::Continue(())).unwrap();
+        assert_eq!(out.evaluations, 3000);
+    }
+    assert_eq!(repeats.into_inner(), 0);
+}
+
+#[test]
 fn a_2d_search_plot_is_written_and_higher_dimensions_are_refused() {
     let svg = temp_file("search.svg", "");
     let o = imita(&["search", "--function", "branin", "--max-evals", "1500", "--plot", &svg]);

@@ -48,6 +48,8 @@
 //! all are settable (`imita search --set a=0.8`).
 
 use imita_core::{AnalysisError, Bounds, Extreme, Regions, SearchState, Searcher};
+use std::collections::HashMap;
+
 use serde::{Deserialize, Serialize};
 
 use crate::quad::Quad;
@@ -302,10 +304,43 @@ struct GlobexState {
     swept: Vec<Vec<f64>>,
     found: Vec<(Vec<f64>, f64)>,
     phase: Phase,
+    /// The coordinate sweeps' points (kept out of the archive).
+    #[serde(default)]
+    lines: Vec<(Vec<f64>, f64)>,
+    /// The last batch, and the values of its points already evaluated.
     asked: Vec<Vec<f64>>,
+    #[serde(default)]
+    known: Vec<Option<f64>>,
+    /// Every point evaluated (archive and lines), by the bits of its user
+    /// coordinates (what the objective sees); rebuilt after a resume.
+    #[serde(skip)]
+    index: Evaluated,
+}
+
+/// The points evaluated so far, looked up by their exact coordinates: a
+/// polisher that asks a point again (a simplex vertex clamped onto a bound, a
+/// model's design point) is answered from here, not evaluated twice.
+#[derive(Debug, Clone, Default)]
+struct Evaluated {
+    values: HashMap<Vec<u64>, f64>,
+    /// Entries of the archive and of the lines already indexed.
+    counts: (usize, usize),
+}
+
+fn bits(u: &[f64]) -> Vec<u64> {
+    u.iter().map(|x| x.to_bits()).collect()
 }
 
 impl GlobexState {
+    /// Index the archive's and the lines' entries added since the last look.
+    fn refresh_index(&mut self) {
+        let (a, l) = self.index.counts;
+        for (u, f) in self.archive[a..].iter().chain(&self.lines[l..]) {
+            self.index.values.entry(bits(&self.space.user(u))).or_insert(*f);
+        }
+        self.index.counts = (self.archive.len(), self.lines.len());
+    }
+
     /// The penalty box holding `u`, if any.
     fn box_of(&self, u: &[f64]) -> Option<usize> {
         self.found.iter().position(|(c, _)| dist(c, u) <= self.params.penalty)
@@ -457,6 +492,73 @@ impl GlobexState {
 
 impl SearchState for GlobexState {
     fn ask(&mut self) -> Vec<Vec<f64>> {
+        loop {
+            let units = self.batch();
+            if units.is_empty() {
+                return vec![];
+            }
+            self.refresh_index();
+            let known: Vec<Option<f64>> =
+                units.iter().map(|u| self.index.values.get(&bits(&self.space.user(u))).copied()).collect();
+            if known.iter().all(Option::is_some) {
+                // nothing new in it: answered at once, the next batch is asked
+                self.take(units, known.into_iter().flatten().collect());
+                continue;
+            }
+            let new = units.iter().zip(&known).filter(|(_, k)| k.is_none()).map(|(u, _)| self.space.user(u)).collect();
+            (self.asked, self.known) = (units, known);
+            return new;
+        }
+    }
+
+    fn tell(&mut self, points: &[Vec<f64>], values: &[f64]) {
+        // the batch in its order, known values in their places (a batch cut
+        // short by the budget ends at its last evaluated point)
+        let mut told = values.iter().take(points.len());
+        let (mut units, mut all) = (Vec::new(), Vec::new());
+        for (u, k) in self.asked.iter().zip(&self.known) {
+            let Some(f) = k.or_else(|| told.next().copied()) else { break };
+            units.push(u.clone());
+            all.push(f);
+        }
+        self.take(units, all);
+    }
+
+    fn extremes(&self) -> Vec<Extreme> {
+        let mut cands = self.found.clone();
+        if cands.len() < self.wanted {
+            // the best trial points so far stand in for extremes not yet found
+            cands.extend(self.archive.iter().filter(|(u, _)| !self.in_penalty(u)).cloned());
+        }
+        distinct(&self.space, &cands, self.wanted.max(1), self.params.penalty)
+    }
+
+    fn best(&self) -> Option<Extreme> {
+        self.best.as_ref().map(|(u, f)| Extreme { x: self.space.user(u), f: *f })
+    }
+
+    fn regions(&self) -> Regions {
+        let half = |c: &[f64], h: f64| {
+            let lo: Vec<f64> = c.iter().map(|x| (x - h).max(0.0)).collect();
+            let hi: Vec<f64> = c.iter().map(|x| (x + h).min(1.0)).collect();
+            self.space.user_box(&lo, &hi)
+        };
+        let subregions = match &self.phase {
+            Phase::Series { subs, .. } => subs.iter().map(|s| half(&s.centre, 0.5 * s.side)).collect(),
+            _ => vec![],
+        };
+        let penalties = self.found.iter().map(|(c, _)| half(c, self.params.penalty)).collect();
+        Regions { subregions, penalties }
+    }
+
+    fn checkpoint(&self) -> Result<String, AnalysisError> {
+        to_json(self)
+    }
+}
+
+impl GlobexState {
+    /// The next batch of the phase under way (unit cube); empty when done.
+    fn batch(&mut self) -> Vec<Vec<f64>> {
         let units: Vec<Vec<f64>> = loop {
             match &mut self.phase {
                 Phase::Done => return vec![],
@@ -533,22 +635,24 @@ impl SearchState for GlobexState {
                 }
             }
         };
-        self.asked = units.clone();
-        units.iter().map(|u| self.space.user(u)).collect()
+        units
     }
 
-    fn tell(&mut self, points: &[Vec<f64>], values: &[f64]) {
-        let units: Vec<Vec<f64>> = self.asked.iter().take(points.len()).cloned().collect();
+    /// The values of a batch (unit cube, in its order; a prefix if cut short).
+    fn take(&mut self, units: Vec<Vec<f64>>, values: Vec<f64>) {
         let got: Vec<(Vec<f64>, f64)> = units.iter().cloned().zip(values.iter().copied()).collect();
         for (u, f) in &got {
             if f.is_finite() && self.best.as_ref().is_none_or(|b| *f < b.1) {
                 self.best = Some((u.clone(), *f));
             }
         }
-        if !matches!(self.phase, Phase::Sweep(_)) {
+        let new = got.iter().filter(|(u, _)| !self.index.values.contains_key(&bits(&self.space.user(u)))).cloned();
+        if matches!(self.phase, Phase::Sweep(_)) {
             // a sweep's points lie on the axes through an extreme: as a round's
             // supports they would crowd its neighbourhood
-            self.archive.extend(got.iter().cloned());
+            self.lines.extend(new);
+        } else {
+            self.archive.extend(new);
         }
         let phase = std::mem::replace(&mut self.phase, Phase::Done);
         self.phase = match phase {
@@ -620,46 +724,15 @@ impl SearchState for GlobexState {
                 }
             }
             Phase::Polish { mut simplex, evals, queue, purpose } => {
-                simplex.tell(&units, values);
+                simplex.tell(&units, &values);
                 Phase::Polish { simplex, evals: evals + units.len(), queue, purpose }
             }
             Phase::Sweep(mut sweep) => {
-                sweep.tell(values);
+                sweep.tell(&values);
                 Phase::Sweep(sweep)
             }
             Phase::Done => Phase::Done,
         };
-    }
-
-    fn extremes(&self) -> Vec<Extreme> {
-        let mut cands = self.found.clone();
-        if cands.len() < self.wanted {
-            // the best trial points so far stand in for extremes not yet found
-            cands.extend(self.archive.iter().filter(|(u, _)| !self.in_penalty(u)).cloned());
-        }
-        distinct(&self.space, &cands, self.wanted.max(1), self.params.penalty)
-    }
-
-    fn best(&self) -> Option<Extreme> {
-        self.best.as_ref().map(|(u, f)| Extreme { x: self.space.user(u), f: *f })
-    }
-
-    fn regions(&self) -> Regions {
-        let half = |c: &[f64], h: f64| {
-            let lo: Vec<f64> = c.iter().map(|x| (x - h).max(0.0)).collect();
-            let hi: Vec<f64> = c.iter().map(|x| (x + h).min(1.0)).collect();
-            self.space.user_box(&lo, &hi)
-        };
-        let subregions = match &self.phase {
-            Phase::Series { subs, .. } => subs.iter().map(|s| half(&s.centre, 0.5 * s.side)).collect(),
-            _ => vec![],
-        };
-        let penalties = self.found.iter().map(|(c, _)| half(c, self.params.penalty)).collect();
-        Regions { subregions, penalties }
-    }
-
-    fn checkpoint(&self) -> Result<String, AnalysisError> {
-        to_json(self)
     }
 }
 
@@ -691,7 +764,10 @@ impl Searcher for Globex {
             swept: vec![],
             found: vec![],
             phase: Phase::Plan,
+            lines: vec![],
             asked: vec![],
+            known: vec![],
+            index: Evaluated::default(),
         }))
     }
     /// The history stands for the initial planned experiment: the competing
@@ -721,7 +797,10 @@ impl Searcher for Globex {
             swept: vec![],
             found: vec![],
             phase: Phase::Plan,
+            lines: vec![],
             asked: vec![],
+            known: vec![],
+            index: Evaluated::default(),
         };
         let subs = state.seed_subregions();
         if !subs.is_empty() {

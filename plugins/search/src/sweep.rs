@@ -240,7 +240,11 @@ impl Sweep {
                 .filter_map(|k| {
                     let a = if k == 0 { (0.0, f64::INFINITY) } else { line[k - 1] };
                     let c = if k + 1 == n { (1.0, f64::INFINITY) } else { line[k + 1] };
-                    let open = [a.1 == f64::INFINITY && a.0 == 0.0, c.1 == f64::INFINITY && c.0 == 1.0];
+                    // a bound inside the origin's basin is no probe (it may be the origin itself)
+                    let open = [
+                        a.1 == f64::INFINITY && a.0 == 0.0 && o - self.params.exclude > 0.0,
+                        c.1 == f64::INFINITY && c.0 == 1.0 && o + self.params.exclude < 1.0,
+                    ];
                     let bracket = Bracket { a, b: line[k], c, open };
                     (line[k].1 <= a.1 && line[k].1 <= c.1 && a.0 < line[k].0 && line[k].0 < c.0).then_some(bracket)
                 })
@@ -323,6 +327,25 @@ mod tests {
         let (s, _) = run(f, vec![0.2, 0.5], P, 3);
         let c = s.candidates();
         assert!(c[0].0[0] > 1.0 - 1e-3, "{:?}", c[0]);
+    }
+
+    #[test]
+    fn sweep_of_an_extreme_at_a_bound_never_asks_the_extreme_again() {
+        // the origin's basin reaches the bound: probing that bound would repeat the origin
+        let f = |u: &[f64]| -u[0] - u[1] + 0.1 * (8.0 * u[1]).sin();
+        for origin in [vec![1.0, 0.0], vec![0.0, 1.0], vec![1.0, 1.0], vec![0.03, 0.97]] {
+            let mut rng = Stream::new(5);
+            let mut s = Sweep::new(origin.clone(), f(&origin), P, &mut rng);
+            while !s.done() {
+                let pts = s.ask();
+                if pts.is_empty() {
+                    break;
+                }
+                assert!(pts.iter().all(|p| p != &origin), "asked the origin {origin:?} again");
+                let vals: Vec<f64> = pts.iter().map(|p| f(p)).collect();
+                s.tell(&vals);
+            }
+        }
     }
 
     #[test]
