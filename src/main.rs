@@ -236,6 +236,10 @@ pub(crate) enum Command {
         /// Functions, comma-separated (default: the whole catalogue).
         #[arg(long, value_delimiter = ',')]
         functions: Vec<String>,
+        /// Dimension of the functions defined for any (default: each function's own; the
+        /// catalogue's functions of another fixed dimension are left out).
+        #[arg(long)]
+        dim: Option<usize>,
         /// Seeds 0..N per searcher and function.
         #[arg(long, default_value_t = 50)]
         seeds: u64,
@@ -682,11 +686,12 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
             selector_cli::train(engine, &selector_cli::options(&kinds, budget, seed)?)
         }
         cmd @ Command::Search { .. } => search_cli::run(engine, search_args(cmd)?, None),
-        Command::BenchSearch { searchers, functions, seeds, max_evals, set, json } => {
-            if seeds == 0 || max_evals == 0 {
-                return Err(BadArgument("--seeds and --max-evals must be at least 1".into()).into());
+        Command::BenchSearch { searchers, functions, dim, seeds, max_evals, set, json } => {
+            if seeds == 0 || max_evals == 0 || dim == Some(0) {
+                return Err(BadArgument("--seeds, --max-evals and --dim must be at least 1".into()).into());
             }
-            search_cli::bench(engine, &searchers, &functions, seeds, max_evals, &search_cli::settings(&set)?, json)
+            let settings = search_cli::settings(&set)?;
+            search_cli::bench(engine, &searchers, &functions, dim, seeds, max_evals, &settings, json)
         }
         Command::Selector { command } => match command {
             SelectorCommand::Explain { model, t_end, dt, json } => {

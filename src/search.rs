@@ -126,6 +126,8 @@ impl Engine {
 pub struct BenchRow {
     /// The function.
     pub function: String,
+    /// Its dimension.
+    pub dim: usize,
     /// The searcher.
     pub searcher: String,
     /// Runs (seeds).
@@ -158,17 +160,18 @@ pub fn tolerance(f_star: f64) -> f64 {
 }
 
 impl Engine {
-    /// Run `searcher` on `function` for seeds `0..seeds` with a budget each.
+    /// Run `searcher` on `function` in `m` dimensions for seeds `0..seeds` with a budget each.
+    #[allow(clippy::too_many_arguments)]
     pub fn bench_search(
         &self,
         searcher: &str,
         function: &TestFunction,
+        m: usize,
         seeds: u64,
         max_evals: usize,
         extremes: usize,
         settings: &[(String, f64)],
     ) -> Result<BenchRow, AnalysisError> {
-        let m = function.default_dim;
         let f_star = (function.f_star)(m);
         let tol = tolerance(f_star);
         let objective = test_function(function);
@@ -204,6 +207,7 @@ impl Engine {
         let four = runs.iter().filter(|r| r.2).count();
         Ok(BenchRow {
             function: function.name.into(),
+            dim: m,
             searcher: searcher.into(),
             runs: seeds as usize,
             success: hits.len() as f64 / seeds as f64,

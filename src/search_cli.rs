@@ -143,30 +143,41 @@ fn imita_search_function(name: &str) -> Result<imita_search::functions::TestFunc
     })
 }
 
-/// `imita bench-search`.
+/// `imita bench-search`: every function of the suite (or those named) at its
+/// default dimension, or at `dim` (the whole catalogue then leaves out the
+/// functions defined for another dimension only; a named one is an error).
+#[allow(clippy::too_many_arguments)]
 pub fn bench(
     engine: &Engine,
     searchers: &[String],
     functions: &[String],
+    dim: Option<usize>,
     seeds: u64,
     max_evals: usize,
     settings: &[(String, f64)],
     json_out: bool,
 ) -> Result<()> {
-    let suite: Vec<_> = if functions.is_empty() {
-        search::suite()
+    let suite: Vec<(imita_search::functions::TestFunction, usize)> = if functions.is_empty() {
+        search::suite().into_iter().filter_map(|f| f.dim(dim).ok().map(|m| (f, m))).collect()
     } else {
-        functions.iter().map(|n| imita_search_function(n)).collect::<Result<_>>()?
+        functions
+            .iter()
+            .map(|n| {
+                let f = imita_search_function(n)?;
+                let m = f.dim(dim).map_err(|e| BadArgument(format!("--dim: {e}")))?;
+                Ok((f, m))
+            })
+            .collect::<Result<_>>()?
     };
     let mut rows = Vec::new();
-    for f in &suite {
+    for (f, m) in &suite {
         for s in searchers {
             let extremes = if f.name == "paper" { 4 } else { 1 };
-            let row = engine.bench_search(s, f, seeds, max_evals, extremes, settings)?;
+            let row = engine.bench_search(s, f, *m, seeds, max_evals, extremes, settings)?;
             if !json_out {
                 println!(
-                    "{:<16} {:<8} success {:>5.1}%  median evals to success {:>8}  median evals {:>8.0}{}",
-                    row.function,
+                    "{:<21} {:<8} success {:>5.1}%  median evals to success {:>8}  median evals {:>8.0}{}",
+                    format!("{} ({})", row.function, row.dim),
                     row.searcher,
                     100.0 * row.success,
                     row.median_evals_to_success.map(|v| format!("{v:.0}")).unwrap_or_else(|| "-".into()),

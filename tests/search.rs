@@ -204,6 +204,8 @@ fn bad_search_input_exits_2_with_the_reason() {
         (vec!["search", "--function", "branin", "--dim", "3"], "m = 2 only"),
         (vec!["search", "--function", "paper", "--set", "wiggle=2"], "no setting `wiggle`"),
         (vec!["search", "--function", "paper", "--set", "points=1.5"], "whole number"),
+        (vec!["bench-search", "--functions", "branin", "--dim", "3"], "m = 2 only"),
+        (vec!["bench-search", "--dim", "0"], "at least 1"),
     ] {
         let o = imita(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
@@ -233,6 +235,14 @@ fn bench_search_json_reports_success_and_evaluations() {
     let globex_branin = rows.iter().find(|r| r["function"] == "branin" && r["searcher"] == "globex").unwrap();
     assert_eq!(globex_branin["success"].as_f64(), Some(1.0), "{v}");
     assert_eq!(globex_branin["runs"], 3);
+    assert_eq!(globex_branin["dim"], 2);
+    // --dim: the catalogue's functions of any dimension, at that dimension
+    let v =
+        json(&["bench-search", "--dim", "7", "--searchers", "random", "--seeds", "1", "--max-evals", "50", "--json"]);
+    let rows = v["rows"].as_array().unwrap();
+    let names: Vec<&str> = rows.iter().map(|r| r["function"].as_str().unwrap()).collect();
+    assert_eq!(names, ["rastrigin", "schwefel", "griewank", "ackley", "rosenbrock"], "{v}");
+    assert!(rows.iter().all(|r| r["dim"] == 7), "{v}");
 }
 
 #[test]
