@@ -5,7 +5,10 @@ with `imita bench-search`: the same functions, boxes and minima
 when the best value is within 1e-4 (1 + |f*|) of f*; evaluations to success are
 counted by a wrapper (the first evaluation that reaches the tolerance).
 
-    pip install scipy && python3 scripts/de_bench.py [SEEDS] [BUDGET]
+    pip install scipy && python3 scripts/de_bench.py [SEEDS] [BUDGET] [DIM]
+
+With DIM, only the functions of any dimension run, at DIM (as
+`imita bench-search --dim DIM`).
 """
 import math
 import sys
@@ -83,6 +86,14 @@ def rosenbrock(x):
     return sum(100 * (x[i + 1] - x[i] ** 2) ** 2 + (1 - x[i]) ** 2 for i in range(len(x) - 1))
 
 
+FREE = {  # functions of any dimension: box per coordinate and minimum at m
+    "rastrigin": ((-5.12, 5.12), lambda m: 0.0),
+    "schwefel": ((-500, 500), lambda m: schwefel([SX] * m)),
+    "griewank": ((-600, 600), lambda m: 0.0),
+    "ackley": ((-32.768, 32.768), lambda m: 0.0),
+    "rosenbrock": ((-5, 10), lambda m: 0.0),
+}
+
 SUITE = [
     ("paper", paper, [(-10, 10)] * 4, -42.92576855625333),
     ("shekel5", shekel(5), [(0, 10)] * 4, -10.15319967905823),
@@ -130,12 +141,17 @@ def run(f, bounds, f_star, seed, budget):
 def main():
     seeds = int(sys.argv[1]) if len(sys.argv) > 1 else 50
     budget = int(sys.argv[2]) if len(sys.argv) > 2 else 5000
+    dim = int(sys.argv[3]) if len(sys.argv) > 3 else None
+    suite = SUITE
+    if dim is not None:
+        suite = [(n, f, [FREE[n][0]] * dim, FREE[n][1](dim)) for n, f, _, _ in SUITE if n in FREE]
     print(f"scipy differential_evolution (defaults: best1bin, popsize 15, polish by L-BFGS-B), {seeds} seeds, {budget} evaluations")
-    for name, f, bounds, f_star in SUITE:
+    for name, f, bounds, f_star in suite:
         hits = [run(f, bounds, f_star, s, budget) for s in range(seeds)]
         ok = sorted(h for h in hits if h is not None)
         med = ok[len(ok) // 2] if ok else None
-        print(f"{name:<16} success {100.0 * len(ok) / seeds:5.1f}%  median evals to success {med if med else '-':>6}")
+        name = f"{name} ({len(bounds)})"
+        print(f"{name:<21} success {100.0 * len(ok) / seeds:5.1f}%  median evals to success {med if med else '-':>6}")
 
 
 if __name__ == "__main__":
