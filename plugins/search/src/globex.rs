@@ -49,6 +49,7 @@
 
 use imita_core::{AnalysisError, Bounds, Extreme, Regions, SearchState, Searcher};
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 use serde::{Deserialize, Serialize};
 
@@ -322,13 +323,39 @@ struct GlobexState {
 /// model's design point) is answered from here, not evaluated twice.
 #[derive(Debug, Clone, Default)]
 struct Evaluated {
-    values: HashMap<Vec<u64>, f64>,
+    values: HashMap<Vec<u64>, f64, BuildHasherDefault<Mix>>,
     /// Entries of the archive and of the lines already indexed.
     counts: (usize, usize),
 }
 
-fn bits(u: &[f64]) -> Vec<u64> {
-    u.iter().map(|x| x.to_bits()).collect()
+/// A fast hash of coordinate bits (a multiply-rotate mix; the keys are
+/// compared whole, so a collision costs a comparison, never a wrong value).
+#[derive(Debug, Default)]
+struct Mix(u64);
+
+impl Hasher for Mix {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        let mut chunks = bytes.chunks_exact(8);
+        for c in &mut chunks {
+            self.write_u64(u64::from_le_bytes(c.try_into().expect("8 bytes")));
+        }
+        for b in chunks.remainder() {
+            self.write_u64(u64::from(*b));
+        }
+    }
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    fn write_usize(&mut self, x: usize) {
+        self.write_u64(x as u64);
+    }
+}
+
+fn bits(x: &[f64]) -> Vec<u64> {
+    x.iter().map(|v| v.to_bits()).collect()
 }
 
 impl GlobexState {
@@ -498,14 +525,15 @@ impl SearchState for GlobexState {
                 return vec![];
             }
             self.refresh_index();
-            let known: Vec<Option<f64>> =
-                units.iter().map(|u| self.index.values.get(&bits(&self.space.user(u))).copied()).collect();
+            let users: Vec<Vec<f64>> = units.iter().map(|u| self.space.user(u)).collect();
+            let known: Vec<Option<f64>> = users.iter().map(|x| self.index.values.get(&bits(x)).copied()).collect();
             if known.iter().all(Option::is_some) {
                 // nothing new in it: answered at once, the next batch is asked
-                self.take(units, known.into_iter().flatten().collect());
+                let fresh = vec![false; units.len()];
+                self.take(units, known.into_iter().flatten().collect(), &fresh);
                 continue;
             }
-            let new = units.iter().zip(&known).filter(|(_, k)| k.is_none()).map(|(u, _)| self.space.user(u)).collect();
+            let new = users.into_iter().zip(&known).filter(|(_, k)| k.is_none()).map(|(x, _)| x).collect();
             (self.asked, self.known) = (units, known);
             return new;
         }
@@ -515,13 +543,14 @@ impl SearchState for GlobexState {
         // the batch in its order, known values in their places (a batch cut
         // short by the budget ends at its last evaluated point)
         let mut told = values.iter().take(points.len());
-        let (mut units, mut all) = (Vec::new(), Vec::new());
+        let (mut units, mut all, mut fresh) = (Vec::new(), Vec::new(), Vec::new());
         for (u, k) in self.asked.iter().zip(&self.known) {
             let Some(f) = k.or_else(|| told.next().copied()) else { break };
             units.push(u.clone());
             all.push(f);
+            fresh.push(k.is_none());
         }
-        self.take(units, all);
+        self.take(units, all, &fresh);
     }
 
     fn extremes(&self) -> Vec<Extreme> {
@@ -638,15 +667,16 @@ impl GlobexState {
         units
     }
 
-    /// The values of a batch (unit cube, in its order; a prefix if cut short).
-    fn take(&mut self, units: Vec<Vec<f64>>, values: Vec<f64>) {
+    /// The values of a batch (unit cube, in its order; a prefix if cut
+    /// short), `fresh` marking the points evaluated now (the rest are on record).
+    fn take(&mut self, units: Vec<Vec<f64>>, values: Vec<f64>, fresh: &[bool]) {
         let got: Vec<(Vec<f64>, f64)> = units.iter().cloned().zip(values.iter().copied()).collect();
         for (u, f) in &got {
             if f.is_finite() && self.best.as_ref().is_none_or(|b| *f < b.1) {
                 self.best = Some((u.clone(), *f));
             }
         }
-        let new = got.iter().filter(|(u, _)| !self.index.values.contains_key(&bits(&self.space.user(u)))).cloned();
+        let new = got.iter().zip(fresh).filter(|(_, &n)| n).map(|(p, _)| p.clone());
         if matches!(self.phase, Phase::Sweep(_)) {
             // a sweep's points lie on the axes through an extreme: as a round's
             // supports they would crowd its neighbourhood
