@@ -36,7 +36,9 @@
 //!    Schwefel's and Rastrigin's functions.
 //!
 //! Spare budget buys safety: the search goes on for `extra_rounds` more
-//! extremes than wanted and returns the best of all it isolated.
+//! extremes than wanted and returns the best of all it isolated. No point is
+//! evaluated twice: one asked again (a simplex vertex clamped onto a bound, a
+//! model's design point) is answered from the record of evaluated points.
 //!
 //! Defaults ($K = \mathrm{clamp}(3m, 6, 24)$, $P = 5$ for $m \le 2$ else 4, $a = 0.9$, $b = 1.5$, $s_0 = 0.45$,
 //! $\varepsilon = 3 \cdot 10^{-2}$, $r_p = 0.07$, 24 initial points and 8 per restart
