@@ -183,6 +183,50 @@ fn globex_never_evaluates_a_point_twice() {
 }
 
 #[test]
+fn globex_resumed_from_any_series_with_sweeps_and_repeats_ends_where_an_uninterrupted_run_does() {
+    // minima on the bounds (repeated points answered from the record, which a
+    // resumed state rebuilds) and new best extremes (coordinate sweeps under way)
+    let e = imita::Engine::new().unwrap();
+    let f = |x: &[f64]| -> Result<f64, String> {
+        Ok(-x[0] - 0.5 * x[1] + 0.3 * (5.0 * x[0]).sin() * (3.0 * x[1]).cos() + (x[2] - 0.3).powi(2))
+    };
+    let bounds = Bounds { lower: vec![-1.0; 3], upper: vec![1.0; 3] };
+    let globex = e.registry().searcher("globex").unwrap();
+    let opts = DriveOptions { max_evals: 1500, threads: Some(1) };
+    let mut saved: Vec<Checkpoint> = Vec::new();
+    let whole = {
+        let mut s = globex.start(&bounds, 2, 3).unwrap();
+        let mut keep = |c: &imita::core::search::Checkpointer<'_>| {
+            if c.series % 3 == 0 {
+                saved.push(c.checkpoint().unwrap());
+            }
+        };
+        drive("globex", s.as_mut(), &f, &opts, (0, 0), &mut |_| ControlFlow::Continue(()), Some(&mut keep)).unwrap()
+    };
+    assert!(saved.len() > 50, "{} checkpoints", saved.len());
+    for cp in &saved {
+        let cp: Checkpoint = serde_json::from_str(&serde_json::to_string(cp).unwrap()).unwrap();
+        let mut s = cp.resume(globex.as_ref()).unwrap();
+        let resumed = drive(
+            "globex",
+            s.as_mut(),
+            &f,
+            &opts,
+            (cp.evaluations, cp.series),
+            &mut |_| ControlFlow::Continue(()),
+            None,
+        )
+        .unwrap();
+        assert_eq!(
+            (resumed.evaluations, resumed.series, &resumed.extremes),
+            (whole.evaluations, whole.series, &whole.extremes),
+            "resumed after series {}",
+            cp.series
+        );
+    }
+}
+
+#[test]
 fn a_2d_search_plot_is_written_and_higher_dimensions_are_refused() {
     let svg = temp_file("search.svg", "");
     let o = imita(&["search", "--function", "branin", "--max-evals", "1500", "--plot", &svg]);
