@@ -152,6 +152,11 @@ fn undefined_regions_and_failing_objectives_are_penalties_not_crashes() {
     assert!((out.extremes[0].x[0] + 0.2).abs() < 1e-3 && (out.extremes[0].x[1] - 0.1).abs() < 1e-3, "{out:?}");
 }
 
+/// Minima on the bounds of [-1, 1]^3 in x1 and x2, rippled, inside in x3.
+fn bound_minima(x: &[f64]) -> f64 {
+    -x[0] - 0.5 * x[1] + 0.3 * (5.0 * x[0]).sin() * (3.0 * x[1]).cos() + (x[2] - 0.3).powi(2)
+}
+
 #[test]
 fn globex_never_evaluates_a_point_twice() {
     // minima on the bounds: polishers clamp vertices and design points onto
@@ -164,7 +169,7 @@ fn globex_never_evaluates_a_point_twice() {
         if !seen.lock().unwrap().insert(key) {
             repeats.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         }
-        Ok(-x[0] - 0.5 * x[1] + 0.3 * (5.0 * x[0]).sin() * (3.0 * x[1]).cos() + x[2] * x[2])
+        Ok(bound_minima(x))
     };
     for seed in 0..4 {
         let spec = imita::search::SearchSpec {
@@ -178,8 +183,10 @@ fn globex_never_evaluates_a_point_twice() {
         };
         let out = e.search(&spec, &f, &mut |_| ControlFlow::Continue(())).unwrap();
         assert_eq!(out.evaluations, 3000);
+        assert_eq!(repeats.swap(0, std::sync::atomic::Ordering::Relaxed), 0, "seed {seed}");
+        // each seed's search on its own: another seed may meet the same corner
+        seen.lock().unwrap().clear();
     }
-    assert_eq!(repeats.into_inner(), 0);
 }
 
 #[test]
@@ -187,9 +194,7 @@ fn globex_resumed_from_any_series_with_sweeps_and_repeats_ends_where_an_uninterr
     // minima on the bounds (repeated points answered from the record, which a
     // resumed state rebuilds) and new best extremes (coordinate sweeps under way)
     let e = imita::Engine::new().unwrap();
-    let f = |x: &[f64]| -> Result<f64, String> {
-        Ok(-x[0] - 0.5 * x[1] + 0.3 * (5.0 * x[0]).sin() * (3.0 * x[1]).cos() + (x[2] - 0.3).powi(2))
-    };
+    let f = |x: &[f64]| -> Result<f64, String> { Ok(bound_minima(x)) };
     let bounds = Bounds { lower: vec![-1.0; 3], upper: vec![1.0; 3] };
     let globex = e.registry().searcher("globex").unwrap();
     let opts = DriveOptions { max_evals: 1500, threads: Some(1) };
