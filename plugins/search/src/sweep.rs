@@ -131,8 +131,8 @@ pub struct Sweep {
     brackets: Vec<Vec<Bracket>>,
     /// Refinement rounds done; `None` before the samples are told.
     round: Option<usize>,
-    /// What the last ask asked: axis and bracket (`usize::MAX` for a sample).
-    asked: Vec<(usize, usize, f64)>,
+    /// What the last ask asked: axis, bracket (`None` for a sample) and position.
+    asked: Vec<(usize, Option<usize>, f64)>,
     /// The jittered sample positions, per axis.
     positions: Vec<Vec<f64>>,
 }
@@ -175,14 +175,14 @@ impl Sweep {
         match self.round {
             None => {
                 for (i, ts) in self.positions.iter().enumerate() {
-                    self.asked.extend(ts.iter().map(|&t| (i, usize::MAX, t)));
+                    self.asked.extend(ts.iter().map(|&t| (i, None, t)));
                 }
             }
             Some(r) if r < self.params.rounds => {
                 for (i, bs) in self.brackets.iter().enumerate() {
                     for (j, b) in bs.iter().enumerate() {
                         if let Some(u) = b.propose(1e-6) {
-                            self.asked.push((i, j, u));
+                            self.asked.push((i, Some(j), u));
                         }
                     }
                 }
@@ -198,7 +198,7 @@ impl Sweep {
         for (&(i, j, t), &f) in asked.iter().zip(values) {
             let f = key(f);
             self.lines[i].push((t, f));
-            if j != usize::MAX {
+            if let Some(j) = j {
                 self.brackets[i][j].tell(t, f);
             }
         }
@@ -215,13 +215,13 @@ impl Sweep {
         for bs in &mut self.brackets {
             bs.sort_by(|x, y| x.b.1.total_cmp(&y.b.1));
             let keep = (bs.len() / 2).max(self.params.brackets);
-            if asked.iter().any(|&(_, j, _)| j != usize::MAX) {
+            if asked.iter().any(|&(_, j, _)| j.is_some()) {
                 bs.truncate(keep);
             }
         }
     }
 
-    /// The sampled local minima of each line, best `brackets` of them.
+    /// The sampled local minima of each line, best first.
     fn bracket(&mut self) {
         for i in 0..self.lines.len() {
             // the origin's own basin is left out: its edges bound the lines beside it
