@@ -775,48 +775,21 @@ pub struct Globex {
     pub params: GlobexParams,
 }
 
-impl Searcher for Globex {
-    fn name(&self) -> &'static str {
-        "globex"
-    }
-    fn start(&self, bounds: &Bounds, extremes: usize, seed: u64) -> Result<Box<dyn SearchState>, AnalysisError> {
-        let space = Space::new(bounds)?;
-        let mut rng = Stream::new(seed);
-        let sobol = ShiftedSobol::new(space.dim(), &mut rng)?;
-        Ok(Box::new(GlobexState {
-            params: self.params.resolved(space.dim()),
-            space,
-            wanted: extremes.max(1),
-            rng,
-            sobol,
-            archive: vec![],
-            best: None,
-            plan: vec![],
-            series_after_polish: false,
-            swept: vec![],
-            found: vec![],
-            phase: Phase::Plan,
-            lines: vec![],
-            asked: vec![],
-            known: vec![],
-            index: Evaluated::default(),
-        }))
-    }
-    /// The history stands for the initial planned experiment: the competing
-    /// subregions form around its best distinct points.
-    fn start_from(
+impl Globex {
+    /// A fresh state whose archive holds `history` (user coordinates).
+    fn state(
         &self,
         bounds: &Bounds,
         extremes: usize,
         seed: u64,
         history: &[(Vec<f64>, f64)],
-    ) -> Result<Box<dyn SearchState>, AnalysisError> {
+    ) -> Result<GlobexState, AnalysisError> {
         let space = Space::new(bounds)?;
         let mut rng = Stream::new(seed);
         let sobol = ShiftedSobol::new(space.dim(), &mut rng)?;
         let archive: Vec<(Vec<f64>, f64)> = history.iter().map(|(x, f)| (space.unit(x), *f)).collect();
         let best = archive.iter().filter(|(_, f)| f.is_finite()).min_by(|a, b| a.1.total_cmp(&b.1)).cloned();
-        let mut state = GlobexState {
+        Ok(GlobexState {
             params: self.params.resolved(space.dim()),
             space,
             wanted: extremes.max(1),
@@ -833,7 +806,27 @@ impl Searcher for Globex {
             asked: vec![],
             known: vec![],
             index: Evaluated::default(),
-        };
+        })
+    }
+}
+
+impl Searcher for Globex {
+    fn name(&self) -> &'static str {
+        "globex"
+    }
+    fn start(&self, bounds: &Bounds, extremes: usize, seed: u64) -> Result<Box<dyn SearchState>, AnalysisError> {
+        Ok(Box::new(self.state(bounds, extremes, seed, &[])?))
+    }
+    /// The history stands for the initial planned experiment: the competing
+    /// subregions form around its best distinct points.
+    fn start_from(
+        &self,
+        bounds: &Bounds,
+        extremes: usize,
+        seed: u64,
+        history: &[(Vec<f64>, f64)],
+    ) -> Result<Box<dyn SearchState>, AnalysisError> {
+        let mut state = self.state(bounds, extremes, seed, history)?;
         let subs = state.seed_subregions();
         if !subs.is_empty() {
             state.phase = Phase::Series { subs, count: 0 };
