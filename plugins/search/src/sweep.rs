@@ -240,11 +240,8 @@ impl Sweep {
                 .filter_map(|k| {
                     let a = if k == 0 { (0.0, f64::INFINITY) } else { line[k - 1] };
                     let c = if k + 1 == n { (1.0, f64::INFINITY) } else { line[k + 1] };
-                    // a bound inside the origin's basin is no probe (it may be the origin itself)
-                    let open = [
-                        a.1 == f64::INFINITY && a.0 == 0.0 && o - self.params.exclude > 0.0,
-                        c.1 == f64::INFINITY && c.0 == 1.0 && o + self.params.exclude < 1.0,
-                    ];
+                    // a bound next to a sample (the basin's edges never are: no sample lies between them)
+                    let open = [a.1 == f64::INFINITY && a.0 == 0.0, c.1 == f64::INFINITY && c.0 == 1.0];
                     let bracket = Bracket { a, b: line[k], c, open };
                     (line[k].1 <= a.1 && line[k].1 <= c.1 && a.0 < line[k].0 && line[k].0 < c.0).then_some(bracket)
                 })
@@ -331,7 +328,7 @@ mod tests {
 
     #[test]
     fn sweep_of_an_extreme_at_a_bound_never_asks_the_extreme_again() {
-        // the origin's basin reaches the bound: probing that bound would repeat the origin
+        // the origin's basin reaches the bound: the bound beyond it is no sample's neighbour
         let f = |u: &[f64]| -u[0] - u[1] + 0.1 * (8.0 * u[1]).sin();
         for origin in [vec![1.0, 0.0], vec![0.0, 1.0], vec![1.0, 1.0], vec![0.03, 0.97]] {
             let mut rng = Stream::new(5);
