@@ -6,7 +6,7 @@ mod common;
 use std::ops::ControlFlow;
 
 use common::{imita, stderr, stdout, temp_file};
-use imita::core::search::{drive, Checkpoint, DriveOptions};
+use imita::core::search::{drive, Checkpoint, DriveOptions, Objective, Outcome};
 use imita::core::Bounds;
 
 fn json(args: &[&str]) -> serde_json::Value {
@@ -53,6 +53,21 @@ fn results_are_identical_for_any_thread_count() {
     assert_eq!(run("1"), run("2"));
 }
 
+/// Resume `cp` (through its JSON text) with `searcher` and drive it to the end.
+fn finish_from(
+    cp: &Checkpoint,
+    searcher: &dyn imita::core::Searcher,
+    f: Objective<'_>,
+    opts: &DriveOptions,
+) -> (Checkpoint, Outcome) {
+    let cp: Checkpoint = serde_json::from_str(&serde_json::to_string(cp).unwrap()).unwrap();
+    let mut s = cp.resume(searcher).unwrap();
+    let out =
+        drive("globex", s.as_mut(), f, opts, (cp.evaluations, cp.series), &mut |_| ControlFlow::Continue(()), None)
+            .unwrap();
+    (cp, out)
+}
+
 #[test]
 fn a_search_resumed_from_a_checkpoint_ends_exactly_where_an_uninterrupted_one_does() {
     let e = imita::Engine::new().unwrap();
@@ -91,12 +106,8 @@ fn a_search_resumed_from_a_checkpoint_ends_exactly_where_an_uninterrupted_one_do
         )
         .unwrap();
     }
-    let cp: Checkpoint = serde_json::from_str(&serde_json::to_string(&saved.unwrap()).unwrap()).unwrap();
-    let mut s = cp.resume(globex.as_ref()).unwrap();
     let opts = DriveOptions { max_evals: 2500, threads: Some(1) };
-    let resumed =
-        drive("globex", s.as_mut(), &f, &opts, (cp.evaluations, cp.series), &mut |_| ControlFlow::Continue(()), None)
-            .unwrap();
+    let (cp, resumed) = finish_from(&saved.unwrap(), globex.as_ref(), &f, &opts);
     assert_eq!(resumed.evaluations, whole.evaluations);
     assert_eq!(resumed.series, whole.series);
     assert_eq!(resumed.extremes, whole.extremes);
@@ -210,18 +221,7 @@ fn globex_resumed_from_any_series_with_sweeps_and_repeats_ends_where_an_uninterr
     };
     assert!(saved.len() > 50, "{} checkpoints", saved.len());
     for cp in &saved {
-        let cp: Checkpoint = serde_json::from_str(&serde_json::to_string(cp).unwrap()).unwrap();
-        let mut s = cp.resume(globex.as_ref()).unwrap();
-        let resumed = drive(
-            "globex",
-            s.as_mut(),
-            &f,
-            &opts,
-            (cp.evaluations, cp.series),
-            &mut |_| ControlFlow::Continue(()),
-            None,
-        )
-        .unwrap();
+        let (cp, resumed) = finish_from(cp, globex.as_ref(), &f, &opts);
         assert_eq!(
             (resumed.evaluations, resumed.series, &resumed.extremes),
             (whole.evaluations, whole.series, &whole.extremes),
