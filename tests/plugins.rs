@@ -64,30 +64,30 @@ fn a_plugin_built_against_another_core_version_is_refused_showing_both_sides() {
     );
 }
 
-#[test]
-fn a_panic_inside_a_plugin_becomes_an_error_and_the_host_survives() {
+/// `command --OPTION panicking` with the panicking fixture loaded is a failed
+/// analysis (exit 1, not an abort by signal) whose message has `want`, and
+/// `command --OPTION healthy` runs.
+fn a_panic_is_an_error(command: &str, option: &str, panicking: &str, healthy: &str, want: &str) {
     let lib = plugin("imita-plugin-panicking");
     let model = example("random/two-mass.toml");
-    let o = imita(&["--plugin", &lib, "random", &model, "--method", "panicking"]);
-    // a failed analysis (1), not an abort by signal
+    let o = imita(&["--plugin", &lib, command, &model, option, panicking]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let err = stderr(&o);
-    assert!(err.contains("plugin `imita-plugin-panicking` failed: panicked: this fixture always panics"), "{err}");
-    // and the same process goes on to use other methods
-    let o = imita(&["--plugin", &lib, "random", &model, "--method", "lyapunov"]);
+    assert!(err.contains(want), "{err}");
+    let o = imita(&["--plugin", &lib, command, &model, option, healthy]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
 #[test]
+fn a_panic_inside_a_plugin_becomes_an_error_and_the_host_survives() {
+    let want = "plugin `imita-plugin-panicking` failed: panicked: this fixture always panics";
+    a_panic_is_an_error("random", "--method", "panicking", "lyapunov", want);
+}
+
+#[test]
 fn a_plugin_linear_algebra_whose_constructor_panics_becomes_an_error() {
-    let lib = plugin("imita-plugin-panicking");
-    let model = example("random/two-mass.toml");
-    let o = imita(&["--plugin", &lib, "eigen", &model, "--linalg", "panicking-linalg"]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    let err = stderr(&o);
-    assert!(err.contains("panicked: this fixture's linear algebra cannot be built"), "{err}");
-    let o = imita(&["--plugin", &lib, "eigen", &model, "--linalg", "nalgebra"]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let want = "panicked: this fixture's linear algebra cannot be built";
+    a_panic_is_an_error("eigen", "--linalg", "panicking-linalg", "nalgebra", want);
 }
 
 #[test]
