@@ -93,22 +93,68 @@ pub fn sort_modes(modes: &mut [Mode]) {
     modes.sort_by(|a, b| a.nu.total_cmp(&b.nu).then(a.mu.total_cmp(&b.mu)));
 }
 
-/// Below this fraction of the largest `|lambda|` an eigenvalue is a free
-/// rigid-body mode and is reported as exactly zero. A rigid mode is a defective
-/// zero eigenvalue of `W`, which double precision only resolves to about
-/// `sqrt(eps)` of the spectrum's scale.
-pub const RIGID_FRACTION: f64 = 1e-8;
+/// An eigenvalue is reported as exactly zero (a free rigid-body mode) only among
+/// the `zeros` the structure has (see [`zero_eigenvalues`]), and only below this
+/// fraction of the largest `|lambda|`: a rigid mode is a defective zero
+/// eigenvalue of `W`, which double precision only resolves to about `sqrt(eps)`
+/// of the spectrum's scale.
+pub const RIGID_FRACTION: f64 = 1e-6;
 
-/// Modes of the eigenvalues `(lambda, shape)` (one per pair, `Im >= 0`):
-/// rigid ones snapped to zero, sorted by `nu` then `mu`.
-pub fn modes_from(eigen: Vec<(C64, Option<DVector<C64>>)>) -> Vec<Mode> {
+/// How many eigenvalues of `W` are exactly zero, from the structure of the linear
+/// part rather than from their computed size: with $Z$ the null space of the
+/// mass-normalized stiffness $L^{-1} C L^{-T}$ ($A = L L^T$; an eigenvalue is null
+/// below $64\,n\,\varepsilon$ of the largest, the symmetric eigensolver's own error),
+/// $r = \dim Z$ rigid coordinates give $r$ zero eigenvalues, and $r - \operatorname{rank}(Z^T B Z)$
+/// more where no damping acts on them. A 22 rad/s decay beside a 1e12 one is
+/// then not mistaken for a rigid mode, and a stiffness ratio of 1e12 is not either.
+pub fn zero_eigenvalues(sys: &LinearSystem) -> usize {
+    let n = sys.n();
+    let Some(chol) = nalgebra::Cholesky::new(sys.mass.clone()) else { return 0 };
+    let l = chol.l();
+    let Some(linv) = l.solve_lower_triangular(&nalgebra::DMatrix::identity(n, n)) else { return 0 };
+    let k = &linv * &sys.stiffness * linv.transpose();
+    let k = (&k + k.transpose()) * 0.5;
+    let e = nalgebra::SymmetricEigen::new(k);
+    let top = e.eigenvalues.iter().map(|x| x.abs()).fold(0.0, f64::max);
+    let floor = 64.0 * n as f64 * f64::EPSILON * top;
+    let null: Vec<usize> = (0..n).filter(|&i| e.eigenvalues[i].abs() <= floor).collect();
+    let r = null.len();
+    if r == 0 {
+        return 0;
+    }
+    // damping on the rigid directions (in the same mass-normalized coordinates)
+    let z = nalgebra::DMatrix::from_fn(n, r, |i, j| e.eigenvectors[(i, null[j])]);
+    let b = &linv * &sys.damping * linv.transpose();
+    let bz = z.transpose() * b * &z;
+    let bz = (&bz + bz.transpose()) * 0.5;
+    let eb = nalgebra::SymmetricEigen::new(bz);
+    let btop = sys.damping.amax() * linv.amax() * linv.amax();
+    let rank = eb.eigenvalues.iter().filter(|x| x.abs() > 64.0 * n as f64 * f64::EPSILON * btop).count();
+    r + (r - rank)
+}
+
+/// Modes of the eigenvalues `(lambda, shape)` (one per pair, `Im >= 0`): the
+/// `zeros` smallest (a pair counting two) snapped to zero where they are below
+/// [`RIGID_FRACTION`] of the largest, sorted by `nu` then `mu`.
+pub fn modes_from(eigen: Vec<(C64, Option<DVector<C64>>)>, zeros: usize) -> Vec<Mode> {
     let scale = eigen.iter().map(|(l, _)| l.norm()).fold(0.0, f64::max);
+    let mut order: Vec<usize> = (0..eigen.len()).collect();
+    order.sort_by(|&a, &b| eigen[a].0.norm().total_cmp(&eigen[b].0.norm()));
+    let mut snap = vec![false; eigen.len()];
+    let mut budget = zeros;
+    for i in order {
+        let l = eigen[i].0;
+        let weight = if l.im != 0.0 { 2 } else { 1 };
+        if weight > budget || l.norm() > RIGID_FRACTION * scale {
+            break;
+        }
+        budget -= weight;
+        snap[i] = true;
+    }
     let mut modes: Vec<Mode> = eigen
         .into_iter()
-        .map(|(l, x)| {
-            let l = if l.norm() <= RIGID_FRACTION * scale { C64::new(0.0, 0.0) } else { l };
-            Mode::from_eigenvalue(l, x.as_ref())
-        })
+        .zip(snap)
+        .map(|((l, x), s)| Mode::from_eigenvalue(if s { C64::new(0.0, 0.0) } else { l }, x.as_ref()))
         .collect();
     sort_modes(&mut modes);
     modes

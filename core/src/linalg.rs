@@ -60,21 +60,29 @@ pub fn balance(a: &mut DMatrix<f64>) -> DVector<f64> {
                     r += a[(i, j)].abs();
                 }
             }
-            if c == 0.0 || r == 0.0 {
+            if c == 0.0 || r == 0.0 || !(c + r).is_finite() {
                 continue;
             }
             let s = c + r;
             let mut f = 1.0;
             let mut cc = c;
             let mut g = r / radix;
-            while cc < g {
+            // capped: a scale beyond the exponent range is no balance (the model's
+            // magnitudes are validated, but an input matrix may be anything)
+            let mut guard = 0;
+            while cc < g && guard < 1100 {
                 f *= radix;
                 cc *= radix * radix;
+                guard += 1;
             }
             g = r * radix;
-            while cc > g {
+            while cc > g && guard < 2200 {
                 f /= radix;
                 cc /= radix * radix;
+                guard += 1;
+            }
+            if !(f.is_finite() && f > 0.0) {
+                continue;
             }
             if (cc + r) / f < 0.95 * s {
                 converged = false;
@@ -91,24 +99,128 @@ pub fn balance(a: &mut DMatrix<f64>) -> DVector<f64> {
     d
 }
 
-/// The matrix exponential by scaling and squaring of a Taylor series (the
-/// scaled matrix has 1-norm <= 1/2; 20 terms leave a truncation error below
-/// 1e-25 of it). Exact to rounding for defective matrices too.
+/// The matrix exponential by scaling and squaring with the diagonal Padé
+/// approximant of degree 13 (Higham, "The scaling and squaring method for the
+/// matrix exponential revisited", SIAM J. Matrix Anal. Appl. 26, 2005).
+///
+/// With $\theta_{13} = 5.371920351148152$, $s = \max(0, \lceil \log_2(\|X\|_1 / \theta_{13}) \rceil)$:
+/// $e^{X} = \big(r_{13}(2^{-s} X)\big)^{2^s}$, $r_{13} = q_{13}^{-1} p_{13}$, whose
+/// backward error is below the unit roundoff for $\|2^{-s} X\|_1 \le \theta_{13}$;
+/// degrees 3, 5, 7 and 9 where $\|X\|_1$ allows. The cost is at most six matrix
+/// products, one LU solve and $s$ squarings: it grows with the logarithm of
+/// $\|X\|$, so a stiffness ratio of $10^{12}$ costs about thirty more products
+/// than one of $10^4$. Exact to rounding for defective matrices too.
+/// A non-finite `a` gives a matrix of NaN.
 pub fn expm(a: &DMatrix<f64>) -> DMatrix<f64> {
-    let n = a.nrows();
-    let norm = a.column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max);
-    let squarings = if norm > 0.5 { (norm / 0.5).log2().ceil() as i32 } else { 0 };
-    let x = a / 2f64.powi(squarings);
-    let mut term = DMatrix::<f64>::identity(n, n);
-    let mut sum = term.clone();
-    for k in 1..=20 {
-        term = &term * &x / k as f64;
-        sum += &term;
+    // balanced first (an exact similarity): a badly scaled generator (a stiff link's
+    // [[0, -k/m], [1, 0]]) has a 1-norm of k/m where its spectrum is sqrt(k/m)
+    let mut b = a.clone();
+    let d = balance(&mut b);
+    match try_expm(&b) {
+        Some(e) => DMatrix::from_fn(a.nrows(), a.ncols(), |i, j| e[(i, j)] * d[i] / d[j]),
+        None => DMatrix::from_element(a.nrows(), a.ncols(), f64::NAN),
     }
-    for _ in 0..squarings {
-        sum = &sum * &sum;
+}
+
+const THETA: [(usize, f64); 4] =
+    [(3, 1.495585217958292e-2), (5, 2.539398330063230e-1), (7, 9.504178996162932e-1), (9, 2.097847961257068)];
+const THETA13: f64 = 5.371920351148152;
+
+const B13: [f64; 14] = [
+    64764752532480000.0,
+    32382376266240000.0,
+    7771770303897600.0,
+    1187353796428800.0,
+    129060195264000.0,
+    10559470521600.0,
+    670442572800.0,
+    33522128640.0,
+    1323241920.0,
+    40840800.0,
+    960960.0,
+    16380.0,
+    182.0,
+    1.0,
+];
+
+fn pade_coefficients(m: usize) -> &'static [f64] {
+    match m {
+        3 => &[120.0, 60.0, 12.0, 1.0],
+        5 => &[30240.0, 15120.0, 3360.0, 420.0, 30.0, 1.0],
+        7 => &[17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0, 56.0, 1.0],
+        9 => &[
+            17643225600.0,
+            8821612800.0,
+            2075673600.0,
+            302702400.0,
+            30270240.0,
+            2162160.0,
+            110880.0,
+            3960.0,
+            90.0,
+            1.0,
+        ],
+        _ => &B13,
     }
-    sum
+}
+
+fn norm1(x: &DMatrix<f64>) -> f64 {
+    x.column_iter().map(|c| c.iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max)
+}
+
+/// $e^{X}$; `None` if $X$ is not finite (or the Padé denominator is singular, which
+/// does not happen for finite $X$ within the chosen degree's bound).
+pub fn try_expm(x: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let n = x.nrows();
+    if x.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let eye = DMatrix::<f64>::identity(n, n);
+    let norm = norm1(x);
+    if norm == 0.0 {
+        return Some(eye);
+    }
+    let x2 = x * x;
+    for &(m, theta) in &THETA {
+        if norm <= theta {
+            let b = pade_coefficients(m);
+            // p = U + V, q = -U + V; U odd part, V even part
+            let mut pw = eye.clone();
+            let mut u = &eye * b[1];
+            let mut v = &eye * b[0];
+            for k in 1..=m / 2 {
+                pw = &pw * &x2;
+                u += &pw * b[2 * k + 1];
+                v += &pw * b[2 * k];
+            }
+            let u = x * u;
+            return solve_pade(&u, &v);
+        }
+    }
+    let s = (norm / THETA13).log2().ceil().max(0.0);
+    if s > 1100.0 {
+        return None;
+    }
+    let scale = 2f64.powi(-(s as i32));
+    let a = x * scale;
+    let a2 = &a * &a;
+    let a4 = &a2 * &a2;
+    let a6 = &a4 * &a2;
+    let b = &B13;
+    let u_inner = &a6 * (b[13] * &a6 + b[11] * &a4 + b[9] * &a2) + b[7] * &a6 + b[5] * &a4 + b[3] * &a2 + b[1] * &eye;
+    let u = &a * u_inner;
+    let v = &a6 * (b[12] * &a6 + b[10] * &a4 + b[8] * &a2) + b[6] * &a6 + b[4] * &a4 + b[2] * &a2 + b[0] * &eye;
+    let mut r = solve_pade(&u, &v)?;
+    for _ in 0..s as usize {
+        r = &r * &r;
+    }
+    Some(r)
+}
+
+fn solve_pade(u: &DMatrix<f64>, v: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let p = v + u;
+    let q = v - u;
+    q.lu().solve(&p)
 }
 
 #[cfg(test)]
@@ -138,5 +250,48 @@ mod tests {
         let j = expm(&DMatrix::from_row_slice(2, 2, &[-2.0, 5.0, 0.0, -2.0]));
         let e = (-2f64).exp();
         assert!((j[(0, 0)] - e).abs() < 1e-15 && (j[(0, 1)] - 5.0 * e).abs() < 1e-14);
+    }
+
+    fn max_diff(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
+        (a - b).amax() / b.amax()
+    }
+
+    #[test]
+    fn rotation_generator_gives_cos_and_sin_at_every_degree() {
+        for w in [1e-3, 0.1, 1.0, 3.0, 50.0, 1e4] {
+            let x = DMatrix::from_row_slice(2, 2, &[0.0, -w, w, 0.0]);
+            let e = try_expm(&x).unwrap();
+            let exact = DMatrix::from_row_slice(2, 2, &[w.cos(), -w.sin(), w.sin(), w.cos()]);
+            assert!((&e - &exact).amax() < 1e-12 * w.max(1.0), "w = {w}: {e}");
+        }
+    }
+
+    #[test]
+    fn jordan_block_gives_the_polynomial_part() {
+        // [[l, 1], [0, l]] t -> e^{l t} [[1, t], [0, 1]]
+        for (l, t) in [(0.0, 3.0), (-2.0, 0.7), (-1e6, 1e-3), (0.5, 10.0)] {
+            let x = DMatrix::from_row_slice(2, 2, &[l * t, t, 0.0, l * t]);
+            let e = try_expm(&x).unwrap();
+            let f = (l * t).exp();
+            let exact = DMatrix::from_row_slice(2, 2, &[f, t * f, 0.0, f]);
+            let err = (&e - &exact).amax();
+            assert!(err <= 1e-13 * exact.amax().max(1e-300) + 1e-300, "l = {l}, t = {t}: {e} vs {exact}");
+        }
+    }
+
+    #[test]
+    fn stiff_oscillator_keeps_its_energy() {
+        // x'' = -k x, k = 1e12, one second: a norm of 1e6 (about 20 squarings)
+        let k: f64 = 1e12;
+        let w = k.sqrt();
+        let x = DMatrix::from_row_slice(2, 2, &[0.0, -k, 1.0, 0.0]);
+        let e = expm(&x);
+        let exact = DMatrix::from_row_slice(2, 2, &[w.cos(), -w * w.sin(), w.sin() / w, w.cos()]);
+        // balanced, its norm is w = 1e6: the phase error is about eps * w t, squarings included
+        let scaled = |m: &DMatrix<f64>| {
+            DMatrix::from_fn(2, 2, |i, j| m[(i, j)] * if i == 0 { 1.0 / w } else { 1.0 } * if j == 1 { w } else { 1.0 })
+        };
+        let err = max_diff(&scaled(&e), &scaled(&exact));
+        assert!(err < 1e-8, "{err:e}");
     }
 }

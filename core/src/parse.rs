@@ -143,6 +143,9 @@ impl Parser<'_> {
         if let Some(x) = vals.iter().find(|x| **x < 0.0) {
             return Err(v.error(format!("expected non-negative values, found {x}")));
         }
+        for &x in &vals {
+            v.check_magnitude(x, true)?;
+        }
         Ok(pad3(&vals))
     }
 
@@ -169,6 +172,7 @@ impl Parser<'_> {
             if !(mass.is_finite() && mass > 0.0) {
                 return Err(mv.error(format!("expected a positive finite mass (kg), found {mass}")));
             }
+            mv.check_magnitude(mass, false)?;
             let inertia = self.inertia(&t)?;
             let position = match t.get("position") {
                 Some(v) => self.point(&v)?,
@@ -189,6 +193,7 @@ impl Parser<'_> {
                 if !(izz.is_finite() && izz > 0.0) {
                     return Err(v.error(format!("expected a positive finite Izz (kg m^2), found {izz}")));
                 }
+                v.check_magnitude(izz, false)?;
                 let mut m = Matrix3::zeros();
                 m[(2, 2)] = izz;
                 Ok(m)
@@ -220,6 +225,9 @@ impl Parser<'_> {
                 };
                 if Cholesky::new(m).is_none() || m.diagonal().iter().any(|x| *x <= 0.0) {
                     return Err(v.error("inertia tensor is not positive definite"));
+                }
+                for &x in m.iter().filter(|x| **x != 0.0) {
+                    v.check_magnitude(x, false)?;
                 }
                 Ok(m)
             }

@@ -20,6 +20,11 @@ use toml::Spanned;
 
 use crate::error::{Location, ModelError};
 
+/// The magnitudes accepted for masses, inertias, stiffnesses and dampings: their
+/// ratios and products (up to the fourth power, as eigen analysis and balancing
+/// form them) stay inside double precision's normal range.
+pub const MAGNITUDE_RANGE: (f64, f64) = (1e-50, 1e50);
+
 /// The text of one input file, with a line index for locating spans.
 #[derive(Debug)]
 pub struct Source<'s> {
@@ -263,6 +268,21 @@ impl<'a> Value<'a> {
             Ok(x)
         } else {
             Err(self.error(format!("expected a positive number, found {x}")))
+        }
+    }
+
+    /// A physical magnitude (mass, inertia, stiffness, damping): zero (if `zero_ok`) or
+    /// between [`MAGNITUDE_RANGE`], so that the products and ratios assembly and
+    /// eigen analysis form (frequencies squared, balancing scales) stay finite and normal.
+    pub fn check_magnitude(&self, x: f64, zero_ok: bool) -> Result<f64, ModelError> {
+        let (lo, hi) = MAGNITUDE_RANGE;
+        if x == 0.0 && zero_ok || (x.abs() >= lo && x.abs() <= hi) {
+            Ok(x)
+        } else {
+            Err(self.error(format!(
+                "{x:e} is outside the magnitudes imita computes with ({lo:e} to {hi:e}{}): choose units that bring it in range",
+                if zero_ok { ", or 0" } else { "" }
+            )))
         }
     }
 

@@ -180,6 +180,9 @@ fn pair(t: &Table<'_>, key: &str) -> Result<(f64, f64), ModelError> {
     if p.iter().any(|x| *x < 0.0) {
         return Err(v.error(format!("expected two non-negative slopes [inside, beyond], found {p:?}")));
     }
+    for &x in &p {
+        v.check_magnitude(x, true)?;
+    }
     Ok((p[0], p[1]))
 }
 

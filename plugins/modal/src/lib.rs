@@ -21,7 +21,7 @@
 //! ```
 
 use imita_core::assemble::LinearSystem;
-use imita_core::eigen::{modes_from, EigenProblem, EigenSolution};
+use imita_core::eigen::{modes_from, zero_eigenvalues, EigenProblem, EigenSolution};
 use imita_core::{AnalysisError, Context, Features, Solver, Unsupported, C64};
 use imita_registry::{submit, Entry, Factory};
 use nalgebra::{DMatrix, DVector};
@@ -96,7 +96,7 @@ impl Solver<EigenProblem> for StateSpace {
             let lambda = refine(sys, lambda, &x);
             modes.push((lambda, problem.shapes.then_some(x)));
         }
-        Ok(EigenSolution { method: self.name().into(), modes: modes_from(modes) })
+        Ok(EigenSolution { method: self.name().into(), modes: modes_from(modes, zero_eigenvalues(sys)) })
     }
 }
 
@@ -158,7 +158,7 @@ impl Solver<EigenProblem> for Classical {
                 }
             }
         }
-        Ok(EigenSolution { method: self.name().into(), modes: modes_from(modes) })
+        Ok(EigenSolution { method: self.name().into(), modes: modes_from(modes, zero_eigenvalues(sys)) })
     }
 }
 
