@@ -20,6 +20,7 @@ fn bench(c: &mut Criterion) {
             let opts = TransientOptions {
                 method: Some(method.into()),
                 settings: TransientSettings { tolerance: tol, ..base },
+                progress: None,
             };
             g.bench_with_input(BenchmarkId::new(method, n), &n, |b, _| {
                 b.iter(|| engine.simulate(&model, &opts).unwrap())

@@ -72,8 +72,10 @@ pub struct EigenOptions {
 pub struct TransientOptions {
     /// The method; `None` lets the registry choose.
     pub method: Option<String>,
-    /// Settings (end time, step, tolerance, seed, ...).
+    /// Settings (end time, step, tolerance, seed, kept samples, memory limit, ...).
     pub settings: TransientSettings,
+    /// Called with the fraction done while a long run goes on.
+    pub progress: Option<imita_core::transient::Progress>,
 }
 
 /// Options of a random-response analysis.
@@ -382,14 +384,9 @@ impl Engine {
         settings: TransientSettings,
     ) -> Result<TransientProblem, AnalysisError> {
         let s = settings;
-        if !(s.t_end.is_finite() && s.t_end > 0.0 && s.dt.is_finite() && s.dt > 0.0 && s.dt <= s.t_end) {
-            return Err(AnalysisError::Numerical(format!(
-                "need 0 < dt <= t_end, finite; got dt = {}, t_end = {}",
-                s.dt, s.t_end
-            )));
-        }
+        s.validate()?;
         let dynamics = imita_core::dynamics::Dynamics::new(model, assemble(model)?, s.seed, s.terms)?;
-        Ok(TransientProblem { model: model.clone(), dynamics, settings })
+        Ok(TransientProblem::new(model.clone(), dynamics, settings))
     }
 
     /// Simulate; returns the chosen method's solution and the output statistics.
@@ -398,9 +395,10 @@ impl Engine {
         model: &Model,
         opts: &TransientOptions,
     ) -> Result<(TransientSolution, Vec<(String, OutputStats)>), AnalysisError> {
-        let problem = self.transient_problem(model, opts.settings)?;
+        let mut problem = self.transient_problem(model, opts.settings)?;
+        problem.progress = opts.progress.clone();
         let sol = self.solve(opts.method.as_deref(), None, &problem)?;
-        let stats = imita_core::transient::output_stats(&problem, &sol);
+        let stats = sol.stats.clone();
         Ok((sol, stats))
     }
 }

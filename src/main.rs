@@ -106,6 +106,18 @@ pub(crate) enum Command {
         /// Draw the displacements against time (SVG).
         #[arg(long)]
         plot: Option<String>,
+        /// Keep every K-th sample for --out, --plot and --json (statistics see every sample).
+        #[arg(long, default_value_t = 1, value_name = "K")]
+        every: usize,
+        /// Memory the kept samples may take (bytes); a run that would need more is refused up front.
+        #[arg(long, default_value_t = 1e9, value_name = "BYTES")]
+        max_memory: f64,
+        /// A body that starts inside a stop is moved onto it (default: an error naming the link).
+        #[arg(long)]
+        push_out: bool,
+        /// Allow --dt below 1e-12 of --t-end.
+        #[arg(long)]
+        fine_dt: bool,
     },
     /// Draw a link's characteristic (elastic and dissipative force) as SVG.
     PlotLink {
@@ -589,24 +601,53 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
             println!("wrote {file}");
             Ok(())
         }
-        Command::Simulate { model, method, t_end, dt, tolerance, seed, skip, terms, max_events, json, out, plot } => {
-            for (name, x) in [("--t-end", t_end), ("--dt", dt), ("--tolerance", tolerance)] {
-                if !(x.is_finite() && x > 0.0) {
-                    return Err(BadArgument(format!("{name}: expected a positive number, found {x}")).into());
-                }
+        Command::Simulate {
+            model,
+            method,
+            t_end,
+            dt,
+            tolerance,
+            seed,
+            skip,
+            terms,
+            max_events,
+            json,
+            out,
+            plot,
+            every,
+            max_memory,
+            push_out,
+            fine_dt,
+        } => {
+            if every == 0 {
+                return Err(BadArgument("--every: expected a whole number >= 1".into()).into());
             }
-            if dt > t_end {
-                return Err(BadArgument(format!("--dt {dt} exceeds --t-end {t_end}")).into());
-            }
-            if !(skip.is_finite() && (0.0..t_end).contains(&skip)) {
-                return Err(BadArgument(format!("--skip: expected 0 <= skip < t_end, found {skip}")).into());
-            }
+            // samples are kept only for what prints or writes them
+            let keep = if json || out.is_some() || plot.is_some() { every } else { 0 };
+            let settings = imita::TransientSettings {
+                t_end,
+                dt,
+                tolerance,
+                seed,
+                skip,
+                terms,
+                max_events,
+                every: keep,
+                max_memory,
+                push_out,
+                fine_dt,
+            };
+            settings.validate().map_err(|e| {
+                let msg = e.to_string();
+                let msg = msg.strip_prefix("numerical failure: ").unwrap_or(&msg).to_string();
+                BadArgument(format!("--{}", msg.replacen('_', "-", 1).replacen("fine-dt option", "--fine-dt", 1)))
+            })?;
             let m = engine.load_model(&model)?;
-            if terms == 0 || max_events == 0 {
-                return Err(BadArgument("--terms and --max-events must be at least 1".into()).into());
-            }
-            let settings = imita::TransientSettings { t_end, dt, tolerance, seed, skip, terms, max_events };
-            let opts = imita::TransientOptions { method: auto(&method), settings };
+            let opts = imita::TransientOptions {
+                method: auto(&method),
+                settings,
+                progress: Some(progress_reporter("simulate", t_end)),
+            };
             let (sol, stats) = engine.simulate(&m, &opts).with_context(|| format!("transient analysis of {model}"))?;
             if let Some(path) = &out {
                 write_csv(path, &m, &sol).with_context(|| format!("writing {path}"))?;
@@ -836,7 +877,7 @@ fn timed(
     settings: imita::TransientSettings,
     repeats: usize,
 ) -> Result<(f64, imita::TransientSolution)> {
-    let opts = imita::TransientOptions { method: Some(method.into()), settings };
+    let opts = imita::TransientOptions { method: Some(method.into()), settings, progress: None };
     let mut times = Vec::new();
     let mut last = None;
     for _ in 0..repeats {
@@ -940,6 +981,46 @@ fn print_random(m: &Model, p: &imita::RandomProblem, sol: &imita::RandomSolution
     }
 }
 
+/// Progress of a long analysis on standard error: a bar on a terminal, else a line every 10 s.
+/// Nothing shows for runs shorter than a second.
+fn progress_reporter(what: &'static str, t_end: f64) -> imita::core::transient::Progress {
+    use std::io::IsTerminal;
+    use std::time::{Duration, Instant};
+    let terminal = std::io::stderr().is_terminal();
+    let start = Instant::now();
+    let state = std::sync::Mutex::new((None::<indicatif::ProgressBar>, start));
+    imita::core::transient::Progress(std::sync::Arc::new(move |fraction: f64| {
+        let Ok(mut st) = state.lock() else { return };
+        let elapsed = start.elapsed();
+        if elapsed < Duration::from_secs(1) {
+            return;
+        }
+        if terminal {
+            let bar = st.0.get_or_insert_with(|| {
+                let b = indicatif::ProgressBar::new(1000);
+                b.set_style(
+                    indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent}% eta {eta}")
+                        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                );
+                b.set_message(what);
+                b
+            });
+            bar.set_position((fraction * 1000.0) as u64);
+        } else if st.1.elapsed() >= Duration::from_secs(10) || st.1 == start && elapsed >= Duration::from_secs(10) {
+            st.1 = Instant::now();
+            let rate = fraction / elapsed.as_secs_f64();
+            let eta = if rate > 0.0 { (1.0 - fraction) / rate } else { f64::INFINITY };
+            eprintln!(
+                "{what}: t = {:.6e} of {t_end:.6e} s ({:.2}%), {:.0} s elapsed, about {:.0} s to go",
+                fraction * t_end,
+                100.0 * fraction,
+                elapsed.as_secs_f64(),
+                eta
+            );
+        }
+    }))
+}
+
 fn write_csv(path: &str, m: &Model, sol: &imita::TransientSolution) -> Result<()> {
     use std::io::Write;
     let coords = m.coordinates();
@@ -999,7 +1080,7 @@ fn print_transient(
         "transient of \"{}\" by {}: {} samples, {} switches, {} impacts",
         m.name,
         sol.method,
-        sol.t.len(),
+        sol.samples,
         sol.switches,
         sol.impacts.len()
     );
@@ -1016,7 +1097,7 @@ fn print_transient(
     for (name, s) in stats {
         println!("{name:<24} {:>14.6e} {:>14.6e} {:>14.6e} {:>14.6e}", s.min, s.max, s.swing, s.rms);
     }
-    if let (Some(q), Some(t)) = (sol.q.last(), sol.t.last()) {
+    if let Some((t, q, _)) = &sol.last {
         let parts: Vec<String> = coords.iter().zip(q.iter()).map(|(c, x)| format!("{c} = {x:.6e}")).collect();
         println!("at t = {t}: {}", parts.join(", "));
     }

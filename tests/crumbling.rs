@@ -12,7 +12,8 @@ fn example(name: &str) -> String {
 fn power(e: &Engine, file: &str, method: &str, seed: u64) -> (usize, f64, imita::TransientSolution) {
     let model = e.load_model(&example(file)).unwrap();
     let settings = TransientSettings { t_end: 20.0, dt: 1e-3, skip: 10.0, seed, ..Default::default() };
-    let (sol, _) = e.simulate(&model, &TransientOptions { method: Some(method.into()), settings }).unwrap();
+    let (sol, _) =
+        e.simulate(&model, &TransientOptions { method: Some(method.into()), settings, progress: None }).unwrap();
     let window: Vec<_> = sol.impacts.iter().filter(|i| i.t >= 10.0).collect();
     let energy: f64 = window.iter().map(|i| i.energy_lost).sum();
     (window.len(), energy / 10.0, sol)

@@ -21,7 +21,8 @@ fn base_excited_oscillator_reaches_the_closed_form_steady_state() {
     // the transient decays as exp(-c t / 2m): after 20 s it is e^-60 of the start
     for method in ["stitching", "rk45"] {
         let settings = TransientSettings { t_end: 22.0, dt: 1e-3, skip: 20.0, tolerance: 1e-10, ..Default::default() };
-        let (_, stats) = e.simulate(&model, &TransientOptions { method: Some(method.into()), settings }).unwrap();
+        let (_, stats) =
+            e.simulate(&model, &TransientOptions { method: Some(method.into()), settings, progress: None }).unwrap();
         let x = stats.iter().find(|(n, _)| n == "x").unwrap().1;
         // sampled every 1 ms over 2 s: the peak of the sampled sine is within 1 - cos(w dt / 2)
         let tol = amplitude * (1.0 - (w * 1e-3 / 2.0).cos()) + 1e-9;
@@ -103,8 +104,10 @@ fn road_realization_matches_the_density_and_is_seeded() {
     assert_eq!(rear.harmonics.len(), 16);
     // it simulates, reproducibly
     let settings = TransientSettings { t_end: 2.0, dt: 0.01, seed: 5, ..Default::default() };
-    let a = e.simulate(&model, &TransientOptions { method: Some("stitching".into()), settings }).unwrap().0;
-    let b = e.simulate(&model, &TransientOptions { method: Some("stitching".into()), settings }).unwrap().0;
+    let a =
+        e.simulate(&model, &TransientOptions { method: Some("stitching".into()), settings, progress: None }).unwrap().0;
+    let b =
+        e.simulate(&model, &TransientOptions { method: Some("stitching".into()), settings, progress: None }).unwrap().0;
     assert_eq!(a.q, b.q);
     assert!(a.q.iter().any(|q| q.amax() > 1e-4));
     let _ = PI;
@@ -123,7 +126,8 @@ fn force_switched_by_a_time_window() {
     let model = e.parse_model("w.toml", &switched("window = [0.0, 3.141592653589793]")).unwrap();
     for (method, err) in [("stitching", 1e-12), ("rk45", 1e-8)] {
         let settings = TransientSettings { t_end: 8.0, dt: 0.01, tolerance: 1e-11, ..Default::default() };
-        let (sol, _) = e.simulate(&model, &TransientOptions { method: Some(method.into()), settings }).unwrap();
+        let (sol, _) =
+            e.simulate(&model, &TransientOptions { method: Some(method.into()), settings, progress: None }).unwrap();
         for (t, q) in sol.t.iter().zip(&sol.q) {
             let x = if *t < PI { 1.0 - t.cos() } else { -2.0 * t.cos() };
             assert!((q[0] - x).abs() <= err, "{method} at {t}: {} vs {x}", q[0]);
@@ -139,7 +143,8 @@ fn force_switched_by_the_state() {
     let model = e.parse_model("s.toml", &switched("when = { output = \"x\", below = 0.5 }")).unwrap();
     for (method, err) in [("stitching", 1e-10), ("rk45", 1e-8)] {
         let settings = TransientSettings { t_end: 20.0, dt: 0.001, tolerance: 1e-11, ..Default::default() };
-        let (sol, stats) = e.simulate(&model, &TransientOptions { method: Some(method.into()), settings }).unwrap();
+        let (sol, stats) =
+            e.simulate(&model, &TransientOptions { method: Some(method.into()), settings, progress: None }).unwrap();
         let x = stats[0].1;
         assert!((x.max - 1.0).abs() <= 1e-6, "{method}: max {}", x.max);
         for (t, q) in sol.t.iter().zip(&sol.q) {

@@ -8,7 +8,7 @@ use std::f64::consts::PI;
 fn run(e: &Engine, text: &str, method: &str, t_end: f64, dt: f64, tol: f64) -> imita::TransientSolution {
     let model = e.parse_model("t.toml", text).unwrap();
     let settings = TransientSettings { t_end, dt, tolerance: tol, ..Default::default() };
-    e.simulate(&model, &TransientOptions { method: Some(method.into()), settings })
+    e.simulate(&model, &TransientOptions { method: Some(method.into()), settings, progress: None })
         .unwrap_or_else(|err| panic!("{method}: {err}"))
         .0
 }
@@ -221,8 +221,10 @@ fn chattering_impacts_come_to_rest_in_a_holding_contact() {
     // newmark refuses the holding contact with a clear reason
     let model = e.parse_model("ball.toml", &bouncing_ball("")).unwrap();
     let settings = TransientSettings { t_end: 3.0, dt: 0.001, ..Default::default() };
-    let err =
-        e.simulate(&model, &TransientOptions { method: Some("newmark".into()), settings }).unwrap_err().to_string();
+    let err = e
+        .simulate(&model, &TransientOptions { method: Some("newmark".into()), settings, progress: None })
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("chatter to rest"), "{err}");
 }
 

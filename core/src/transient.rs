@@ -5,6 +5,7 @@
 use nalgebra::DVector;
 
 use crate::dynamics::Dynamics;
+use crate::error::AnalysisError;
 use crate::model::{Model, OutputKind, OutputOf};
 use crate::traits::{Features, MethodKind, Problem};
 
@@ -15,7 +16,7 @@ pub struct TransientSettings {
     pub t_end: f64,
     /// Output interval (s); fixed-step methods also step with it.
     pub dt: f64,
-    /// Relative tolerance of adaptive methods.
+    /// Relative tolerance of adaptive methods, within [`TOLERANCE_RANGE`].
     pub tolerance: f64,
     /// Seed of every random choice (road realizations, random impact parameters).
     pub seed: u64,
@@ -25,7 +26,26 @@ pub struct TransientSettings {
     pub skip: f64,
     /// Limit on switches and impacts; more is an error (a Zeno sequence, chatter).
     pub max_events: usize,
+    /// Which samples are kept in memory: every `every`-th (1: all; 0: none but the last).
+    /// Statistics always see every sample.
+    pub every: usize,
+    /// Memory the kept samples (and a method's own matrices) may take, bytes; a run
+    /// that would need more is refused before it starts.
+    pub max_memory: f64,
+    /// A body that starts inside a stop is pushed out onto it (instead of an error).
+    pub push_out: bool,
+    /// Allow `dt` below [`FINE_DT`] of `t_end` (never below [`FINEST_DT`]).
+    pub fine_dt: bool,
 }
+
+/// The range of `tolerance` an adaptive method accepts.
+pub const TOLERANCE_RANGE: (f64, f64) = (1e-14, 1e-1);
+
+/// Below this fraction of `t_end`, `dt` needs `fine_dt`.
+pub const FINE_DT: f64 = 1e-12;
+
+/// Below this fraction of `t_end`, `dt` is refused: double precision cannot tell the samples apart.
+pub const FINEST_DT: f64 = 1e-15;
 
 impl Default for TransientSettings {
     fn default() -> Self {
@@ -37,7 +57,95 @@ impl Default for TransientSettings {
             terms: 16,
             skip: 0.0,
             max_events: 1_000_000,
+            every: 1,
+            max_memory: 1e9,
+            push_out: false,
+            fine_dt: false,
         }
+    }
+}
+
+impl TransientSettings {
+    /// Check every setting; the message names the setting and the accepted range.
+    pub fn validate(&self) -> Result<(), AnalysisError> {
+        let bad = |m: String| Err(AnalysisError::Numerical(m));
+        if !(self.t_end.is_finite() && self.t_end > 0.0) {
+            return bad(format!("t_end: expected a positive finite time, found {}", self.t_end));
+        }
+        if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= self.t_end) {
+            return bad(format!("dt: expected 0 < dt <= t_end = {}, found {}", self.t_end, self.dt));
+        }
+        if self.dt < FINEST_DT * self.t_end {
+            return bad(format!(
+                "dt = {:e} is below {FINEST_DT:e} of t_end = {:e}: double precision cannot tell such samples apart",
+                self.dt, self.t_end
+            ));
+        }
+        if self.dt < FINE_DT * self.t_end && !self.fine_dt {
+            return bad(format!(
+                "dt = {:e} is below {FINE_DT:e} of t_end = {:e} ({:.3e} samples); pass the fine-dt option if this is meant",
+                self.dt,
+                self.t_end,
+                self.t_end / self.dt
+            ));
+        }
+        let (lo, hi) = TOLERANCE_RANGE;
+        if !(self.tolerance >= lo && self.tolerance <= hi) {
+            return bad(format!(
+                "tolerance: expected a relative tolerance in [{lo:e}, {hi:e}], found {:e}",
+                self.tolerance
+            ));
+        }
+        if !(self.skip.is_finite() && self.skip >= 0.0 && self.skip < self.t_end) {
+            return bad(format!("skip: expected 0 <= skip < t_end = {}, found {}", self.t_end, self.skip));
+        }
+        if self.terms == 0 || self.max_events == 0 {
+            return bad("terms and max_events must be at least 1".into());
+        }
+        if !(self.max_memory.is_finite() && self.max_memory > 0.0) {
+            return bad(format!("max_memory: expected a positive number of bytes, found {}", self.max_memory));
+        }
+        Ok(())
+    }
+}
+
+/// The output grid `0, dt, 2 dt, ..` up to `t_end` (inclusive within rounding), computed, never stored.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Samples {
+    dt: f64,
+    count: usize,
+}
+
+impl Samples {
+    /// The grid of `settings`.
+    pub fn of(settings: &TransientSettings) -> Samples {
+        let k = (settings.t_end / settings.dt + 1e-9).floor();
+        // saturating: validation keeps the count far below usize::MAX
+        let count = if k.is_finite() && k >= 0.0 { (k as usize).saturating_add(1) } else { 1 };
+        Samples { dt: settings.dt, count }
+    }
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.count
+    }
+    /// Whether the grid is empty (never: `t = 0` is always a sample).
+    pub fn is_empty(&self) -> bool {
+        self.count == 0
+    }
+    /// The time of sample `k`.
+    pub fn at(&self, k: usize) -> f64 {
+        k as f64 * self.dt
+    }
+}
+
+/// Called with the fraction of the run done (`t / t_end`), a few times a second at most
+/// while a long run goes on. Set by whoever shows progress (the command line).
+#[derive(Clone)]
+pub struct Progress(pub std::sync::Arc<dyn Fn(f64) + Send + Sync>);
+
+impl std::fmt::Debug for Progress {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Progress(..)")
     }
 }
 
@@ -50,6 +158,29 @@ pub struct TransientProblem {
     pub dynamics: Dynamics,
     /// Settings.
     pub settings: TransientSettings,
+    /// Progress report of long runs.
+    pub progress: Option<Progress>,
+}
+
+impl TransientProblem {
+    /// A problem with no progress report.
+    pub fn new(model: Model, dynamics: Dynamics, settings: TransientSettings) -> TransientProblem {
+        TransientProblem { model, dynamics, settings, progress: None }
+    }
+
+    /// Bytes the kept samples will take (each a time and two vectors of `n`, with their headers).
+    pub fn history_bytes(&self) -> f64 {
+        let kept = match self.settings.every {
+            0 => 1.0,
+            k => (Samples::of(&self.settings).len() as f64 / k as f64).ceil(),
+        };
+        kept * sample_bytes(self.dynamics.n)
+    }
+}
+
+/// Memory one kept sample takes: its time and two heap vectors of `n`.
+pub fn sample_bytes(n: usize) -> f64 {
+    8.0 + 2.0 * (24.0 + 16.0 + 8.0 * n as f64)
 }
 
 impl Problem for TransientProblem {
@@ -91,19 +222,133 @@ pub struct TransientSolution {
     pub switches: usize,
     /// Impacts.
     pub impacts: Vec<ImpactRecord>,
+    /// Samples computed (kept or not).
+    pub samples: usize,
+    /// Statistics of every output over `[skip, t_end]`, accumulated over every sample.
+    pub stats: Vec<(String, OutputStats)>,
+    /// The last sample `(t, q, v)`, kept or not.
+    pub last: Option<(f64, DVector<f64>, DVector<f64>)>,
 }
 
 impl TransientSolution {
     /// An empty history by `method`.
     pub fn new(method: &str) -> Self {
-        TransientSolution { method: method.to_string(), t: vec![], q: vec![], v: vec![], switches: 0, impacts: vec![] }
+        TransientSolution {
+            method: method.to_string(),
+            t: vec![],
+            q: vec![],
+            v: vec![],
+            switches: 0,
+            impacts: vec![],
+            samples: 0,
+            stats: vec![],
+            last: None,
+        }
     }
 
-    /// Append a sample.
+    /// Append a sample (kept unconditionally; methods go through a [`Recorder`]).
     pub fn push(&mut self, t: f64, q: DVector<f64>, v: DVector<f64>) {
         self.t.push(t);
         self.q.push(q);
         self.v.push(v);
+        self.samples += 1;
+    }
+}
+
+/// Where a method puts its samples: it keeps those the settings ask for
+/// (every `every`-th), accumulates the output statistics over every sample in
+/// the window, and reports progress. Methods use it as their solution
+/// (`switches`, `impacts` through `Deref`) and end with [`Recorder::finish`].
+pub struct Recorder<'a> {
+    problem: &'a TransientProblem,
+    sol: TransientSolution,
+    acc: Vec<(f64, f64, f64, usize)>,
+    last_report: std::time::Instant,
+}
+
+impl<'a> Recorder<'a> {
+    /// A recorder for `problem` by `method`; refuses a run whose kept samples would
+    /// exceed the memory limit, with the size it would need.
+    pub fn new(problem: &'a TransientProblem, method: &str) -> Result<Recorder<'a>, AnalysisError> {
+        let need = problem.history_bytes();
+        if need > problem.settings.max_memory {
+            return Err(AnalysisError::Numerical(format!(
+                "keeping {} samples of {} coordinates would take {:.3e} bytes, above the memory limit of {:.3e}; \
+                 keep fewer (every K-th sample, or statistics only) or raise the limit",
+                Samples::of(&problem.settings).len(),
+                problem.dynamics.n,
+                need,
+                problem.settings.max_memory
+            )));
+        }
+        let outs = problem.model.outputs.len();
+        Ok(Recorder {
+            problem,
+            sol: TransientSolution::new(method),
+            acc: vec![(f64::INFINITY, f64::NEG_INFINITY, 0.0, 0); outs],
+            last_report: std::time::Instant::now(),
+        })
+    }
+
+    /// A sample at `t`.
+    pub fn push(&mut self, t: f64, q: DVector<f64>, v: DVector<f64>) {
+        let p = self.problem;
+        let s = &p.settings;
+        if t + 1e-12 * t.abs() >= s.skip {
+            for (o, a) in self.acc.iter_mut().enumerate() {
+                let y = output_value(&p.model, &p.dynamics, o, t, &q, &v);
+                a.0 = a.0.min(y);
+                a.1 = a.1.max(y);
+                a.2 += y * y;
+                a.3 += 1;
+            }
+        }
+        let k = self.sol.samples;
+        self.sol.samples += 1;
+        if s.every > 0 && k % s.every == 0 {
+            self.sol.t.push(t);
+            self.sol.q.push(q.clone());
+            self.sol.v.push(v.clone());
+        }
+        self.sol.last = Some((t, q, v));
+        if let Some(pr) = &p.progress {
+            if k % 1024 == 0 && self.last_report.elapsed().as_secs_f64() > 0.25 {
+                self.last_report = std::time::Instant::now();
+                (pr.0)(t / s.t_end);
+            }
+        }
+    }
+
+    /// The solution, statistics included.
+    pub fn finish(mut self) -> TransientSolution {
+        let m = &self.problem.model;
+        self.sol.stats = self
+            .acc
+            .iter()
+            .enumerate()
+            .map(|(o, &(min, max, sq, count))| {
+                let st = if count > 0 {
+                    OutputStats { min, max, swing: max - min, rms: (sq / count as f64).sqrt() }
+                } else {
+                    OutputStats { min, max, swing: 0.0, rms: 0.0 }
+                };
+                (m.outputs[o].name.clone(), st)
+            })
+            .collect();
+        self.sol
+    }
+}
+
+impl std::ops::Deref for Recorder<'_> {
+    type Target = TransientSolution;
+    fn deref(&self) -> &TransientSolution {
+        &self.sol
+    }
+}
+
+impl std::ops::DerefMut for Recorder<'_> {
+    fn deref_mut(&mut self) -> &mut TransientSolution {
+        &mut self.sol
     }
 }
 
@@ -165,36 +410,4 @@ pub fn output_value(model: &Model, dyns: &Dynamics, o: usize, t: f64, q: &DVecto
             }
         }
     }
-}
-
-/// Statistics of every output over samples with `t >= skip`.
-pub fn output_stats(problem: &TransientProblem, sol: &TransientSolution) -> Vec<(String, OutputStats)> {
-    let m = &problem.model;
-    (0..m.outputs.len())
-        .map(|o| {
-            let mut st = OutputStats { min: f64::INFINITY, max: f64::NEG_INFINITY, swing: 0.0, rms: 0.0 };
-            let mut count = 0usize;
-            for k in 0..sol.t.len() {
-                if sol.t[k] + 1e-12 * sol.t[k].abs() < problem.settings.skip {
-                    continue;
-                }
-                let y = output_value(m, &problem.dynamics, o, sol.t[k], &sol.q[k], &sol.v[k]);
-                st.min = st.min.min(y);
-                st.max = st.max.max(y);
-                st.rms += y * y;
-                count += 1;
-            }
-            if count > 0 {
-                st.rms = (st.rms / count as f64).sqrt();
-                st.swing = st.max - st.min;
-            }
-            (m.outputs[o].name.clone(), st)
-        })
-        .collect()
-}
-
-/// Sample times `0, dt, 2 dt, ..` up to `t_end` (inclusive within rounding).
-pub fn sample_times(settings: &TransientSettings) -> Vec<f64> {
-    let n = (settings.t_end / settings.dt + 1e-9).floor() as usize;
-    (0..=n).map(|k| k as f64 * settings.dt).collect()
 }

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 
 use super::spec::{AnalysisKind, Task};
-use crate::{EigenOptions, Engine, RandomOptions, TransientOptions};
+use crate::{EigenOptions, Engine, RandomOptions, TransientOptions, TransientSettings};
 
 /// The state variables at `x`, or why the point could not be simulated.
 pub fn state_at(engine: &Engine, task: &Task, x: &[f64]) -> Result<BTreeMap<String, f64>, String> {
@@ -33,7 +33,11 @@ pub fn state_at(engine: &Engine, task: &Task, x: &[f64]) -> Result<BTreeMap<Stri
                 }
             }
             AnalysisKind::Transient { method, settings } => {
-                let opts = TransientOptions { method: method.clone(), settings: *settings };
+                let opts = TransientOptions {
+                    method: method.clone(),
+                    settings: TransientSettings { every: 0, ..*settings },
+                    progress: None,
+                };
                 let (sol, stats) = engine.simulate(&model, &opts).map_err(|e| format!("{p}: {e}"))?;
                 for (name, s) in stats {
                     state.insert(format!("{p}.{name}.min"), s.min);

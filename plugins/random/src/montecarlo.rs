@@ -87,6 +87,7 @@ impl Solver<RandomProblem> for MonteCarlo {
             terms: p.terms,
             skip,
             max_events: 100_000_000,
+            ..TransientSettings::default()
         };
         // the model with only its random excitations, realized here
         let mut model = p.model.clone();
@@ -104,7 +105,7 @@ impl Solver<RandomProblem> for MonteCarlo {
                 let band = law.band().unwrap_or((0.0, 8.0 * top));
                 Ok(imita_core::dynamics::realize_in_band(law, band, p.terms, true, &mut rng))
             })?;
-            let tp = TransientProblem { model: model.clone(), dynamics, settings };
+            let tp = TransientProblem::new(model.clone(), dynamics, settings);
             // stitching carries every harmonic as two states: with many harmonics rk45 is the faster
             let sol = if p.terms <= 16 && stitch.supports(&tp).is_ok() {
                 stitch.solve(&tp, ctx)?

@@ -6,7 +6,7 @@
 //! *disarmed* until it is seen strictly negative again, so an event exactly at
 //! a restart is never found twice.
 
-use imita_core::dynamics::{Contacts, Dynamics};
+use imita_core::dynamics::{ContactOutcome, Contacts, Dynamics};
 use imita_core::AnalysisError;
 use nalgebra::DVector;
 
@@ -265,4 +265,176 @@ pub fn too_many_events(limit: usize, t: f64) -> AnalysisError {
     AnalysisError::NoConvergence {
         what: format!("more than {limit} switches and impacts before t = {t:.9} s (impacts accumulating: a Zeno sequence?); raise max_events or check the model"),
     }
+}
+
+/// The state a run starts from: the model's initial state with every stop it
+/// touches resolved the same way by every method.
+///
+/// - A body inside a stop (its gap function positive beyond rounding) is an
+///   error naming the link and the penetration, or, with `push_out`, is moved
+///   onto the stop along the link by the least mass-weighted change
+///   $\Delta q = -g\,A^{-1} r^T / (r A^{-1} r^T)$.
+/// - A body at a stop moving into it takes the impact at `t = 0` (restitution,
+///   or a holding contact when it rests against the stop and is pushed into it).
+/// - A body at a stop moving away leaves it: its watch starts disarmed.
+pub fn start(
+    p: &imita_core::transient::TransientProblem,
+    contacts: &mut Contacts,
+    impacts: &mut Vec<imita_core::transient::ImpactRecord>,
+) -> Result<(DVector<f64>, DVector<f64>), AnalysisError> {
+    let d = &p.dynamics;
+    let (mut q, mut v) = (d.q0.clone(), d.v0.clone());
+    for (term, im) in d.impacts.iter().enumerate() {
+        let sign = im.impact.gap.signum();
+        let (z, _) = d.deformation(&im.row, im.ground, 0.0, &q, &v);
+        let g = sign * z - contacts.offset[term];
+        let scale = contacts.offset[term].abs() + im.row.iter().map(|&(c, a)| (a * q[c]).abs()).sum::<f64>();
+        if g <= 1e-12 * scale {
+            continue;
+        }
+        let name = &p.model.links[im.link].name;
+        if !p.settings.push_out {
+            return Err(AnalysisError::Numerical(format!(
+                "link {name}: the initial state is inside the stop by {g:.6e} (deformation {z:.6e}, contact at {:.6e}); \
+                 move the [initial] displacement onto or outside the stop, or ask for it to be pushed out",
+                sign * contacts.offset[term]
+            )));
+        }
+        for &(c, x) in &im.row {
+            for i in 0..d.n {
+                q[i] -= d.mass_inv[(i, c)] * x * sign * g / im.inverse_mass;
+            }
+        }
+    }
+    for term in 0..d.impacts.len() {
+        let w = Watch::Impact { term };
+        let g = switching_value(d, &[], contacts, w, 0.0, &q, &v);
+        let im = &d.impacts[term];
+        let scale = contacts.offset[term].abs() + im.row.iter().map(|&(c, a)| (a * q[c]).abs()).sum::<f64>();
+        if g > 1e-12 * scale {
+            let name = &p.model.links[im.link].name;
+            return Err(AnalysisError::Numerical(format!(
+                "link {name}: pushing the initial state out of one stop left it inside this one by {g:.6e}"
+            )));
+        }
+        let (_, zd) = d.deformation(&im.row, im.ground, 0.0, &q, &v);
+        if g.abs() <= 1e-12 * scale && im.impact.gap.signum() * zd >= 0.0 {
+            match contacts.contact(d, term, 0.0, &q, &mut v, p.settings.t_end) {
+                ContactOutcome::Bounce(r) | ContactOutcome::Stick(r) => impacts.push(r),
+                ContactOutcome::Graze => {}
+            }
+        }
+    }
+    Ok((q, v))
+}
+
+/// Whether watch `w` sits on its switch at a state (within rounding of its own
+/// scale), and if so where the motion takes it: `Some(+1)` across (an event
+/// now), `Some(-1)` back to the allowed side, `Some(0)` nowhere (at rest on it).
+/// The rate decides, then the acceleration (exact for breakpoints and impacts,
+/// whose functions are linear in the state), then a finite difference.
+pub fn on_switch(
+    d: &Dynamics,
+    bps: &[Vec<f64>],
+    contacts: &Contacts,
+    w: Watch,
+    t: f64,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+) -> Option<f64> {
+    let g = switching_value(d, bps, contacts, w, t, q, v);
+    let row_scale = |row: &[(usize, f64)]| row.iter().map(|&(c, a)| (a * q[c]).abs() + (a * v[c]).abs()).sum::<f64>();
+    let scale = match w {
+        Watch::Breakpoint { law, index, .. } => bps[law][index].abs() + row_scale(&d.laws[law].row),
+        Watch::Impact { term } => contacts.offset[term].abs() + row_scale(&d.impacts[term].row),
+        _ => 0.0,
+    };
+    if scale > 0.0 && g.abs() > 1e-11 * scale || scale == 0.0 && g != 0.0 {
+        return None;
+    }
+    let a = contacts.acceleration(d, t, q, v);
+    let (rate, accel) = match w {
+        Watch::Breakpoint { law, up, .. } => {
+            let l = &d.laws[law];
+            let (_, vg, ag) = l.ground.map(|gi| d.ground(gi, t)).unwrap_or_default();
+            let rv: f64 = l.row.iter().map(|&(c, x)| x * v[c]).sum::<f64>() - vg;
+            let ra: f64 = l.row.iter().map(|&(c, x)| x * a[c]).sum::<f64>() - ag;
+            let s = if up { 1.0 } else { -1.0 };
+            if l.on_rate {
+                (s * ra, 0.0)
+            } else {
+                (s * rv, s * ra)
+            }
+        }
+        Watch::Impact { term } => {
+            let im = &d.impacts[term];
+            let (_, vg, ag) = im.ground.map(|gi| d.ground(gi, t)).unwrap_or_default();
+            let s = im.impact.gap.signum();
+            (
+                s * (im.row.iter().map(|&(c, x)| x * v[c]).sum::<f64>() - vg),
+                s * (im.row.iter().map(|&(c, x)| x * a[c]).sum::<f64>() - ag),
+            )
+        }
+        _ => {
+            // along the motion's Taylor path, over a step far below any of its time scales
+            let vmax = v.amax().max(1e-300);
+            let eps = 1e-7 * (q.amax().max(1e-12) / vmax).min(1.0);
+            let at = |e: f64| {
+                let qe = q + v * e + &a * (0.5 * e * e);
+                let ve = v + &a * e;
+                switching_value(d, bps, contacts, w, t + e, &qe, &ve)
+            };
+            let (g1, g2) = (at(eps), at(2.0 * eps));
+            (g1 - g, g2 - 2.0 * g1 + g)
+        }
+    };
+    let floor = 1e-12 * (scale + v.amax() + a.amax());
+    if rate.abs() > floor * 1e-3 {
+        Some(rate.signum())
+    } else if accel.abs() > floor * 1e-3 {
+        Some(accel.signum())
+    } else {
+        Some(0.0)
+    }
+}
+
+/// After a start or an event: which watches are armed (strictly on the allowed side,
+/// or on their switch heading back and so armed once strictly negative), and the
+/// first one due now (on its switch heading across). `fired` and its twin start disarmed.
+pub fn arm(
+    d: &Dynamics,
+    bps: &[Vec<f64>],
+    contacts: &Contacts,
+    ws: &[Watch],
+    fired: Option<Watch>,
+    t: f64,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+) -> (Vec<bool>, Option<usize>) {
+    let mut due = None;
+    let armed = ws
+        .iter()
+        .enumerate()
+        .map(|(wi, &w)| {
+            if fired.is_some_and(|f| same_switch(w, f)) {
+                return false;
+            }
+            match on_switch(d, bps, contacts, w, t, q, v) {
+                Some(h) => {
+                    if h > 0.0 && due.is_none() {
+                        due = Some(wi);
+                    }
+                    false
+                }
+                None => {
+                    let g = switching_value(d, bps, contacts, w, t, q, v);
+                    if g >= 0.0 && due.is_none() {
+                        due = Some(wi);
+                    }
+                    g < 0.0
+                }
+            }
+        })
+        .collect();
+    (armed, due)
 }

@@ -4,7 +4,7 @@
 //! step. The structural-dynamics baseline: second order, unconditionally
 //! stable, no event location at breakpoints.
 
-use imita_core::transient::{sample_times, TransientProblem, TransientSolution};
+use imita_core::transient::{Recorder, Samples, TransientProblem, TransientSolution};
 use imita_core::{AnalysisError, Context, Solver, Unsupported};
 use nalgebra::DVector;
 
@@ -73,18 +73,25 @@ impl Solver<TransientProblem> for Newmark {
         let d = &p.dynamics;
         let s = &p.settings;
         let bps = breakpoints(d);
-        let samples = sample_times(s);
-        let a0 = d.acceleration(0.0, &d.q0, &d.v0);
-        let mut st = State { q: d.q0.clone(), v: d.v0.clone(), a: a0 };
-        let mut sol = TransientSolution::new(self.name());
+        let samples = Samples::of(s);
+        let mut sol = Recorder::new(p, self.name())?;
+        let mut contacts = Contacts::new(d, s.seed);
+        let (q0, v0) = crate::events::start(p, &mut contacts, &mut sol.impacts)?;
+        if contacts.stuck.iter().any(|&b| b) {
+            return Err(AnalysisError::Unsupported {
+                method: "newmark".into(),
+                reason:
+                    "the initial state rests against a stop that holds it: a holding contact needs stitching or rk45"
+                        .into(),
+            });
+        }
+        let a0 = d.acceleration(0.0, &q0, &v0);
+        let mut segs = crate::events::initial_segments(d, &bps, 0.0, &q0, &v0);
+        let mut st = State { q: q0, v: v0, a: a0 };
         sol.push(0.0, st.q.clone(), st.v.clone());
         let mut events = 0usize;
-        let mut contacts = Contacts::new(d, s.seed);
-        let mut segs: Vec<usize> = (0..d.laws.len())
-            .map(|i| crate::events::segment(&bps[i], d.law_argument(i, 0.0, &st.q, &st.v), 0.0))
-            .collect();
         for k in 1..samples.len() {
-            let (t_a, t_b) = (samples[k - 1], samples[k]);
+            let (t_a, t_b) = (samples.at(k - 1), samples.at(k));
             let mut t = t_a;
             while t < t_b - 1e-12 * t_b {
                 let h = t_b - t;
@@ -140,6 +147,6 @@ impl Solver<TransientProblem> for Newmark {
             }
             sol.push(t_b, st.q.clone(), st.v.clone());
         }
-        Ok(sol)
+        Ok(sol.finish())
     }
 }

@@ -4,13 +4,13 @@
 //! step are not missed.
 
 use imita_core::dynamics::{ContactOutcome, Contacts, Dynamics};
-use imita_core::transient::{sample_times, TransientProblem, TransientSolution};
+use imita_core::transient::{Recorder, Samples, TransientProblem, TransientSolution};
 use imita_core::{AnalysisError, Context, Solver, Unsupported};
 use nalgebra::DVector;
 
 use crate::events::{
-    breakpoints, brent, clock_times, initial_gates, initial_segments, same_switch, switching_value, too_many_events,
-    watches, Watch,
+    arm, breakpoints, brent, clock_times, initial_gates, initial_segments, switching_value, too_many_events, watches,
+    Watch,
 };
 
 /// The Dormand-Prince integrator.
@@ -82,25 +82,23 @@ impl Solver<TransientProblem> for Rk45 {
         let rtol = s.tolerance;
         let atol = s.tolerance * 1e-6;
         let bps = breakpoints(d);
-        let samples = sample_times(s);
-        let mut y = DVector::zeros(2 * n);
-        y.rows_mut(0, n).copy_from(&d.q0);
-        y.rows_mut(n, n).copy_from(&d.v0);
-        let mut t = 0.0;
-        let (q, v) = split(&y, n);
+        let samples = Samples::of(s);
+        let mut sol = Recorder::new(p, "rk45")?;
         let mut contacts = Contacts::new(d, s.seed);
+        let (q, v) = crate::events::start(p, &mut contacts, &mut sol.impacts)?;
+        let mut y = DVector::zeros(2 * n);
+        y.rows_mut(0, n).copy_from(&q);
+        y.rows_mut(n, n).copy_from(&v);
+        let mut t = 0.0;
         let f0 = rhs(d, &contacts, t, &y);
         let mut segs = initial_segments(d, &bps, t, &q, &v);
         let mut gates = initial_gates(d, t, &q, &v);
         let mut ws = watches(d, &bps, &segs, &contacts.stuck, &gates, t);
         ws.retain(|w| !matches!(w, Watch::Clock { .. }));
-        let mut armed: Vec<bool> =
-            ws.iter().map(|&w| switching_value(d, &bps, &contacts, w, t, &q, &v) < 0.0).collect();
-        let mut sol =
-            TransientSolution { method: "rk45".into(), t: vec![], q: vec![], v: vec![], switches: 0, impacts: vec![] };
+        let (mut armed, mut due) = arm(d, &bps, &contacts, &ws, None, t, &q, &v);
         let mut next_sample = 0;
-        while next_sample < samples.len() && samples[next_sample] <= 0.0 {
-            sol.push(samples[next_sample], q.clone(), v.clone());
+        while next_sample < samples.len() && samples.at(next_sample) <= 0.0 {
+            sol.push(samples.at(next_sample), q.clone(), v.clone());
             next_sample += 1;
         }
         let wmax = d.frequencies().fold(0.0, f64::max);
@@ -110,6 +108,22 @@ impl Solver<TransientProblem> for Rk45 {
         let t_end = s.t_end;
         let mut steps = 0usize;
         while t < t_end * (1.0 - 1e-15) {
+            if let Some(wi) = due.take() {
+                // a watch on its switch heading across: its event now, before any step
+                events += 1;
+                if events > s.max_events {
+                    return Err(too_many_events(s.max_events, t));
+                }
+                let fired = ws[wi];
+                fire(p, &mut contacts, &mut sol, &mut segs, &mut gates, fired, t, &mut y);
+                let (q, v) = split(&y, n);
+                ws = watches(d, &bps, &segs, &contacts.stuck, &gates, t);
+                ws.retain(|w| !matches!(w, Watch::Clock { .. }));
+                (armed, due) = arm(d, &bps, &contacts, &ws, Some(fired), t, &q, &v);
+                k1 = rhs(d, &contacts, t, &y);
+                h = h.min(1e-3 * t_end.max(1e-300));
+                continue;
+            }
             steps += 1;
             if steps > 100_000_000 {
                 return Err(AnalysisError::NoConvergence { what: "rk45: more than 1e8 steps".into() });
@@ -200,10 +214,10 @@ impl Solver<TransientProblem> for Rk45 {
             }
             let th_end = first.map(|(r, _)| r).unwrap_or(1.0);
             let t_stop = t + th_end * h;
-            while next_sample < samples.len() && samples[next_sample] <= t_stop + 1e-12 * t_stop.abs() {
-                let th = ((samples[next_sample] - t) / h).clamp(0.0, 1.0);
+            while next_sample < samples.len() && samples.at(next_sample) <= t_stop + 1e-12 * t_stop.abs() {
+                let th = ((samples.at(next_sample) - t) / h).clamp(0.0, 1.0);
                 let (q, v) = split(&dense.at(th), n);
-                sol.push(samples[next_sample], q, v);
+                sol.push(samples.at(next_sample), q, v);
                 next_sample += 1;
             }
             let h_next = h * (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
@@ -215,7 +229,7 @@ impl Solver<TransientProblem> for Rk45 {
                         ws = watches(d, &bps, &segs, &contacts.stuck, &gates, t);
                         ws.retain(|w| !matches!(w, Watch::Clock { .. }));
                         let (q, v) = split(&y, n);
-                        armed = ws.iter().map(|&w| switching_value(d, &bps, &contacts, w, t, &q, &v) < 0.0).collect();
+                        (armed, due) = arm(d, &bps, &contacts, &ws, None, t, &q, &v);
                         rhs(d, &contacts, t, &y)
                     } else {
                         k[6].clone()
@@ -228,36 +242,13 @@ impl Solver<TransientProblem> for Rk45 {
                     }
                     t = t_stop;
                     y = dense.at(th);
-                    let (q, mut v) = split(&y, n);
                     let fired = ws[wi];
-                    match fired {
-                        Watch::Breakpoint { law, up, .. } => {
-                            sol.switches += 1;
-                            if up {
-                                segs[law] += 1;
-                            } else {
-                                segs[law] -= 1;
-                            }
-                        }
-                        Watch::Impact { term } => {
-                            match contacts.contact(d, term, t, &q, &mut v, t_end) {
-                                ContactOutcome::Bounce(r) | ContactOutcome::Stick(r) => sol.impacts.push(r),
-                                ContactOutcome::Graze => {}
-                            }
-                            y.rows_mut(n, n).copy_from(&v);
-                        }
-                        Watch::Release { term } => contacts.release(d, term),
-                        Watch::Gate { forcing, turn_on } => gates[forcing] = turn_on,
-                        Watch::Clock { .. } => {}
-                    }
+                    fire(p, &mut contacts, &mut sol, &mut segs, &mut gates, fired, t, &mut y);
                     let (q, v) = split(&y, n);
                     ws = watches(d, &bps, &segs, &contacts.stuck, &gates, t);
                     ws.retain(|w| !matches!(w, Watch::Clock { .. }));
                     // the function that fired (or its twin across the breakpoint) starts disarmed
-                    armed = ws
-                        .iter()
-                        .map(|&w| !same_switch(w, fired) && switching_value(d, &bps, &contacts, w, t, &q, &v) < 0.0)
-                        .collect();
+                    (armed, due) = arm(d, &bps, &contacts, &ws, Some(fired), t, &q, &v);
                     k1 = rhs(d, &contacts, t, &y);
                 }
             }
@@ -266,9 +257,46 @@ impl Solver<TransientProblem> for Rk45 {
         }
         while next_sample < samples.len() {
             let (q, v) = split(&y, n);
-            sol.push(samples[next_sample], q, v);
+            sol.push(samples.at(next_sample), q, v);
             next_sample += 1;
         }
-        Ok(sol)
+        Ok(sol.finish())
+    }
+}
+
+/// What a watch's event does to the state and the run's records.
+#[allow(clippy::too_many_arguments)]
+fn fire(
+    p: &TransientProblem,
+    contacts: &mut Contacts,
+    sol: &mut Recorder<'_>,
+    segs: &mut [usize],
+    gates: &mut [bool],
+    w: Watch,
+    t: f64,
+    y: &mut DVector<f64>,
+) {
+    let d = &p.dynamics;
+    let n = d.n;
+    match w {
+        Watch::Breakpoint { law, up, .. } => {
+            sol.switches += 1;
+            if up {
+                segs[law] += 1;
+            } else {
+                segs[law] -= 1;
+            }
+        }
+        Watch::Impact { term } => {
+            let (q, mut v) = split(y, n);
+            match contacts.contact(d, term, t, &q, &mut v, p.settings.t_end) {
+                ContactOutcome::Bounce(r) | ContactOutcome::Stick(r) => sol.impacts.push(r),
+                ContactOutcome::Graze => {}
+            }
+            y.rows_mut(n, n).copy_from(&v);
+        }
+        Watch::Release { term } => contacts.release(d, term),
+        Watch::Gate { forcing, turn_on } => gates[forcing] = turn_on,
+        Watch::Clock { .. } => {}
     }
 }

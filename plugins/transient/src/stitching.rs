@@ -14,20 +14,30 @@
 //! not missed) and Brent's method on the analytic solution.
 //!
 //! States whose $M_S$ is defective (a free body in a clearance: a double zero
-//! eigenvalue; a harmonic at an undamped resonance) use the matrix exponential
-//! instead, still exact to rounding.
+//! eigenvalue; a harmonic at an undamped resonance), judged by the condition of
+//! the eigenvectors of the *balanced* generator (so stiff but well-posed
+//! states stay modal), use the matrix exponential instead: scaling and
+//! squaring with Padé approximants (`imita_core::linalg::expm`), whose cost grows with
+//! the logarithm of the stiffness, cached per step length.
+//!
+//! At the start of every segment each switching function is evaluated on the
+//! exact state, not the propagator's reconstruction; one that sits on its
+//! switch within rounding is decided by where the motion goes: the sign of
+//! its first non-zero derivative $w^T M_S^k Y$, $k = 1, 2, \dots$ (an event now
+//! if it points across, disarmed if it points back).
 
 use std::collections::HashMap;
 
 use imita_core::dynamics::{ContactOutcome, Contacts, Dynamics};
 use imita_core::linalg::balance;
-use imita_core::transient::{sample_times, TransientProblem, TransientSolution};
+use imita_core::transient::{Recorder, Samples, TransientProblem, TransientSolution};
 use imita_core::{AnalysisError, Context, Solver, Unsupported, C64};
 use nalgebra::{DMatrix, DVector};
 
 use crate::events::{
     breakpoints, brent, clock_times, initial_gates, initial_segments, same_switch, too_many_events, watches, Watch,
 };
+use imita_core::linalg::expm;
 
 /// The stitching method.
 #[derive(Debug, Clone, Copy, Default)]
@@ -240,34 +250,35 @@ enum Propagator {
         v: DMatrix<C64>,
         vinv: DMatrix<C64>,
         p: DMatrix<C64>,
-        nu: f64,
         terms: Vec<(usize, f64)>,
+        /// The generator and the functionals, for exact values and derivatives at an anchor.
+        m: DMatrix<f64>,
+        funcs: DMatrix<f64>,
     },
     Expm {
         m: DMatrix<f64>,
         nu: f64,
         funcs: DMatrix<f64>,
+        /// `e^{M h}` by the bits of `h` (the substep, the output interval recur).
+        cache: std::cell::RefCell<HashMap<u64, DMatrix<f64>>>,
     },
 }
 
-fn expm_times(m: &DMatrix<f64>, h: f64, y: &DVector<f64>) -> DVector<f64> {
-    let norm = m.column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max) * h.abs();
-    let steps = (norm / 0.5).ceil().max(1.0) as usize;
-    let mh = m * (h / steps as f64);
-    let mut out = y.clone();
-    for _ in 0..steps {
-        let mut term = out.clone();
-        let mut sum = out.clone();
-        for k in 1..60 {
-            term = &mh * term / k as f64;
-            sum += &term;
-            if term.amax() <= 1e-18 * sum.amax() {
-                break;
-            }
-        }
-        out = sum;
+fn expm_times(
+    m: &DMatrix<f64>,
+    cache: &std::cell::RefCell<HashMap<u64, DMatrix<f64>>>,
+    h: f64,
+    y: &DVector<f64>,
+) -> DVector<f64> {
+    if h == 0.0 {
+        return y.clone();
     }
-    out
+    let mut c = cache.borrow_mut();
+    if c.len() > 256 {
+        c.clear();
+    }
+    let e = c.entry(h.to_bits()).or_insert_with(|| expm(&(m * h)));
+    &*e * y
 }
 
 /// One index of each conjugate pair (weight 2) and every real eigenvalue (weight 1);
@@ -308,23 +319,49 @@ impl Propagator {
         let e = ctx.linalg.eigen(&m)?;
         let nu = e.values.iter().map(|l| l.im.abs()).fold(0.0, f64::max);
         let dim = lay.dim;
-        let v = DMatrix::from_fn(dim, dim, |i, j| e.vectors[(i, j)] * d[i]);
-        if let Some(vinv) = v.clone().try_inverse() {
-            let cond = v.iter().map(|x| x.norm()).fold(0.0, f64::max)
-                * vinv.iter().map(|x| x.norm()).fold(0.0, f64::max)
+        // the condition of the balanced eigenvectors: a diagonal scaling (exact, powers of two)
+        // changes the unbalanced one by the stiffness ratio without costing any accuracy
+        if let Some(vb_inv) = e.vectors.clone().try_inverse() {
+            let cond = e.vectors.iter().map(|x| x.norm()).fold(0.0, f64::max)
+                * vb_inv.iter().map(|x| x.norm()).fold(0.0, f64::max)
                 * dim as f64;
             if cond.is_finite() && cond < 1e6 {
+                let v = DMatrix::from_fn(dim, dim, |i, j| e.vectors[(i, j)] * d[i]);
+                let vinv = DMatrix::from_fn(dim, dim, |j, i| vb_inv[(j, i)] / d[i]);
                 let p = funcs.map(|x| C64::new(x, 0.0)) * &v;
                 let terms = conjugate_terms(&e.values);
-                return Ok(Propagator::Modal { lam: e.values, v, vinv, p, nu, terms });
+                return Ok(Propagator::Modal { lam: e.values, v, vinv, p, terms, m: original, funcs });
             }
         }
-        Ok(Propagator::Expm { m: original, nu, funcs })
+        Ok(Propagator::Expm { m: original, nu, funcs, cache: Default::default() })
     }
 
-    fn nu(&self) -> f64 {
+    fn generator(&self) -> (&DMatrix<f64>, &DMatrix<f64>) {
         match self {
-            Propagator::Modal { nu, .. } | Propagator::Expm { nu, .. } => *nu,
+            Propagator::Modal { m, funcs, .. } | Propagator::Expm { m, funcs, .. } => (m, funcs),
+        }
+    }
+
+    /// The fastest angular frequency that functionals `fs` see from the anchor of `seg`:
+    /// modes whose share of every watched functional is below 1e-10 of its largest
+    /// are left out (a stiff link's mode that no watched deformation feels sets no substep).
+    fn watched_nu(&self, seg: &Segment<'_>, fs: &[usize]) -> f64 {
+        match self {
+            Propagator::Expm { nu, .. } => *nu,
+            Propagator::Modal { lam, terms, .. } => {
+                let dim = lam.len();
+                let mut out = 0.0f64;
+                for &f in fs {
+                    let c = |j: usize| seg.cre[f * dim + j].hypot(seg.cim[f * dim + j]);
+                    let big = terms.iter().map(|&(j, _)| c(j)).fold(0.0, f64::max);
+                    for &(j, _) in terms {
+                        if c(j) > 1e-10 * big {
+                            out = out.max(lam[j].im.abs());
+                        }
+                    }
+                }
+                out
+            }
         }
     }
 }
@@ -384,14 +421,14 @@ impl<'a> Segment<'a> {
                 }
                 out
             }
-            Propagator::Expm { m, .. } => {
+            Propagator::Expm { m, cache, .. } => {
                 if h <= 0.0 {
-                    return expm_times(m, h, &self.y0);
+                    return expm_times(m, cache, h, &self.y0);
                 }
                 let mut known = self.known.borrow_mut();
                 let k = known.partition_point(|(hk, _)| *hk <= h).saturating_sub(1);
                 let (hk, yk) = &known[k];
-                let y = expm_times(m, h - hk, yk);
+                let y = expm_times(m, cache, h - hk, yk);
                 if k + 1 == known.len() {
                     known.push((h, y.clone()));
                 }
@@ -530,6 +567,19 @@ impl Solver<TransientProblem> for Stitching {
                 )));
             }
         }
+        // each linear state keeps a few dense matrices of the augmented order
+        let d = &p.dynamics;
+        let harmonics: usize = d.forcings.iter().map(|f| f.harmonics.len()).sum::<usize>()
+            + d.grounds.iter().map(|g| g.harmonics.len()).sum::<usize>();
+        let dim = 2.0 * d.n as f64 + 1.0 + 2.0 * harmonics as f64;
+        let bytes = 8.0 * 8.0 * dim * dim;
+        if bytes > p.settings.max_memory {
+            return Err(Unsupported(format!(
+                "the augmented generator of order {dim} ({harmonics} harmonics as states) would take {bytes:.3e} bytes, \
+                 above the memory limit of {:.3e} (use rk45, or fewer harmonics)",
+                p.settings.max_memory
+            )));
+        }
         Ok(())
     }
 
@@ -542,24 +592,25 @@ impl Solver<TransientProblem> for Stitching {
         let bps = breakpoints(d);
         let mut contacts = Contacts::new(d, s.seed);
         let nlaws = d.laws.len();
-        let samples = sample_times(s);
+        let samples = Samples::of(s);
+        let mut sol = Recorder::new(p, self.name())?;
+        let (q0, v0) = crate::events::start(p, &mut contacts, &mut sol.impacts)?;
         let mut y = DVector::zeros(lay.dim);
-        y.rows_mut(0, n).copy_from(&d.v0);
-        y.rows_mut(n, n).copy_from(&d.q0);
+        y.rows_mut(0, n).copy_from(&v0);
+        y.rows_mut(n, n).copy_from(&q0);
         y[2 * n] = 1.0;
         for (k, &(_, ph)) in lay.slots.iter().enumerate() {
             y[c_slot(n, k)] = ph.cos();
             y[c_slot(n, k) + 1] = ph.sin();
         }
-        let mut segs = initial_segments(d, &bps, 0.0, &d.q0, &d.v0);
-        let mut gates = initial_gates(d, 0.0, &d.q0, &d.v0);
+        let mut segs = initial_segments(d, &bps, 0.0, &q0, &v0);
+        let mut gates = initial_gates(d, 0.0, &q0, &v0);
         let mut cache: HashMap<Vec<usize>, Propagator> = HashMap::new();
-        let mut sol = TransientSolution::new(self.name());
         let mut next_sample = 0;
         let mut t0 = 0.0;
         let mut fired: Option<Watch> = None;
         let mut events = 0usize;
-        let emit = |sol: &mut TransientSolution, t: f64, yy: &DVector<f64>| {
+        let emit = |sol: &mut Recorder<'_>, t: f64, yy: &DVector<f64>| {
             sol.push(t, yy.rows(n, n).into_owned(), yy.rows(0, n).into_owned())
         };
         'segments: loop {
@@ -607,34 +658,71 @@ impl Solver<TransientProblem> for Stitching {
                 .into_iter()
                 .filter(|w| !matches!(w, Watch::Clock { .. }))
                 .collect();
-            let nu = prop.nu();
             // a window opening or closing ends the segment: the generator changes there
             let clock = clock_times(d, t0).first().copied().filter(|&c| c < s.t_end);
             let horizon = clock.unwrap_or(s.t_end) - t0;
-            // substeps: a quarter of the fastest period;
+            let mut seg = Segment::new(prop, y.clone());
+            let mut anchor = 0.0; // segment time of the current anchor, relative to t0
+            let wf: Vec<(usize, f64, f64)> = ws.iter().map(|&w| watch_functional(w, &bps, nlaws, &gaps, d)).collect();
+            // substeps: a quarter of the fastest period the watched functions see (none: one step);
             // the first after an event is short, so a quick return across the same switch is seen
             // (a defective state's solution has polynomial parts that no period bounds: there the
             // output interval bounds the substep too)
-            let quarter = if nu > 0.0 { std::f64::consts::FRAC_PI_4 / nu } else { horizon / 64.0 };
+            let nu = prop.watched_nu(&seg, &wf.iter().map(|x| x.0).collect::<Vec<_>>());
+            let quarter = if ws.is_empty() {
+                horizon
+            } else if nu > 0.0 {
+                std::f64::consts::FRAC_PI_4 / nu
+            } else {
+                horizon / 64.0
+            };
             let cap = if matches!(prop, Propagator::Expm { .. }) { s.dt } else { f64::INFINITY };
             let hsub = quarter.min(cap).min(horizon.max(0.0));
-            let mut seg = Segment::new(prop, y.clone());
-            let mut anchor = 0.0; // segment time of the current anchor, relative to t0
-            let (v0, r0) = seg.functionals(0.0, &lay);
-            // the twin of the switch that just fired starts disarmed: it sits at zero, heading away
-            // (so does a function that sits exactly on zero heading away)
-            let mut armed: Vec<bool> = ws
-                .iter()
-                .map(|&w| {
-                    let (g, gd) = watch_value(w, &v0, &r0, &bps, nlaws, &gaps, d);
-                    fired.is_none_or(|f| !same_switch(w, f)) && !(g == 0.0 && gd <= 0.0)
-                })
-                .collect();
-            let mut ga: Vec<(f64, f64)> = ws.iter().map(|&w| watch_value(w, &v0, &r0, &bps, nlaws, &gaps, d)).collect();
+            // every watch on the exact state: value, rate, and (on its switch) where it heads
+            let (gen, fmat) = prop.generator();
+            let exact = |f: usize, sign: f64, off: f64| -> (f64, f64, f64) {
+                let val = sign * (fmat.row(f) * &y)[0] - off;
+                let scale = off.abs() + fmat.row(f).iter().zip(y.iter()).map(|(a, b)| (a * b).abs()).sum::<f64>();
+                let rate = sign * (fmat.row(f) * (gen * &y))[0];
+                (val, rate, scale)
+            };
+            let heading = |f: usize, sign: f64| -> f64 {
+                let (mut yk, mut mag) = (y.clone(), y.abs());
+                let absgen = gen.abs();
+                for _ in 0..=lay.dim {
+                    yk = gen * &yk;
+                    mag = &absgen * &mag;
+                    let dk = sign * (fmat.row(f) * &yk)[0];
+                    let floor = 1e-10 * (fmat.row(f).abs() * &mag)[0];
+                    if dk.abs() > floor && dk.is_finite() {
+                        return dk.signum();
+                    }
+                }
+                0.0
+            };
+            let mut armed = Vec::with_capacity(ws.len());
+            let mut ga: Vec<(f64, f64)> = Vec::with_capacity(ws.len());
+            for (wi, &w) in ws.iter().enumerate() {
+                let (f, sign, off) = wf[wi];
+                let (val, rate, scale) = exact(f, sign, off);
+                if fired.is_some_and(|fw| same_switch(w, fw)) {
+                    // the twin of the switch that just fired: at zero, heading away
+                    armed.push(false);
+                    ga.push((val.min(0.0), rate));
+                } else if val.abs() <= 1e-11 * scale {
+                    // on its switch: across now if the motion points across, else disarmed
+                    let to = heading(f, sign);
+                    armed.push(to > 0.0);
+                    ga.push((if to > 0.0 { 0.0 } else { val.min(0.0) }, rate));
+                } else {
+                    armed.push(true);
+                    ga.push((val, rate));
+                }
+            }
             let mut h = 0.0;
             let mut substeps = 0usize;
-            if next_sample < samples.len() && samples[next_sample] <= t0 {
-                emit(&mut sol, samples[next_sample], &y);
+            if next_sample < samples.len() && samples.at(next_sample) <= t0 {
+                emit(&mut sol, samples.at(next_sample), &y);
                 next_sample += 1;
             }
             loop {
@@ -654,7 +742,7 @@ impl Solver<TransientProblem> for Stitching {
                 for (wi, &w) in ws.iter().enumerate() {
                     let gb = watch_value(w, &vb, &rb, &bps, nlaws, &gaps, d);
                     let (g_a, gd_a) = ga[wi];
-                    let (wf, wsign, woff) = watch_functional(w, &bps, nlaws, &gaps, d);
+                    let (wf, wsign, woff) = wf[wi];
                     let value = |x: f64| {
                         let (fv, fr) = seg.functional(wf, x - anchor);
                         (wsign * fv - woff, wsign * fr)
@@ -674,7 +762,7 @@ impl Solver<TransientProblem> for Stitching {
                             }
                         }
                     } else if g_a >= 0.0 {
-                        // already across at the start of a segment: an event now (simultaneous switches)
+                        // already across (or on it, heading across) at the start of a segment: an event now
                         root = Some(h);
                     } else if gb.0 >= 0.0 {
                         root = Some(brent(|x| value(x).0, h, hb, g_a, gb.0, tol));
@@ -693,9 +781,11 @@ impl Solver<TransientProblem> for Stitching {
                     ga[wi] = gb;
                 }
                 let h_stop = first.map(|(r, _)| r).unwrap_or(hb);
-                while next_sample < samples.len() && samples[next_sample] <= t0 + h_stop + 1e-12 * (t0 + h_stop).abs() {
-                    let yy = seg.y(samples[next_sample] - t0 - anchor);
-                    emit(&mut sol, samples[next_sample], &yy);
+                while next_sample < samples.len()
+                    && samples.at(next_sample) <= t0 + h_stop + 1e-12 * (t0 + h_stop).abs()
+                {
+                    let yy = seg.y(samples.at(next_sample) - t0 - anchor);
+                    emit(&mut sol, samples.at(next_sample), &yy);
                     next_sample += 1;
                 }
                 if let Some((he, wi)) = first {
@@ -703,7 +793,7 @@ impl Solver<TransientProblem> for Stitching {
                     if events > s.max_events {
                         return Err(too_many_events(s.max_events, t0 + he));
                     }
-                    let mut ye = seg.y(he - anchor);
+                    let mut ye = if he == 0.0 { y.clone() } else { seg.y(he - anchor) };
                     let te = t0 + he;
                     match ws[wi] {
                         Watch::Breakpoint { law, up, .. } => {
@@ -743,9 +833,9 @@ impl Solver<TransientProblem> for Stitching {
             }
         }
         while next_sample < samples.len() {
-            emit(&mut sol, samples[next_sample], &y);
+            emit(&mut sol, samples.at(next_sample), &y);
             next_sample += 1;
         }
-        Ok(sol)
+        Ok(sol.finish())
     }
 }
