@@ -95,6 +95,8 @@ pub struct RandomOptions {
     pub seed: u64,
     /// Lags of the correlation functions wanted.
     pub tau: Vec<f64>,
+    /// Called with the fraction done while a long analysis goes on (Monte Carlo).
+    pub progress: Option<imita_core::transient::Progress>,
 }
 
 impl Default for RandomOptions {
@@ -107,6 +109,7 @@ impl Default for RandomOptions {
             terms: 128,
             seed: 0,
             tau: vec![],
+            progress: None,
         }
     }
 }
@@ -333,6 +336,7 @@ impl Engine {
             terms,
             seed,
             tau: vec![],
+            progress: None,
         };
         self.random_opts(model, &opts)
     }
@@ -373,6 +377,7 @@ impl Engine {
         problem.terms = o.terms;
         problem.seed = o.seed;
         problem.tau = o.tau.clone();
+        problem.progress = o.progress.clone();
         let sol = self.solve(method, None, &problem)?;
         Ok((problem, sol))
     }

@@ -646,7 +646,7 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
             let opts = imita::TransientOptions {
                 method: auto(&method),
                 settings,
-                progress: Some(progress_reporter("simulate", t_end)),
+                progress: Some(progress_reporter("simulate", Some(t_end))),
             };
             let (sol, stats) = engine.simulate(&m, &opts).with_context(|| format!("transient analysis of {model}"))?;
             if let Some(path) = &out {
@@ -666,8 +666,12 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
             if let Some(t) = tau.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
                 return Err(BadArgument(format!("--tau: expected lags >= 0, found {t}")).into());
             }
-            if samples < 2 || terms == 0 {
-                return Err(BadArgument("--samples must be at least 2 and --terms at least 1".into()).into());
+            if samples < 2 || terms == 0 || terms > imita::core::transient::MAX_TERMS {
+                return Err(BadArgument(format!(
+                    "--samples must be at least 2 and --terms between 1 and {}",
+                    imita::core::transient::MAX_TERMS
+                ))
+                .into());
             }
             if !(tolerance_percent.is_finite() && tolerance_percent > 0.0) {
                 return Err(BadArgument(format!(
@@ -690,6 +694,7 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
                         terms,
                         seed,
                         tau: tau.clone(),
+                        progress: Some(progress_reporter("random", None)),
                     },
                 )
                 .with_context(|| format!("random analysis of {model}"))?;
@@ -712,6 +717,7 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
                     terms,
                     seed,
                     tau: grid.clone(),
+                    progress: Some(progress_reporter("random", None)),
                 };
                 let (_, curves) =
                     engine.random_opts(&m, &opts).with_context(|| format!("correlation functions of {model}"))?;
@@ -983,7 +989,7 @@ fn print_random(m: &Model, p: &imita::RandomProblem, sol: &imita::RandomSolution
 
 /// Progress of a long analysis on standard error: a bar on a terminal, else a line every 10 s.
 /// Nothing shows for runs shorter than a second.
-fn progress_reporter(what: &'static str, t_end: f64) -> imita::core::transient::Progress {
+fn progress_reporter(what: &'static str, t_end: Option<f64>) -> imita::core::transient::Progress {
     use std::io::IsTerminal;
     use std::time::{Duration, Instant};
     let terminal = std::io::stderr().is_terminal();
@@ -1010,9 +1016,9 @@ fn progress_reporter(what: &'static str, t_end: f64) -> imita::core::transient::
             st.1 = Instant::now();
             let rate = fraction / elapsed.as_secs_f64();
             let eta = if rate > 0.0 { (1.0 - fraction) / rate } else { f64::INFINITY };
+            let at = t_end.map(|t| format!("t = {:.6e} of {t:.6e} s, ", fraction * t)).unwrap_or_default();
             eprintln!(
-                "{what}: t = {:.6e} of {t_end:.6e} s ({:.2}%), {:.0} s elapsed, about {:.0} s to go",
-                fraction * t_end,
+                "{what}: {at}{:.2}% done, {:.0} s elapsed, about {:.0} s to go",
                 100.0 * fraction,
                 elapsed.as_secs_f64(),
                 eta

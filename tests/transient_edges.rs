@@ -189,6 +189,14 @@ fn argument_values_that_once_aborted_or_hung_get_a_message_and_a_status() {
     let o = imita(&["simulate", &model, "--t-end", "1e9", "--dt", "0.001", "--json"]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("memory limit") && stderr(&o).contains("bytes"), "{}", stderr(&o));
+    // random: a realization of 1e7 harmonics (it ran for ever) and a lag beyond the simulated window
+    let two = common::example("random/two-mass.toml");
+    let o = imita(&["random", &two, "--method", "monte-carlo", "--terms", "10000000"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--terms between 1 and 65536"), "{}", stderr(&o));
+    let o = imita(&["random", &two, "--method", "monte-carlo", "--tau", "1e300"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("exceeds half the kept window"), "{}", stderr(&o));
     // statistics only: 2e4 s of motion keeps one sample, not 2e7
     let o = imita(&["simulate", &model, "--t-end", "200", "--dt", "0.001"]);
     assert!(o.status.success(), "{}", stderr(&o));

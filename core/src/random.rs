@@ -67,6 +67,8 @@ pub struct RandomProblem {
     /// linearization for its inner linear steps): linear methods then accept
     /// the model's nonlinear links, which the system already represents.
     pub linearized: bool,
+    /// Called with the fraction done while a long analysis goes on.
+    pub progress: Option<crate::transient::Progress>,
 }
 
 impl Problem for RandomProblem {
@@ -167,6 +169,7 @@ impl RandomProblem {
             seed: 0,
             tau: vec![],
             linearized: false,
+            progress: None,
         })
     }
 

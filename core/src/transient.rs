@@ -38,6 +38,10 @@ pub struct TransientSettings {
     pub fine_dt: bool,
 }
 
+/// The most harmonics a random excitation's realization may have: each is summed in
+/// every force evaluation (or carried as two states by stitching).
+pub const MAX_TERMS: usize = 1 << 16;
+
 /// The range of `tolerance` an adaptive method accepts.
 pub const TOLERANCE_RANGE: (f64, f64) = (1e-14, 1e-1);
 
@@ -99,8 +103,8 @@ impl TransientSettings {
         if !(self.skip.is_finite() && self.skip >= 0.0 && self.skip < self.t_end) {
             return bad(format!("skip: expected 0 <= skip < t_end = {}, found {}", self.t_end, self.skip));
         }
-        if self.terms == 0 || self.max_events == 0 {
-            return bad("terms and max_events must be at least 1".into());
+        if self.terms == 0 || self.max_events == 0 || self.terms > MAX_TERMS {
+            return bad(format!("terms must be between 1 and {MAX_TERMS}, and max_events at least 1"));
         }
         if !(self.max_memory.is_finite() && self.max_memory > 0.0) {
             return bad(format!("max_memory: expected a positive number of bytes, found {}", self.max_memory));
@@ -305,22 +309,29 @@ impl<'a> Recorder<'a> {
         }
         let k = self.sol.samples;
         self.sol.samples += 1;
-        if s.every > 0 && k % s.every == 0 {
-            self.sol.t.push(t);
-            self.sol.q.push(q.clone());
-            self.sol.v.push(v.clone());
-        }
-        self.sol.last = Some((t, q, v));
         if let Some(pr) = &p.progress {
             if k % 1024 == 0 && self.last_report.elapsed().as_secs_f64() > 0.25 {
                 self.last_report = std::time::Instant::now();
                 (pr.0)(t / s.t_end);
             }
         }
+        if s.every > 0 && k % s.every == 0 {
+            self.sol.t.push(t);
+            self.sol.q.push(q);
+            self.sol.v.push(v);
+            self.sol.last = None;
+        } else {
+            self.sol.last = Some((t, q, v));
+        }
     }
 
     /// The solution, statistics included.
     pub fn finish(mut self) -> TransientSolution {
+        if self.sol.last.is_none() {
+            if let (Some(&t), Some(q), Some(v)) = (self.sol.t.last(), self.sol.q.last(), self.sol.v.last()) {
+                self.sol.last = Some((t, q.clone(), v.clone()));
+            }
+        }
         let m = &self.problem.model;
         self.sol.stats = self
             .acc

@@ -98,9 +98,25 @@ impl Solver<RandomProblem> for MonteCarlo {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed ^ 0x6d6f_6e74_6563_6172);
         let mut sums_q = Vec::new();
         let mut sums_v = Vec::new();
+        if p.terms == 0 || p.terms > imita_core::transient::MAX_TERMS {
+            return Err(AnalysisError::Numerical(format!(
+                "monte-carlo: terms must be between 1 and {}, found {}",
+                imita_core::transient::MAX_TERMS,
+                p.terms
+            )));
+        }
+        if let Some(t) = p.tau.iter().find(|&&t| !(t <= 0.5 * (t_end - skip))) {
+            return Err(AnalysisError::Numerical(format!(
+                "monte-carlo: the lag {t:e} s exceeds half the kept window of {:.6e} s of each realization",
+                t_end - skip
+            )));
+        }
         let lags: Vec<usize> = p.tau.iter().map(|t| (t / dt).round() as usize).collect();
         let mut sums_k: Vec<DMatrix<f64>> = vec![DMatrix::zeros(n, n); p.tau.len()];
-        for _ in 0..p.samples {
+        for done in 0..p.samples {
+            if let Some(pr) = &p.progress {
+                (pr.0)(done as f64 / p.samples as f64);
+            }
             let dynamics = Dynamics::new_with(&model, p.system.clone(), &mut |law: &dyn imita_core::Excitation| {
                 let band = law.band().unwrap_or((0.0, 8.0 * top));
                 Ok(imita_core::dynamics::realize_in_band(law, band, p.terms, true, &mut rng))

@@ -76,6 +76,54 @@ pub fn brent(mut f: impl FnMut(f64) -> f64, mut a: f64, mut b: f64, mut fa: f64,
     b
 }
 
+/// A root of `f` in `[a, b]` with `f(a) f(b) <= 0`, where `f` gives the value and
+/// its derivative: Newton's steps kept inside the shrinking bracket, bisection
+/// where a step would leave it or converge too slowly (Numerical Recipes' `rtsafe`).
+/// Quadratic convergence: about half the evaluations of [`brent`] on the smooth
+/// switching functions of an analytic solution.
+pub fn newton_bracketed(mut f: impl FnMut(f64) -> (f64, f64), a: f64, b: f64, fa: f64, fb: f64, tol: f64) -> f64 {
+    if fa == 0.0 {
+        return a;
+    }
+    if fb == 0.0 {
+        return b;
+    }
+    let (mut lo, mut hi) = if fa < 0.0 { (a, b) } else { (b, a) };
+    // a secant guess to start
+    let mut x = a - fa * (b - a) / (fb - fa);
+    if !(x > a.min(b) && x < a.max(b)) {
+        x = 0.5 * (a + b);
+    }
+    let mut dxold = (b - a).abs();
+    let mut dx = dxold;
+    let (mut g, mut dg) = f(x);
+    for _ in 0..200 {
+        if g == 0.0 {
+            return x;
+        }
+        let newton_leaves = ((x - hi) * dg - g) * ((x - lo) * dg - g) > 0.0;
+        if newton_leaves || (2.0 * g).abs() > (dxold * dg).abs() {
+            dxold = dx;
+            dx = 0.5 * (hi - lo);
+            x = lo + dx;
+        } else {
+            dxold = dx;
+            dx = g / dg;
+            x -= dx;
+        }
+        if dx.abs() <= tol {
+            return x;
+        }
+        (g, dg) = f(x);
+        if g < 0.0 {
+            lo = x;
+        } else {
+            hi = x;
+        }
+    }
+    x
+}
+
 /// What a switching function watches.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Watch {

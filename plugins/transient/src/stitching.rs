@@ -35,7 +35,8 @@ use imita_core::{AnalysisError, Context, Solver, Unsupported, C64};
 use nalgebra::{DMatrix, DVector};
 
 use crate::events::{
-    breakpoints, brent, clock_times, initial_gates, initial_segments, same_switch, too_many_events, watches, Watch,
+    breakpoints, brent, clock_times, initial_gates, initial_segments, newton_bracketed, same_switch, too_many_events,
+    watches, Watch,
 };
 use imita_core::linalg::expm;
 
@@ -352,10 +353,11 @@ impl Propagator {
                 let dim = lam.len();
                 let mut out = 0.0f64;
                 for &f in fs {
-                    let c = |j: usize| seg.cre[f * dim + j].hypot(seg.cim[f * dim + j]);
-                    let big = terms.iter().map(|&(j, _)| c(j)).fold(0.0, f64::max);
+                    // squared moduli: no square roots in a loop run once per segment and watch
+                    let c2 = |j: usize| seg.cre[f * dim + j].powi(2) + seg.cim[f * dim + j].powi(2);
+                    let big = terms.iter().map(|&(j, _)| c2(j)).fold(0.0, f64::max);
                     for &(j, _) in terms {
-                        if c(j) > 1e-10 * big {
+                        if c2(j) > 1e-20 * big {
                             out = out.max(lam[j].im.abs());
                         }
                     }
@@ -381,6 +383,58 @@ struct Segment<'a> {
     /// A new `y(h)` starts from the nearest one below `h`, so the cost of a sample does
     /// not grow with the segment's length (a long segment would make the run quadratic).
     known: std::cell::RefCell<Vec<(f64, DVector<f64>)>>,
+    /// Modal only: the weighted exponentials `w_j e^{lambda_j h}` of the substeps and of the samples.
+    steps: std::cell::RefCell<Powers>,
+    samples: std::cell::RefCell<Powers>,
+}
+
+/// `w_j e^{lambda_j h}` for every summed term, advanced by one complex product per
+/// term when `h` moves by the same increment as last time (substeps and output samples
+/// are evenly spaced), instead of an exponential and a sine and cosine each.
+#[derive(Default)]
+struct Powers {
+    h: f64,
+    e: Vec<(f64, f64)>,
+    dh: f64,
+    step: Vec<(f64, f64)>,
+    fresh: usize,
+}
+
+impl Powers {
+    fn at(&mut self, lam: &[C64], terms: &[(usize, f64)], h: f64) -> &[(f64, f64)] {
+        let dh = h - self.h;
+        let same = !self.e.is_empty() && dh > 0.0 && (dh - self.dh).abs() <= 1e-13 * dh && self.fresh < 256;
+        if same {
+            for (e, s) in self.e.iter_mut().zip(&self.step) {
+                *e = (e.0 * s.0 - e.1 * s.1, e.0 * s.1 + e.1 * s.0);
+            }
+            self.fresh += 1;
+        } else {
+            if !self.e.is_empty() && dh > 0.0 {
+                self.dh = dh;
+                self.step = terms
+                    .iter()
+                    .map(|&(j, _)| {
+                        let m = (lam[j].re * dh).exp();
+                        let (sn, cs) = (lam[j].im * dh).sin_cos();
+                        (m * cs, m * sn)
+                    })
+                    .collect();
+            }
+            self.e = terms
+                .iter()
+                .map(|&(j, w)| {
+                    let m = (lam[j].re * h).exp() * w;
+                    let (sn, cs) = (lam[j].im * h).sin_cos();
+                    (m * cs, m * sn)
+                })
+                .collect();
+            self.fresh = 0;
+        }
+        // the increment actually taken (the products advance by the cached one)
+        self.h = if same { self.h + self.dh } else { h };
+        &self.e
+    }
 }
 
 impl<'a> Segment<'a> {
@@ -398,11 +452,29 @@ impl<'a> Segment<'a> {
                         cim[f * dim + j] = c.im;
                     }
                 }
-                Segment { prop, y0, a, cre, cim, known: Default::default() }
+                Segment {
+                    prop,
+                    y0,
+                    a,
+                    cre,
+                    cim,
+                    known: Default::default(),
+                    steps: Default::default(),
+                    samples: Default::default(),
+                }
             }
             Propagator::Expm { .. } => {
                 let known = std::cell::RefCell::new(vec![(0.0, y0.clone())]);
-                Segment { prop, y0, a: DVector::zeros(0), cre: vec![], cim: vec![], known }
+                Segment {
+                    prop,
+                    y0,
+                    a: DVector::zeros(0),
+                    cre: vec![],
+                    cim: vec![],
+                    known,
+                    steps: Default::default(),
+                    samples: Default::default(),
+                }
             }
         }
     }
@@ -412,8 +484,10 @@ impl<'a> Segment<'a> {
             Propagator::Modal { lam, v, terms, .. } => {
                 let dim = lam.len();
                 let mut out = DVector::zeros(dim);
-                for &(j, w) in terms {
-                    let z = (lam[j] * h).exp() * self.a[j] * w;
+                let mut pw = self.samples.borrow_mut();
+                let e = pw.at(lam, terms, h);
+                for (&(j, _), &(er, ei)) in terms.iter().zip(e) {
+                    let z = C64::new(er, ei) * self.a[j];
                     for i in 0..dim {
                         let vij = v[(i, j)];
                         out[i] += vij.re * z.re - vij.im * z.im;
@@ -469,13 +543,11 @@ impl<'a> Segment<'a> {
             Propagator::Modal { lam, terms, .. } => {
                 let dim = lam.len();
                 let nf = lay.funcs.nrows();
+                let mut pw = self.steps.borrow_mut();
                 let e: Vec<(usize, f64, f64, f64, f64)> = terms
                     .iter()
-                    .map(|&(j, w)| {
-                        let m = (lam[j].re * h).exp() * w;
-                        let (sn, cs) = (lam[j].im * h).sin_cos();
-                        (j, m * cs, m * sn, lam[j].re, lam[j].im)
-                    })
+                    .zip(pw.at(lam, terms, h))
+                    .map(|(&(j, _), &(er, ei))| (j, er, ei, lam[j].re, lam[j].im))
                     .collect();
                 let mut vals = DVector::zeros(nf);
                 let mut rates = DVector::zeros(nf);
@@ -680,11 +752,18 @@ impl Solver<TransientProblem> for Stitching {
             let hsub = quarter.min(cap).min(horizon.max(0.0));
             // every watch on the exact state: value, rate, and (on its switch) where it heads
             let (gen, fmat) = prop.generator();
+            let gy = gen * &y;
             let exact = |f: usize, sign: f64, off: f64| -> (f64, f64, f64) {
-                let val = sign * (fmat.row(f) * &y)[0] - off;
-                let scale = off.abs() + fmat.row(f).iter().zip(y.iter()).map(|(a, b)| (a * b).abs()).sum::<f64>();
-                let rate = sign * (fmat.row(f) * (gen * &y))[0];
-                (val, rate, scale)
+                let (mut val, mut rate, mut scale) = (0.0, 0.0, off.abs());
+                for c in 0..lay.dim {
+                    let w = fmat[(f, c)];
+                    if w != 0.0 {
+                        val += w * y[c];
+                        rate += w * gy[c];
+                        scale += (w * y[c]).abs();
+                    }
+                }
+                (sign * val - off, sign * rate, scale)
             };
             let heading = |f: usize, sign: f64| -> f64 {
                 let (mut yk, mut mag) = (y.clone(), y.abs());
@@ -758,19 +837,19 @@ impl Solver<TransientProblem> for Stitching {
                             let gstar = value(hstar).0;
                             if gstar < 0.0 {
                                 armed[wi] = true;
-                                root = Some(brent(|x| value(x).0, hstar, hb, gstar, gb.0, tol));
+                                root = Some(newton_bracketed(value, hstar, hb, gstar, gb.0, tol));
                             }
                         }
                     } else if g_a >= 0.0 {
                         // already across (or on it, heading across) at the start of a segment: an event now
                         root = Some(h);
                     } else if gb.0 >= 0.0 {
-                        root = Some(brent(|x| value(x).0, h, hb, g_a, gb.0, tol));
+                        root = Some(newton_bracketed(value, h, hb, g_a, gb.0, tol));
                     } else if gd_a > 0.0 && gb.1 < 0.0 {
                         let hstar = brent(|x| value(x).1, h, hb, gd_a, gb.1, tol);
                         let gstar = value(hstar).0;
                         if gstar >= 0.0 {
-                            root = Some(brent(|x| value(x).0, h, hstar, g_a, gstar, tol));
+                            root = Some(newton_bracketed(value, h, hstar, g_a, gstar, tol));
                         }
                     }
                     if let Some(r) = root {
