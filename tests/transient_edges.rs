@@ -246,3 +246,50 @@ fn magnitudes_that_overflow_in_assembly_are_refused_with_their_key() {
         }
     }
 }
+
+#[test]
+fn a_table_law_started_on_its_breakpoint_takes_the_side_the_motion_heads_to() {
+    // the same characteristic as the piecewise case, tabulated: slope 400 below z = 0.01, 1600 above
+    let model = one_mass(
+        "table.toml",
+        "[[links]]\nname = \"s\"\nbodies = [\"m\", \"ground\"]\n\
+         characteristic = { kind = \"table\", points = [[-1.0, -400.0], [0.01, 4.0], [1.01, 1604.0]] }",
+        "displacement = { \"m.x\" = 0.01 }\nvelocity = { \"m.x\" = 0.3 }",
+    );
+    let ze = 12.0 / 1600.0;
+    let exact = ze + ((0.09 + 1600.0 * (0.01f64 - ze).powi(2)) / 1600.0).sqrt();
+    for m in METHODS {
+        let max = stat(&simulate(&model, m, "0.5"), "max");
+        assert!((max - exact).abs() <= tolerance(m) * exact, "{m}: max {max}, exact {exact}");
+    }
+}
+
+#[test]
+fn a_damping_law_started_on_its_switch_velocity_agrees_across_methods() {
+    // damping 0.5 N s/m below a relative velocity of 0.3 m/s, 20 N s/m beyond; started at exactly 0.3 m/s
+    // and pushed on by a constant force (the acceleration decides the side): every method the same motion
+    let model = one_mass(
+        "damping-switch.toml",
+        "[[links]]\nname = \"s\"\nbodies = [\"m\", \"ground\"]\nstiffness = 400.0\n\
+         damping_characteristic = { kind = \"piecewise\", switch = 0.3, damping = [0.5, 20.0] }\n\
+         [[excitations]]\nname = \"push\"\nkind = \"polyharmonic\"\nbody = \"m\"\n\
+         harmonics = [{ amplitude = 50.0, frequency = 0.0, phase = 0.0 }]",
+        "velocity = { \"m.x\" = 0.3 }",
+    );
+    let reference = stat(&simulate(&model, "rk45", "0.3"), "max");
+    for m in METHODS {
+        let max = stat(&simulate(&model, m, "0.3"), "max");
+        let tol = if m == "newmark" { 1e-4 } else { 1e-7 };
+        assert!((max - reference).abs() <= tol * reference, "{m}: max {max}, rk45 {reference}");
+    }
+    // and the same start with the force pulling back: the soft side, a different motion
+    let back = std::fs::read_to_string(&model).unwrap().replace("amplitude = 50.0", "amplitude = -50.0");
+    let back = temp_file("damping-switch-back.toml", &back);
+    let lo = stat(&simulate(&back, "rk45", "0.3"), "max");
+    assert!((lo - reference).abs() > 1e-3 * reference, "the force's side makes no difference: {lo} vs {reference}");
+    for m in METHODS {
+        let max = stat(&simulate(&back, m, "0.3"), "max");
+        let tol = if m == "newmark" { 1e-4 } else { 1e-7 };
+        assert!((max - lo).abs() <= tol * lo, "{m}: max {max}, rk45 {lo}");
+    }
+}

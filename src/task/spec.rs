@@ -435,6 +435,12 @@ impl Task {
                         seed: t.opt_f64("seed")?.map(|s| s as u64).unwrap_or(d.seed),
                         ..d
                     };
+                    if let Err(e) = settings.validate() {
+                        let msg = e.to_string();
+                        let msg = msg.strip_prefix("numerical failure: ").unwrap_or(&msg);
+                        let key = msg.split(':').next().filter(|k| ["t_end", "dt", "tolerance", "skip"].contains(k));
+                        return Err(t.error(key.unwrap_or("dt"), msg.to_string()));
+                    }
                     AnalysisKind::Transient { method, settings }
                 }
                 other => {
