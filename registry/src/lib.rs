@@ -34,6 +34,7 @@
 //! and only this crate reads the timing database.
 
 pub mod dynamic;
+pub mod results;
 pub mod runs;
 pub mod selector;
 pub mod store;
@@ -41,6 +42,7 @@ pub mod store;
 use std::fmt;
 use std::sync::Arc;
 
+pub use results::{Results, ResultsError, RunSize};
 pub use runs::{PointRow, RunMeta};
 pub use selector::{CostSource, Prediction, Selector};
 pub use store::{Opened, Record, Store, StoreError};

@@ -102,7 +102,7 @@ pub enum StoreError {
         supported: u32,
     },
     /// The file system refused.
-    #[error("timing database {path}: {source}")]
+    #[error("timing database {path}: {source}{}", io_hint(source))]
     Io {
         /// The database directory.
         path: PathBuf,
@@ -112,6 +112,14 @@ pub enum StoreError {
     /// No place for the database: no `--db`, `IMITA_HOME`, `XDG_DATA_HOME` or `HOME`.
     #[error("no place for the timing database: set IMITA_HOME or pass --db PATH")]
     NoHome,
+}
+
+fn io_hint(e: &std::io::Error) -> &'static str {
+    match e.raw_os_error() {
+        Some(28) => " (the disk is full: free some space and run the command again; nothing stored is lost)",
+        Some(30) | Some(13) => " (not writable: check the permissions, or pass --db to use another place)",
+        _ => "",
+    }
 }
 
 /// An opened database, or the note that another process holds it.

@@ -1,0 +1,622 @@
+//! The results database: optimization runs and every trial point they
+//! evaluated, in SQLite (bundled, WAL mode): one writer and any number of
+//! readers in other processes at the same time, so `runs`, `show`, `export`,
+//! a dashboard or a notebook (`pandas.read_sql`) can watch a run as it goes.
+//!
+//! Schema (version [`RESULTS_SCHEMA`], in `meta`; `docs/database.md` documents it):
+//! `texts` (task and model texts by content hash), `runs` (one row per run:
+//! name, files, hashes, state, started, finished, evaluations, series, step,
+//! binding intervals in force, the writer's pid and heartbeat), `points` (run,
+//! seq, series, design vector and state variables as JSON, F, F1, F2, F3,
+//! failure), `extremes` and `checkpoints` (the latest only). A series is one
+//! transaction: a run killed at any moment loses at most the series in
+//! progress, and its stored checkpoint always matches its stored points.
+//! Non-finite state variables are stored as JSON `null` beside the point's
+//! failure and read back as NaN; they never make a row unreadable.
+//!
+//! The rows are opaque to this crate beyond their shape: what a design vector
+//! or a state variable means is the task layer's business.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use rusqlite::{params, Connection, OptionalExtension};
+
+pub use crate::runs::{content_hash, PointRow, RunMeta};
+
+/// The schema this build writes and reads.
+pub const RESULTS_SCHEMA: i64 = 1;
+
+/// How long a writer waits for another process's transaction before giving up.
+pub const BUSY_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Errors of the results database. None of them advises deleting anything.
+#[non_exhaustive]
+#[derive(Debug, thiserror::Error)]
+pub enum ResultsError {
+    /// SQLite refused (disk full, read-only, locked past the timeout, damaged).
+    #[error("results database {path}: {detail}")]
+    Sqlite {
+        /// The database file.
+        path: PathBuf,
+        /// What SQLite said, and what to do.
+        detail: String,
+    },
+    /// Written by a newer imita.
+    #[error(
+        "results database {path} has schema {found}, this imita reads schema {supported}: upgrade imita \
+         (the file is left as it is)"
+    )]
+    Newer {
+        /// The database file.
+        path: PathBuf,
+        /// Its schema.
+        found: i64,
+        /// Ours.
+        supported: i64,
+    },
+    /// A row that cannot be read back.
+    #[error("results database {path}: run {run}: {detail} (other runs are not affected; `imita runs --delete {run}` removes it)")]
+    Damaged {
+        /// The database file.
+        path: PathBuf,
+        /// The run.
+        run: String,
+        /// What was wrong.
+        detail: String,
+    },
+}
+
+/// Size of one run in the database.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSize {
+    /// The run.
+    pub id: String,
+    /// Its points.
+    pub points: u64,
+    /// Bytes of its points, checkpoint and extremes (as SQLite counts their payload).
+    pub bytes: u64,
+}
+
+/// The results database.
+pub struct Results {
+    conn: std::sync::Mutex<Connection>,
+    path: PathBuf,
+}
+
+fn now() -> i64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs() as i64).unwrap_or(0)
+}
+
+/// The results file beside a timing database directory: `<dir>/results.sqlite` next to
+/// `timings.sled`, else `<db>.results.sqlite`.
+pub fn results_path(timing_db: &Path) -> PathBuf {
+    match (timing_db.file_name().and_then(|f| f.to_str()), timing_db.parent()) {
+        (Some("timings.sled"), Some(parent)) => parent.join("results.sqlite"),
+        _ => {
+            let mut s = timing_db.as_os_str().to_owned();
+            s.push(".results.sqlite");
+            PathBuf::from(s)
+        }
+    }
+}
+
+/// JSON of a state map with non-finite values as `null`.
+fn state_json(state: &BTreeMap<String, f64>) -> String {
+    let m: serde_json::Map<String, serde_json::Value> = state
+        .iter()
+        .map(|(k, v)| {
+            (
+                k.clone(),
+                serde_json::Number::from_f64(*v).map(serde_json::Value::Number).unwrap_or(serde_json::Value::Null),
+            )
+        })
+        .collect();
+    serde_json::Value::Object(m).to_string()
+}
+
+fn state_from(text: &str) -> Result<BTreeMap<String, f64>, String> {
+    let v: serde_json::Map<String, serde_json::Value> = serde_json::from_str(text).map_err(|e| e.to_string())?;
+    Ok(v.into_iter().map(|(k, x)| (k, x.as_f64().unwrap_or(f64::NAN))).collect())
+}
+
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+impl Results {
+    /// Open (creating if absent) the database at `path`; waits up to [`BUSY_TIMEOUT`] for another writer.
+    pub fn open(path: &Path) -> Result<Results, ResultsError> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| ResultsError::Sqlite {
+                path: path.to_path_buf(),
+                detail: format!("cannot create its directory: {e}"),
+            })?;
+        }
+        let conn = Connection::open(path).map_err(|e| Self::err(path, e))?;
+        conn.busy_timeout(BUSY_TIMEOUT).map_err(|e| Self::err(path, e))?;
+        // WAL: readers never block the writer, nor it them; NORMAL sync never corrupts
+        // (a power cut may lose the last series, not the file)
+        let _: String =
+            conn.query_row("PRAGMA journal_mode = WAL", [], |row| row.get(0)).map_err(|e| Self::err(path, e))?;
+        conn.execute_batch("PRAGMA synchronous = NORMAL; PRAGMA foreign_keys = ON;").map_err(|e| Self::err(path, e))?;
+        let r = Results { conn: std::sync::Mutex::new(conn), path: path.to_path_buf() };
+        r.migrate()?;
+        Ok(r)
+    }
+
+    fn err(path: &Path, e: rusqlite::Error) -> ResultsError {
+        let text = e.to_string();
+        let hint = match &e {
+            rusqlite::Error::SqliteFailure(f, _) => match f.code {
+                rusqlite::ErrorCode::DiskFull => "; free some space and run the command again (nothing stored is lost)",
+                rusqlite::ErrorCode::ReadOnly
+                | rusqlite::ErrorCode::PermissionDenied
+                | rusqlite::ErrorCode::CannotOpen => {
+                    "; check that the file and its directory are writable, or pass --db to use another place"
+                }
+                rusqlite::ErrorCode::DatabaseBusy | rusqlite::ErrorCode::DatabaseLocked => {
+                    "; another imita process is writing this database: wait for it, or pass --db to use another"
+                }
+                rusqlite::ErrorCode::DatabaseCorrupt | rusqlite::ErrorCode::NotADatabase => {
+                    "; `imita db check` reports which pages are damaged (keep a copy of the file before anything else)"
+                }
+                _ => "",
+            },
+            _ => "",
+        };
+        ResultsError::Sqlite { path: path.to_path_buf(), detail: format!("{text}{hint}") }
+    }
+
+    fn c(&self) -> std::sync::MutexGuard<'_, Connection> {
+        self.conn.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn sql(&self, e: rusqlite::Error) -> ResultsError {
+        Self::err(&self.path, e)
+    }
+
+    fn damaged(&self, run: &str, detail: impl Into<String>) -> ResultsError {
+        ResultsError::Damaged { path: self.path.clone(), run: run.into(), detail: detail.into() }
+    }
+
+    /// The database file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn migrate(&self) -> Result<(), ResultsError> {
+        self.c()
+            .execute_batch("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);")
+            .map_err(|e| self.sql(e))?;
+        let found: Option<i64> = self
+            .c()
+            .query_row("SELECT value FROM meta WHERE key = 'schema'", [], |r| r.get::<_, String>(0))
+            .optional()
+            .map_err(|e| self.sql(e))?
+            .and_then(|s| s.parse().ok());
+        match found {
+            Some(v) if v > RESULTS_SCHEMA => {
+                Err(ResultsError::Newer { path: self.path.clone(), found: v, supported: RESULTS_SCHEMA })
+            }
+            Some(_) => Ok(()),
+            None => {
+                self.c()
+                    .execute_batch(
+                        "BEGIN IMMEDIATE;
+                         CREATE TABLE IF NOT EXISTS texts (hash TEXT PRIMARY KEY, text TEXT NOT NULL);
+                         CREATE TABLE IF NOT EXISTS runs (
+                             id TEXT PRIMARY KEY, task_file TEXT NOT NULL, task_hash TEXT NOT NULL,
+                             model_file TEXT NOT NULL, model_hash TEXT NOT NULL,
+                             started INTEGER NOT NULL, finished INTEGER, state TEXT NOT NULL,
+                             evaluations INTEGER NOT NULL, series INTEGER NOT NULL, step INTEGER NOT NULL,
+                             bindings TEXT NOT NULL, rebinds INTEGER NOT NULL,
+                             pid INTEGER, heartbeat INTEGER);
+                         CREATE TABLE IF NOT EXISTS points (
+                             run TEXT NOT NULL REFERENCES runs(id) ON DELETE CASCADE, seq INTEGER NOT NULL,
+                             series INTEGER NOT NULL, x TEXT NOT NULL, state TEXT NOT NULL,
+                             f REAL, f1 REAL, f2 REAL, f3 REAL, failure TEXT,
+                             PRIMARY KEY (run, seq)) WITHOUT ROWID;
+                         CREATE TABLE IF NOT EXISTS extremes (
+                             run TEXT PRIMARY KEY REFERENCES runs(id) ON DELETE CASCADE, data TEXT NOT NULL);
+                         CREATE TABLE IF NOT EXISTS checkpoints (
+                             run TEXT PRIMARY KEY REFERENCES runs(id) ON DELETE CASCADE, data TEXT NOT NULL);
+                         INSERT OR REPLACE INTO meta (key, value) VALUES ('schema', '1');
+                         COMMIT;",
+                    )
+                    .map_err(|e| self.sql(e))?;
+                Ok(())
+            }
+        }
+    }
+
+    /// Whether runs were already copied from the timing database of an earlier version.
+    pub fn migrated(&self) -> Result<bool, ResultsError> {
+        let v: Option<String> = self
+            .c()
+            .query_row("SELECT value FROM meta WHERE key = 'sled_migrated'", [], |r| r.get(0))
+            .optional()
+            .map_err(|e| self.sql(e))?;
+        Ok(v.is_some())
+    }
+
+    /// Note that the earlier version's runs were copied (or that there were none).
+    pub fn set_migrated(&self) -> Result<(), ResultsError> {
+        self.c()
+            .execute("INSERT OR REPLACE INTO meta (key, value) VALUES ('sled_migrated', ?1)", [now().to_string()])
+            .map_err(|e| self.sql(e))?;
+        Ok(())
+    }
+
+    /// Keep a text (task or model) by its content hash; returns the hash.
+    pub fn put_text(&self, text: &str) -> Result<String, ResultsError> {
+        let hash = content_hash(text);
+        self.c()
+            .execute("INSERT OR IGNORE INTO texts (hash, text) VALUES (?1, ?2)", params![hash, text])
+            .map_err(|e| self.sql(e))?;
+        Ok(hash)
+    }
+
+    /// A kept text.
+    pub fn text(&self, hash: &str) -> Result<Option<String>, ResultsError> {
+        self.c()
+            .query_row("SELECT text FROM texts WHERE hash = ?1", [hash], |r| r.get(0))
+            .optional()
+            .map_err(|e| self.sql(e))
+    }
+
+    fn meta_of(&self, row: &rusqlite::Row<'_>) -> rusqlite::Result<(RunMeta, Option<i64>, Option<i64>)> {
+        let id: String = row.get(0)?;
+        let bindings: String = row.get(10)?;
+        Ok((
+            RunMeta {
+                id,
+                task_file: row.get(1)?,
+                task_hash: row.get(2)?,
+                model_file: row.get(3)?,
+                model_hash: row.get(4)?,
+                created: row.get::<_, i64>(5)? as u64,
+                status: row.get(6)?,
+                evaluations: row.get::<_, i64>(7)? as usize,
+                series: row.get::<_, i64>(8)? as usize,
+                step: row.get::<_, i64>(9)? as u8,
+                bindings: serde_json::from_str(&bindings).unwrap_or_default(),
+                rebinds: row.get::<_, i64>(11)? as usize,
+                checkpoint: row.get::<_, Option<String>>(12)?.unwrap_or_default(),
+                extremes: row.get::<_, Option<String>>(13)?.unwrap_or_default(),
+            },
+            row.get(14)?,
+            row.get(15)?,
+        ))
+    }
+
+    const META_SELECT: &'static str =
+        "SELECT r.id, r.task_file, r.task_hash, r.model_file, r.model_hash, r.started, r.state,
+        r.evaluations, r.series, r.step, r.bindings, r.rebinds, c.data, e.data, r.pid, r.heartbeat
+        FROM runs r LEFT JOIN checkpoints c ON c.run = r.id LEFT JOIN extremes e ON e.run = r.id";
+
+    /// A stored run; a run whose writer died shows as `interrupted`.
+    pub fn run(&self, id: &str) -> Result<Option<RunMeta>, ResultsError> {
+        let sql = format!("{} WHERE r.id = ?1", Self::META_SELECT);
+        let got = self.c().query_row(&sql, [id], |r| self.meta_of(r)).optional().map_err(|e| self.sql(e))?;
+        Ok(got.map(|(m, pid, hb)| Self::alive_or_interrupted(m, pid, hb)))
+    }
+
+    /// Every stored run, by name; runs whose writer died show as `interrupted`.
+    pub fn runs(&self) -> Result<Vec<RunMeta>, ResultsError> {
+        let sql = format!("{} ORDER BY r.id", Self::META_SELECT);
+        let c = self.c();
+        let mut st = c.prepare(&sql).map_err(|e| self.sql(e))?;
+        let rows = st.query_map([], |r| self.meta_of(r)).map_err(|e| self.sql(e))?;
+        let mut out = Vec::new();
+        for r in rows {
+            let (m, pid, hb) = r.map_err(|e| self.sql(e))?;
+            out.push(Self::alive_or_interrupted(m, pid, hb));
+        }
+        Ok(out)
+    }
+
+    /// `running` only while its writing process lives (same machine: its pid; the heartbeat
+    /// is refreshed at every series).
+    fn alive_or_interrupted(mut m: RunMeta, pid: Option<i64>, _heartbeat: Option<i64>) -> RunMeta {
+        if m.status == "running" {
+            let alive = pid.is_some_and(|p| p as u32 == std::process::id() || process_alive(p));
+            if !alive {
+                m.status = "interrupted".into();
+            }
+        }
+        m
+    }
+
+    /// Store a run's metadata, its checkpoint and extremes, and a series of its points in one transaction.
+    pub fn commit_series(&self, meta: &RunMeta, points: &[PointRow]) -> Result<(), ResultsError> {
+        let c = self.c();
+        // IMMEDIATE: a second writer waits for the lock here (up to the busy timeout), never mid-way
+        let tx = rusqlite::Transaction::new_unchecked(&c, rusqlite::TransactionBehavior::Immediate)
+            .map_err(|e| self.sql(e))?;
+        let finished = matches!(meta.status.as_str(), "finished" | "budget").then(now);
+        let bindings = serde_json::to_string(&meta.bindings).unwrap_or_else(|_| "{}".into());
+        tx.execute(
+            "INSERT INTO runs (id, task_file, task_hash, model_file, model_hash, started, finished, state,
+                 evaluations, series, step, bindings, rebinds, pid, heartbeat)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15)
+             ON CONFLICT (id) DO UPDATE SET task_file = excluded.task_file, task_hash = excluded.task_hash,
+                 model_file = excluded.model_file, model_hash = excluded.model_hash, finished = excluded.finished,
+                 state = excluded.state, evaluations = excluded.evaluations, series = excluded.series,
+                 step = excluded.step, bindings = excluded.bindings, rebinds = excluded.rebinds,
+                 pid = excluded.pid, heartbeat = excluded.heartbeat",
+            params![
+                meta.id,
+                meta.task_file,
+                meta.task_hash,
+                meta.model_file,
+                meta.model_hash,
+                meta.created as i64,
+                finished,
+                meta.status,
+                meta.evaluations as i64,
+                meta.series as i64,
+                meta.step as i64,
+                bindings,
+                meta.rebinds as i64,
+                std::process::id() as i64,
+                now()
+            ],
+        )
+        .map_err(|e| self.sql(e))?;
+        if !meta.checkpoint.is_empty() {
+            tx.execute(
+                "INSERT INTO checkpoints (run, data) VALUES (?1, ?2)
+                 ON CONFLICT (run) DO UPDATE SET data = excluded.data",
+                params![meta.id, meta.checkpoint],
+            )
+            .map_err(|e| self.sql(e))?;
+        }
+        if !meta.extremes.is_empty() {
+            tx.execute(
+                "INSERT INTO extremes (run, data) VALUES (?1, ?2) ON CONFLICT (run) DO UPDATE SET data = excluded.data",
+                params![meta.id, meta.extremes],
+            )
+            .map_err(|e| self.sql(e))?;
+        }
+        {
+            let mut st = tx
+                .prepare_cached(
+                    "INSERT OR REPLACE INTO points (run, seq, series, x, state, f, f1, f2, f3, failure)
+                     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)",
+                )
+                .map_err(|e| self.sql(e))?;
+            for p in points {
+                let x = serde_json::to_string(&p.x.iter().map(|v| finite(*v)).collect::<Vec<_>>())
+                    .unwrap_or_else(|_| "[]".into());
+                let failure = match (&p.failure, p.state.values().any(|v| !v.is_finite())) {
+                    (Some(f), _) => Some(f.clone()),
+                    (None, true) => Some("a state variable is not finite".to_string()),
+                    (None, false) => None,
+                };
+                st.execute(params![
+                    meta.id,
+                    p.seq as i64,
+                    p.series as i64,
+                    x,
+                    state_json(&p.state),
+                    finite(p.f1 + p.f2 + p.f3),
+                    finite(p.f1),
+                    finite(p.f2),
+                    finite(p.f3),
+                    failure
+                ])
+                .map_err(|e| self.sql(e))?;
+            }
+        }
+        tx.commit().map_err(|e| self.sql(e))?;
+        Ok(())
+    }
+
+    /// Every stored point of a run, in sequence order.
+    pub fn points(&self, id: &str) -> Result<Vec<PointRow>, ResultsError> {
+        let c = self.c();
+        let mut st = c
+            .prepare_cached("SELECT seq, series, x, state, f1, f2, f3, failure FROM points WHERE run = ?1 ORDER BY seq")
+            .map_err(|e| self.sql(e))?;
+        let rows = st
+            .query_map([id], |r| {
+                Ok((
+                    r.get::<_, i64>(0)?,
+                    r.get::<_, i64>(1)?,
+                    r.get::<_, String>(2)?,
+                    r.get::<_, String>(3)?,
+                    r.get::<_, Option<f64>>(4)?,
+                    r.get::<_, Option<f64>>(5)?,
+                    r.get::<_, Option<f64>>(6)?,
+                    r.get::<_, Option<String>>(7)?,
+                ))
+            })
+            .map_err(|e| self.sql(e))?;
+        let mut out = Vec::new();
+        for r in rows {
+            let (seq, series, x, state, f1, f2, f3, failure) = r.map_err(|e| self.sql(e))?;
+            let x: Vec<Option<f64>> =
+                serde_json::from_str(&x).map_err(|e| self.damaged(id, format!("point {seq}: design vector: {e}")))?;
+            let state = state_from(&state).map_err(|e| self.damaged(id, format!("point {seq}: state: {e}")))?;
+            out.push(PointRow {
+                seq: seq as u64,
+                series: series as usize,
+                x: x.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect(),
+                state,
+                f1: f1.unwrap_or(f64::NAN),
+                f2: f2.unwrap_or(f64::NAN),
+                f3: f3.unwrap_or(f64::NAN),
+                failure,
+            });
+        }
+        Ok(out)
+    }
+
+    /// Remove a run, its points, checkpoint and extremes; false if there was none.
+    pub fn remove_run(&self, id: &str) -> Result<bool, ResultsError> {
+        let n = self.c().execute("DELETE FROM runs WHERE id = ?1", [id]).map_err(|e| self.sql(e))?;
+        Ok(n > 0)
+    }
+
+    /// Size of each run (points, bytes) and of the whole file.
+    pub fn info(&self) -> Result<(u64, Vec<RunSize>), ResultsError> {
+        let c = self.c();
+        let mut st = c
+            .prepare(
+                "SELECT r.id,
+                    (SELECT COUNT(*) FROM points p WHERE p.run = r.id),
+                    (SELECT COALESCE(SUM(LENGTH(p.x) + LENGTH(p.state) + 40 + COALESCE(LENGTH(p.failure), 0)), 0)
+                        FROM points p WHERE p.run = r.id)
+                    + COALESCE((SELECT LENGTH(c.data) FROM checkpoints c WHERE c.run = r.id), 0)
+                    + COALESCE((SELECT LENGTH(e.data) FROM extremes e WHERE e.run = r.id), 0)
+                 FROM runs r ORDER BY r.id",
+            )
+            .map_err(|e| self.sql(e))?;
+        let rows = st
+            .query_map([], |r| {
+                Ok(RunSize { id: r.get(0)?, points: r.get::<_, i64>(1)? as u64, bytes: r.get::<_, i64>(2)? as u64 })
+            })
+            .map_err(|e| self.sql(e))?
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| self.sql(e))?;
+        let file = std::fs::metadata(&self.path).map(|m| m.len()).unwrap_or(0)
+            + std::fs::metadata(wal_path(&self.path)).map(|m| m.len()).unwrap_or(0);
+        Ok((file, rows))
+    }
+
+    /// SQLite's `PRAGMA integrity_check`: `ok`, or one line per problem found.
+    pub fn check(&self) -> Result<Vec<String>, ResultsError> {
+        let c = self.c();
+        let mut st = c.prepare("PRAGMA integrity_check").map_err(|e| self.sql(e))?;
+        let rows = st.query_map([], |r| r.get::<_, String>(0)).map_err(|e| self.sql(e))?;
+        rows.collect::<Result<Vec<_>, _>>().map_err(|e| self.sql(e))
+    }
+
+    /// Reclaim the space of deleted runs (and fold the write-ahead log into the file).
+    pub fn vacuum(&self) -> Result<(), ResultsError> {
+        self.c().execute_batch("PRAGMA wal_checkpoint(TRUNCATE); VACUUM;").map_err(|e| self.sql(e))
+    }
+}
+
+fn wal_path(p: &Path) -> PathBuf {
+    let mut s = p.as_os_str().to_owned();
+    s.push("-wal");
+    PathBuf::from(s)
+}
+
+/// Whether a process of this machine is alive (Linux: its `/proc` entry; elsewhere assumed alive).
+fn process_alive(pid: i64) -> bool {
+    if cfg!(target_os = "linux") {
+        Path::new(&format!("/proc/{pid}")).exists()
+            && std::fs::read_to_string(format!("/proc/{pid}/stat"))
+                .map(|s| !s.contains(") Z ") && !s.contains(") X "))
+                .unwrap_or(false)
+    } else {
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn meta(id: &str, evaluations: usize) -> RunMeta {
+        RunMeta {
+            id: id.into(),
+            task_file: "t.toml".into(),
+            task_hash: "0".into(),
+            model_hash: "0".into(),
+            model_file: "m.toml".into(),
+            created: 0,
+            evaluations,
+            series: 1,
+            step: 1,
+            status: "running".into(),
+            checkpoint: "{}".into(),
+            bindings: BTreeMap::new(),
+            rebinds: 0,
+            extremes: String::new(),
+        }
+    }
+
+    fn row(seq: u64) -> PointRow {
+        PointRow {
+            seq,
+            series: 1,
+            x: vec![seq as f64],
+            state: BTreeMap::from([("a.b".to_string(), 1.5)]),
+            f1: 0.0,
+            f2: 0.0,
+            f3: 0.5,
+            failure: None,
+        }
+    }
+
+    fn fresh(name: &str) -> PathBuf {
+        let p = std::env::temp_dir().join(format!("imita-results-{name}-{}.sqlite", std::process::id()));
+        for suffix in ["", "-wal", "-shm"] {
+            let mut s = p.as_os_str().to_owned();
+            s.push(suffix);
+            let _ = std::fs::remove_file(PathBuf::from(s));
+        }
+        p
+    }
+
+    #[test]
+    fn series_commit_and_read_back_runs_apart() {
+        let p = fresh("apart");
+        let s = Results::open(&p).unwrap();
+        s.commit_series(&meta("a", 2), &[row(0), row(1)]).unwrap();
+        s.commit_series(&meta("ab", 1), &[row(0)]).unwrap();
+        s.commit_series(&meta("a", 3), &[row(2)]).unwrap();
+        assert_eq!(s.points("a").unwrap().iter().map(|p| p.seq).collect::<Vec<_>>(), vec![0, 1, 2]);
+        assert_eq!(s.points("ab").unwrap().len(), 1);
+        assert_eq!(s.run("a").unwrap().unwrap().evaluations, 3);
+        assert_eq!(s.runs().unwrap().len(), 2);
+        let h = s.put_text("hello").unwrap();
+        assert_eq!(s.text(&h).unwrap().as_deref(), Some("hello"));
+        assert!(s.remove_run("a").unwrap());
+        assert!(s.points("a").unwrap().is_empty());
+        assert_eq!(s.points("ab").unwrap().len(), 1);
+        assert_eq!(s.check().unwrap(), vec!["ok".to_string()]);
+    }
+
+    #[test]
+    fn non_finite_state_variables_are_stored_as_null_and_read_back_as_nan() {
+        let p = fresh("nan");
+        let s = Results::open(&p).unwrap();
+        let mut r = row(0);
+        r.state.insert("c.d".into(), f64::INFINITY);
+        r.state.insert("e.f".into(), f64::NAN);
+        r.f3 = f64::NAN;
+        s.commit_series(&meta("n", 1), &[r]).unwrap();
+        let back = &s.points("n").unwrap()[0];
+        assert_eq!(back.state["a.b"], 1.5);
+        assert!(back.state["c.d"].is_nan() && back.state["e.f"].is_nan() && back.f3.is_nan());
+        assert_eq!(back.failure.as_deref(), Some("a state variable is not finite"));
+    }
+
+    #[test]
+    fn a_newer_schema_is_refused_without_touching_the_file() {
+        let p = fresh("newer");
+        drop(Results::open(&p).unwrap());
+        let c = Connection::open(&p).unwrap();
+        c.execute("UPDATE meta SET value = '99' WHERE key = 'schema'", []).unwrap();
+        drop(c);
+        let e = Results::open(&p).err().unwrap().to_string();
+        assert!(e.contains("schema 99") && e.contains("upgrade imita") && !e.contains("remov"), "{e}");
+    }
+
+    #[test]
+    fn a_reader_in_another_connection_sees_committed_series_while_a_writer_holds_the_file() {
+        let p = fresh("readers");
+        let w = Results::open(&p).unwrap();
+        w.commit_series(&meta("w", 1), &[row(0)]).unwrap();
+        let r = Results::open(&p).unwrap();
+        assert_eq!(r.points("w").unwrap().len(), 1);
+        w.commit_series(&meta("w", 2), &[row(1)]).unwrap();
+        assert_eq!(r.points("w").unwrap().len(), 2);
+    }
+}
