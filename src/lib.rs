@@ -125,6 +125,8 @@ pub struct EngineOptions {
     pub use_db: bool,
     /// The database directory; `None` for the default place (see [`imita_registry::store`]).
     pub db: Option<PathBuf>,
+    /// Keep optimization runs in the results database beside it (SQLite, opened when first used).
+    pub use_results: bool,
 }
 
 /// Errors of setting up an engine.
@@ -144,6 +146,11 @@ pub enum EngineError {
 pub struct Engine {
     registry: Registry,
     store: Option<Store>,
+    /// Where the results database is (`None`: runs are not kept), and the database once opened.
+    results_path: Option<PathBuf>,
+    results: std::sync::OnceLock<imita_registry::Results>,
+    /// The timing database's place, for copying an earlier version's runs out of it.
+    timing_path: Option<PathBuf>,
     warnings: Mutex<Vec<String>>,
     /// While `Some`, timing records wait here (see [`Engine::defer_records`]).
     deferred: Mutex<Option<Vec<Record>>>,
@@ -157,6 +164,9 @@ impl Engine {
         Ok(Engine {
             registry: Registry::builtin()?,
             store: None,
+            results_path: None,
+            results: std::sync::OnceLock::new(),
+            timing_path: None,
             warnings: Mutex::new(vec![]),
             deferred: Mutex::new(None),
         })
@@ -172,6 +182,14 @@ impl Engine {
         }
         for p in &paths {
             engine.registry.load_plugin(p)?;
+        }
+        if o.use_results {
+            let path = match &o.db {
+                Some(p) => p.clone(),
+                None => imita_registry::store::default_path()?,
+            };
+            engine.results_path = Some(imita_registry::results::results_path(&path));
+            engine.timing_path = Some(path);
         }
         if o.use_db {
             let path = match &o.db {
@@ -200,6 +218,71 @@ impl Engine {
     /// The timing database, if one is open.
     pub fn store(&self) -> Option<&Store> {
         self.store.as_ref()
+    }
+
+    /// The results database (optimization runs), opened on first use; `None` when
+    /// this engine keeps no runs (`--no-db`, or [`Engine::new`]). On its first
+    /// opening, the runs an earlier version kept in the timing database are copied in.
+    pub fn results(&self) -> Option<Result<&imita_registry::Results, imita_registry::ResultsError>> {
+        let path = self.results_path.as_ref()?;
+        if let Some(r) = self.results.get() {
+            return Some(Ok(r));
+        }
+        let opened = match imita_registry::Results::open(path) {
+            Ok(r) => r,
+            Err(e) => return Some(Err(e)),
+        };
+        if let Err(e) = self.copy_old_runs(&opened) {
+            self.warn(format!("warning: {e}"));
+        }
+        Some(Ok(self.results.get_or_init(|| opened)))
+    }
+
+    /// Copy the runs of the sled timing database (versions before the SQLite results
+    /// database) once; a busy or absent timing database is tried again next time / noted as done.
+    fn copy_old_runs(&self, to: &imita_registry::Results) -> Result<(), String> {
+        if to.migrated().map_err(|e| e.to_string())? {
+            return Ok(());
+        }
+        let Some(tpath) = &self.timing_path else { return Ok(()) };
+        let opened;
+        let store = match &self.store {
+            Some(s) => s,
+            None if tpath.exists() => match Store::open(tpath).map_err(|e| e.to_string())? {
+                Opened::Ready(s) => {
+                    opened = s;
+                    &opened
+                }
+                Opened::Busy { .. } => return Ok(()),
+            },
+            None => return to.set_migrated().map_err(|e| e.to_string()),
+        };
+        let runs = store.runs().map_err(|e| format!("copying earlier runs: {e}"))?;
+        for mut meta in runs {
+            if to.run(&meta.id).map_err(|e| e.to_string())?.is_some() {
+                continue;
+            }
+            for h in [&meta.task_hash, &meta.model_hash] {
+                if let Some(t) = store.text(h).map_err(|e| e.to_string())? {
+                    to.put_text(&t).map_err(|e| e.to_string())?;
+                }
+            }
+            let points = match store.points(&meta.id) {
+                Ok(p) => p,
+                Err(e) => {
+                    self.warn(format!(
+                        "warning: run {} of the earlier database is unreadable ({e}); not copied",
+                        meta.id
+                    ));
+                    continue;
+                }
+            };
+            if meta.status == "running" {
+                meta.status = "interrupted".into();
+            }
+            to.commit_series(&meta, &points).map_err(|e| e.to_string())?;
+        }
+        to.set_migrated().map_err(|e| e.to_string())
     }
 
     /// Warnings collected since the last call (a busy database, a record not written).

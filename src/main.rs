@@ -307,6 +307,14 @@ pub(crate) enum Command {
         /// Print JSON.
         #[arg(long)]
         json: bool,
+        /// Delete this run (its points, checkpoint and extremes); other runs are untouched.
+        #[arg(long, value_name = "RUN")]
+        delete: Option<String>,
+    },
+    /// The results database: `check` (SQLite's integrity check), `vacuum` (reclaim space), `info` (sizes).
+    Db {
+        #[command(subcommand)]
+        what: DbCommand,
     },
     /// A stored run's best designs.
     Show {
@@ -323,7 +331,7 @@ pub(crate) enum Command {
     Export {
         /// The run's name.
         run: String,
-        /// The CSV file.
+        /// The CSV file (`-`: standard output).
         #[arg(long)]
         csv: String,
     },
@@ -445,6 +453,45 @@ fn main() -> ExitCode {
     }
 }
 
+/// A flag set by the first SIGINT or SIGTERM (the run in progress commits its series and
+/// stops, `interrupted`); the second exits at once (status 130).
+pub(crate) fn stop_on_signals() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::{Arc, OnceLock};
+    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let f = flag.clone();
+        let installed = ctrlc::set_handler(move || {
+            if f.swap(true, Ordering::SeqCst) {
+                eprintln!("\nstopped at once: the series in progress is lost, every committed one is kept");
+                std::process::exit(130);
+            }
+            eprintln!("\nstopping after the series in progress (again to stop at once)");
+        });
+        if let Err(e) = installed {
+            eprintln!("warning: no signal handler ({e}): an interrupted run keeps its committed series only");
+        }
+        flag
+    })
+    .clone()
+}
+
+/// What `imita db` does.
+#[derive(Subcommand)]
+pub(crate) enum DbCommand {
+    /// SQLite's integrity check of the results database.
+    Check,
+    /// Reclaim the space of deleted runs.
+    Vacuum,
+    /// The file's size, and each run's points and bytes.
+    Info {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
 /// A command-line argument with a bad value (exit status 2).
 #[derive(Debug)]
 pub(crate) struct BadArgument(pub(crate) String);
@@ -483,15 +530,23 @@ fn run(cli: Cli) -> Result<()> {
             | Command::Selector { .. }
             | Command::Optimize { .. }
             | Command::Resume { .. }
+    );
+    // the commands that keep or read optimization runs use the results database (SQLite)
+    let keeps_runs = matches!(
+        cli.command,
+        Command::Optimize { .. }
+            | Command::Resume { .. }
             | Command::Runs { .. }
             | Command::Show { .. }
             | Command::Export { .. }
+            | Command::Db { .. }
     );
     let opts = imita::EngineOptions {
         plugins: cli.plugins.clone(),
         plugin_path_env: true,
         use_db: chooses && !cli.no_db,
         db: cli.db.clone(),
+        use_results: keeps_runs && !cli.no_db,
     };
     let engine = Engine::with_options(&opts).context("setting up the engine")?;
     for w in engine.take_warnings() {
@@ -544,14 +599,30 @@ pub(crate) fn search_args(command: Command) -> Result<search_cli::SearchArgs> {
 fn command(engine: &Engine, command: Command) -> Result<()> {
     match command {
         Command::Optimize { task, run, max_evals, seed, threads, json } => {
-            let o = imita::task::RunOptions { run, max_evals, seed, threads, progress: !json };
+            let o = imita::task::RunOptions {
+                run,
+                max_evals,
+                seed,
+                threads,
+                progress: !json,
+                stop: Some(crate::stop_on_signals()),
+            };
             task_cli::optimize(engine, &task, &o, json, None)
         }
         Command::Resume { run, binding, max_evals, threads, json } => {
-            let o = imita::task::RunOptions { run: None, max_evals, seed: None, threads, progress: !json };
+            let o = imita::task::RunOptions {
+                run: None,
+                max_evals,
+                seed: None,
+                threads,
+                progress: !json,
+                stop: Some(crate::stop_on_signals()),
+            };
             task_cli::resume(engine, &run, &binding, &o, json, None)
         }
-        Command::Runs { json } => task_cli::runs(engine, json),
+        Command::Runs { json, delete: None } => task_cli::runs(engine, json),
+        Command::Runs { delete: Some(run), .. } => task_cli::delete(engine, &run),
+        Command::Db { what } => task_cli::db(engine, what),
         Command::Identify { files, signals, mass, bank, validate, smooth, slow_band, min_gain, json, plot } => {
             let a = identify_cli::IdentifyArgs {
                 files,

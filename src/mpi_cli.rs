@@ -21,6 +21,7 @@ pub fn run(cli: Cli) -> Result<()> {
         // only rank 0 touches the database
         use_db: root && !cli.no_db,
         db: cli.db.clone(),
+        use_results: root && !cli.no_db,
     };
     let engine = Engine::with_options(&opts).context("setting up the engine")?;
     if !root {
@@ -45,7 +46,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Optimize { task, run, max_evals, seed, threads, json } => match engine.load_task(&task) {
             Ok(t) => {
                 let running = started(task_setup(&t));
-                let o = RunOptions { run, max_evals, seed, threads, progress: !json };
+                let o =
+                    RunOptions { run, max_evals, seed, threads, progress: !json, stop: Some(crate::stop_on_signals()) };
                 (task_cli::optimize(&engine, &task, &o, json, workers), running)
             }
             Err(e) => (Err(e.into()), started(Setup::Abort)),
@@ -53,7 +55,14 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Resume { run, binding, max_evals, threads, json } => match engine.stored_run(&run) {
             Ok(stored) => {
                 let running = started(task_setup(&stored.task));
-                let o = RunOptions { run: None, max_evals, seed: None, threads, progress: !json };
+                let o = RunOptions {
+                    run: None,
+                    max_evals,
+                    seed: None,
+                    threads,
+                    progress: !json,
+                    stop: Some(crate::stop_on_signals()),
+                };
                 (task_cli::resume(&engine, &run, &binding, &o, json, workers), running)
             }
             Err(e) => (Err(e.into()), started(Setup::Abort)),

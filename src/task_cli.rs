@@ -1,4 +1,4 @@
-//! The optimization commands: `optimize`, `resume`, `runs`, `show`, `export`.
+//! The optimization commands: `optimize`, `resume`, `runs`, `show`, `export`, `db`.
 
 use std::io::Write as _;
 
@@ -79,11 +79,18 @@ pub fn print_report(task: &Task, r: &RunReport, json: bool) {
     }
 }
 
+fn interrupted_hint(r: &RunReport) {
+    if r.stop == "interrupted" {
+        eprintln!("run {} interrupted after {} evaluations; resume with: imita resume {}", r.run, r.evaluations, r.run);
+    }
+}
+
 /// `imita optimize` (`farm`: the ranks of an MPI job).
 pub fn optimize(engine: &Engine, task: &str, o: &RunOptions, json: bool, farm: Option<&dyn Farm>) -> Result<()> {
     let r = engine.optimize_with(task, o, farm)?;
     let stored = engine.stored_run(&r.run)?;
     print_report(&stored.task, &r, json);
+    interrupted_hint(&r);
     Ok(())
 }
 
@@ -100,31 +107,141 @@ pub fn resume(
     let r = engine.resume_with(run, &b, o, farm)?;
     let stored = engine.stored_run(&r.run)?;
     print_report(&stored.task, &r, json);
+    interrupted_hint(&r);
     Ok(())
 }
 
-/// `imita runs`.
+fn results(engine: &Engine) -> Result<&imita::registry::Results> {
+    match engine.results() {
+        Some(r) => Ok(r?),
+        None => Err(BadArgument("optimization runs are kept in the results database: drop --no-db".into()).into()),
+    }
+}
+
+fn date(secs: u64) -> String {
+    // civil date from days since the epoch (Howard Hinnant's algorithm), UTC
+    let days = (secs / 86_400) as i64;
+    let (h, m) = ((secs % 86_400) / 3600, (secs % 3600) / 60);
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let mo = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(mo <= 2);
+    format!("{y:04}-{mo:02}-{d:02} {h:02}:{m:02}")
+}
+
+/// `imita runs`: every run with its state, start, evaluations and best F.
 pub fn runs(engine: &Engine, json: bool) -> Result<()> {
-    let store = engine.store().ok_or_else(|| BadArgument("runs are kept in the database: drop --no-db".into()))?;
+    let store = results(engine)?;
     let runs = store.runs()?;
+    let best = |id: &str| -> Result<Option<f64>> {
+        Ok(store.points(id)?.iter().map(|p| p.f1 + p.f2 + p.f3).filter(|f| f.is_finite()).min_by(f64::total_cmp))
+    };
     if json {
-        let list: Vec<_> = runs
-            .iter()
-            .map(|m| {
-                json!({"run": m.id, "task": m.task_file, "evaluations": m.evaluations, "series": m.series,
-                       "step": m.step, "status": m.status, "created": m.created, "bindings": m.bindings})
-            })
-            .collect();
+        let mut list = Vec::new();
+        for m in &runs {
+            list.push(json!({"run": m.id, "task": m.task_file, "evaluations": m.evaluations, "series": m.series,
+                   "step": m.step, "status": m.status, "created": m.created, "bindings": m.bindings,
+                   "best_f": best(&m.id)?}));
+        }
         println!("{}", serde_json::to_string_pretty(&json!({ "runs": list }))?);
         return Ok(());
     }
     if runs.is_empty() {
         println!("no runs in {}", store.path().display());
+        return Ok(());
     }
-    for m in runs {
-        println!("{:<24} {:>8} evaluations  step {}  {:<12} {}", m.id, m.evaluations, m.step, m.status, m.task_file);
+    println!(
+        "{:<24} {:<12} {:<17} {:>11} {:>4} {:>14}  task",
+        "run", "state", "started (UTC)", "evaluations", "step", "best F"
+    );
+    for m in &runs {
+        let b = best(&m.id)?.map(|f| format!("{f:.6e}")).unwrap_or_else(|| "-".into());
+        println!(
+            "{:<24} {:<12} {:<17} {:>11} {:>4} {:>14}  {}",
+            m.id,
+            m.status,
+            date(m.created),
+            m.evaluations,
+            m.step,
+            b,
+            m.task_file
+        );
     }
     Ok(())
+}
+
+/// `imita runs --delete RUN`.
+pub fn delete(engine: &Engine, run: &str) -> Result<()> {
+    let store = results(engine)?;
+    if let Some(m) = store.run(run)? {
+        if m.status == "running" {
+            return Err(BadArgument(format!("run {run} is being written by a running process; stop it first")).into());
+        }
+    }
+    if !store.remove_run(run)? {
+        let known: Vec<String> = store.runs()?.into_iter().map(|m| m.id).collect();
+        return Err(BadArgument(format!(
+            "no run `{run}` in {}; runs: {}",
+            store.path().display(),
+            if known.is_empty() { "none".into() } else { known.join(", ") }
+        ))
+        .into());
+    }
+    println!("deleted run {run} from {} (`imita db vacuum` reclaims its space)", store.path().display());
+    Ok(())
+}
+
+/// `imita db check | vacuum | info`.
+pub fn db(engine: &Engine, what: crate::DbCommand) -> Result<()> {
+    let store = results(engine)?;
+    match what {
+        crate::DbCommand::Check => {
+            let found = store.check()?;
+            if found == ["ok"] {
+                println!("{}: ok", store.path().display());
+                Ok(())
+            } else {
+                for f in &found {
+                    println!("{f}");
+                }
+                anyhow::bail!(
+                    "{}: {} problem(s) found; keep a copy of the file; `imita runs` shows which runs still read",
+                    store.path().display(),
+                    found.len()
+                )
+            }
+        }
+        crate::DbCommand::Vacuum => {
+            let before = store.info()?.0;
+            store.vacuum()?;
+            let after = store.info()?.0;
+            println!("{}: {before} -> {after} bytes", store.path().display());
+            Ok(())
+        }
+        crate::DbCommand::Info { json } => {
+            let (file, runs) = store.info()?;
+            if json {
+                let list: Vec<_> =
+                    runs.iter().map(|r| json!({"run": r.id, "points": r.points, "bytes": r.bytes})).collect();
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&json!({"path": store.path(), "bytes": file, "runs": list}))?
+                );
+                return Ok(());
+            }
+            println!("{}: {file} bytes, {} runs", store.path().display(), runs.len());
+            println!("{:<24} {:>10} {:>14}", "run", "points", "bytes");
+            for r in runs {
+                println!("{:<24} {:>10} {:>14}", r.id, r.points, r.bytes);
+            }
+            Ok(())
+        }
+    }
 }
 
 /// `imita show`.
@@ -133,7 +250,7 @@ pub fn show(engine: &Engine, run: &str, json: bool, plot: Option<&str>) -> Resul
     let extremes: Vec<imita::core::Extreme> = serde_json::from_str(&stored.meta.extremes).unwrap_or_default();
     let report = engine.report(&stored.task, &stored.meta, &extremes)?;
     if let Some(dir) = plot {
-        let rows = engine.store().map(|s| s.points(run)).transpose()?.unwrap_or_default();
+        let rows = results(engine)?.points(run)?;
         crate::plot::run(dir, &stored.task, &stored.meta, &rows, &report)
             .with_context(|| format!("writing the plots into {dir}"))?;
         if !json {
@@ -155,10 +272,14 @@ fn csv_field(s: &str) -> String {
 /// `imita export`.
 pub fn export(engine: &Engine, run: &str, file: &str) -> Result<()> {
     let stored = engine.stored_run(run)?;
-    let store = engine.store().ok_or_else(|| BadArgument("runs are kept in the database: drop --no-db".into()))?;
-    let rows = store.points(run)?;
+    let rows = results(engine)?.points(run)?;
     let task = &stored.task;
-    let mut out = std::io::BufWriter::new(std::fs::File::create(file).with_context(|| format!("creating {file}"))?);
+    let sink: Box<dyn std::io::Write> = if file == "-" {
+        Box::new(std::io::stdout().lock())
+    } else {
+        Box::new(std::fs::File::create(file).with_context(|| format!("creating {file}"))?)
+    };
+    let mut out = std::io::BufWriter::new(sink);
     let mut head: Vec<String> = vec!["seq".into(), "series".into()];
     // design variables as `x.<name>` (a variable may be called F)
     head.extend(task.variables.iter().map(|v| format!("x.{}", v.name)));
@@ -174,6 +295,8 @@ pub fn export(engine: &Engine, run: &str, file: &str) -> Result<()> {
         writeln!(out, "{}", f.join(","))?;
     }
     out.flush()?;
-    println!("wrote {} points of run {run} to {file}", rows.len());
+    if file != "-" {
+        println!("wrote {} points of run {run} to {file}", rows.len());
+    }
     Ok(())
 }

@@ -13,7 +13,7 @@ use std::sync::Mutex;
 
 use imita_core::search::{drive, drive_series, Checkpoint, Checkpointer, DriveOptions, SeriesReport, Stop};
 use imita_core::{AnalysisError, Bounds, Extreme, ModelError, SearchState};
-use imita_registry::{PointRow, RunMeta, StoreError};
+use imita_registry::{PointRow, Results, ResultsError, RunMeta, StoreError};
 use serde::Serialize;
 
 use super::design::Template;
@@ -33,11 +33,14 @@ pub enum TaskError {
     /// The search could not run.
     #[error(transparent)]
     Analysis(#[from] AnalysisError),
-    /// The results database failed.
+    /// The timing database failed.
     #[error(transparent)]
     Store(#[from] StoreError),
+    /// The results database failed.
+    #[error(transparent)]
+    Results(#[from] ResultsError),
     /// Runs need the results database.
-    #[error("optimization runs are kept in the database: drop --no-db (or pass --db PATH); {0}")]
+    #[error("{0}")]
     NoDatabase(String),
     /// No such run.
     #[error("no run `{id}` in the database; runs: {known}")]
@@ -68,6 +71,9 @@ pub struct RunOptions {
     pub threads: Option<usize>,
     /// Draw a progress bar on a terminal.
     pub progress: bool,
+    /// Set (by a signal handler, say) to stop after the series in progress: it is
+    /// committed and the run is left `interrupted`, ready to resume.
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 /// One of the best designs.
@@ -146,12 +152,14 @@ pub struct Stored {
 }
 
 impl Engine {
-    fn results(&self) -> Result<&imita_registry::Store, TaskError> {
-        self.store().ok_or_else(|| {
-            TaskError::NoDatabase(
-                self.take_warnings().join("; ").trim_start_matches("warning: ").to_string().replace("\n", " "),
-            )
-        })
+    fn results_db(&self) -> Result<&Results, TaskError> {
+        match self.results() {
+            Some(r) => Ok(r?),
+            None => Err(TaskError::NoDatabase(
+                "optimization runs are kept in the results database, and this engine has none (--no-db was given)"
+                    .into(),
+            )),
+        }
     }
 
     /// Read a task file (and its model) through this engine's catalogue.
@@ -161,7 +169,7 @@ impl Engine {
 
     /// A stored run and its task.
     pub fn stored_run(&self, id: &str) -> Result<Stored, TaskError> {
-        let store = self.results()?;
+        let store = self.results_db()?;
         let Some(meta) = store.run(id)? else {
             let known: Vec<String> = store.runs()?.into_iter().map(|m| m.id).collect();
             return Err(TaskError::UnknownRun {
@@ -169,9 +177,10 @@ impl Engine {
                 known: if known.is_empty() { "none".into() } else { known.join(", ") },
             });
         };
-        let missing = |what: &str| StoreError::Corrupt {
+        let missing = |what: &str| ResultsError::Damaged {
             path: store.path().to_path_buf(),
-            detail: format!("run {id}: its {what} text is missing"),
+            run: id.to_string(),
+            detail: format!("its {what} text is missing"),
         };
         let task_text = store.text(&meta.task_hash)?.ok_or_else(|| missing("task"))?;
         let model_text = store.text(&meta.model_hash)?.ok_or_else(|| missing("model"))?;
@@ -187,7 +196,7 @@ impl Engine {
 
     /// [`Engine::optimize`] with the trial points of every series evaluated by `farm`.
     pub fn optimize_with(&self, file: &str, o: &RunOptions, farm: Option<&dyn Farm>) -> Result<RunReport, TaskError> {
-        let store = self.results()?;
+        let store = self.results_db()?;
         let task = self.load_task(file)?;
         let id = match &o.run {
             Some(r) => {
@@ -231,6 +240,15 @@ impl Engine {
         };
         let searcher = self.task_searcher(&task)?;
         let mut state = searcher.start(&task.bounds(), task.extremes, seed)?;
+        // created with a valid checkpoint: a run killed before its first series resumes
+        let mut meta = meta;
+        meta.checkpoint = serde_json::to_string(&Checkpoint {
+            searcher: task.searcher.clone(),
+            evaluations: 0,
+            series: 0,
+            state: state.checkpoint()?,
+        })
+        .map_err(|e| TaskError::Argument(format!("the search state cannot be stored: {e}")))?;
         store.commit_series(&meta, &[])?;
         let budget = o.max_evals.unwrap_or(task.max_evals);
         self.run_loop(&task, meta, state.as_mut(), budget, o, farm, (0, 0), HashMap::new())
@@ -250,7 +268,7 @@ impl Engine {
         farm: Option<&dyn Farm>,
     ) -> Result<RunReport, TaskError> {
         let Stored { mut meta, task } = self.stored_run(id)?;
-        let store = self.results()?;
+        let store = self.results_db()?;
         let searcher = self.task_searcher(&task)?;
         let names: Vec<&str> = task.minimized().iter().map(|m| m.name.as_str()).collect();
         for (name, [lo, hi]) in bindings {
@@ -267,9 +285,10 @@ impl Engine {
         }
         let mut replay = HashMap::new();
         let (mut state, progress): (Box<dyn SearchState>, (usize, usize)) = if bindings.is_empty() {
-            let cp: Checkpoint = serde_json::from_str(&meta.checkpoint).map_err(|e| StoreError::Corrupt {
+            let cp: Checkpoint = serde_json::from_str(&meta.checkpoint).map_err(|e| ResultsError::Damaged {
                 path: store.path().to_path_buf(),
-                detail: format!("run {id}: checkpoint: {e}"),
+                run: id.to_string(),
+                detail: format!("checkpoint: {e}"),
             })?;
             // points stored after the checkpoint are asked again: they replay from the database
             for r in store.points(id)?.into_iter().filter(|r| r.seq as usize >= cp.evaluations) {
@@ -320,7 +339,7 @@ impl Engine {
         progress: (usize, usize),
         replay: HashMap<Vec<u64>, Result<BTreeMap<String, f64>, String>>,
     ) -> Result<RunReport, TaskError> {
-        let store = self.results()?;
+        let store = self.results_db()?;
         let scorer = Scorer::new(task).map_err(TaskError::Argument)?;
         let cache: Mutex<HashMap<Vec<u64>, Result<BTreeMap<String, f64>, String>>> = Mutex::new(HashMap::new());
         let sims = AtomicUsize::new(0);
@@ -403,6 +422,9 @@ impl Engine {
                 return ControlFlow::Break(());
             }
             bar.set_position(r.evaluations as u64);
+            if o.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst)) {
+                return ControlFlow::Break(());
+            }
             if let Some(b) = best {
                 bar.set_message(format!(
                     "step {}  F = {:.6e} (F1 {:.3e}, F2 {:.3e}, F3 {:.4})  extremes {}",
@@ -471,7 +493,7 @@ impl Engine {
 
     /// The report of a stored run: its extremes with their parts and state variables.
     pub fn report(&self, task: &Task, meta: &RunMeta, extremes: &[Extreme]) -> Result<RunReport, TaskError> {
-        let store = self.results()?;
+        let store = self.results_db()?;
         let rows = store.points(&meta.id)?;
         let scorer = Scorer::new(task).map_err(TaskError::Argument)?;
         let by_x: HashMap<Vec<u64>, &PointRow> = rows.iter().map(|r| (key(&r.x), r)).collect();

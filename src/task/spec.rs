@@ -367,6 +367,12 @@ impl Task {
             if min == max {
                 return Err(bad(&bv, "expected min < max"));
             }
+            if !(max - min).is_finite() {
+                return Err(bad(
+                    &bv,
+                    format!("the width max - min of [{min:e}, {max:e}] overflows double precision: choose units that bring it in range"),
+                ));
+            }
             variables.push(Variable { name: vname, slot, min, max });
         }
 
