@@ -331,3 +331,25 @@ fn runs_kept_by_an_earlier_version_in_the_timing_database_are_copied_once() {
     assert!(with_db(&db, &["runs", "--delete", "old"]).status.success());
     assert!(runs(&db)["runs"].as_array().unwrap().is_empty());
 }
+
+#[test]
+fn a_damaged_page_is_reported_by_db_check_without_advice_to_delete() {
+    let db = fresh_dir("db").join("timings.sled");
+    let file = task(200);
+    json(&with_db(&db, &["optimize", &file, "--run", "d", "--json"]));
+    // fold the write-ahead log into the file, then damage a page in its middle
+    assert!(with_db(&db, &["db", "vacuum"]).status.success());
+    let path = imita::registry::results::results_path(&db);
+    let mut bytes = std::fs::read(&path).unwrap();
+    let page = 4096;
+    let mid = (bytes.len() / page / 2) * page;
+    for b in &mut bytes[mid + 100..mid + page] {
+        *b = 0xA5;
+    }
+    std::fs::write(&path, &bytes).unwrap();
+    let o = with_db(&db, &["db", "check"]);
+    assert!(!o.status.success(), "a damaged page passes the check: {}", stdout(&o));
+    let all = format!("{}{}", stdout(&o), stderr(&o));
+    assert!(all.contains(&path.display().to_string()), "{all}");
+    assert!(!all.to_lowercase().contains("remov") && !all.to_lowercase().contains("delete the"), "{all}");
+}

@@ -7,12 +7,13 @@
 //! `texts` (task and model texts by content hash), `runs` (one row per run:
 //! name, files, hashes, state, started, finished, evaluations, series, step,
 //! binding intervals in force, the writer's pid and heartbeat), `points` (run,
-//! seq, series, design vector and state variables as JSON, F, F1, F2, F3,
-//! failure), `extremes` and `checkpoints` (the latest only). A series is one
+//! seq, series, design vector and state variables, F, F1, F2, F3, failure),
+//! `extremes` and `checkpoints` (the latest only, zlib-compressed). A series is one
 //! transaction: a run killed at any moment loses at most the series in
 //! progress, and its stored checkpoint always matches its stored points.
-//! Non-finite state variables are stored as JSON `null` beside the point's
-//! failure and read back as NaN; they never make a row unreadable.
+//! Design vectors and state variables are little-endian f64 blobs (the names
+//! once per run, in `runs.state_names`): exact, compact, and non-finite values
+//! stored and read back as they are; F and its parts are SQL `NULL` where not finite.
 //!
 //! The rows are opaque to this crate beyond their shape: what a design vector
 //! or a state variable means is the task layer's business.
@@ -102,27 +103,34 @@ pub fn results_path(timing_db: &Path) -> PathBuf {
     }
 }
 
-/// JSON of a state map with non-finite values as `null`.
-fn state_json(state: &BTreeMap<String, f64>) -> String {
-    let m: serde_json::Map<String, serde_json::Value> = state
-        .iter()
-        .map(|(k, v)| {
-            (
-                k.clone(),
-                serde_json::Number::from_f64(*v).map(serde_json::Value::Number).unwrap_or(serde_json::Value::Null),
-            )
-        })
-        .collect();
-    serde_json::Value::Object(m).to_string()
+/// Little-endian f64s: exact, compact, and NaN or infinities as they are.
+fn f64_blob(values: impl Iterator<Item = f64>) -> Vec<u8> {
+    values.flat_map(|v| v.to_le_bytes()).collect()
 }
 
-fn state_from(text: &str) -> Result<BTreeMap<String, f64>, String> {
-    let v: serde_json::Map<String, serde_json::Value> = serde_json::from_str(text).map_err(|e| e.to_string())?;
-    Ok(v.into_iter().map(|(k, x)| (k, x.as_f64().unwrap_or(f64::NAN))).collect())
+fn f64s(blob: &[u8]) -> Result<Vec<f64>, String> {
+    if blob.len() % 8 != 0 {
+        return Err(format!("a vector of {} bytes is not a whole number of f64", blob.len()));
+    }
+    Ok(blob.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect())
 }
 
 fn finite(x: f64) -> Option<f64> {
     x.is_finite().then_some(x)
+}
+
+fn deflate(text: &str) -> Vec<u8> {
+    use std::io::Write;
+    let mut e = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::fast());
+    let _ = e.write_all(text.as_bytes());
+    e.finish().unwrap_or_default()
+}
+
+fn inflate(blob: &[u8]) -> Result<String, String> {
+    use std::io::Read;
+    let mut out = String::new();
+    flate2::read::ZlibDecoder::new(blob).read_to_string(&mut out).map_err(|e| e.to_string())?;
+    Ok(out)
 }
 
 impl Results {
@@ -212,16 +220,17 @@ impl Results {
                              started INTEGER NOT NULL, finished INTEGER, state TEXT NOT NULL,
                              evaluations INTEGER NOT NULL, series INTEGER NOT NULL, step INTEGER NOT NULL,
                              bindings TEXT NOT NULL, rebinds INTEGER NOT NULL,
+                             state_names TEXT NOT NULL DEFAULT '[]',
                              pid INTEGER, heartbeat INTEGER);
                          CREATE TABLE IF NOT EXISTS points (
                              run TEXT NOT NULL REFERENCES runs(id) ON DELETE CASCADE, seq INTEGER NOT NULL,
-                             series INTEGER NOT NULL, x TEXT NOT NULL, state TEXT NOT NULL,
-                             f REAL, f1 REAL, f2 REAL, f3 REAL, failure TEXT,
-                             PRIMARY KEY (run, seq)) WITHOUT ROWID;
+                             series INTEGER NOT NULL, x BLOB NOT NULL, state BLOB NOT NULL,
+                             f REAL, f1 REAL, f2 REAL, f3 REAL, failure TEXT);
+                         CREATE UNIQUE INDEX IF NOT EXISTS points_by_run ON points (run, seq);
                          CREATE TABLE IF NOT EXISTS extremes (
                              run TEXT PRIMARY KEY REFERENCES runs(id) ON DELETE CASCADE, data TEXT NOT NULL);
                          CREATE TABLE IF NOT EXISTS checkpoints (
-                             run TEXT PRIMARY KEY REFERENCES runs(id) ON DELETE CASCADE, data TEXT NOT NULL);
+                             run TEXT PRIMARY KEY REFERENCES runs(id) ON DELETE CASCADE, data BLOB NOT NULL);
                          INSERT OR REPLACE INTO meta (key, value) VALUES ('schema', '1');
                          COMMIT;",
                     )
@@ -283,7 +292,10 @@ impl Results {
                 step: row.get::<_, i64>(9)? as u8,
                 bindings: serde_json::from_str(&bindings).unwrap_or_default(),
                 rebinds: row.get::<_, i64>(11)? as usize,
-                checkpoint: row.get::<_, Option<String>>(12)?.unwrap_or_default(),
+                checkpoint: match row.get::<_, Option<Vec<u8>>>(12)? {
+                    Some(b) => inflate(&b).unwrap_or_default(),
+                    None => String::new(),
+                },
                 extremes: row.get::<_, Option<String>>(13)?.unwrap_or_default(),
             },
             row.get(14)?,
@@ -369,9 +381,27 @@ impl Results {
             tx.execute(
                 "INSERT INTO checkpoints (run, data) VALUES (?1, ?2)
                  ON CONFLICT (run) DO UPDATE SET data = excluded.data",
-                params![meta.id, meta.checkpoint],
+                params![meta.id, deflate(&meta.checkpoint)],
             )
             .map_err(|e| self.sql(e))?;
+        }
+        // the state variables' names once per run; each point keeps its values in that order
+        let names_text: String = tx
+            .query_row("SELECT state_names FROM runs WHERE id = ?1", [&meta.id], |r| r.get(0))
+            .map_err(|e| self.sql(e))?;
+        let mut names: Vec<String> = serde_json::from_str(&names_text).unwrap_or_default();
+        let before = names.len();
+        for p in points {
+            for k in p.state.keys() {
+                if !names.contains(k) {
+                    names.push(k.clone());
+                }
+            }
+        }
+        if names.len() != before {
+            let text = serde_json::to_string(&names).unwrap_or_else(|_| "[]".into());
+            tx.execute("UPDATE runs SET state_names = ?2 WHERE id = ?1", params![meta.id, text])
+                .map_err(|e| self.sql(e))?;
         }
         if !meta.extremes.is_empty() {
             tx.execute(
@@ -388,19 +418,17 @@ impl Results {
                 )
                 .map_err(|e| self.sql(e))?;
             for p in points {
-                let x = serde_json::to_string(&p.x.iter().map(|v| finite(*v)).collect::<Vec<_>>())
-                    .unwrap_or_else(|_| "[]".into());
-                let failure = match (&p.failure, p.state.values().any(|v| !v.is_finite())) {
-                    (Some(f), _) => Some(f.clone()),
-                    (None, true) => Some("a state variable is not finite".to_string()),
-                    (None, false) => None,
-                };
+                let x = f64_blob(p.x.iter().copied());
+                // absent (a failed point's) and non-finite values are both NaN-like here;
+                // a failed point reads back with no state, as it was stored
+                let state = f64_blob(names.iter().map(|n| p.state.get(n).copied().unwrap_or(f64::NAN)));
+                let failure = p.failure.clone();
                 st.execute(params![
                     meta.id,
                     p.seq as i64,
                     p.series as i64,
                     x,
-                    state_json(&p.state),
+                    state,
                     finite(p.f1 + p.f2 + p.f3),
                     finite(p.f1),
                     finite(p.f2),
@@ -417,6 +445,14 @@ impl Results {
     /// Every stored point of a run, in sequence order.
     pub fn points(&self, id: &str) -> Result<Vec<PointRow>, ResultsError> {
         let c = self.c();
+        let names: Vec<String> = match c
+            .query_row("SELECT state_names FROM runs WHERE id = ?1", [id], |r| r.get::<_, String>(0))
+            .optional()
+            .map_err(|e| self.sql(e))?
+        {
+            Some(t) => serde_json::from_str(&t).map_err(|e| self.damaged(id, format!("state names: {e}")))?,
+            None => return Ok(vec![]),
+        };
         let mut st = c
             .prepare_cached("SELECT seq, series, x, state, f1, f2, f3, failure FROM points WHERE run = ?1 ORDER BY seq")
             .map_err(|e| self.sql(e))?;
@@ -425,8 +461,8 @@ impl Results {
                 Ok((
                     r.get::<_, i64>(0)?,
                     r.get::<_, i64>(1)?,
-                    r.get::<_, String>(2)?,
-                    r.get::<_, String>(3)?,
+                    r.get::<_, Vec<u8>>(2)?,
+                    r.get::<_, Vec<u8>>(3)?,
                     r.get::<_, Option<f64>>(4)?,
                     r.get::<_, Option<f64>>(5)?,
                     r.get::<_, Option<f64>>(6)?,
@@ -437,13 +473,18 @@ impl Results {
         let mut out = Vec::new();
         for r in rows {
             let (seq, series, x, state, f1, f2, f3, failure) = r.map_err(|e| self.sql(e))?;
-            let x: Vec<Option<f64>> =
-                serde_json::from_str(&x).map_err(|e| self.damaged(id, format!("point {seq}: design vector: {e}")))?;
-            let state = state_from(&state).map_err(|e| self.damaged(id, format!("point {seq}: state: {e}")))?;
+            let x = f64s(&x).map_err(|e| self.damaged(id, format!("point {seq}: design vector: {e}")))?;
+            let values = f64s(&state).map_err(|e| self.damaged(id, format!("point {seq}: state: {e}")))?;
+            if values.len() > names.len() {
+                return Err(
+                    self.damaged(id, format!("point {seq}: {} state values for {} names", values.len(), names.len()))
+                );
+            }
+            let state = if failure.is_some() { BTreeMap::new() } else { names.iter().cloned().zip(values).collect() };
             out.push(PointRow {
                 seq: seq as u64,
                 series: series as usize,
-                x: x.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect(),
+                x,
                 state,
                 f1: f1.unwrap_or(f64::NAN),
                 f2: f2.unwrap_or(f64::NAN),
@@ -467,7 +508,7 @@ impl Results {
             .prepare(
                 "SELECT r.id,
                     (SELECT COUNT(*) FROM points p WHERE p.run = r.id),
-                    (SELECT COALESCE(SUM(LENGTH(p.x) + LENGTH(p.state) + 40 + COALESCE(LENGTH(p.failure), 0)), 0)
+                    (SELECT COALESCE(SUM(LENGTH(p.x) + LENGTH(p.state) + 48 + COALESCE(LENGTH(p.failure), 0)), 0)
                         FROM points p WHERE p.run = r.id)
                     + COALESCE((SELECT LENGTH(c.data) FROM checkpoints c WHERE c.run = r.id), 0)
                     + COALESCE((SELECT LENGTH(e.data) FROM extremes e WHERE e.run = r.id), 0)
@@ -584,7 +625,7 @@ mod tests {
     }
 
     #[test]
-    fn non_finite_state_variables_are_stored_as_null_and_read_back_as_nan() {
+    fn non_finite_state_variables_are_stored_and_read_back_as_they_were() {
         let p = fresh("nan");
         let s = Results::open(&p).unwrap();
         let mut r = row(0);
@@ -594,8 +635,8 @@ mod tests {
         s.commit_series(&meta("n", 1), &[r]).unwrap();
         let back = &s.points("n").unwrap()[0];
         assert_eq!(back.state["a.b"], 1.5);
-        assert!(back.state["c.d"].is_nan() && back.state["e.f"].is_nan() && back.f3.is_nan());
-        assert_eq!(back.failure.as_deref(), Some("a state variable is not finite"));
+        assert!(back.state["c.d"] == f64::INFINITY && back.state["e.f"].is_nan() && back.f3.is_nan());
+        assert_eq!(back.failure, None);
     }
 
     #[test]

@@ -1,5 +1,7 @@
-//! The results database: optimization runs and every trial point they
-//! evaluated, in the same sled database as the timing records (its own trees).
+//! The runs as versions before the SQLite results database ([`crate::results`])
+//! kept them: in the sled timing database, its own trees. Read once, to copy
+//! them into the results database (`Engine::results`); the row types
+//! [`RunMeta`] and [`PointRow`] are the task layer's view of a run in both.
 //!
 //! Trees: `texts` (task and model texts by content hash), `runs` (run id ->
 //! [`RunMeta`]) and `points` (run id, NUL, 8-byte big-endian sequence number ->
@@ -202,64 +204,5 @@ impl Store {
         self.tree("runs")?.remove(id.as_bytes()).map_err(|e| self.corrupt(e.to_string()))?;
         self.db.flush().map_err(|e| self.corrupt(e.to_string()))?;
         Ok(())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::store::Opened;
-
-    fn meta(id: &str, evaluations: usize) -> RunMeta {
-        RunMeta {
-            id: id.into(),
-            task_file: "t.toml".into(),
-            task_hash: "0".into(),
-            model_hash: "0".into(),
-            model_file: "m.toml".into(),
-            created: 0,
-            evaluations,
-            series: 1,
-            step: 1,
-            status: "running".into(),
-            checkpoint: "{}".into(),
-            bindings: BTreeMap::new(),
-            rebinds: 0,
-            extremes: String::new(),
-        }
-    }
-
-    fn row(seq: u64) -> PointRow {
-        PointRow {
-            seq,
-            series: 1,
-            x: vec![seq as f64],
-            state: BTreeMap::from([("a.b".to_string(), 1.5)]),
-            f1: 0.0,
-            f2: 0.0,
-            f3: 0.5,
-            failure: None,
-        }
-    }
-
-    #[test]
-    fn series_commit_and_read_back_runs_apart() {
-        let dir = std::env::temp_dir().join(format!("imita-runs-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        let Opened::Ready(s) = Store::open(&dir).unwrap() else { panic!("busy") };
-        s.commit_series(&meta("a", 2), &[row(0), row(1)]).unwrap();
-        s.commit_series(&meta("ab", 1), &[row(0)]).unwrap();
-        s.commit_series(&meta("a", 3), &[row(2)]).unwrap();
-        assert_eq!(s.points("a").unwrap().iter().map(|p| p.seq).collect::<Vec<_>>(), vec![0, 1, 2]);
-        assert_eq!(s.points("ab").unwrap().len(), 1);
-        assert_eq!(s.run("a").unwrap().unwrap().evaluations, 3);
-        assert_eq!(s.runs().unwrap().len(), 2);
-        let h = s.put_text("hello").unwrap();
-        assert_eq!(s.text(&h).unwrap().as_deref(), Some("hello"));
-        s.remove_run("a").unwrap();
-        assert!(s.points("a").unwrap().is_empty());
-        assert_eq!(s.points("ab").unwrap().len(), 1);
-        drop(s);
-        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -486,3 +486,38 @@ pub fn arm(
         .collect();
     (armed, due)
 }
+
+/// What a watch's event does to the run: a law changes segment (a switch counted),
+/// an impact changes the velocities `v` by its impulse (recorded), a holding contact
+/// lets go, a force switches. Every method applies its events through here.
+#[allow(clippy::too_many_arguments)]
+pub fn fire(
+    p: &imita_core::transient::TransientProblem,
+    contacts: &mut Contacts,
+    sol: &mut imita_core::transient::Recorder<'_>,
+    segs: &mut [usize],
+    gates: &mut [bool],
+    w: Watch,
+    t: f64,
+    q: &DVector<f64>,
+    v: &mut DVector<f64>,
+) {
+    let d = &p.dynamics;
+    match w {
+        Watch::Breakpoint { law, up, .. } => {
+            sol.switches += 1;
+            if up {
+                segs[law] += 1;
+            } else {
+                segs[law] -= 1;
+            }
+        }
+        Watch::Impact { term } => match contacts.contact(d, term, t, q, v, p.settings.t_end) {
+            ContactOutcome::Bounce(r) | ContactOutcome::Stick(r) => sol.impacts.push(r),
+            ContactOutcome::Graze => {}
+        },
+        Watch::Release { term } => contacts.release(d, term),
+        Watch::Gate { forcing, turn_on } => gates[forcing] = turn_on,
+        Watch::Clock { .. } => {}
+    }
+}

@@ -3,14 +3,14 @@
 //! checked at interior points of each step so that two sign changes inside one
 //! step are not missed.
 
-use imita_core::dynamics::{ContactOutcome, Contacts, Dynamics};
+use imita_core::dynamics::{Contacts, Dynamics};
 use imita_core::transient::{Recorder, Samples, TransientProblem, TransientSolution};
 use imita_core::{AnalysisError, Context, Solver, Unsupported};
 use nalgebra::DVector;
 
 use crate::events::{
-    arm, breakpoints, brent, clock_times, initial_gates, initial_segments, switching_value, too_many_events, watches,
-    Watch,
+    arm, breakpoints, brent, clock_times, fire, initial_gates, initial_segments, switching_value, too_many_events,
+    watches, Watch,
 };
 
 /// The Dormand-Prince integrator.
@@ -115,7 +115,11 @@ impl Solver<TransientProblem> for Rk45 {
                     return Err(too_many_events(s.max_events, t));
                 }
                 let fired = ws[wi];
-                fire(p, &mut contacts, &mut sol, &mut segs, &mut gates, fired, t, &mut y);
+                {
+                    let (q, mut v) = split(&y, n);
+                    fire(p, &mut contacts, &mut sol, &mut segs, &mut gates, fired, t, &q, &mut v);
+                    y.rows_mut(n, n).copy_from(&v);
+                }
                 let (q, v) = split(&y, n);
                 ws = watches(d, &bps, &segs, &contacts.stuck, &gates, t);
                 ws.retain(|w| !matches!(w, Watch::Clock { .. }));
@@ -243,7 +247,11 @@ impl Solver<TransientProblem> for Rk45 {
                     t = t_stop;
                     y = dense.at(th);
                     let fired = ws[wi];
-                    fire(p, &mut contacts, &mut sol, &mut segs, &mut gates, fired, t, &mut y);
+                    {
+                        let (q, mut v) = split(&y, n);
+                        fire(p, &mut contacts, &mut sol, &mut segs, &mut gates, fired, t, &q, &mut v);
+                        y.rows_mut(n, n).copy_from(&v);
+                    }
                     let (q, v) = split(&y, n);
                     ws = watches(d, &bps, &segs, &contacts.stuck, &gates, t);
                     ws.retain(|w| !matches!(w, Watch::Clock { .. }));
@@ -261,42 +269,5 @@ impl Solver<TransientProblem> for Rk45 {
             next_sample += 1;
         }
         Ok(sol.finish())
-    }
-}
-
-/// What a watch's event does to the state and the run's records.
-#[allow(clippy::too_many_arguments)]
-fn fire(
-    p: &TransientProblem,
-    contacts: &mut Contacts,
-    sol: &mut Recorder<'_>,
-    segs: &mut [usize],
-    gates: &mut [bool],
-    w: Watch,
-    t: f64,
-    y: &mut DVector<f64>,
-) {
-    let d = &p.dynamics;
-    let n = d.n;
-    match w {
-        Watch::Breakpoint { law, up, .. } => {
-            sol.switches += 1;
-            if up {
-                segs[law] += 1;
-            } else {
-                segs[law] -= 1;
-            }
-        }
-        Watch::Impact { term } => {
-            let (q, mut v) = split(y, n);
-            match contacts.contact(d, term, t, &q, &mut v, p.settings.t_end) {
-                ContactOutcome::Bounce(r) | ContactOutcome::Stick(r) => sol.impacts.push(r),
-                ContactOutcome::Graze => {}
-            }
-            y.rows_mut(n, n).copy_from(&v);
-        }
-        Watch::Release { term } => contacts.release(d, term),
-        Watch::Gate { forcing, turn_on } => gates[forcing] = turn_on,
-        Watch::Clock { .. } => {}
     }
 }

@@ -28,15 +28,15 @@
 
 use std::collections::HashMap;
 
-use imita_core::dynamics::{ContactOutcome, Contacts, Dynamics};
+use imita_core::dynamics::{Contacts, Dynamics};
 use imita_core::linalg::balance;
 use imita_core::transient::{Recorder, Samples, TransientProblem, TransientSolution};
 use imita_core::{AnalysisError, Context, Solver, Unsupported, C64};
 use nalgebra::{DMatrix, DVector};
 
 use crate::events::{
-    breakpoints, brent, clock_times, initial_gates, initial_segments, newton_bracketed, same_switch, too_many_events,
-    watches, Watch,
+    breakpoints, brent, clock_times, fire, initial_gates, initial_segments, newton_bracketed, same_switch,
+    too_many_events, watches, Watch,
 };
 use imita_core::linalg::expm;
 
@@ -874,28 +874,10 @@ impl Solver<TransientProblem> for Stitching {
                     }
                     let mut ye = if he == 0.0 { y.clone() } else { seg.y(he - anchor) };
                     let te = t0 + he;
-                    match ws[wi] {
-                        Watch::Breakpoint { law, up, .. } => {
-                            sol.switches += 1;
-                            if up {
-                                segs[law] += 1;
-                            } else {
-                                segs[law] -= 1;
-                            }
-                        }
-                        Watch::Impact { term } => {
-                            let q = ye.rows(n, n).into_owned();
-                            let mut v = ye.rows(0, n).into_owned();
-                            match contacts.contact(d, term, te, &q, &mut v, s.t_end) {
-                                ContactOutcome::Bounce(r) | ContactOutcome::Stick(r) => sol.impacts.push(r),
-                                ContactOutcome::Graze => {}
-                            }
-                            ye.rows_mut(0, n).copy_from(&v);
-                        }
-                        Watch::Release { term } => contacts.release(d, term),
-                        Watch::Gate { forcing, turn_on } => gates[forcing] = turn_on,
-                        Watch::Clock { .. } => {}
-                    }
+                    let q = ye.rows(n, n).into_owned();
+                    let mut v = ye.rows(0, n).into_owned();
+                    fire(p, &mut contacts, &mut sol, &mut segs, &mut gates, ws[wi], te, &q, &mut v);
+                    ye.rows_mut(0, n).copy_from(&v);
                     fired = Some(ws[wi]);
                     y = ye;
                     t0 = te;
