@@ -8,7 +8,8 @@
 //! name, files, hashes, state, started, finished, evaluations, series, step,
 //! binding intervals in force, the writer's pid and heartbeat), `points` (run,
 //! seq, series, design vector and state variables, F, F1, F2, F3, failure),
-//! `extremes` and `checkpoints` (the latest only, zlib-compressed). A series is one
+//! `extremes` and `checkpoints` (the latest only; a commit with an empty
+//! checkpoint or extremes leaves the stored ones as they are). A series is one
 //! transaction: a run killed at any moment loses at most the series in
 //! progress, and its stored checkpoint always matches its stored points.
 //! Design vectors and state variables are little-endian f64 blobs (the names
@@ -119,20 +120,6 @@ fn finite(x: f64) -> Option<f64> {
     x.is_finite().then_some(x)
 }
 
-fn deflate(text: &str) -> Vec<u8> {
-    use std::io::Write;
-    let mut e = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::fast());
-    let _ = e.write_all(text.as_bytes());
-    e.finish().unwrap_or_default()
-}
-
-fn inflate(blob: &[u8]) -> Result<String, String> {
-    use std::io::Read;
-    let mut out = String::new();
-    flate2::read::ZlibDecoder::new(blob).read_to_string(&mut out).map_err(|e| e.to_string())?;
-    Ok(out)
-}
-
 impl Results {
     /// Open (creating if absent) the database at `path`; waits up to [`BUSY_TIMEOUT`] for another writer.
     pub fn open(path: &Path) -> Result<Results, ResultsError> {
@@ -230,7 +217,7 @@ impl Results {
                          CREATE TABLE IF NOT EXISTS extremes (
                              run TEXT PRIMARY KEY REFERENCES runs(id) ON DELETE CASCADE, data TEXT NOT NULL);
                          CREATE TABLE IF NOT EXISTS checkpoints (
-                             run TEXT PRIMARY KEY REFERENCES runs(id) ON DELETE CASCADE, data BLOB NOT NULL);
+                             run TEXT PRIMARY KEY REFERENCES runs(id) ON DELETE CASCADE, data TEXT NOT NULL);
                          INSERT OR REPLACE INTO meta (key, value) VALUES ('schema', '1');
                          COMMIT;",
                     )
@@ -292,10 +279,7 @@ impl Results {
                 step: row.get::<_, i64>(9)? as u8,
                 bindings: serde_json::from_str(&bindings).unwrap_or_default(),
                 rebinds: row.get::<_, i64>(11)? as usize,
-                checkpoint: match row.get::<_, Option<Vec<u8>>>(12)? {
-                    Some(b) => inflate(&b).unwrap_or_default(),
-                    None => String::new(),
-                },
+                checkpoint: row.get::<_, Option<String>>(12)?.unwrap_or_default(),
                 extremes: row.get::<_, Option<String>>(13)?.unwrap_or_default(),
             },
             row.get(14)?,
@@ -341,7 +325,8 @@ impl Results {
         m
     }
 
-    /// Store a run's metadata, its checkpoint and extremes, and a series of its points in one transaction.
+    /// Store a run's metadata, its checkpoint and extremes (where not empty: the stored
+    /// ones stay otherwise), and a series of its points in one transaction.
     pub fn commit_series(&self, meta: &RunMeta, points: &[PointRow]) -> Result<(), ResultsError> {
         let c = self.c();
         // IMMEDIATE: a second writer waits for the lock here (up to the busy timeout), never mid-way
@@ -381,7 +366,7 @@ impl Results {
             tx.execute(
                 "INSERT INTO checkpoints (run, data) VALUES (?1, ?2)
                  ON CONFLICT (run) DO UPDATE SET data = excluded.data",
-                params![meta.id, deflate(&meta.checkpoint)],
+                params![meta.id, meta.checkpoint],
             )
             .map_err(|e| self.sql(e))?;
         }

@@ -375,10 +375,16 @@ impl Engine {
         let cp_written: std::cell::Cell<Option<std::time::Instant>> = std::cell::Cell::new(None);
         let mut failure: Option<TaskError> = None;
         let mut best: Option<Parts> = None;
+        // (and at most once per 20 times what taking it costs, so a large archive's
+        // checkpoint never takes more than a twentieth of the run)
+        let cp_cost: std::cell::Cell<f64> = std::cell::Cell::new(0.0);
         let mut on_cp = |c: &Checkpointer<'_>| {
-            if cp_written.get().is_none_or(|t: std::time::Instant| t.elapsed().as_secs_f64() >= 1.0) {
+            let every = (20.0 * cp_cost.get()).max(1.0);
+            if cp_written.get().is_none_or(|t: std::time::Instant| t.elapsed().as_secs_f64() >= every) {
+                let t0 = std::time::Instant::now();
                 *last_cp.borrow_mut() = c.checkpoint().ok();
                 cp_written.set(Some(std::time::Instant::now()));
+                cp_cost.set(t0.elapsed().as_secs_f64());
             }
         };
         let mut observer = |r: &SeriesReport<'_>| -> ControlFlow<()> {
@@ -412,9 +418,11 @@ impl Engine {
             if let Some(b) = best {
                 meta.step = meta.step.max(b.step());
             }
-            if let Some(cp) = last_cp.borrow_mut().take() {
-                meta.checkpoint = serde_json::to_string(&cp).unwrap_or_default();
-            }
+            // a new checkpoint is written with this series; otherwise the stored one stays
+            meta.checkpoint = match last_cp.borrow_mut().take() {
+                Some(cp) => serde_json::to_string(&cp).unwrap_or_default(),
+                None => String::new(),
+            };
             // the timing records ride on the series' flush
             self.flush_records();
             if let Err(e) = store.commit_series(&meta, &rows) {
