@@ -1,5 +1,6 @@
-//! The results database: reading back a run of 100 000 points (what `show` and
-//! `export` do first), and writing a series of 100 points in one transaction.
+//! The results database: reading back a run of 100 000 points (as `show` reads
+//! them, and as `export` reads and writes them), and writing a series of 100
+//! points in one transaction.
 //! 18 design variables and 40 state variables per point, as the power unit has.
 //!
 //! Run: `cargo bench --bench results`
@@ -53,21 +54,19 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("results");
     g.sample_size(10);
     g.bench_function("read 100000 points", |b| b.iter(|| assert_eq!(db.points("big").unwrap().len(), 100_000)));
-    g.bench_function("read and write 100000 points as CSV", |b| {
+    g.bench_function("read 100000 points as stored and write them as CSV (export)", |b| {
         b.iter(|| {
-            use std::fmt::Write;
-            let mut out = String::with_capacity(64 << 20);
-            for r in db.points("big").unwrap() {
+            use std::io::Write;
+            let mut out = std::io::BufWriter::with_capacity(1 << 20, Vec::with_capacity(64 << 20));
+            let (_, rows) = db.points_raw("big").unwrap();
+            for r in &rows {
                 let _ = write!(out, "{},{}", r.seq, r.series);
-                for x in &r.x {
+                for x in r.x.iter().chain(&r.state) {
                     let _ = write!(out, ",{x:e}");
                 }
-                for v in r.state.values() {
-                    let _ = write!(out, ",{v:e}");
-                }
-                out.push('\n');
+                let _ = out.write_all(b"\n");
             }
-            out.len()
+            out.into_inner().map(|v| v.len()).unwrap_or(0)
         })
     });
     let mut k = 100_000u64;

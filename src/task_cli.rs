@@ -272,27 +272,38 @@ fn csv_field(s: &str) -> String {
 /// `imita export`.
 pub fn export(engine: &Engine, run: &str, file: &str) -> Result<()> {
     let stored = engine.stored_run(run)?;
-    let rows = results(engine)?.points(run)?;
+    let (names, rows) = results(engine)?.points_raw(run)?;
     let task = &stored.task;
     let sink: Box<dyn std::io::Write> = if file == "-" {
         Box::new(std::io::stdout().lock())
     } else {
         Box::new(std::fs::File::create(file).with_context(|| format!("creating {file}"))?)
     };
-    let mut out = std::io::BufWriter::new(sink);
+    let mut out = std::io::BufWriter::with_capacity(1 << 20, sink);
     let mut head: Vec<String> = vec!["seq".into(), "series".into()];
     // design variables as `x.<name>` (a variable may be called F)
     head.extend(task.variables.iter().map(|v| format!("x.{}", v.name)));
     head.extend(["F", "F1", "F2", "F3", "failure"].map(String::from));
     head.extend(task.states.iter().cloned());
     writeln!(out, "{}", head.iter().map(|h| csv_field(h)).collect::<Vec<_>>().join(","))?;
+    // each state column's place among the stored values, found once
+    let at: Vec<Option<usize>> = task.states.iter().map(|s| names.iter().position(|n| n == s)).collect();
     for r in &rows {
-        let mut f: Vec<String> = vec![r.seq.to_string(), r.series.to_string()];
-        f.extend(r.x.iter().map(|x| format!("{x:e}")));
-        f.extend([r.f1 + r.f2 + r.f3, r.f1, r.f2, r.f3].map(|v| format!("{v:e}")));
-        f.push(csv_field(r.failure.as_deref().unwrap_or("")));
-        f.extend(task.states.iter().map(|s| r.state.get(s).map(|v| format!("{v:e}")).unwrap_or_default()));
-        writeln!(out, "{}", f.join(","))?;
+        write!(out, "{},{}", r.seq, r.series)?;
+        for x in &r.x {
+            write!(out, ",{x:e}")?;
+        }
+        for v in [r.f1 + r.f2 + r.f3, r.f1, r.f2, r.f3] {
+            write!(out, ",{v:e}")?;
+        }
+        write!(out, ",{}", csv_field(r.failure.as_deref().unwrap_or("")))?;
+        for i in &at {
+            match i.and_then(|i| r.state.get(i)).filter(|_| r.failure.is_none()) {
+                Some(v) => write!(out, ",{v:e}")?,
+                None => out.write_all(b",")?,
+            }
+        }
+        out.write_all(b"\n")?;
     }
     out.flush()?;
     if file != "-" {

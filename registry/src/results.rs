@@ -70,6 +70,27 @@ pub enum ResultsError {
     },
 }
 
+/// A stored point as stored: its state variables' values in the run's name order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawPoint {
+    /// Sequence number within the run.
+    pub seq: u64,
+    /// Its series.
+    pub series: usize,
+    /// The design vector.
+    pub x: Vec<f64>,
+    /// State variables in the order of the run's names (NaN where absent).
+    pub state: Vec<f64>,
+    /// Constraint part.
+    pub f1: f64,
+    /// Side-constraint part.
+    pub f2: f64,
+    /// Compromise part.
+    pub f3: f64,
+    /// Why the point could not be simulated.
+    pub failure: Option<String>,
+}
+
 /// Size of one run in the database.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunSize {
@@ -429,6 +450,26 @@ impl Results {
 
     /// Every stored point of a run, in sequence order.
     pub fn points(&self, id: &str) -> Result<Vec<PointRow>, ResultsError> {
+        let (names, raw) = self.points_raw(id)?;
+        Ok(raw
+            .into_iter()
+            .map(|r| PointRow {
+                seq: r.seq,
+                series: r.series,
+                x: r.x,
+                state: if r.failure.is_some() { BTreeMap::new() } else { names.iter().cloned().zip(r.state).collect() },
+                f1: r.f1,
+                f2: r.f2,
+                f3: r.f3,
+                failure: r.failure,
+            })
+            .collect())
+    }
+
+    /// Every stored point of a run as stored: the state variables' names once, each
+    /// point's values in their order (NaN where a failed point has none). What `export`
+    /// reads: no map per point.
+    pub fn points_raw(&self, id: &str) -> Result<(Vec<String>, Vec<RawPoint>), ResultsError> {
         let c = self.c();
         let names: Vec<String> = match c
             .query_row("SELECT state_names FROM runs WHERE id = ?1", [id], |r| r.get::<_, String>(0))
@@ -436,48 +477,36 @@ impl Results {
             .map_err(|e| self.sql(e))?
         {
             Some(t) => serde_json::from_str(&t).map_err(|e| self.damaged(id, format!("state names: {e}")))?,
-            None => return Ok(vec![]),
+            None => return Ok((vec![], vec![])),
         };
         let mut st = c
             .prepare_cached("SELECT seq, series, x, state, f1, f2, f3, failure FROM points WHERE run = ?1 ORDER BY seq")
             .map_err(|e| self.sql(e))?;
-        let rows = st
-            .query_map([id], |r| {
-                Ok((
-                    r.get::<_, i64>(0)?,
-                    r.get::<_, i64>(1)?,
-                    r.get::<_, Vec<u8>>(2)?,
-                    r.get::<_, Vec<u8>>(3)?,
-                    r.get::<_, Option<f64>>(4)?,
-                    r.get::<_, Option<f64>>(5)?,
-                    r.get::<_, Option<f64>>(6)?,
-                    r.get::<_, Option<String>>(7)?,
-                ))
-            })
-            .map_err(|e| self.sql(e))?;
+        let mut rows = st.query([id]).map_err(|e| self.sql(e))?;
         let mut out = Vec::new();
-        for r in rows {
-            let (seq, series, x, state, f1, f2, f3, failure) = r.map_err(|e| self.sql(e))?;
-            let x = f64s(&x).map_err(|e| self.damaged(id, format!("point {seq}: design vector: {e}")))?;
-            let values = f64s(&state).map_err(|e| self.damaged(id, format!("point {seq}: state: {e}")))?;
-            if values.len() > names.len() {
-                return Err(
-                    self.damaged(id, format!("point {seq}: {} state values for {} names", values.len(), names.len()))
-                );
+        while let Some(r) = rows.next().map_err(|e| self.sql(e))? {
+            let get = |e: rusqlite::Error| self.sql(e);
+            let seq: i64 = r.get(0).map_err(get)?;
+            let bad = |what: &str, e: String| self.damaged(id, format!("point {seq}: {what}: {e}"));
+            let x = f64s(r.get_ref(2).map_err(get)?.as_blob().map_err(|e| bad("design vector", e.to_string()))?)
+                .map_err(|e| bad("design vector", e))?;
+            let state = f64s(r.get_ref(3).map_err(get)?.as_blob().map_err(|e| bad("state", e.to_string()))?)
+                .map_err(|e| bad("state", e))?;
+            if state.len() > names.len() {
+                return Err(bad("state", format!("{} values for {} names", state.len(), names.len())));
             }
-            let state = if failure.is_some() { BTreeMap::new() } else { names.iter().cloned().zip(values).collect() };
-            out.push(PointRow {
+            out.push(RawPoint {
                 seq: seq as u64,
-                series: series as usize,
+                series: r.get::<_, i64>(1).map_err(get)? as usize,
                 x,
                 state,
-                f1: f1.unwrap_or(f64::NAN),
-                f2: f2.unwrap_or(f64::NAN),
-                f3: f3.unwrap_or(f64::NAN),
-                failure,
+                f1: r.get::<_, Option<f64>>(4).map_err(get)?.unwrap_or(f64::NAN),
+                f2: r.get::<_, Option<f64>>(5).map_err(get)?.unwrap_or(f64::NAN),
+                f3: r.get::<_, Option<f64>>(6).map_err(get)?.unwrap_or(f64::NAN),
+                failure: r.get(7).map_err(get)?,
             });
         }
-        Ok(out)
+        Ok((names, out))
     }
 
     /// Remove a run, its points, checkpoint and extremes; false if there was none.
