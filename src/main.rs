@@ -50,6 +50,7 @@ pub(crate) enum Command {
         json: bool,
     },
     /// Eigenvalues lambda = -mu +- i nu of the linear part.
+    #[command(allow_negative_numbers = true)]
     Eigen {
         /// The model file (TOML).
         model: String,
@@ -70,6 +71,7 @@ pub(crate) enum Command {
         linalg: String,
     },
     /// Time history from rest (or the model's [initial] values) to --t-end.
+    #[command(allow_negative_numbers = true)]
     Simulate {
         /// The model file (TOML).
         model: String,
@@ -92,10 +94,10 @@ pub(crate) enum Command {
         #[arg(long, default_value_t = 0.0)]
         skip: f64,
         /// Harmonics of each random excitation's realization.
-        #[arg(long, default_value_t = 16)]
+        #[arg(value_parser = count, long, default_value_t = 16)]
         terms: usize,
         /// Limit on switches and impacts (more is an error).
-        #[arg(long, default_value_t = 1_000_000)]
+        #[arg(value_parser = count, long, default_value_t = 1_000_000)]
         max_events: usize,
         /// Print JSON.
         #[arg(long)]
@@ -107,7 +109,7 @@ pub(crate) enum Command {
         #[arg(long)]
         plot: Option<String>,
         /// Keep every K-th sample for --out, --plot and --json (statistics see every sample).
-        #[arg(long, default_value_t = 1, value_name = "K")]
+        #[arg(value_parser = count, long, default_value_t = 1, value_name = "K")]
         every: usize,
         /// Memory the kept samples may take (bytes); a run that would need more is refused up front.
         #[arg(long, default_value_t = 1e9, value_name = "BYTES")]
@@ -129,6 +131,7 @@ pub(crate) enum Command {
         file: String,
     },
     /// Side by side: stitching against rk45 at equal accuracy on one model (timings in-process).
+    #[command(allow_negative_numbers = true)]
     CompareTransient {
         /// The model file (TOML); its laws must be piecewise linear.
         model: String,
@@ -142,10 +145,11 @@ pub(crate) enum Command {
         #[arg(long, default_value_t = 1e-8)]
         accuracy: f64,
         /// Timing repeats (the median is reported).
-        #[arg(long, default_value_t = 5)]
+        #[arg(value_parser = count, long, default_value_t = 5)]
         repeats: usize,
     },
     /// Stationary random response: dispersion of the coordinates, rms of outputs.
+    #[command(allow_negative_numbers = true)]
     Random {
         /// The model file (TOML).
         model: String,
@@ -159,10 +163,10 @@ pub(crate) enum Command {
         #[arg(long, default_value_t = 0.1)]
         tolerance_percent: f64,
         /// monte-carlo: realizations.
-        #[arg(long, default_value_t = 16)]
+        #[arg(value_parser = count, long, default_value_t = 16)]
         samples: usize,
         /// monte-carlo: harmonics per random source and realization.
-        #[arg(long, default_value_t = 128)]
+        #[arg(value_parser = count, long, default_value_t = 128)]
         terms: usize,
         /// Seed of every random choice.
         #[arg(long, default_value_t = 0)]
@@ -186,6 +190,7 @@ pub(crate) enum Command {
     },
     /// Time every applicable method on a planned experiment (Sobol points over the features)
     /// and store the records, which teach the method selector.
+    #[command(allow_negative_numbers = true)]
     Train {
         /// Kinds to train, comma-separated: linalg, eigen, random, transient (default all).
         #[arg(long, value_delimiter = ',')]
@@ -198,6 +203,7 @@ pub(crate) enum Command {
         seed: u64,
     },
     /// Global or local search for the extremes of an expression or a test function.
+    #[command(allow_negative_numbers = true)]
     Search {
         /// The objective in x1..xm (exmex syntax: ^ for powers, sin, cos, exp, ln, sqrt, abs, PI, E).
         #[arg(long, allow_hyphen_values = true)]
@@ -209,22 +215,22 @@ pub(crate) enum Command {
         #[arg(long)]
         function: Option<String>,
         /// Its dimension (functions of any dimension).
-        #[arg(long)]
+        #[arg(value_parser = count, long)]
         dim: Option<usize>,
         /// The searcher: globex, supex, random, lptau.
         #[arg(long, default_value = "globex")]
         searcher: String,
         /// Evaluation budget.
-        #[arg(long, default_value_t = 5000)]
+        #[arg(value_parser = count, long, default_value_t = 5000)]
         max_evals: usize,
         /// Distinct extremes wanted.
-        #[arg(long, default_value_t = 1)]
+        #[arg(value_parser = count, long, default_value_t = 1)]
         extremes: usize,
         /// Seed of every random choice.
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Worker threads for trial points (default: all cores); results do not depend on it.
-        #[arg(long)]
+        #[arg(value_parser = count, long)]
         threads: Option<usize>,
         /// Print JSON.
         #[arg(long)]
@@ -241,6 +247,7 @@ pub(crate) enum Command {
         busy_ms: f64,
     },
     /// Success rate and evaluations of searchers on the catalogue of test functions over many seeds.
+    #[command(allow_negative_numbers = true)]
     BenchSearch {
         /// Searchers, comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "globex,lptau,random,supex")]
@@ -250,13 +257,13 @@ pub(crate) enum Command {
         functions: Vec<String>,
         /// Dimension of the functions defined for any (default: each function's own; the
         /// catalogue's functions of another fixed dimension are left out).
-        #[arg(long)]
+        #[arg(value_parser = count, long)]
         dim: Option<usize>,
         /// Seeds 0..N per searcher and function.
         #[arg(long, default_value_t = 50)]
         seeds: u64,
         /// Evaluation budget per run.
-        #[arg(long, default_value_t = 5000)]
+        #[arg(value_parser = count, long, default_value_t = 5000)]
         max_evals: usize,
         /// A searcher setting KEY=VALUE (repeatable), applied to every searcher of the bench.
         #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -266,6 +273,7 @@ pub(crate) enum Command {
         json: bool,
     },
     /// Run an optimization task: search for the best compromise designs (stored in the database).
+    #[command(allow_negative_numbers = true)]
     Optimize {
         /// The task file (TOML).
         task: String,
@@ -273,19 +281,20 @@ pub(crate) enum Command {
         #[arg(long)]
         run: Option<String>,
         /// Evaluation budget (default: the task's max_evals).
-        #[arg(long)]
+        #[arg(value_parser = count, long)]
         max_evals: Option<usize>,
         /// Seed (default: the task's).
         #[arg(long)]
         seed: Option<u64>,
         /// Worker threads for trial points (default: all cores); results do not depend on it.
-        #[arg(long)]
+        #[arg(value_parser = count, long)]
         threads: Option<usize>,
         /// Print JSON.
         #[arg(long)]
         json: bool,
     },
     /// Continue a stored run, optionally with new binding intervals (re-scored without simulating).
+    #[command(allow_negative_numbers = true)]
     Resume {
         /// The run's name.
         run: String,
@@ -293,10 +302,10 @@ pub(crate) enum Command {
         #[arg(long = "binding", value_name = "NAME=LO:HI", allow_hyphen_values = true)]
         binding: Vec<String>,
         /// More evaluations (default: up to the task's budget).
-        #[arg(long)]
+        #[arg(value_parser = count, long)]
         max_evals: Option<usize>,
         /// Worker threads.
-        #[arg(long)]
+        #[arg(value_parser = count, long)]
         threads: Option<usize>,
         /// Print JSON.
         #[arg(long)]
@@ -336,6 +345,7 @@ pub(crate) enum Command {
         csv: String,
     },
     /// Identify a link characteristic from measured realizations (Disint).
+    #[command(allow_negative_numbers = true)]
     Identify {
         /// Realizations (CSV with a header row).
         files: Vec<String>,
@@ -352,7 +362,7 @@ pub(crate) enum Command {
         #[arg(long)]
         validate: Option<String>,
         /// Savitzky-Golay half-width (samples) for smoothing z and z' (0: none).
-        #[arg(long, default_value_t = 0)]
+        #[arg(value_parser = count, long, default_value_t = 0)]
         smooth: usize,
         /// Drop samples whose rate is within this many noise levels of zero (0: keep all).
         #[arg(long, default_value_t = 3.0)]
@@ -368,6 +378,7 @@ pub(crate) enum Command {
         plot: Option<String>,
     },
     /// Identification of known characteristics from seeded noisy simulations: Disint against plain least squares.
+    #[command(allow_negative_numbers = true)]
     BenchIdentify {
         /// Seeded trials per case.
         #[arg(long, default_value_t = 40)]
@@ -412,7 +423,7 @@ enum SelectorCommand {
     /// report how often the selector picked one within 1.25x of the fastest.
     Evaluate {
         /// Held-out problems per kind.
-        #[arg(long, default_value_t = 12)]
+        #[arg(value_parser = count, long, default_value_t = 12)]
         cases: usize,
         /// Kinds, comma-separated (default all).
         #[arg(long, value_delimiter = ',')]
@@ -431,7 +442,18 @@ enum SelectorCommand {
     Reset,
 }
 
+/// A method or searcher name that is not registered: bad input (exit status 2).
+fn unknown_name(e: &imita::AnalysisError) -> bool {
+    matches!(e, imita::AnalysisError::UnknownMethod { .. })
+}
+
 fn main() -> ExitCode {
+    // output into a closed pipe (`imita methods | head -1`) ends the process quietly, as for
+    // any command-line tool, instead of a panic in println!
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -441,8 +463,11 @@ fn main() -> ExitCode {
                 c.downcast_ref::<ModelError>().is_some()
                     || c.downcast_ref::<BadArgument>().is_some()
                     || c.downcast_ref::<imita::EngineError>().is_some()
-                    || c.downcast_ref::<imita::task::TaskError>().is_some_and(|t| {
-                        !matches!(t, imita::task::TaskError::Analysis(_) | imita::task::TaskError::Store(_))
+                    || c.downcast_ref::<imita::AnalysisError>().is_some_and(unknown_name)
+                    || c.downcast_ref::<imita::task::TaskError>().is_some_and(|t| match t {
+                        imita::task::TaskError::Analysis(a) => unknown_name(a),
+                        imita::task::TaskError::Store(_) | imita::task::TaskError::Results(_) => false,
+                        _ => true,
                     })
             }) {
                 ExitCode::from(2)
@@ -490,6 +515,18 @@ pub(crate) enum DbCommand {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// A whole number of things (evaluations, samples, harmonics...), also written as `1e6`.
+fn count(s: &str) -> std::result::Result<usize, String> {
+    if let Ok(n) = s.trim().parse::<usize>() {
+        return Ok(n);
+    }
+    match s.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 0.0 && x.fract() == 0.0 && x <= 9.007_199_254_740_992e15 => Ok(x as usize),
+        Ok(x) => Err(format!("expected a whole number >= 0, found {x}")),
+        Err(_) => Err(format!("expected a whole number >= 0 (such as 5000 or 1e6), found `{s}`")),
+    }
 }
 
 /// A command-line argument with a bad value (exit status 2).
@@ -727,6 +764,14 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
                 plot::history(path, &m, &sol).with_context(|| format!("writing {path}"))?;
             }
             print_transient(&m, &sol, &stats, skip, t_end, json);
+            // (on standard error with --json, whose standard output is one JSON document)
+            for path in out.iter().chain(plot.iter()) {
+                if json {
+                    eprintln!("wrote {path}");
+                } else {
+                    println!("wrote {path}");
+                }
+            }
             Ok(())
         }
         Command::CompareTransient { model, t_end, dt, accuracy, repeats } => {
@@ -1105,12 +1150,15 @@ fn write_csv(path: &str, m: &Model, sol: &imita::TransientSolution) -> Result<()
     let mut head = vec!["t".to_string()];
     head.extend(coords.iter().map(|c| format!("q:{c}")));
     head.extend(coords.iter().map(|c| format!("v:{c}")));
+    // the model's outputs (accelerations, link forces, deformations), so a record feeds `identify`
+    head.extend(m.outputs.iter().map(|o| o.name.clone()));
     writeln!(f, "{}", head.join(","))?;
     for k in 0..sol.t.len() {
-        let mut row = vec![format!("{:e}", sol.t[k])];
-        row.extend(sol.q[k].iter().map(|x| format!("{x:e}")));
-        row.extend(sol.v[k].iter().map(|x| format!("{x:e}")));
-        writeln!(f, "{}", row.join(","))?;
+        write!(f, "{:e}", sol.t[k])?;
+        for x in sol.q[k].iter().chain(sol.v[k].iter()).chain(sol.outputs.get(k).into_iter().flatten()) {
+            write!(f, ",{x:e}")?;
+        }
+        writeln!(f)?;
     }
     f.flush()?;
     Ok(())

@@ -73,9 +73,50 @@ fn a_refused_method_is_a_failed_analysis_with_the_reason() {
     let o = imita(&["eigen", EXAMPLE, "--method", "classical"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("damping is not classical"), "{}", stderr(&o));
+}
+
+#[test]
+fn an_unknown_method_or_searcher_name_is_bad_input_with_the_registered_names() {
     let o = imita(&["eigen", EXAMPLE, "--method", "qz"]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("unknown method `qz`") && stderr(&o).contains("state-space"), "{}", stderr(&o));
+    let o = imita(&["simulate", EXAMPLE, "--t-end", "1", "--dt", "0.01", "--method", "rk4"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("unknown method `rk4`") && stderr(&o).contains("rk45"), "{}", stderr(&o));
+    let o = imita(&["search", "--expr", "x1^2", "--bounds", "-1:1", "--searcher", "globx"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("unknown method `globx`") && stderr(&o).contains("globex"), "{}", stderr(&o));
+}
+
+#[test]
+fn output_into_a_closed_pipe_ends_quietly() {
+    use std::io::Read;
+    let mut child = common::command()
+        .args(["methods"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let mut err = String::new();
+    child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    let status = child.wait().unwrap();
+    assert!(!err.contains("panicked") && !err.contains("Broken pipe"), "{err}");
+    assert_ne!(status.code(), Some(101), "a panic's status");
+}
+
+#[test]
+fn counts_take_scientific_notation_and_negative_values_get_a_message_about_the_value() {
+    let o = imita(&["search", "--expr", "x1^2", "--bounds", "-1:1", "--max-evals", "1e3", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["evaluations"], 1000);
+    let o = imita(&["search", "--expr", "x1^2", "--bounds", "-1:1", "--max-evals", "1.5"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("expected a whole number"), "{}", stderr(&o));
+    let o = imita(&["simulate", EXAMPLE, "--t-end", "-1", "--dt", "0.01"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--t-end: expected a positive finite time, found -1"), "{}", stderr(&o));
 }
 
 const BASE: &str = r#"[model]

@@ -43,7 +43,7 @@ fn simulate_json_follows_the_contract_and_writes_csv_and_svg() {
     assert!(v["impacts"]["per_period"].as_f64().unwrap() > 0.9);
     let text = std::fs::read_to_string(&csv).unwrap();
     let head = text.lines().next().unwrap();
-    assert_eq!(head, "t,q:m1.x,q:m2.x,q:m3.x,v:m1.x,v:m2.x,v:m3.x");
+    assert_eq!(head, "t,q:m1.x,q:m2.x,q:m3.x,v:m1.x,v:m2.x,v:m3.x,m1_acceleration");
     assert_eq!(text.lines().count(), 202);
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
 }
@@ -107,4 +107,20 @@ fn too_many_events_is_a_clear_failed_analysis() {
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("more than 20 switches and impacts before t ="), "{err}");
+}
+
+#[test]
+fn simulate_out_holds_the_models_outputs_and_every_written_file_is_named() {
+    let (csv, svg) = (tmp("outputs.csv"), tmp("outputs.svg"));
+    let model = example("crumbling/impact-optimum4.toml");
+    let o = imita(&["simulate", &model, "--t-end", "1", "--dt", "0.01", "--out", &csv, "--plot", &svg, "--every", "2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains(&format!("wrote {csv}")) && out.contains(&format!("wrote {svg}")), "{out}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let head: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    assert!(head.contains(&"m1_acceleration"), "{head:?}");
+    // every second sample of 101, each row as long as the header
+    assert_eq!(text.lines().count(), 1 + 51);
+    assert!(text.lines().all(|l| l.split(',').count() == head.len()));
 }

@@ -178,13 +178,13 @@ impl TransientProblem {
             0 => 1.0,
             k => (Samples::of(&self.settings).len() as f64 / k as f64).ceil(),
         };
-        kept * sample_bytes(self.dynamics.n)
+        kept * sample_bytes(self.dynamics.n, self.model.outputs.len())
     }
 }
 
-/// Memory one kept sample takes: its time and two heap vectors of `n`.
-pub fn sample_bytes(n: usize) -> f64 {
-    8.0 + 2.0 * (24.0 + 16.0 + 8.0 * n as f64)
+/// Memory one kept sample takes: its time, two heap vectors of `n` and the `outputs` values.
+pub fn sample_bytes(n: usize, outputs: usize) -> f64 {
+    8.0 + 2.0 * (24.0 + 16.0 + 8.0 * n as f64) + 24.0 + 16.0 + 8.0 * outputs as f64
 }
 
 impl Problem for TransientProblem {
@@ -226,6 +226,8 @@ pub struct TransientSolution {
     pub switches: usize,
     /// Impacts.
     pub impacts: Vec<ImpactRecord>,
+    /// The model's outputs at the kept samples: `outputs[k][o]` is output `o` at `t[k]`.
+    pub outputs: Vec<Vec<f64>>,
     /// Samples computed (kept or not).
     pub samples: usize,
     /// Statistics of every output over `[skip, t_end]`, accumulated over every sample.
@@ -244,6 +246,7 @@ impl TransientSolution {
             v: vec![],
             switches: 0,
             impacts: vec![],
+            outputs: vec![],
             samples: 0,
             stats: vec![],
             last: None,
@@ -298,16 +301,23 @@ impl<'a> Recorder<'a> {
     pub fn push(&mut self, t: f64, q: DVector<f64>, v: DVector<f64>) {
         let p = self.problem;
         let s = &p.settings;
-        if t + 1e-12 * t.abs() >= s.skip {
-            for (o, a) in self.acc.iter_mut().enumerate() {
-                let y = output_value(&p.model, &p.dynamics, o, t, &q, &v);
-                a.0 = a.0.min(y);
-                a.1 = a.1.max(y);
-                a.2 += y * y;
-                a.3 += 1;
+        let k = self.sol.samples;
+        let kept = s.every > 0 && k % s.every == 0;
+        let in_window = t + 1e-12 * t.abs() >= s.skip;
+        if in_window || kept {
+            let ys: Vec<f64> = (0..self.acc.len()).map(|o| output_value(&p.model, &p.dynamics, o, t, &q, &v)).collect();
+            if in_window {
+                for (a, &y) in self.acc.iter_mut().zip(&ys) {
+                    a.0 = a.0.min(y);
+                    a.1 = a.1.max(y);
+                    a.2 += y * y;
+                    a.3 += 1;
+                }
+            }
+            if kept {
+                self.sol.outputs.push(ys);
             }
         }
-        let k = self.sol.samples;
         self.sol.samples += 1;
         if let Some(pr) = &p.progress {
             if k % 1024 == 0 && self.last_report.elapsed().as_secs_f64() > 0.25 {
@@ -315,7 +325,7 @@ impl<'a> Recorder<'a> {
                 (pr.0)(t / s.t_end);
             }
         }
-        if s.every > 0 && k % s.every == 0 {
+        if kept {
             self.sol.t.push(t);
             self.sol.q.push(q);
             self.sol.v.push(v);
