@@ -17,10 +17,110 @@ use crate::Engine;
 /// An objective the driver can evaluate in parallel.
 pub type BoxedObjective = Box<dyn Fn(&[f64]) -> Result<f64, String> + Sync + Send>;
 
+/// Scientific literals (`2e3`, `1.5E-7`) written out in plain decimals, which the
+/// expression parser reads; a literal is a number not glued to a name (`x1e3` stays).
+fn expand_literals(text: &str) -> String {
+    let b = text.as_bytes();
+    let mut out = String::with_capacity(text.len());
+    let mut i = 0;
+    while i < b.len() {
+        let glued = i > 0 && (b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'_' || b[i - 1] == b'.');
+        if (b[i].is_ascii_digit() || (b[i] == b'.' && b.get(i + 1).is_some_and(u8::is_ascii_digit))) && !glued {
+            let start = i;
+            while i < b.len() && (b[i].is_ascii_digit() || b[i] == b'.') {
+                i += 1;
+            }
+            let mut end = i;
+            if i < b.len() && (b[i] == b'e' || b[i] == b'E') {
+                let mut j = i + 1;
+                if j < b.len() && (b[j] == b'+' || b[j] == b'-') {
+                    j += 1;
+                }
+                let digits = j;
+                while j < b.len() && b[j].is_ascii_digit() {
+                    j += 1;
+                }
+                let name_follows = j < b.len() && (b[j].is_ascii_alphabetic() || b[j] == b'_');
+                if j > digits && !name_follows {
+                    end = j;
+                }
+            }
+            let lit = &text[start..end];
+            match lit.parse::<f64>() {
+                Ok(v) if end > i && v.is_finite() => out.push_str(&format!("{v}")),
+                _ => out.push_str(lit),
+            }
+            i = end;
+        } else {
+            out.push(b[i] as char);
+            i += 1;
+        }
+    }
+    out
+}
+
+/// A located syntax error of an expression, before the parser's own (whose
+/// messages show its internals): unbalanced parentheses, two binary operators in a
+/// row, an operator at the end.
+fn syntax_check(text: &str) -> Result<(), String> {
+    let mut depth = 0i64;
+    let mut last_op: Option<(usize, char)> = None;
+    let mut seen_operand = false;
+    for (col, c) in text.chars().enumerate().map(|(i, c)| (i + 1, c)) {
+        match c {
+            '(' => {
+                depth += 1;
+                last_op = None;
+                seen_operand = false;
+            }
+            ')' => {
+                depth -= 1;
+                if depth < 0 {
+                    return Err(format!("column {col}: `)` closes no `(`"));
+                }
+                if let Some((at, op)) = last_op {
+                    return Err(format!("column {at}: `{op}` has no right operand before `)`"));
+                }
+                seen_operand = true;
+            }
+            '*' | '/' | '^' => {
+                if let Some((at, op)) = last_op {
+                    return Err(format!("column {col}: `{c}` follows the operator `{op}` at column {at}; expected a number, a variable or `(`"));
+                }
+                if !seen_operand {
+                    return Err(format!("column {col}: `{c}` has no left operand"));
+                }
+                last_op = Some((col, c));
+            }
+            '+' | '-' => last_op = Some((col, c)),
+            c if c.is_whitespace() => {}
+            _ => {
+                last_op = None;
+                seen_operand = true;
+            }
+        }
+    }
+    if depth > 0 {
+        return Err(format!("{depth} `(` not closed; expected `)` before the end"));
+    }
+    if let Some((at, op)) = last_op {
+        return Err(format!("column {at}: `{op}` at the end has no right operand"));
+    }
+    Ok(())
+}
+
 /// An objective from an expression in the variables `x1..xm`
-/// (`^` is the power; `sin`, `cos`, `exp`, `ln`, `sqrt`, `abs`, ... and `PI`, `E`).
+/// (`^` is the power; `sin`, `cos`, `exp`, `ln`, `sqrt`, `abs`, ... and `PI`, `E`;
+/// scientific literals such as `2e3`). Every one of `x1..xm` must appear: a bound
+/// of a variable the expression does not use is refused with its name.
 pub fn expression(text: &str, m: usize) -> Result<BoxedObjective, String> {
-    let expr = exmex::parse::<f64>(text).map_err(|e| format!("--expr: {e}"))?;
+    syntax_check(text).map_err(|e| format!("--expr `{text}`: {e}"))?;
+    let expr = exmex::parse::<f64>(&expand_literals(text)).map_err(|e| {
+        // the parser's message up to where it starts printing its own structures
+        let msg = e.to_string();
+        let short = msg.split(", Operator {").next().unwrap_or(&msg).trim_end_matches(',').to_string();
+        format!("--expr `{text}`: cannot parse: {short}")
+    })?;
     let mut index = Vec::new();
     for name in expr.var_names() {
         let k = name
@@ -29,6 +129,13 @@ pub fn expression(text: &str, m: usize) -> Result<BoxedObjective, String> {
             .filter(|k| (1..=m).contains(k))
             .ok_or_else(|| format!("--expr: unknown variable `{name}`; expected x1..x{m} (one per bound)"))?;
         index.push(k - 1);
+    }
+    let unused: Vec<String> = (0..m).filter(|k| !index.contains(k)).map(|k| format!("x{}", k + 1)).collect();
+    if !unused.is_empty() {
+        return Err(format!(
+            "--bounds gives {m} intervals but the expression does not use {}: drop their intervals or use them",
+            unused.join(", ")
+        ));
     }
     Ok(Box::new(move |x: &[f64]| {
         let vals: Vec<f64> = index.iter().map(|&k| x[k]).collect();
@@ -238,7 +345,7 @@ mod tests {
 
     #[test]
     fn expressions_map_x1_to_xm_whatever_their_alphabetical_order() {
-        let f = expression("x10 - 2*x2 + x1^2", 10).unwrap();
+        let f = expression("x10 - 2*x2 + x1^2 + 0*(x3+x4+x5+x6+x7+x8+x9)", 10).unwrap();
         let mut x = vec![0.0; 10];
         x[0] = 3.0;
         x[1] = 1.0;
@@ -247,6 +354,25 @@ mod tests {
         assert!(expression("x1 + y", 2).err().unwrap().contains("unknown variable `y`"));
         assert!(expression("x3", 2).err().unwrap().contains("x1..x2"));
         assert!(expression("x1 +* 2", 1).is_err());
+    }
+
+    #[test]
+    fn scientific_literals_are_read_and_names_are_left_alone() {
+        assert_eq!(expand_literals("2e3*x1^2"), "2000*x1^2");
+        assert_eq!(expand_literals("1.5E-2+x1e3"), "0.015+x1e3");
+        assert_eq!(expand_literals("exp(x2)+3e"), "exp(x2)+3e");
+        let f = expression("2e3*x1^2 + 1e-3", 1).unwrap();
+        assert!((f(&[0.5]).unwrap() - 500.001).abs() < 1e-12);
+    }
+
+    #[test]
+    fn syntax_errors_name_their_column_and_unused_bounds_are_refused() {
+        let e = expression("x1^2 +* 3", 1).err().unwrap();
+        assert!(e.contains("column 7") && !e.contains("Operator {"), "{e}");
+        assert!(expression("(x1 + 2", 1).err().unwrap().contains("not closed"));
+        assert!(expression("x1 +", 1).err().unwrap().contains("at the end"));
+        let e = expression("x1^2", 2).err().unwrap();
+        assert!(e.contains("does not use x2"), "{e}");
     }
 
     #[test]

@@ -121,6 +121,13 @@ pub fn run(engine: &Engine, a: SearchArgs, farm: Option<&dyn imita::farm::Farm>)
     if let Some(path) = &a.plot {
         crate::plot::search(path, &bounds, &history, &out.extremes).with_context(|| format!("writing {path}"))?;
     }
+    if out.extremes.is_empty() {
+        anyhow::bail!(
+            "search of {label}: every one of the {} points tried was undefined (an error, NaN or an infinity): \
+             check the objective over the bounds (a division by zero?)",
+            out.evaluations
+        );
+    }
     let best = out.extremes.first().cloned();
     if a.json {
         let v = json!({"searcher": a.searcher, "best": best, "extremes": out.extremes, "evaluations": out.evaluations,

@@ -222,3 +222,18 @@ fn unattached_body_is_a_warning_and_eigen_still_works() {
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert!(v["modes"].as_array().unwrap().iter().any(|m| m["damping_ratio"].is_null()));
 }
+
+#[test]
+fn expressions_take_scientific_literals_and_bad_ones_are_located() {
+    let o = imita(&["search", "--expr", "2e3*x1^2", "--bounds", "-1:1", "--max-evals", "200", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = imita(&["search", "--expr", "x1^2 +* 3", "--bounds", "-1:1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("column 7") && !stderr(&o).contains("Operator {"), "{}", stderr(&o));
+    let o = imita(&["search", "--expr", "x1^2", "--bounds", "-1:1,0:1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("does not use x2"), "{}", stderr(&o));
+    let o = imita(&["search", "--expr", "x1/0", "--bounds", "-1:1", "--max-evals", "100"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("every one of the 100 points tried was undefined"), "{}", stderr(&o));
+}

@@ -260,8 +260,9 @@ fn bad_search_input_exits_2_with_the_reason() {
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
         assert!(stderr(&o).contains(want), "{args:?}: {}", stderr(&o));
     }
+    // an unknown searcher is bad input too (issue 22)
     let o = imita(&["search", "--function", "paper", "--searcher", "simplex"]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("unknown method `simplex`"), "{}", stderr(&o));
 }
 
