@@ -558,16 +558,18 @@ fn run(cli: Cli) -> Result<()> {
         .into());
     }
     // only the commands that choose methods use the timing database
-    let chooses = matches!(
-        cli.command,
-        Command::Eigen { .. }
-            | Command::Simulate { .. }
-            | Command::Random { .. }
-            | Command::Train { .. }
-            | Command::Selector { .. }
-            | Command::Optimize { .. }
-            | Command::Resume { .. }
-    );
+    // (a named method and backend choose nothing and record nothing: no database for them)
+    let chooses = match &cli.command {
+        Command::Eigen { method, linalg, .. } => method == "auto" || linalg == "auto",
+        Command::Simulate { method, .. } => method == "auto",
+        // a random analysis checks stability with an automatic eigen analysis, whatever its method
+        Command::Random { .. }
+        | Command::Train { .. }
+        | Command::Selector { .. }
+        | Command::Optimize { .. }
+        | Command::Resume { .. } => true,
+        _ => false,
+    };
     // the commands that keep or read optimization runs use the results database (SQLite)
     let keeps_runs = matches!(
         cli.command,

@@ -107,5 +107,10 @@ fn loading_a_plugin_twice_is_a_duplicate_naming_both_origins() {
 fn a_missing_plugin_file_is_a_clear_error() {
     let o = imita(&["--plugin", "/nonexistent/libnothing.so", "methods"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("plugin /nonexistent/libnothing.so: cannot load"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("plugin /nonexistent/libnothing.so: cannot load: no such file"), "{}", stderr(&o));
+    // a file that is not a library: the loader's own reason, not only "dlopen failed"
+    let bad = common::temp_file("not-a-library.so", "not a library");
+    let o = imita(&["--plugin", &bad, "methods"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("dlopen failed: ") && stderr(&o).contains("not-a-library.so:"), "{}", stderr(&o));
 }

@@ -353,3 +353,12 @@ fn a_damaged_page_is_reported_by_db_check_without_advice_to_delete() {
     assert!(all.contains(&path.display().to_string()), "{all}");
     assert!(!all.to_lowercase().contains("remov") && !all.to_lowercase().contains("delete the"), "{all}");
 }
+
+#[test]
+fn a_new_run_of_no_evaluations_is_refused_and_stores_nothing() {
+    let db = fresh_dir("db").join("timings.sled");
+    let o = with_db(&db, &["optimize", &task(40), "--run", "z", "--max-evals", "0"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("at least one evaluation"), "{}", stderr(&o));
+    assert_eq!(state_of(&db, "z"), None);
+}

@@ -146,9 +146,16 @@ fn c_str(p: *const c_char) -> String {
 /// Load the plugin at `path` and return its methods, checked and with their origin set.
 pub fn load(path: &Path) -> Result<Vec<Registered>, PluginError> {
     let shown = path.to_path_buf();
+    if !path.exists() {
+        return Err(PluginError::Load { path: shown, message: "no such file".into() });
+    }
     // SAFETY: loading runs the library's initializers; a plugin is trusted code the user named.
-    let lib = unsafe { libloading::Library::new(path) }
-        .map_err(|e| PluginError::Load { path: shown.clone(), message: e.to_string() })?;
+    let lib = unsafe { libloading::Library::new(path) }.map_err(|e| {
+        // libloading's own text is "dlopen failed": the loader's reason is its source
+        let reason = std::error::Error::source(&e).map(|s| s.to_string()).unwrap_or_default();
+        let message = if reason.is_empty() { e.to_string() } else { format!("{e}: {reason}") };
+        PluginError::Load { path: shown.clone(), message }
+    })?;
     // never unloaded: the registered methods' code lives in it
     let lib: &'static libloading::Library = Box::leak(Box::new(lib));
     // SAFETY: the symbol is a static `Declaration`; only its C-compatible head is read before the checks.

@@ -196,6 +196,11 @@ impl Engine {
 
     /// [`Engine::optimize`] with the trial points of every series evaluated by `farm`.
     pub fn optimize_with(&self, file: &str, o: &RunOptions, farm: Option<&dyn Farm>) -> Result<RunReport, TaskError> {
+        if o.max_evals == Some(0) {
+            return Err(TaskError::Argument(
+                "--max-evals 0: a new run needs at least one evaluation (resume takes 0, to re-score)".into(),
+            ));
+        }
         let store = self.results_db()?;
         let task = self.load_task(file)?;
         let id = match &o.run {
