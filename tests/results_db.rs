@@ -11,44 +11,14 @@ use std::time::{Duration, Instant};
 use common::{command, fresh_dir, stderr, stdout, with_db};
 use serde_json::Value;
 
-const TASK: &str = r#"
-[task]
-name = "absorber"
-model = "model.toml"
-seed = 3
-max_evals = 120
-extremes = 2
-
-[[variables]]
-name = "k2"
-path = "links.k2.stiffness"
-bounds = [1.0e3, 2.0e4]
-
-[[variables]]
-name = "m2"
-path = "bodies.m2.mass"
-bounds = [0.5, 4.0]
-
-[[analyses]]
-name = "run"
-kind = "transient"
-t_end = 3.0
-dt = 0.002
-skip = 2.0
-
-[[minimize]]
-name = "x1"
-state = "run.x1.swing"
-max = 1e-2
-normalize = "zero"
-binding = [0.0, 1e-2]
-"#;
+/// The optimize tests' task (its budget set per test).
+const TASK: &str = common::ABSORBER_TASK;
 
 fn task(budget: usize) -> String {
     common::task_dir(
         "results",
         common::TWO_MASS_MODEL,
-        &TASK.replace("max_evals = 120", &format!("max_evals = {budget}")),
+        &TASK.replace("max_evals = 400", &format!("max_evals = {budget}")),
     )
 }
 
@@ -90,7 +60,7 @@ fn a_run_killed_at_any_of_twenty_moments_resumes_to_the_uninterrupted_run() {
         &TASK
             .replace("t_end = 3.0", "t_end = 40.0")
             .replace("skip = 2.0", "skip = 39.0")
-            .replace("max_evals = 120", "max_evals = 500"),
+            .replace("max_evals = 400", "max_evals = 500"),
     );
     let t0 = Instant::now();
     json(&with_db(&db, &["optimize", &file, "--run", "whole", "--json"]));
@@ -279,8 +249,13 @@ fn a_full_disk_fails_clearly_within_seconds_and_the_run_resumes_once_space_is_fr
     std::fs::remove_file(&filler).unwrap();
     let o = with_db(&db, &["resume", "full", "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    json(&with_db(&db, &["optimize", &file, "--run", "whole", "--json"]));
-    assert_eq!(export(&db, "full"), export(&db, "whole"));
+    // the same run, budget ended at 60 and resumed, on a disk with room
+    json(&with_db(&db, &["optimize", &file, "--run", "whole", "--max-evals", "60", "--json"]));
+    json(&with_db(&db, &["resume", "whole", "--json"]));
+    let (full, whole) = (export(&db, "full"), export(&db, "whole"));
+    let first = full.lines().zip(whole.lines()).position(|(a, b)| a != b);
+    assert_eq!(first, None, "first difference: {:?}", first.map(|i| (full.lines().nth(i), whole.lines().nth(i))));
+    assert_eq!(full.lines().count(), whole.lines().count());
 }
 
 #[test]

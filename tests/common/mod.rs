@@ -115,6 +115,57 @@ pub fn plugin(crate_name: &str) -> String {
 
 /// A body on a spring with a tuned absorber: the model of the optimization tests
 /// (outputs `x1`, the body's displacement, and `f2`, the absorber spring's force).
+/// A task on [`TWO_MASS_MODEL`]: the absorber's stiffness and mass, a frequency window,
+/// two minimized swings (400 evaluations, seed 3).
+pub const ABSORBER_TASK: &str = r#"
+[task]
+name = "absorber"
+model = "model.toml"
+seed = 3
+max_evals = 400
+extremes = 2
+
+[[variables]]
+name = "k2"
+path = "links.k2.stiffness"
+bounds = [1.0e3, 2.0e4]
+
+[[variables]]
+name = "m2"
+path = "bodies.m2.mass"
+bounds = [0.5, 4.0]
+
+[[analyses]]
+name = "modes"
+kind = "eigen"
+
+[[analyses]]
+name = "run"
+kind = "transient"
+t_end = 3.0
+dt = 0.002
+skip = 2.0
+
+[[constraints]]
+state = "modes.f1"
+min = 3.0
+max = 12.0
+
+[[minimize]]
+name = "x1"
+state = "run.x1.swing"
+max = 1e-2
+normalize = "zero"
+binding = [0.0, 1e-2]
+
+[[minimize]]
+name = "f2"
+state = "run.f2.swing"
+max = 300.0
+normalize = "zero"
+binding = [0.0, 300.0]
+"#;
+
 pub const TWO_MASS_MODEL: &str = r#"
 [model]
 name = "two masses"

@@ -107,24 +107,28 @@ impl Solver<TransientProblem> for Rk45 {
         let mut events = 0usize;
         let t_end = s.t_end;
         let mut steps = 0usize;
-        while t < t_end * (1.0 - 1e-15) {
-            if let Some(wi) = due.take() {
-                // a watch on its switch heading across: its event now, before any step
+        // the event of watch `wi` at the state `y`, time `t`: applied, the watches rebuilt (the
+        // function that fired, or its twin across the breakpoint, starts disarmed)
+        macro_rules! event {
+            ($wi:expr) => {{
                 events += 1;
                 if events > s.max_events {
                     return Err(too_many_events(s.max_events, t));
                 }
-                let fired = ws[wi];
-                {
-                    let (q, mut v) = split(&y, n);
-                    fire(p, &mut contacts, &mut sol, &mut segs, &mut gates, fired, t, &q, &mut v);
-                    y.rows_mut(n, n).copy_from(&v);
-                }
-                let (q, v) = split(&y, n);
+                let fired = ws[$wi];
+                let (q, mut v) = split(&y, n);
+                fire(p, &mut contacts, &mut sol, &mut segs, &mut gates, fired, t, &q, &mut v);
+                y.rows_mut(n, n).copy_from(&v);
                 ws = watches(d, &bps, &segs, &contacts.stuck, &gates, t);
                 ws.retain(|w| !matches!(w, Watch::Clock { .. }));
                 (armed, due) = arm(d, &bps, &contacts, &ws, Some(fired), t, &q, &v);
                 k1 = rhs(d, &contacts, t, &y);
+            }};
+        }
+        while t < t_end * (1.0 - 1e-15) {
+            if let Some(wi) = due.take() {
+                // a watch on its switch heading across: its event now, before any step
+                event!(wi);
                 h = h.min(1e-3 * t_end.max(1e-300));
                 continue;
             }
@@ -240,24 +244,9 @@ impl Solver<TransientProblem> for Rk45 {
                     };
                 }
                 Some((th, wi)) => {
-                    events += 1;
-                    if events > s.max_events {
-                        return Err(too_many_events(s.max_events, t_stop));
-                    }
                     t = t_stop;
                     y = dense.at(th);
-                    let fired = ws[wi];
-                    {
-                        let (q, mut v) = split(&y, n);
-                        fire(p, &mut contacts, &mut sol, &mut segs, &mut gates, fired, t, &q, &mut v);
-                        y.rows_mut(n, n).copy_from(&v);
-                    }
-                    let (q, v) = split(&y, n);
-                    ws = watches(d, &bps, &segs, &contacts.stuck, &gates, t);
-                    ws.retain(|w| !matches!(w, Watch::Clock { .. }));
-                    // the function that fired (or its twin across the breakpoint) starts disarmed
-                    (armed, due) = arm(d, &bps, &contacts, &ws, Some(fired), t, &q, &v);
-                    k1 = rhs(d, &contacts, t, &y);
+                    event!(wi);
                 }
             }
             // restart small after an event, so that a quick return across the same switch is seen
