@@ -245,17 +245,40 @@ impl Engine {
         validate: Option<&Realization>,
         o: &IdentifyOptions,
     ) -> Result<(Identified, Identification), String> {
-        let smoothed: Vec<Realization> = data
-            .iter()
-            .map(|r| {
-                let r = imita_disint::smooth::smooth_realization(r, o.smooth);
-                if o.slow_band > 0.0 {
-                    imita_disint::smooth::drop_slow(&r, o.slow_band).0
-                } else {
-                    r
+        if let Some(r) = data.iter().find(|r| o.smooth > 0 && r.f.len() <= 2 * o.smooth + 1) {
+            return Err(format!(
+                "--smooth {}: a half-width of {} samples needs more than {} samples, and {} has {}",
+                o.smooth,
+                o.smooth,
+                2 * o.smooth + 1,
+                r.name,
+                r.f.len()
+            ));
+        }
+        let mut smoothed: Vec<Realization> = Vec::with_capacity(data.len());
+        for r in data {
+            let r = imita_disint::smooth::smooth_realization(r, o.smooth);
+            let r = if o.slow_band > 0.0 {
+                let before = r.f.len();
+                let (kept, _) = imita_disint::smooth::drop_slow(&r, o.slow_band);
+                // a band that leaves too little to fit is a bad argument, not an empty fit
+                if kept.f.len() < 16 {
+                    return Err(format!(
+                        "--slow-band {}: dropping the samples whose rate is within {} noise levels of zero leaves {} of \
+                         {} samples of {}; lower it (0 keeps all)",
+                        o.slow_band,
+                        o.slow_band,
+                        kept.f.len(),
+                        before,
+                        r.name
+                    ));
                 }
-            })
-            .collect();
+                kept
+            } else {
+                r
+            };
+            smoothed.push(r);
+        }
         let data = &smoothed[..];
         let z_max = data.iter().flat_map(|r| r.z.iter()).fold(0.0f64, |a, z| a.max(z.abs()));
         let v_max = data.iter().flat_map(|r| r.v.iter()).fold(0.0f64, |a, v| a.max(v.abs()));

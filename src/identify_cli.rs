@@ -53,7 +53,12 @@ pub fn run(engine: &Engine, a: IdentifyArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
     }
-    println!("identified {} terms from {} realizations:", report.terms.len(), data.len());
+    let plural = |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
+    println!(
+        "identified {} from {}:",
+        plural(report.terms.len(), "term", "terms"),
+        plural(data.len(), "realization", "realizations")
+    );
     for t in &report.terms {
         println!("  {:<32} {:>14.6e} +- {:.2e}", t.name, t.coefficient, t.std_error);
     }

@@ -114,3 +114,24 @@ fn bad_realizations_are_refused_with_file_line_and_column() {
     assert!(stderr(&o).contains("nosuch"), "{}", stderr(&o));
     assert!(!stderr(&o).contains("panicked"));
 }
+
+#[test]
+fn smoothing_wider_than_the_record_and_a_slow_band_that_drops_everything_are_refused() {
+    let dir = fresh_dir("identify-range");
+    let f = dir.join("r.csv");
+    let mut s = String::from("t,z,v,force\n");
+    for i in 0..400 {
+        let t = i as f64 * 0.01;
+        // a little deterministic roughness, so the rate has a noise level
+        let wiggle = 1e-3 * ((i * 7919) % 13) as f64;
+        s.push_str(&format!("{t},{},{},{}\n", t.sin(), t.cos() + wiggle, 2.0 * t.sin()));
+    }
+    std::fs::write(&f, &s).unwrap();
+    let f = f.to_str().unwrap();
+    let o = imita(&["identify", f, "--signals", "z=z,v=v,force=force", "--smooth", "100000"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--smooth 100000") && stderr(&o).contains("has 400"), "{}", stderr(&o));
+    let o = imita(&["identify", f, "--signals", "z=z,v=v,force=force", "--slow-band", "1e308"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--slow-band") && stderr(&o).contains("leaves 0 of 400"), "{}", stderr(&o));
+}
