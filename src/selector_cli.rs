@@ -71,6 +71,10 @@ fn candidate_json(c: &Candidate, work: f64) -> serde_json::Value {
                 CostSource::Fitted(k) => ("fitted", k),
                 CostSource::Prior => ("prior", 0),
             };
+            if !(p.seconds * work).is_finite() {
+                return json!({"name": c.name, "not_chosen_automatically":
+                    "no finite cost: it runs only when named (--method)"});
+            }
             json!({"name": c.name, "predicted_seconds": p.seconds * work, "source": source, "records": records})
         }
         Err(r) => json!({"name": c.name, "refused": r}),
@@ -88,7 +92,11 @@ fn print_candidates(title: &str, cands: &[Candidate], work: f64) {
                     CostSource::Fitted(k) => format!("fitted to {k} records"),
                     CostSource::Prior => "built-in prior".into(),
                 };
-                println!("  {mark} {:<14} {:>11.3e} s  ({source})", c.name, p.seconds * work);
+                if (p.seconds * work).is_finite() {
+                    println!("  {mark} {:<14} {:>11.3e} s  ({source})", c.name, p.seconds * work);
+                } else {
+                    println!("     {:<14} not chosen automatically: it runs only when named (--method)", c.name);
+                }
             }
             Err(r) => println!("     {:<14} refused: {r}", c.name),
         }

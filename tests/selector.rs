@@ -126,3 +126,18 @@ fn bad_train_arguments_exit_2() {
     let o = imita(&["--db", &db(), "train", "--budget", "-1"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn explain_says_a_method_without_a_finite_cost_is_not_chosen_automatically() {
+    let db = db();
+    let model = example("crumbling/impact-optimum4.toml");
+    let o = imita(&["--db", &db, "selector", "explain", &model]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(text.contains("newmark        not chosen automatically"), "{text}");
+    assert!(!text.contains("inf s"), "{text}");
+    let e = json(&["--db", &db, "selector", "explain", &model, "--json"]);
+    let tr = e["kinds"]["transient"]["candidates"].as_array().expect("transient candidates");
+    let nm = tr.iter().find(|c| c["name"] == "newmark").unwrap();
+    assert!(nm["not_chosen_automatically"].is_string(), "{nm}");
+}
