@@ -138,15 +138,19 @@ fn date(secs: u64) -> String {
 pub fn runs(engine: &Engine, json: bool) -> Result<()> {
     let store = results(engine)?;
     let runs = store.runs()?;
-    let best = |id: &str| -> Result<Option<f64>> {
-        Ok(store.points(id)?.iter().map(|p| p.f1 + p.f2 + p.f3).filter(|f| f.is_finite()).min_by(f64::total_cmp))
+    // best F, and whether any stored design satisfies every pure constraint (F1 = 0)
+    let best = |id: &str| -> Result<(Option<f64>, bool)> {
+        let (_, pts) = store.points_raw(id)?;
+        let f = pts.iter().map(|p| p.f1 + p.f2 + p.f3).filter(|f| f.is_finite()).min_by(f64::total_cmp);
+        Ok((f, pts.iter().any(|p| p.failure.is_none() && p.f1 == 0.0)))
     };
     if json {
         let mut list = Vec::new();
         for m in &runs {
+            let (f, feasible) = best(&m.id)?;
             list.push(json!({"run": m.id, "task": m.task_file, "evaluations": m.evaluations, "series": m.series,
                    "step": m.step, "status": m.status, "created": m.created, "bindings": m.bindings,
-                   "best_f": best(&m.id)?}));
+                   "best_f": f, "feasible": feasible}));
         }
         println!("{}", serde_json::to_string_pretty(&json!({ "runs": list }))?);
         return Ok(());
@@ -156,19 +160,21 @@ pub fn runs(engine: &Engine, json: bool) -> Result<()> {
         return Ok(());
     }
     println!(
-        "{:<24} {:<12} {:<17} {:>11} {:>4} {:>14}  task",
-        "run", "state", "started (UTC)", "evaluations", "step", "best F"
+        "{:<24} {:<12} {:<17} {:>11} {:>4} {:>14} {:>8}  task",
+        "run", "state", "started (UTC)", "evaluations", "step", "best F", "feasible"
     );
     for m in &runs {
-        let b = best(&m.id)?.map(|f| format!("{f:.6e}")).unwrap_or_else(|| "-".into());
+        let (f, feasible) = best(&m.id)?;
+        let b = f.map(|f| format!("{f:.6e}")).unwrap_or_else(|| "-".into());
         println!(
-            "{:<24} {:<12} {:<17} {:>11} {:>4} {:>14}  {}",
+            "{:<24} {:<12} {:<17} {:>11} {:>4} {:>14} {:>8}  {}",
             m.id,
             m.status,
             date(m.created),
             m.evaluations,
             m.step,
             b,
+            if feasible { "yes" } else { "no" },
             m.task_file
         );
     }

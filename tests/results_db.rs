@@ -166,6 +166,9 @@ fn runs_are_deleted_one_at_a_time_and_the_space_is_reclaimed() {
     for r in ["one", "two"] {
         json(&with_db(&db, &["optimize", &file, "--run", r, "--json"]));
     }
+    let listed = runs(&db);
+    let one = listed["runs"].as_array().unwrap().iter().find(|r| r["run"] == "one").unwrap().clone();
+    assert!(one["best_f"].is_number() && one["feasible"].is_boolean() && one["created"].is_u64(), "{one}");
     let o = with_db(&db, &["runs", "--delete", "one"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(state_of(&db, "one"), None);
