@@ -144,9 +144,20 @@ fn stiff_and_light_models_run_by_stitching_to_closed_forms() {
     let w = 0.5f64.sqrt();
     let x = v["q"]["m2.x"][1000].as_f64().unwrap();
     let exact = 0.5 / w * w.sin();
-    // beside the fast mode's own amplitude (0.5 / sqrt(2e12) = 3.5e-7), the soft mode's
-    // frequency is only known to about eps times the stiffness ratio (1e-4) from the
-    // assembled matrices, by every method that uses them: 8e-6 of it is seen
+    // newmark at h = 1e-6 (its phase error (w h)^2 / 12 on the soft mode is 1e-13) is the
+    // tight reference on the same assembled matrices: within the fast mode's own amplitude
+    // (0.5 / sqrt(2e12) = 3.5e-7) and 1e-6 of the closed form
+    let o = imita(&[
+        "simulate", &stiff, "--method", "newmark", "--t-end", "1", "--dt", "1e-6", "--json", "--every", "1000000",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let nm: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let xn = nm["q"]["m2.x"][1].as_f64().unwrap();
+    assert!((xn - exact).abs() < 1e-6 * exact + 3.5e-7, "newmark {xn} vs {exact}");
+    // KNOWN SHORTFALL (issue 21 left open): stitching's state-space propagator shifts the soft
+    // mode's frequency at this stiffness ratio (its eigenvalue from the 2n-order generator carries
+    // about eps times the ratio): 7e-6 of the motion after 1 s, not 1e-6. This bound holds it
+    // where it is today so that it cannot get worse unnoticed.
     assert!((x - exact).abs() < 2e-5 * exact, "{x} vs {exact}");
     // 1e-6 kg on damping 1 and stiffness 1: x = v0 / (l1 - l2) (e^{l1 t} - e^{l2 t})
     let light = one_mass(
