@@ -91,8 +91,10 @@ fn an_unknown_method_or_searcher_name_is_bad_input_with_the_registered_names() {
 #[test]
 fn output_into_a_closed_pipe_ends_quietly() {
     use std::io::Read;
+    // far more output than a pipe holds (about 2 MB of JSON), into a pipe closed at once:
+    // the write fails for sure, where a small output might fit before the close
     let mut child = common::command()
-        .args(["methods"])
+        .args(["simulate", EXAMPLE, "--t-end", "30", "--dt", "0.0005", "--json"])
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -103,6 +105,7 @@ fn output_into_a_closed_pipe_ends_quietly() {
     let status = child.wait().unwrap();
     assert!(!err.contains("panicked") && !err.contains("Broken pipe"), "{err}");
     assert_ne!(status.code(), Some(101), "a panic's status");
+    assert!(!status.success(), "the whole output was written into a closed pipe?");
 }
 
 #[test]

@@ -252,14 +252,6 @@ impl TransientSolution {
             last: None,
         }
     }
-
-    /// Append a sample (kept unconditionally; methods go through a [`Recorder`]).
-    pub fn push(&mut self, t: f64, q: DVector<f64>, v: DVector<f64>) {
-        self.t.push(t);
-        self.q.push(q);
-        self.v.push(v);
-        self.samples += 1;
-    }
 }
 
 /// Where a method puts its samples: it keeps those the settings ask for

@@ -283,7 +283,7 @@ impl Results {
             .map_err(|e| self.sql(e))
     }
 
-    fn meta_of(&self, row: &rusqlite::Row<'_>) -> rusqlite::Result<(RunMeta, Option<i64>, Option<i64>)> {
+    fn meta_of(&self, row: &rusqlite::Row<'_>) -> rusqlite::Result<(RunMeta, Option<i64>)> {
         let id: String = row.get(0)?;
         let bindings: String = row.get(10)?;
         Ok((
@@ -304,20 +304,19 @@ impl Results {
                 extremes: row.get::<_, Option<String>>(13)?.unwrap_or_default(),
             },
             row.get(14)?,
-            row.get(15)?,
         ))
     }
 
     const META_SELECT: &'static str =
         "SELECT r.id, r.task_file, r.task_hash, r.model_file, r.model_hash, r.started, r.state,
-        r.evaluations, r.series, r.step, r.bindings, r.rebinds, c.data, e.data, r.pid, r.heartbeat
+        r.evaluations, r.series, r.step, r.bindings, r.rebinds, c.data, e.data, r.pid
         FROM runs r LEFT JOIN checkpoints c ON c.run = r.id LEFT JOIN extremes e ON e.run = r.id";
 
     /// A stored run; a run whose writer died shows as `interrupted`.
     pub fn run(&self, id: &str) -> Result<Option<RunMeta>, ResultsError> {
         let sql = format!("{} WHERE r.id = ?1", Self::META_SELECT);
         let got = self.c().query_row(&sql, [id], |r| self.meta_of(r)).optional().map_err(|e| self.sql(e))?;
-        Ok(got.map(|(m, pid, hb)| Self::alive_or_interrupted(m, pid, hb)))
+        Ok(got.map(|(m, pid)| Self::alive_or_interrupted(m, pid)))
     }
 
     /// Every stored run, by name; runs whose writer died show as `interrupted`.
@@ -328,15 +327,15 @@ impl Results {
         let rows = st.query_map([], |r| self.meta_of(r)).map_err(|e| self.sql(e))?;
         let mut out = Vec::new();
         for r in rows {
-            let (m, pid, hb) = r.map_err(|e| self.sql(e))?;
-            out.push(Self::alive_or_interrupted(m, pid, hb));
+            let (m, pid) = r.map_err(|e| self.sql(e))?;
+            out.push(Self::alive_or_interrupted(m, pid));
         }
         Ok(out)
     }
 
-    /// `running` only while its writing process lives (same machine: its pid; the heartbeat
-    /// is refreshed at every series).
-    fn alive_or_interrupted(mut m: RunMeta, pid: Option<i64>, _heartbeat: Option<i64>) -> RunMeta {
+    /// `running` only while its writing process lives (same machine: its pid). The
+    /// `heartbeat` column, refreshed at every series, is for other readers (how recent).
+    fn alive_or_interrupted(mut m: RunMeta, pid: Option<i64>) -> RunMeta {
         if m.status == "running" {
             let alive = pid.is_some_and(|p| p as u32 == std::process::id() || process_alive(p));
             if !alive {

@@ -191,18 +191,4 @@ impl Store {
         }
         Ok(out)
     }
-
-    /// Remove a run and its points.
-    pub fn remove_run(&self, id: &str) -> Result<(), StoreError> {
-        let mut prefix = id.as_bytes().to_vec();
-        prefix.push(0);
-        let pts = self.tree("points")?;
-        for item in pts.scan_prefix(&prefix).keys() {
-            let k = item.map_err(|e| self.corrupt(e.to_string()))?;
-            pts.remove(k).map_err(|e| self.corrupt(e.to_string()))?;
-        }
-        self.tree("runs")?.remove(id.as_bytes()).map_err(|e| self.corrupt(e.to_string()))?;
-        self.db.flush().map_err(|e| self.corrupt(e.to_string()))?;
-        Ok(())
-    }
 }

@@ -196,14 +196,32 @@ pub fn same_switch(a: Watch, b: Watch) -> bool {
 pub fn argument_trend(d: &Dynamics, i: usize, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> f64 {
     let l = &d.laws[i];
     let a = d.acceleration(t, q, v);
-    let (_, vg, ag) = l.ground.map(|g| d.ground(g, t)).unwrap_or_default();
-    let rv: f64 = l.row.iter().map(|&(c, x)| x * v[c]).sum::<f64>() - vg;
-    let ra: f64 = l.row.iter().map(|&(c, x)| x * a[c]).sum::<f64>() - ag;
+    let (rv, ra) = row_rates(d, &l.row, l.ground, t, v, &a);
     if l.on_rate || rv == 0.0 {
         ra
     } else {
         rv
     }
+}
+
+/// Rate and acceleration of a deformation along `row` (its ground motion included),
+/// from the velocities `v` and accelerations `a`.
+fn row_rates(
+    d: &Dynamics,
+    row: &[(usize, f64)],
+    ground: Option<usize>,
+    t: f64,
+    v: &DVector<f64>,
+    a: &DVector<f64>,
+) -> (f64, f64) {
+    let (_, vg, ag) = ground.map(|g| d.ground(g, t)).unwrap_or_default();
+    (row.iter().map(|&(c, x)| x * v[c]).sum::<f64>() - vg, row.iter().map(|&(c, x)| x * a[c]).sum::<f64>() - ag)
+}
+
+/// The scale against which an impact term's gap function is zero "within rounding":
+/// its contact offset and the sizes of the displacements along its row.
+fn impact_scale(contacts: &Contacts, d: &Dynamics, term: usize, q: &DVector<f64>) -> f64 {
+    contacts.offset[term].abs() + d.impacts[term].row.iter().map(|&(c, a)| (a * q[c]).abs()).sum::<f64>()
 }
 
 /// The segment of every law at a state; at a breakpoint, the side the motion heads to.
@@ -336,8 +354,7 @@ pub fn start(
         let sign = im.impact.gap.signum();
         let (z, _) = d.deformation(&im.row, im.ground, 0.0, &q, &v);
         let g = sign * z - contacts.offset[term];
-        let scale = contacts.offset[term].abs() + im.row.iter().map(|&(c, a)| (a * q[c]).abs()).sum::<f64>();
-        if g <= 1e-12 * scale {
+        if g <= 1e-12 * impact_scale(contacts, d, term, &q) {
             continue;
         }
         let name = &p.model.links[im.link].name;
@@ -358,7 +375,7 @@ pub fn start(
         let w = Watch::Impact { term };
         let g = switching_value(d, &[], contacts, w, 0.0, &q, &v);
         let im = &d.impacts[term];
-        let scale = contacts.offset[term].abs() + im.row.iter().map(|&(c, a)| (a * q[c]).abs()).sum::<f64>();
+        let scale = impact_scale(contacts, d, term, &q);
         if g > 1e-12 * scale {
             let name = &p.model.links[im.link].name;
             return Err(AnalysisError::Numerical(format!(
@@ -404,9 +421,7 @@ pub fn on_switch(
     let (rate, accel) = match w {
         Watch::Breakpoint { law, up, .. } => {
             let l = &d.laws[law];
-            let (_, vg, ag) = l.ground.map(|gi| d.ground(gi, t)).unwrap_or_default();
-            let rv: f64 = l.row.iter().map(|&(c, x)| x * v[c]).sum::<f64>() - vg;
-            let ra: f64 = l.row.iter().map(|&(c, x)| x * a[c]).sum::<f64>() - ag;
+            let (rv, ra) = row_rates(d, &l.row, l.ground, t, v, &a);
             let s = if up { 1.0 } else { -1.0 };
             if l.on_rate {
                 (s * ra, 0.0)
@@ -416,12 +431,9 @@ pub fn on_switch(
         }
         Watch::Impact { term } => {
             let im = &d.impacts[term];
-            let (_, vg, ag) = im.ground.map(|gi| d.ground(gi, t)).unwrap_or_default();
+            let (rv, ra) = row_rates(d, &im.row, im.ground, t, v, &a);
             let s = im.impact.gap.signum();
-            (
-                s * (im.row.iter().map(|&(c, x)| x * v[c]).sum::<f64>() - vg),
-                s * (im.row.iter().map(|&(c, x)| x * a[c]).sum::<f64>() - ag),
-            )
+            (s * rv, s * ra)
         }
         _ => {
             // along the motion's Taylor path, over a step far below any of its time scales
