@@ -154,11 +154,10 @@ fn stiff_and_light_models_run_by_stitching_to_closed_forms() {
     let nm: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let xn = nm["q"]["m2.x"][1].as_f64().unwrap();
     assert!((xn - exact).abs() < 1e-6 * exact + 3.5e-7, "newmark {xn} vs {exact}");
-    // KNOWN SHORTFALL (issue 21 left open): stitching's state-space propagator shifts the soft
-    // mode's frequency at this stiffness ratio (its eigenvalue from the 2n-order generator carries
-    // about eps times the ratio): 7e-6 of the motion after 1 s, not 1e-6. This bound holds it
-    // where it is today so that it cannot get worse unnoticed.
-    assert!((x - exact).abs() < 2e-5 * exact, "{x} vs {exact}");
+    // stitching refines the soft mode's eigenvalue link by link (the generator's own is 6e-4 off
+    // at this ratio): to the same bound as newmark's tight reference
+    assert!((x - exact).abs() < 1e-6 * exact + 3.5e-7, "stitching {x} vs {exact}");
+    assert!((x - xn).abs() < 1e-6 * exact + 3.5e-7, "stitching {x} vs newmark {xn}");
     // 1e-6 kg on damping 1 and stiffness 1: x = v0 / (l1 - l2) (e^{l1 t} - e^{l2 t})
     let light = one_mass(
         "light.toml",
@@ -302,5 +301,49 @@ fn a_damping_law_started_on_its_switch_velocity_agrees_across_methods() {
         let max = stat(&simulate(&back, m, "0.3"), "max");
         let tol = if m == "newmark" { 1e-4 } else { 1e-7 };
         assert!((max - lo).abs() <= tol * lo, "{m}: max {max}, rk45 {lo}");
+    }
+}
+
+#[test]
+fn stiff_link_beside_a_soft_one_keeps_the_soft_mode_by_every_method() {
+    // 1.234567e12 N/m beside 0.7 N/m: the assembled entry k_h + k_s rounds k_s by 1e-4 (3e-4 of
+    // it), so a method that used the assembled matrices would shift the soft mode by that much;
+    // stitching refines its eigenvalue link by link, rk45 and newmark sum the forces link by link
+    let (kh, ks) = (1.234567e12f64, 0.7f64);
+    let model = temp_file(
+        "stiff_generic.toml",
+        &format!(
+            "[model]\nname = \"stiff\"\nstructure = \"chain\"\n[[bodies]]\nname = \"m1\"\nmass = 1.0\n\
+             [[bodies]]\nname = \"m2\"\nmass = 1.0\n[[links]]\nname = \"hard\"\nbodies = [\"m1\", \"m2\"]\nstiffness = {kh:e}\n\
+             [[links]]\nname = \"soft\"\nbodies = [\"m2\", \"ground\"]\nstiffness = {ks}\n\
+             [initial]\nvelocity = {{ \"m1.x\" = 1.0 }}\n"
+        ),
+    );
+    // closed form with unit masses: K = [[kh, -kh], [-kh, kh + ks]], q0 = 0, v0 = (1, 0):
+    // x2(t) = sum_i u1i u2i sin(w_i t) / w_i, every term formed without cancellation
+    let root = (4.0 * kh * kh + ks * ks).sqrt();
+    let soft = 2.0 * kh * ks / (2.0 * kh + ks + root);
+    let fast = (2.0 * kh + ks + root) / 2.0;
+    let x2 = |t: f64| {
+        [soft, fast]
+            .iter()
+            .map(|&mu| {
+                // eigenvector (kh, kh - mu), normalized; kh - mu for the fast mode is -(ks + root) / 2 + ...
+                let second = if mu == soft { kh - mu } else { -(root - ks) / 2.0 };
+                let norm2 = kh * kh + second * second;
+                kh * second / norm2 * (mu.sqrt() * t).sin() / mu.sqrt()
+            })
+            .sum::<f64>()
+    };
+    let exact = x2(1.0);
+    // every method keeps two samples, t = 0 and t = 1
+    for (method, dt, every) in [("stitching", "1e-3", "1000"), ("rk45", "1e-3", "1000"), ("newmark", "1e-6", "1000000")]
+    {
+        let o =
+            imita(&["simulate", &model, "--method", method, "--t-end", "1", "--dt", dt, "--json", "--every", every]);
+        assert!(o.status.success(), "{method}: {}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let x = v["q"]["m2.x"][1].as_f64().unwrap();
+        assert!((x - exact).abs() < 1e-6 * exact, "{method}: {x} vs {exact}");
     }
 }

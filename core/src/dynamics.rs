@@ -410,9 +410,21 @@ impl Dynamics {
     }
 
     /// The generalized force on the bodies, inertia excluded: `A qdd = force(t, q, v)`.
+    ///
+    /// The linear part is summed link by link, $-\sum_e J_e^T (k_e J_e q + c_e J_e \dot q)$,
+    /// not as $-(B \dot q + C q)$: an assembled entry such as $k_1 + k_2$ with
+    /// $k_1 = 10^{12}$ rounds $k_2 = 0.7$ by $10^{-4}$, a bias on the soft mode that no step size
+    /// removes, while each link's own force carries only its own rounding.
     pub fn force(&self, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> DVector<f64> {
         let sys = &self.system;
-        let mut f = -(&sys.damping * v) - (&sys.stiffness * q);
+        let mut f = DVector::zeros(self.n);
+        for e in &sys.elements {
+            let (z, zd) = (e.deformation(q), e.deformation(v));
+            let p: [f64; 3] = std::array::from_fn(|a| e.stiffness[a] * z[a] + e.damping[a] * zd[a]);
+            for &(a, c, val) in &e.jacobian {
+                f[c] -= val * p[a];
+            }
+        }
         for (k, fo) in self.forcings.iter().enumerate() {
             if !self.forcing_on(k, t, q, v) {
                 continue;

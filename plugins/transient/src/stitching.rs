@@ -46,6 +46,8 @@ pub struct Stitching;
 
 /// The augmented state layout and the pieces of every generator.
 struct Layout {
+    /// Degrees of freedom.
+    n: usize,
     dim: usize,
     /// `(omega, phase)` of each harmonic slot.
     slots: Vec<(f64, f64)>,
@@ -173,7 +175,7 @@ fn layout(d: &Dynamics) -> Layout {
         }
     }
     let push = d.laws.iter().map(|l| &d.mass_inv * row_vec(&l.row)).collect();
-    Layout { dim, slots, m0, funcs, push, fslots }
+    Layout { n, dim, slots, m0, funcs, push, fslots }
 }
 
 /// Enforce the holding contacts in a generator: with rows `R` of the held
@@ -282,6 +284,97 @@ fn expm_times(
     &*e * y
 }
 
+/// A linear state's mechanics as sums over links: the linear part's elements and the
+/// state's law slopes beyond their slopes at zero.
+struct RegionForms<'a> {
+    d: &'a Dynamics,
+    /// `(law, slope - slope at zero)` of every law.
+    extra: Vec<(usize, f64)>,
+}
+
+impl RegionForms<'_> {
+    /// $x^T A x$, $x^T B x$ and $x^T C x$ (no conjugation) of the state, the last two link by link.
+    fn forms(&self, x: &DVector<C64>) -> (C64, C64, C64) {
+        let sys = &self.d.system;
+        let (mut b, mut c) = (sys.damping_form(x), sys.stiffness_form(x));
+        for &(i, ds) in &self.extra {
+            let l = &self.d.laws[i];
+            let z: C64 = l.row.iter().map(|&(k, a)| x[k] * a).sum();
+            if l.on_rate {
+                b += z * z * ds;
+            } else {
+                c += z * z * ds;
+            }
+        }
+        (sys.mass_form(x), b, c)
+    }
+}
+
+/// Refine the eigenvalues of the mechanical modes (those whose eigenvector has no
+/// constant or harmonic part) by the two-sided Rayleigh functional of
+/// $Q(\lambda) = \lambda^2 A + \lambda B + C$: the root nearest $\lambda$ of
+/// $\lambda^2\, x^T A x + \lambda\, x^T B x + x^T C x = 0$, where $x$ is the mode's
+/// displacement part and the forms are summed link by link. A stiff link's term
+/// $k (J x)^2$ is small and accurate on a soft mode (the link barely deforms), while
+/// the generator's entries of size $k$ put an error of about $\varepsilon k$ on the
+/// soft eigenvalue (1e12 N/m beside 1 N/m: 6e-4 of its frequency). The form is
+/// stationary at the exact eigenvector, so the eigenvector's own rounding enters squared.
+/// The velocity part of each refined vector is set to $\lambda x$; a conjugate
+/// partner follows its term. Returns whether anything changed.
+fn refine_mechanical(
+    lam: &mut [C64],
+    v: &mut DMatrix<C64>,
+    terms: &[(usize, f64)],
+    n: usize,
+    f: &RegionForms<'_>,
+) -> bool {
+    let dim = lam.len();
+    let mut changed = false;
+    for &(j, w) in terms {
+        let col = v.column(j);
+        let mech = col.rows(0, 2 * n).norm();
+        let rest = col.rows(2 * n, dim - 2 * n).norm();
+        if !(mech > 0.0) || rest > 1e-10 * mech {
+            continue;
+        }
+        let x: DVector<C64> = col.rows(n, n).into_owned();
+        let (a, b, c) = f.forms(&x);
+        let disc = (b * b - a * c * 4.0).sqrt();
+        // the root of larger modulus without cancellation, the other from the product c / a
+        let s = if (b + disc).norm() >= (b - disc).norm() { b + disc } else { b - disc };
+        if !(s.norm() > 0.0) || !(a.norm() > 0.0) {
+            continue;
+        }
+        let r1 = -s / (a * 2.0);
+        let r2 = c * 2.0 / -s;
+        let old = lam[j];
+        let mut new = if (r1 - old).norm() <= (r2 - old).norm() { r1 } else { r2 };
+        if old.im == 0.0 {
+            new = C64::new(new.re, 0.0);
+        }
+        // a correction of rounding only: anything larger means the vector is not a clean mode
+        if !new.re.is_finite() || !new.im.is_finite() || (new - old).norm() > 1e-2 * old.norm().max(f64::MIN_POSITIVE) {
+            continue;
+        }
+        if new == old {
+            continue;
+        }
+        let partner = if w == 2.0 { (0..dim).find(|&p| p != j && lam[p] == old.conj()) } else { None };
+        lam[j] = new;
+        for i in 0..n {
+            v[(i, j)] = new * x[i];
+        }
+        if let Some(p) = partner {
+            lam[p] = new.conj();
+            for i in 0..dim {
+                v[(i, p)] = v[(i, j)].conj();
+            }
+        }
+        changed = true;
+    }
+    changed
+}
+
 /// One index of each conjugate pair (weight 2) and every real eigenvalue (weight 1);
 /// falls back to all indices (weight 1) if the spectrum does not pair up exactly.
 fn conjugate_terms(lam: &[C64]) -> Vec<(usize, f64)> {
@@ -309,10 +402,13 @@ fn conjugate_terms(lam: &[C64]) -> Vec<(usize, f64)> {
 }
 
 impl Propagator {
+    /// `forms`: the state's mechanics link by link (none while a contact is held), with which
+    /// the mechanical eigenvalues are refined (see [`refine_mechanical`]).
     fn build(
         mut m: DMatrix<f64>,
         funcs: DMatrix<f64>,
         lay: &Layout,
+        forms: Option<&RegionForms<'_>>,
         ctx: &Context<'_>,
     ) -> Result<Propagator, AnalysisError> {
         let original = m.clone();
@@ -326,12 +422,29 @@ impl Propagator {
             let cond = e.vectors.iter().map(|x| x.norm()).fold(0.0, f64::max)
                 * vb_inv.iter().map(|x| x.norm()).fold(0.0, f64::max)
                 * dim as f64;
-            if cond.is_finite() && cond < 1e6 {
-                let v = DMatrix::from_fn(dim, dim, |i, j| e.vectors[(i, j)] * d[i]);
-                let vinv = DMatrix::from_fn(dim, dim, |j, i| vb_inv[(j, i)] / d[i]);
+            // a state that is only badly scaled, not near-defective (a stiff link beside a soft one),
+            // keeps the modal form up to a larger condition: its eigenvalues are refined link by link,
+            // and its rounding, eps times the condition, stays below 1e-6 of the motion
+            let separated = || {
+                let l = &e.values;
+                (0..dim).all(|i| (i + 1..dim).all(|j| (l[i] - l[j]).norm() > 1e-6 * l[i].norm().max(l[j].norm())))
+            };
+            if cond.is_finite() && (cond < 1e6 || (forms.is_some() && cond < 1e9 && separated())) {
+                let mut lam = e.values;
+                let mut v = DMatrix::from_fn(dim, dim, |i, j| e.vectors[(i, j)] * d[i]);
+                let mut vinv = DMatrix::from_fn(dim, dim, |j, i| vb_inv[(j, i)] / d[i]);
+                let terms = conjugate_terms(&lam);
+                if let Some(f) = forms {
+                    if refine_mechanical(&mut lam, &mut v, &terms, lay.n, f) {
+                        let vb = DMatrix::from_fn(dim, dim, |i, j| v[(i, j)] / d[i]);
+                        match vb.try_inverse() {
+                            Some(inv) => vinv = DMatrix::from_fn(dim, dim, |j, i| inv[(j, i)] / d[i]),
+                            None => return Ok(Propagator::Expm { m: original, nu, funcs, cache: Default::default() }),
+                        }
+                    }
+                }
                 let p = funcs.map(|x| C64::new(x, 0.0)) * &v;
-                let terms = conjugate_terms(&e.values);
-                return Ok(Propagator::Modal { lam: e.values, v, vinv, p, terms, m: original, funcs });
+                return Ok(Propagator::Modal { lam, v, vinv, p, terms, m: original, funcs });
             }
         }
         Ok(Propagator::Expm { m: original, nu, funcs, cache: Default::default() })
@@ -723,7 +836,13 @@ impl Solver<TransientProblem> for Stitching {
                 }
                 let mut funcs = lay.funcs.clone();
                 hold_contacts(d, &contacts.stuck, &lay, nlaws, &mut m, &mut funcs)?;
-                cache.insert(key.clone(), Propagator::build(m, funcs, &lay, ctx)?);
+                let forms = (!contacts.stuck.iter().any(|&b| b)).then(|| RegionForms {
+                    d,
+                    extra: (0..nlaws)
+                        .map(|i| (i, segment_line(d.laws[i].law.as_ref(), &bps[i], segs[i]).0 - d.laws[i].slope0))
+                        .collect(),
+                });
+                cache.insert(key.clone(), Propagator::build(m, funcs, &lay, forms.as_ref(), ctx)?);
             }
             let prop = &cache[&key];
             let ws: Vec<Watch> = watches(d, &bps, &segs, &contacts.stuck, &gates, t0)
