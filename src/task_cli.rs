@@ -256,7 +256,7 @@ pub fn show(engine: &Engine, run: &str, json: bool, plot: Option<&str>) -> Resul
     let extremes: Vec<imita::core::Extreme> = serde_json::from_str(&stored.meta.extremes).unwrap_or_default();
     let report = engine.report(&stored.task, &stored.meta, &extremes)?;
     if let Some(dir) = plot {
-        let rows = results(engine)?.points(run)?;
+        let rows = engine.points_in_force(&stored)?;
         crate::plot::run(dir, &stored.task, &stored.meta, &rows, &report)
             .with_context(|| format!("writing the plots into {dir}"))?;
         if !json {
@@ -286,6 +286,13 @@ pub fn export(engine: &Engine, run: &str, file: &str) -> Result<()> {
         Box::new(std::fs::File::create(file).with_context(|| format!("creating {file}"))?)
     };
     let mut out = std::io::BufWriter::with_capacity(1 << 20, sink);
+    // F is scored under the intervals now in force, from the stored state variables
+    let scorer = imita::task::Scorer::new(task).map_err(BadArgument)?;
+    let bindings = &stored.meta.bindings;
+    let line = task.bindings_line(bindings);
+    if !line.is_empty() {
+        writeln!(out, "# F scored under the binding intervals {line}")?;
+    }
     let mut head: Vec<String> = vec!["seq".into(), "series".into()];
     // design variables as `x.<name>` (a variable may be called F)
     head.extend(task.variables.iter().map(|v| format!("x.{}", v.name)));
@@ -294,12 +301,16 @@ pub fn export(engine: &Engine, run: &str, file: &str) -> Result<()> {
     writeln!(out, "{}", head.iter().map(|h| csv_field(h)).collect::<Vec<_>>().join(","))?;
     // each state column's place among the stored values, found once
     let at: Vec<Option<usize>> = task.states.iter().map(|s| names.iter().position(|n| n == s)).collect();
+    let index: std::collections::HashMap<&str, usize> =
+        names.iter().enumerate().map(|(i, n)| (n.as_str(), i)).collect();
     for r in &rows {
         write!(out, "{},{}", r.seq, r.series)?;
         for x in &r.x {
             write!(out, ",{x:e}")?;
         }
-        for v in [r.f1 + r.f2 + r.f3, r.f1, r.f2, r.f3] {
+        let get = |s: &str| index.get(s).and_then(|&i| r.state.get(i)).copied().unwrap_or(f64::NAN);
+        let p = scorer.score_by(task, r.failure.is_none().then_some(&get as &dyn Fn(&str) -> f64), bindings);
+        for v in [p.total(), p.f1, p.f2, p.f3] {
             write!(out, ",{v:e}")?;
         }
         write!(out, ",{}", csv_field(r.failure.as_deref().unwrap_or("")))?;
@@ -314,6 +325,9 @@ pub fn export(engine: &Engine, run: &str, file: &str) -> Result<()> {
     out.flush()?;
     if file != "-" {
         println!("wrote {} points of run {run} to {file}", rows.len());
+        if !line.is_empty() {
+            println!("F scored under the binding intervals {line}");
+        }
     }
     Ok(())
 }

@@ -137,7 +137,7 @@ fn a_panicking_simulation_on_a_worker_is_the_points_failure_not_the_jobs() {
     let j: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(j["evaluations"], 40);
     let csv = export(&db, "p");
-    assert_eq!(csv.lines().count(), 41);
+    assert_eq!(csv.lines().count(), 42);
     assert!(csv.contains("panicked"), "{}", &csv[..csv.len().min(1500)]);
 }
 

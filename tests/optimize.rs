@@ -73,7 +73,9 @@ fn the_three_parts_of_f_on_hand_made_states() {
 
 #[test]
 fn interval_normalization_maps_the_binding_interval_to_plus_minus_one() {
-    let file = task_dir(|t| t.replace("normalize = \"zero\"\nbinding = [0.0, 300.0]", "binding = [10.0, 50.0]"));
+    let file = task_dir(|t| {
+        t.replace("normalize = \"zero\"\nbinding = [0.0, 300.0]", "normalize = \"interval\"\nbinding = [10.0, 50.0]")
+    });
     let task = parse_task(&file);
     let scorer = Scorer::new(&task).unwrap();
     let s = |f2: f64| {
@@ -117,8 +119,13 @@ fn a_run_finds_designs_inside_every_constraint_and_stores_every_point() {
     let o = run(&db, &["export", "a", "--csv", csv.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(&csv).unwrap();
-    assert_eq!(text.lines().count(), 401);
-    assert!(text.lines().next().unwrap().starts_with("seq,series,x.k2,x.m2,F,F1,F2,F3,failure,"));
+    assert_eq!(text.lines().count(), 402, "the intervals line, the header and 400 points");
+    assert!(text
+        .lines()
+        .next()
+        .unwrap()
+        .starts_with("# F scored under the binding intervals x1 = [0, 0.01], f2 = [0, 300]"));
+    assert!(text.lines().nth(1).unwrap().starts_with("seq,series,x.k2,x.m2,F,F1,F2,F3,failure,"));
     // runs lists it; show reports the same best
     let runs = json(&run(&db, &["runs", "--json"]));
     assert_eq!(runs["runs"][0]["run"], "a");
@@ -149,7 +156,7 @@ fn a_killed_run_resumes_losing_at_most_the_series_in_progress() {
     let before = db.join("before.csv");
     assert!(run(&db, &["export", "k", "--csv", before.to_str().unwrap()]).status.success());
     let before = std::fs::read_to_string(&before).unwrap();
-    assert_eq!(before.lines().count(), stored + 1, "every stored evaluation is a stored point");
+    assert_eq!(before.lines().count(), stored + 2, "every stored evaluation is a stored point");
     // resume for 150 more: the count continues, nothing is lost
     let r = json(&run(&db, &["resume", "k", "--max-evals", "150", "--json"]));
     assert_eq!(r["evaluations"].as_u64().unwrap() as usize, stored + 150);
@@ -188,17 +195,35 @@ fn a_binding_change_rescores_every_point_without_simulating() {
     let csv = db.join("b.csv");
     assert!(run(&db, &["export", "b", "--csv", csv.to_str().unwrap()]).status.success());
     let text = std::fs::read_to_string(&csv).unwrap();
-    let head: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    assert_eq!(
+        text.lines().next().unwrap(),
+        "# F scored under the binding intervals x1 = [0, 0.01], f2 = [0, 20] (re-bound)"
+    );
+    let head: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
     let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
     let (cx, cf, cp1, cp2) = (col("run.x1.swing"), col("run.f2.swing"), col("F1"), col("F2"));
     let best = text
         .lines()
-        .skip(1)
+        .skip(2)
         .map(|l| l.split(',').collect::<Vec<_>>())
         .filter(|f| f[cp1] == "0e0" && f[cp2] == "0e0")
         .map(|f| (f[cx].parse::<f64>().unwrap() / 1e-2).max(f[cf].parse::<f64>().unwrap() / 20.0))
         .fold(f64::INFINITY, f64::min);
     assert!(b["F3"].as_f64().unwrap() <= best + 1e-15, "best {} vs stored {best}", b["F3"]);
+    // every exported row is scored under the intervals now in force (the export once mixed the
+    // old and the new: F3 = max(x1 / 1e-2, f2 / 300) on the rows stored before the change)
+    let (c3, cf_all) = (col("F3"), col("F"));
+    let mut feasible = 0;
+    for f in text.lines().skip(2).map(|l| l.split(',').collect::<Vec<_>>()) {
+        if f[cp1] == "0e0" && f[cp2] == "0e0" {
+            feasible += 1;
+            let want = (f[cx].parse::<f64>().unwrap() / 1e-2).max(f[cf].parse::<f64>().unwrap() / 20.0);
+            let got = f[c3].parse::<f64>().unwrap();
+            assert!((got - want).abs() <= 1e-12 * want, "seq {}: F3 {got}, under the new interval {want}", f[0]);
+            assert_eq!(f[cf_all], f[c3]);
+        }
+    }
+    assert!(feasible > 20, "{feasible} feasible rows");
     // continuing the dialog simulates only the new points
     let r = json(&run(&db, &["resume", "b", "--binding", "f2=0:20", "--max-evals", "90", "--json"]));
     assert_eq!(r["simulations"], 90);

@@ -66,7 +66,7 @@ fn a_run_killed_at_any_of_twenty_moments_resumes_to_the_uninterrupted_run() {
     json(&with_db(&db, &["optimize", &file, "--run", "whole", "--json"]));
     let whole_time = t0.elapsed().as_secs_f64();
     let whole = export(&db, "whole");
-    assert_eq!(whole.lines().count(), 501);
+    assert_eq!(whole.lines().count(), 502);
     // seeded moments: five in the first 100 ms, the rest over the run's own length
     let mut s = 12345u64;
     let mut moments: Vec<f64> = (0..20)
@@ -138,7 +138,7 @@ fn runs_show_and_export_read_while_an_optimization_writes_and_sigint_leaves_it_r
     assert!(out.status.success(), "exit after SIGINT: {:?} {err}", out.status);
     assert!(err.contains("resume with: imita resume live"), "{err}");
     assert_eq!(state_of(&db, "live").as_deref(), Some("interrupted"));
-    let before = export(&db, "live").lines().count() - 1;
+    let before = export(&db, "live").lines().count() - 2;
     let r = json(&with_db(&db, &["resume", "live", "--max-evals", "20", "--json"]));
     assert_eq!(r["evaluations"].as_u64().unwrap() as usize, before + 20);
 }
@@ -154,7 +154,7 @@ fn two_optimizations_on_one_database_both_complete_without_corruption() {
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     }
     assert_eq!(export(&db, "a"), export(&db, "b"), "the same task and seed give the same points");
-    assert_eq!(export(&db, "a").lines().count(), 61);
+    assert_eq!(export(&db, "a").lines().count(), 62);
     let check = with_db(&db, &["db", "check"]);
     assert!(check.status.success(), "{}", stdout(&check));
 }
@@ -172,7 +172,7 @@ fn runs_are_deleted_one_at_a_time_and_the_space_is_reclaimed() {
     let o = with_db(&db, &["runs", "--delete", "one"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(state_of(&db, "one"), None);
-    assert_eq!(export(&db, "two").lines().count(), 41, "the other run is untouched");
+    assert_eq!(export(&db, "two").lines().count(), 42, "the other run is untouched");
     let o = with_db(&db, &["runs", "--delete", "nope"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("no run `nope`") && stderr(&o).contains("two"), "{}", stderr(&o));
@@ -304,7 +304,7 @@ fn runs_kept_by_an_earlier_version_in_the_timing_database_are_copied_once() {
     let old = r["runs"].as_array().unwrap().iter().find(|r| r["run"] == "old").expect("the old run is copied");
     assert_eq!(old["evaluations"], 2);
     assert_eq!(old["status"], "interrupted", "its writer is gone");
-    assert_eq!(export(&db, "old").lines().count(), 3);
+    assert_eq!(export(&db, "old").lines().count(), 4);
     // once: deleting it in the new database does not bring it back
     assert!(with_db(&db, &["runs", "--delete", "old"]).status.success());
     assert!(runs(&db)["runs"].as_array().unwrap().is_empty());

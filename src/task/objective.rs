@@ -6,8 +6,20 @@
 //! $$F_3 = \max_i |MQN_i|, \quad MQN_i = A_i + B_i MQ_i,$$
 //!
 //! with $d$ the distance outside the interval, $P_1 = 10^6$, $P_2 = 10^4$ and
-//! $A_i, B_i$ mapping the binding interval onto $[-1, 1]$. With a criterion
-//! instead of minimized quantities, $F_3$ is the criterion's value. A point
+//! $A_i, B_i$ mapping the binding interval onto $[-1, 1]$ (`normalize = "interval"`)
+//! or $A_i = 0$, $B_i = 1/\max(|lo|, |hi|)$ (`"zero"`, the default).
+//!
+//! So that the levels keep their order for values of any size (any point with
+//! $F_1 > 0$ above every point with $F_1 = 0$, any with $F_2 > 0$ above every
+//! step-3 point, a failure above every simulated point), each sum of squared
+//! violations and $|F_3|$ are [`bounded`]: unchanged up to half their room, then
+//! growing ever more slowly towards it. The rooms ([`Penalties::rooms`](super::spec::Penalties::rooms))
+//! are $P_2/2$ for $|F_3|$ (so $F_3$ is itself up to $P_2/4$ = 2500: max |MQN|
+//! is 1 at the edge of the binding intervals), $(P_1 - 2P_2)/2$ for $F_2$'s
+//! violations and $(P_\text{failed} - P_1 - 2P_2 - \text{room}_2)/2$ for
+//! $F_1$'s. A criterion whose values run into the thousands wants larger penalties.
+//!
+//! With a criterion instead of minimized quantities, $F_3$ is the criterion's value. A point
 //! whose simulation failed has $F_1$ = the `failed` penalty (1e7 by default) and
 //! keeps its reason. Binding intervals enter only $F_3$, so a stored point is
 //! re-scored under new ones from its state variables alone.
@@ -58,8 +70,9 @@ fn outside(v: f64, min: f64, max: f64) -> f64 {
     }
 }
 
-/// The penalty part of a group of bounds: `p0` if any is violated, plus the squared violations.
-fn penalty<'a>(p0: f64, items: impl Iterator<Item = (f64, f64, f64)> + 'a) -> f64 {
+/// The penalty part of a group of bounds: `p0` if any is violated, plus the squared
+/// violations bounded by `room` (see [`bounded`]).
+fn penalty<'a>(p0: f64, room: f64, items: impl Iterator<Item = (f64, f64, f64)> + 'a) -> f64 {
     let mut any = false;
     let mut sum = 0.0;
     for (v, min, max) in items {
@@ -70,10 +83,24 @@ fn penalty<'a>(p0: f64, items: impl Iterator<Item = (f64, f64, f64)> + 'a) -> f6
         }
     }
     if any {
-        p0 + sum
+        p0 + bounded(sum, room)
     } else {
         0.0
     }
+}
+
+/// The sum of squared violations $u$ as it enters F, kept below `room`:
+/// $u$ itself up to $h = \text{room}/2$, then
+/// $h + (\text{room} - h)\,\bigl(1 - 1/(1 + \ln(1 + v))\bigr)$ with $v = (u - h)/(\text{room} - h)$,
+/// which continues with slope 1, keeps increasing (slowly enough that violations up to
+/// 1e12 stay apart in double precision) and never reaches `room`.
+pub fn bounded(u: f64, room: f64) -> f64 {
+    let h = room / 2.0;
+    if u <= h {
+        return u;
+    }
+    let v = (u - h) / (room - h);
+    h + (room - h) * (1.0 - 1.0 / (1.0 + v.ln_1p()))
 }
 
 /// A criterion compiled once.
@@ -101,14 +128,27 @@ impl Scorer {
         state: Option<&BTreeMap<String, f64>>,
         bindings: &BTreeMap<String, [f64; 2]>,
     ) -> Parts {
-        let Some(state) = state else {
+        match state {
+            Some(st) => self.score_by(task, Some(&|s: &str| st.get(s).copied().unwrap_or(f64::NAN)), bindings),
+            None => self.score_by(task, None, bindings),
+        }
+    }
+
+    /// [`Scorer::score`] with the state variables read by `get` (NaN where absent).
+    pub fn score_by(
+        &self,
+        task: &Task,
+        get: Option<&dyn Fn(&str) -> f64>,
+        bindings: &BTreeMap<String, [f64; 2]>,
+    ) -> Parts {
+        let Some(get) = get else {
             return Parts { f1: task.penalties.failed, f2: 0.0, f3: 0.0 };
         };
-        let get = |s: &str| state.get(s).copied().unwrap_or(f64::NAN);
         let p = &task.penalties;
-        let f1 = penalty(p.pure, task.constraints.iter().map(|c| (get(&c.state), c.min, c.max)));
+        let (room1, room2, room3) = p.rooms();
+        let f1 = penalty(p.pure, room1, task.constraints.iter().map(|c| (get(&c.state), c.min, c.max)));
         let mqs = task.minimized();
-        let f2 = penalty(p.side, mqs.iter().map(|m| (get(&m.side.state), m.side.min, m.side.max)));
+        let f2 = penalty(p.side, room2, mqs.iter().map(|m| (get(&m.side.state), m.side.min, m.side.max)));
         let f3 = match &self.criterion {
             Some((expr, vars)) => {
                 let vals: Vec<f64> = vars.iter().map(|v| get(v)).collect();
@@ -126,6 +166,6 @@ impl Scorer {
         if !f3.is_finite() {
             return Parts { f1: p.failed, f2, f3: 0.0 };
         }
-        Parts { f1, f2, f3 }
+        Parts { f1, f2, f3: f3.signum() * bounded(f3.abs(), room3) }
     }
 }

@@ -504,6 +504,19 @@ impl Engine {
         Ok(report)
     }
 
+    /// Every stored point of a run, F1, F2 and F3 scored under the binding intervals now in
+    /// force (its re-bindings), from the stored state variables: what is shown and exported.
+    pub fn points_in_force(&self, stored: &Stored) -> Result<Vec<PointRow>, TaskError> {
+        let scorer = Scorer::new(&stored.task).map_err(TaskError::Argument)?;
+        let mut rows = self.results_db()?.points(&stored.meta.id)?;
+        for r in &mut rows {
+            let st = if r.failure.is_some() { None } else { Some(&r.state) };
+            let p = scorer.score(&stored.task, st, &stored.meta.bindings);
+            (r.f1, r.f2, r.f3) = (p.f1, p.f2, p.f3);
+        }
+        Ok(rows)
+    }
+
     /// The report of a stored run: its extremes with their parts and state variables.
     pub fn report(&self, task: &Task, meta: &RunMeta, extremes: &[Extreme]) -> Result<RunReport, TaskError> {
         let store = self.results_db()?;

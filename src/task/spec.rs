@@ -84,9 +84,11 @@ pub struct Bound {
 /// How a minimized quantity is normalized.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Normalize {
-    /// The binding interval maps to [-1, 1] (the seed's eq. 59).
+    /// The binding interval maps to [-1, 1] (the seed's eq. 59): for a quantity that
+    /// should sit inside an interval (a frequency about a target), not one made small.
     Interval,
-    /// Zero stays zero and the binding interval's larger magnitude maps to 1.
+    /// Zero stays zero and the binding interval's larger magnitude maps to 1 (the default:
+    /// a minimized quantity's ideal value is zero).
     Zero,
 }
 
@@ -142,6 +144,19 @@ pub struct Penalties {
     pub side: f64,
     /// F1 of a point whose simulation failed (default 1e7: below every simulated point).
     pub failed: f64,
+}
+
+impl Penalties {
+    /// The rooms `(F1, F2, F3)` of the bounded parts (see [`super::objective::bounded`]):
+    /// |F3| below `side / 2`, so every step-2 point (F2 >= `side`) is above every step-3 point;
+    /// F2 plus F3 below `pure - side / 2`, the least F of a step-1 point; F1 + F2 + F3 below `failed`.
+    /// Each room takes half of the gap it may use.
+    pub fn rooms(&self) -> (f64, f64, f64) {
+        let room3 = self.side / 2.0;
+        let room2 = (self.pure - self.side - 2.0 * room3) / 2.0;
+        let room1 = (self.failed - self.pure - self.side - room2 - 2.0 * room3) / 2.0;
+        (room1, room2, room3)
+    }
 }
 
 impl Default for Penalties {
@@ -547,28 +562,39 @@ impl Task {
                     let sv = t.req("state", "a state variable")?;
                     let state = state_of(&sv)?;
                     let (min, max) = open_bound(t, &sv)?;
+                    let normalize = match t.opt_str("normalize")?.as_deref() {
+                        None | Some("zero") => Normalize::Zero,
+                        Some("interval") => Normalize::Interval,
+                        Some(o) => {
+                            return Err(
+                                t.error("normalize", format!("expected \"zero\" or \"interval\", found \"{o}\""))
+                            )
+                        }
+                    };
+                    // default: the side constraints; with "zero" an open lower side is 0 (a magnitude)
+                    let lo = if normalize == Normalize::Zero && !min.is_finite() { 0.0 } else { min };
                     let binding = match t.get("binding") {
                         Some(b) => pair(&b)?,
-                        None if min.is_finite() && max.is_finite() => [min, max],
+                        None if lo.is_finite() && max.is_finite() && lo < max => [lo, max],
                         None => {
                             return Err(t.error(
                                 "binding",
-                                "expected a binding interval [lo, hi] (the side constraints are open)",
+                                match normalize {
+                                    Normalize::Zero => {
+                                        "expected a binding interval [lo, hi]: the side constraints \
+                                                        give no upper limit to default to"
+                                    }
+                                    Normalize::Interval => {
+                                        "expected a binding interval [lo, hi]: with normalize = \
+                                                            \"interval\" the default [min, max] needs both sides"
+                                    }
+                                },
                             ))
                         }
                     };
                     if binding[0] >= binding[1] {
                         return Err(t.error("binding", "expected lo < hi"));
                     }
-                    let normalize = match t.opt_str("normalize")?.as_deref() {
-                        None | Some("interval") => Normalize::Interval,
-                        Some("zero") => Normalize::Zero,
-                        Some(o) => {
-                            return Err(
-                                t.error("normalize", format!("expected \"interval\" or \"zero\", found \"{o}\""))
-                            )
-                        }
-                    };
                     let name = t.opt_str("name")?.unwrap_or_else(|| state.clone());
                     if mqs.iter().any(|m: &Minimized| m.name == name) {
                         return Err(t.error("name", format!("minimized quantity `{name}` is defined twice")));
@@ -586,6 +612,14 @@ impl Task {
             penalties.pure = pt.opt_f64("pure")?.unwrap_or(penalties.pure);
             penalties.side = pt.opt_f64("side")?.unwrap_or(penalties.side);
             penalties.failed = pt.opt_f64("failed")?.unwrap_or(penalties.failed);
+            let (room1, room2, _) = penalties.rooms();
+            let Penalties { pure, side, failed } = penalties;
+            if !(side > 0.0 && room2 > 0.0 && room1 > 0.0 && failed.is_finite()) {
+                return Err(pv.error(format!(
+                    "expected 0 < side, pure > 2 side and failed > 1.5 pure + side (so that the levels keep \
+                     their order), found side = {side}, pure = {pure}, failed = {failed}"
+                )));
+            }
         }
 
         Ok(Task {
@@ -637,6 +671,30 @@ impl Task {
             Goal::Minimize(m) => m,
             Goal::Criterion { .. } => &[],
         }
+    }
+
+    /// The binding intervals in force under `overrides` (a run's re-bindings):
+    /// `(name, [lo, hi], whether an override set it)`, in the task's order.
+    pub fn bindings_in_force(
+        &self,
+        overrides: &std::collections::BTreeMap<String, [f64; 2]>,
+    ) -> Vec<(String, [f64; 2], bool)> {
+        self.minimized()
+            .iter()
+            .map(|m| match overrides.get(&m.name) {
+                Some(b) => (m.name.clone(), *b, true),
+                None => (m.name.clone(), m.binding, false),
+            })
+            .collect()
+    }
+
+    /// [`Task::bindings_in_force`] as one line, `x1 = [0, 0.01] (re-bound), f2 = [0, 300]`.
+    pub fn bindings_line(&self, overrides: &std::collections::BTreeMap<String, [f64; 2]>) -> String {
+        self.bindings_in_force(overrides)
+            .iter()
+            .map(|(n, [lo, hi], set)| format!("{n} = [{lo}, {hi}]{}", if *set { " (re-bound)" } else { "" }))
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 }
 
