@@ -643,7 +643,7 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
                 max_evals,
                 seed,
                 threads,
-                progress: !json,
+                progress: None,
                 stop: Some(crate::stop_on_signals()),
             };
             task_cli::optimize(engine, &task, &o, json, None)
@@ -654,7 +654,7 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
                 max_evals,
                 seed: None,
                 threads,
-                progress: !json,
+                progress: None,
                 stop: Some(crate::stop_on_signals()),
             };
             task_cli::resume(engine, &run, &binding, &o, json, None)
@@ -1105,18 +1105,36 @@ fn print_random(m: &Model, p: &imita::RandomProblem, sol: &imita::RandomSolution
     }
 }
 
-/// Progress of a long analysis on standard error: a bar on a terminal, else a line every 10 s.
-/// Nothing shows for runs shorter than a second.
+/// How often progress lines are written when standard error is not a terminal:
+/// `IMITA_PROGRESS_EVERY` seconds (a log's taste), 10 by default.
+pub(crate) fn progress_every() -> std::time::Duration {
+    const DEFAULT: f64 = 10.0;
+    let secs = match std::env::var("IMITA_PROGRESS_EVERY") {
+        Err(_) => DEFAULT,
+        Ok(v) => match v.trim().parse::<f64>() {
+            Ok(s) if s > 0.0 && s <= 1e6 => s,
+            _ => {
+                eprintln!("warning: IMITA_PROGRESS_EVERY={v}: expected seconds in (0, 1e6]; using {DEFAULT}");
+                DEFAULT
+            }
+        },
+    };
+    std::time::Duration::from_secs_f64(secs)
+}
+
+/// Progress of a long analysis on standard error: a bar on a terminal, else a line every
+/// [`progress_every`]. Nothing shows for runs shorter than a second (or that interval).
 fn progress_reporter(what: &'static str, t_end: Option<f64>) -> imita::core::transient::Progress {
     use std::io::IsTerminal;
     use std::time::{Duration, Instant};
     let terminal = std::io::stderr().is_terminal();
+    let every = progress_every();
     let start = Instant::now();
     let state = std::sync::Mutex::new((None::<indicatif::ProgressBar>, start));
     imita::core::transient::Progress(std::sync::Arc::new(move |fraction: f64| {
         let Ok(mut st) = state.lock() else { return };
         let elapsed = start.elapsed();
-        if elapsed < Duration::from_secs(1) {
+        if elapsed < Duration::from_secs(1).min(every) {
             return;
         }
         if terminal {
@@ -1130,7 +1148,7 @@ fn progress_reporter(what: &'static str, t_end: Option<f64>) -> imita::core::tra
                 b
             });
             bar.set_position((fraction * 1000.0) as u64);
-        } else if st.1.elapsed() >= Duration::from_secs(10) || st.1 == start && elapsed >= Duration::from_secs(10) {
+        } else if st.1.elapsed() >= every {
             st.1 = Instant::now();
             let rate = fraction / elapsed.as_secs_f64();
             let eta = if rate > 0.0 { (1.0 - fraction) / rate } else { f64::INFINITY };

@@ -47,7 +47,7 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(t) => {
                 let running = started(task_setup(&t));
                 let o =
-                    RunOptions { run, max_evals, seed, threads, progress: !json, stop: Some(crate::stop_on_signals()) };
+                    RunOptions { run, max_evals, seed, threads, progress: None, stop: Some(crate::stop_on_signals()) };
                 (task_cli::optimize(&engine, &task, &o, json, workers), running)
             }
             Err(e) => (Err(e.into()), started(Setup::Abort)),
@@ -60,7 +60,7 @@ pub fn run(cli: Cli) -> Result<()> {
                     max_evals,
                     seed: None,
                     threads,
-                    progress: !json,
+                    progress: None,
                     stop: Some(crate::stop_on_signals()),
                 };
                 (task_cli::resume(&engine, &run, &binding, &o, json, workers), running)

@@ -34,8 +34,9 @@ fn step_name(step: u8) -> &'static str {
     }
 }
 
-/// Print a run's report.
-pub fn print_report(task: &Task, r: &RunReport, json: bool) {
+/// Print a run's report: where it stopped, the intervals and what F means, the best
+/// designs, and plainly what has not been reached yet.
+pub fn print_report(task: &Task, bindings: &std::collections::BTreeMap<String, [f64; 2]>, r: &RunReport, json: bool) {
     if json {
         println!("{}", serde_json::to_string_pretty(r).unwrap_or_default());
         return;
@@ -49,7 +50,19 @@ pub fn print_report(task: &Task, r: &RunReport, json: bool) {
         r.step,
         step_name(r.step)
     );
-    println!("best designs, F ascending ({} distinct extremes):", r.best.len());
+    let line = task.bindings_line(bindings);
+    if line.is_empty() {
+        println!("F = F1 + F2 + F3: F1 > 0 while a pure constraint is violated, F2 > 0 while a side constraint is, F3 the criterion");
+    } else {
+        println!("binding intervals: {line}");
+        println!(
+            "F = F1 + F2 + F3: F1 > 0 while a pure constraint is violated, F2 > 0 while a side constraint is, \
+             F3 = max |MQN|; MQN: a minimized quantity scaled by its binding interval (|MQN| <= 1 inside it); \
+             (binds): the quantity that sets F3"
+        );
+    }
+    let extra = if r.best.len() > r.extremes { " and the best stored point" } else { "" };
+    println!("best designs, F ascending ({} distinct extremes{extra}):", r.extremes);
     for (k, b) in r.best.iter().enumerate() {
         println!("{:>3}. F = {:.6e}  (F1 {:.3e}, F2 {:.3e}, F3 {:.6})", k + 1, b.f, b.f1, b.f2, b.f3);
         let xs: Vec<String> = task.variables.iter().map(|v| format!("{} = {:.6e}", v.name, b.x[&v.name])).collect();
@@ -77,6 +90,145 @@ pub fn print_report(task: &Task, r: &RunReport, json: bool) {
             println!("     {}", pcs.join(", "));
         }
     }
+    for l in unmet(task, bindings, r) {
+        println!("{l}");
+    }
+}
+
+/// How far `v` is outside `[min, max]`, as words (`None` inside).
+fn outside_words(v: f64, min: f64, max: f64) -> Option<String> {
+    if v.is_nan() {
+        Some("undefined".into())
+    } else if v < min {
+        Some(format!("{:.4e} below its min {min}", min - v))
+    } else if v > max {
+        Some(format!("{:.4e} above its max {max}", v - max))
+    } else {
+        None
+    }
+}
+
+/// What the best design has not reached: the pure constraints (no feasible design), the side
+/// constraints, or binding intervals that no stored design enters.
+fn unmet(task: &Task, bindings: &std::collections::BTreeMap<String, [f64; 2]>, r: &RunReport) -> Vec<String> {
+    let Some(b) = r.best.first() else {
+        return vec![format!("no design was evaluated in {} evaluations", r.evaluations)];
+    };
+    let get = |s: &str| b.state.get(s).copied().unwrap_or(f64::NAN);
+    let mut out = Vec::new();
+    if b.f1 >= task.penalties.failed {
+        out.push(format!(
+            "no design could be simulated in {} evaluations: every stored point failed (see `imita export {}`)",
+            r.evaluations, r.run
+        ));
+    } else if b.f1 > 0.0 {
+        out.push(format!(
+            "no feasible design: none of the {} evaluations satisfies every pure constraint; the closest (design 1) misses:",
+            r.evaluations
+        ));
+        for c in &task.constraints {
+            if let Some(w) = outside_words(get(&c.state), c.min, c.max) {
+                out.push(format!("     {} = {:.6e}, {w}", c.state, get(&c.state)));
+            }
+        }
+        out.push("     more evaluations (--max-evals), wider bounds or a relaxed constraint may reach them".into());
+    } else if b.f2 > 0.0 {
+        out.push("no design satisfies every side constraint yet; the closest (design 1) misses:".into());
+        for m in task.minimized() {
+            if let Some(w) = outside_words(get(&m.side.state), m.side.min, m.side.max) {
+                out.push(format!("     {} = {:.6e}, {w}", m.name, get(&m.side.state)));
+            }
+        }
+    } else {
+        let far: Vec<String> = task
+            .bindings_in_force(bindings)
+            .iter()
+            .filter_map(|(name, [lo, hi], _)| {
+                let n = b.normalized.get(name).copied()?;
+                (n.abs() > 1.0).then(|| {
+                    let m = task.minimized().iter().find(|m| &m.name == name)?;
+                    Some(format!("{name} = {:.4e} is outside [{lo}, {hi}] (MQN {n:+.3})", get(&m.side.state)))
+                })?
+            })
+            .collect();
+        if !far.is_empty() {
+            out.push(format!(
+                "no stored design brings every minimized quantity into its binding interval: {}; \
+                 widen the interval (resume --binding) or search on",
+                far.join(", ")
+            ));
+        }
+    }
+    out
+}
+
+/// A run's progress on standard error: a bar on a terminal (not with `--json`), otherwise a
+/// line every [`crate::progress_every`]; the same extremes count as the final report.
+struct RunDisplay {
+    bar: std::sync::Arc<std::sync::Mutex<Option<indicatif::ProgressBar>>>,
+    observer: imita::task::RunObserver,
+}
+
+impl RunDisplay {
+    fn new(json: bool) -> RunDisplay {
+        use std::io::IsTerminal;
+        use std::time::Instant;
+        let terminal = std::io::stderr().is_terminal();
+        let bar = std::sync::Arc::new(std::sync::Mutex::new(None::<indicatif::ProgressBar>));
+        let every = crate::progress_every();
+        let start = Instant::now();
+        let last = std::sync::Mutex::new(start);
+        let b = bar.clone();
+        let observer = imita::task::RunObserver(std::sync::Arc::new(move |p: &imita::task::RunProgress| {
+            let best = p
+                .best
+                .map(|b| {
+                    format!(
+                        "step {}  F = {:.6e} (F1 {:.3e}, F2 {:.3e}, F3 {:.4})  ",
+                        b.step(),
+                        b.total(),
+                        b.f1,
+                        b.f2,
+                        b.f3
+                    )
+                })
+                .unwrap_or_default();
+            let msg = format!("{best}{} distinct extremes", p.extremes);
+            if terminal {
+                if json {
+                    return;
+                }
+                let Ok(mut g) = b.lock() else { return };
+                let bar = g.get_or_insert_with(|| {
+                    let bar = indicatif::ProgressBar::new(p.budget as u64);
+                    bar.set_style(
+                        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} evaluations  {msg}")
+                            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                    );
+                    bar
+                });
+                bar.set_position(p.evaluations as u64);
+                bar.set_message(msg);
+            } else if let Ok(mut l) = last.lock() {
+                if l.elapsed() >= every {
+                    *l = Instant::now();
+                    eprintln!(
+                        "optimize: {}/{} evaluations, {:.0} s elapsed; {msg}",
+                        p.evaluations,
+                        p.budget,
+                        start.elapsed().as_secs_f64()
+                    );
+                }
+            }
+        }));
+        RunDisplay { bar, observer }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = self.bar.lock().ok().and_then(|mut g| g.take()) {
+            b.finish_and_clear();
+        }
+    }
 }
 
 fn interrupted_hint(r: &RunReport) {
@@ -87,9 +239,13 @@ fn interrupted_hint(r: &RunReport) {
 
 /// `imita optimize` (`farm`: the ranks of an MPI job).
 pub fn optimize(engine: &Engine, task: &str, o: &RunOptions, json: bool, farm: Option<&dyn Farm>) -> Result<()> {
-    let r = engine.optimize_with(task, o, farm)?;
+    let display = RunDisplay::new(json);
+    let o = RunOptions { progress: Some(display.observer.clone()), ..o.clone() };
+    let r = engine.optimize_with(task, &o, farm);
+    display.finish();
+    let r = r?;
     let stored = engine.stored_run(&r.run)?;
-    print_report(&stored.task, &r, json);
+    print_report(&stored.task, &stored.meta.bindings, &r, json);
     interrupted_hint(&r);
     Ok(())
 }
@@ -104,9 +260,13 @@ pub fn resume(
     farm: Option<&dyn Farm>,
 ) -> Result<()> {
     let b = bindings(binding)?;
-    let r = engine.resume_with(run, &b, o, farm)?;
+    let display = RunDisplay::new(json);
+    let o = RunOptions { progress: Some(display.observer.clone()), ..o.clone() };
+    let r = engine.resume_with(run, &b, &o, farm);
+    display.finish();
+    let r = r?;
     let stored = engine.stored_run(&r.run)?;
-    print_report(&stored.task, &r, json);
+    print_report(&stored.task, &stored.meta.bindings, &r, json);
     interrupted_hint(&r);
     Ok(())
 }
@@ -263,7 +423,7 @@ pub fn show(engine: &Engine, run: &str, json: bool, plot: Option<&str>) -> Resul
             println!("wrote {dir}/objective.svg, {dir}/compromise.svg, {dir}/projections.svg");
         }
     }
-    print_report(&stored.task, &report, json);
+    print_report(&stored.task, &stored.meta.bindings, &report, json);
     Ok(())
 }
 

@@ -308,3 +308,101 @@ fn power_unit_example_meets_every_pure_and_side_constraint() {
     }
     assert_eq!(b["x"].as_object().unwrap().len(), 18);
 }
+
+#[test]
+fn a_run_without_a_feasible_design_says_so_and_names_the_constraint_it_misses() {
+    // f1 of the absorber lies between about 2 and 9 Hz over the bounds: 40 Hz is out of reach
+    let db = fresh_dir("db");
+    let file = task_dir(|t| t.replace("min = 3.0\nmax = 12.0", "min = 40.0\nmax = 50.0"));
+    let o = run(&db, &["optimize", &file, "--run", "none", "--max-evals", "60"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("no feasible design: none of the 60 evaluations satisfies every pure constraint"), "{out}");
+    assert!(out.contains("modes.f1 = ") && out.contains("below its min 40"), "{out}");
+    // the legend and the intervals in force come first
+    assert!(out.contains("binding intervals: x1 = [0, 0.01], f2 = [0, 300]"), "{out}");
+    assert!(out.contains("F = F1 + F2 + F3: F1 > 0 while a pure constraint is violated"), "{out}");
+}
+
+#[test]
+fn an_unreachable_binding_interval_is_named_after_resume() {
+    let db = fresh_dir("db");
+    let file = task_dir(|t| t.to_string());
+    assert!(run(&db, &["optimize", &file, "--run", "u", "--max-evals", "200"]).status.success());
+    // no design can bring the absorber force's swing down to 1e-6 N
+    let o = run(&db, &["resume", "u", "--binding", "f2=0:1e-6", "--max-evals", "0"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("binding intervals: x1 = [0, 0.01], f2 = [0, 0.000001] (re-bound)"), "{out}");
+    assert!(
+        out.contains("no stored design brings every minimized quantity into its binding interval: f2 = ")
+            && out.contains("is outside [0, 0.000001]"),
+        "{out}"
+    );
+    // inside every interval: no such line
+    let o = run(&db, &["resume", "u", "--binding", "f2=0:300", "--max-evals", "0"]);
+    assert!(!stdout(&o).contains("no stored design"), "{}", stdout(&o));
+}
+
+#[test]
+fn the_progress_extreme_count_is_the_final_reports() {
+    // the bar once showed the searcher's subregions as "extremes" (7 against a final 3)
+    let db = fresh_dir("db");
+    let file = task_dir(|t| t.to_string());
+    let engine = imita::Engine::with_options(&imita::EngineOptions {
+        db: Some(db.join("timings.sled")),
+        use_db: true,
+        use_results: true,
+        ..Default::default()
+    })
+    .unwrap();
+    let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let s = seen.clone();
+    let o = imita::task::RunOptions {
+        progress: Some(imita::task::RunObserver(std::sync::Arc::new(move |p: &imita::task::RunProgress| {
+            s.lock().unwrap().push(*p)
+        }))),
+        max_evals: Some(300),
+        ..Default::default()
+    };
+    let r = engine.optimize(&file, &o).unwrap();
+    let seen = seen.lock().unwrap();
+    let last = seen.last().expect("told after every series");
+    assert_eq!(last.evaluations, 300);
+    assert_eq!(last.extremes, r.extremes, "progress {last:?}, report {}", r.extremes);
+    assert!(r.extremes >= 1 && r.extremes <= 2, "the task asks for 2");
+    assert!(seen.windows(2).all(|w| w[0].evaluations < w[1].evaluations));
+}
+
+#[test]
+fn off_a_terminal_optimize_writes_a_progress_line_at_the_set_interval() {
+    let db = fresh_dir("db");
+    let file = task_dir(|t| t.to_string());
+    let o = command()
+        .env("IMITA_PROGRESS_EVERY", "0.05")
+        .arg("--db")
+        .arg(&db)
+        .args(["optimize", &file, "--run", "p", "--max-evals", "400", "--threads", "1"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("optimize: ")).collect();
+    assert!(!lines.is_empty(), "no progress line: {err}");
+    let n: usize = stdout(&o).split(" distinct extremes").next().unwrap().rsplit('(').next().unwrap().parse().unwrap();
+    for l in &lines {
+        assert!(l.contains("/400 evaluations") && l.contains("distinct extremes"), "{l}");
+        let k: usize = l.split(" distinct extremes").next().unwrap().rsplit(' ').next().unwrap().parse().unwrap();
+        assert!(k <= 2 && n <= 2, "{l}");
+    }
+    // a bad interval is said, not ignored
+    let o = command()
+        .env("IMITA_PROGRESS_EVERY", "soon")
+        .arg("--db")
+        .arg(&db)
+        .args(["optimize", &file, "--run", "q", "--max-evals", "20"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("IMITA_PROGRESS_EVERY=soon: expected seconds in (0, 1e6]; using 10"), "{}", stderr(&o));
+}

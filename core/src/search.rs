@@ -36,6 +36,8 @@ pub struct SeriesReport<'a> {
     pub regions: Regions,
     /// The best extreme so far.
     pub best: Option<Extreme>,
+    /// How many distinct extremes the searcher would return now.
+    pub extremes: usize,
 }
 
 /// Why a search stopped.
@@ -217,6 +219,7 @@ pub fn drive_series(
             values: &values,
             regions: state.regions(),
             best: state.best(),
+            extremes: state.extremes().len(),
         };
         if observer(&report).is_break() {
             break Stop::Interrupted;

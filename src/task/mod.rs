@@ -17,5 +17,5 @@ pub mod run;
 pub mod spec;
 
 pub use objective::{Parts, Scorer};
-pub use run::{Best, RunOptions, RunReport, TaskError};
+pub use run::{Best, RunObserver, RunOptions, RunProgress, RunReport, TaskError};
 pub use spec::Task;

@@ -69,11 +69,34 @@ pub struct RunOptions {
     pub seed: Option<u64>,
     /// Worker threads (default: all cores).
     pub threads: Option<usize>,
-    /// Draw a progress bar on a terminal.
-    pub progress: bool,
+    /// Told after every committed series (the command line draws its bar or lines from it).
+    pub progress: Option<RunObserver>,
     /// Set (by a signal handler, say) to stop after the series in progress: it is
     /// committed and the run is left `interrupted`, ready to resume.
     pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+}
+
+/// Where a run is, after a committed series.
+#[derive(Debug, Clone, Copy)]
+pub struct RunProgress {
+    /// Evaluations stored so far (across resumptions).
+    pub evaluations: usize,
+    /// Where this invocation stops.
+    pub budget: usize,
+    /// The parts of F of the best point so far.
+    pub best: Option<Parts>,
+    /// Distinct extremes the searcher would return now (the final report's count).
+    pub extremes: usize,
+}
+
+/// A callback told a run's [`RunProgress`].
+#[derive(Clone)]
+pub struct RunObserver(pub std::sync::Arc<dyn Fn(&RunProgress) + Send + Sync>);
+
+impl std::fmt::Debug for RunObserver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("RunObserver(..)")
+    }
 }
 
 /// One of the best designs.
@@ -109,8 +132,10 @@ pub struct RunReport {
     pub evaluations: usize,
     /// The strategy step of the best point: 1, 2 or 3.
     pub step: u8,
-    /// The distinct extremes found, best first.
+    /// The distinct extremes found, best first (and the best stored point, if it is not one of them).
     pub best: Vec<Best>,
+    /// How many of `best` are the searcher's distinct extremes.
+    pub extremes: usize,
     /// Simulations made by this invocation (re-scoring makes none).
     pub simulations: usize,
     /// Why it stopped: `finished`, `budget` or `interrupted`.
@@ -363,17 +388,6 @@ impl Engine {
             Ok(parts.total())
         };
         self.defer_records();
-        let bar = if o.progress {
-            let b = indicatif::ProgressBar::new(budget as u64);
-            b.set_style(
-                indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} evaluations  {msg}")
-                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-            );
-            b.set_position(meta.evaluations as u64);
-            b
-        } else {
-            indicatif::ProgressBar::hidden()
-        };
         let last_cp: RefCell<Option<Checkpoint>> = RefCell::new(None);
         // the checkpoint (the searcher's whole state, growing with its archive) is
         // stored at most once a second; points after it replay on resumption
@@ -434,20 +448,11 @@ impl Engine {
                 failure = Some(e.into());
                 return ControlFlow::Break(());
             }
-            bar.set_position(r.evaluations as u64);
+            if let Some(p) = &o.progress {
+                (p.0)(&RunProgress { evaluations: r.evaluations, budget, best, extremes: r.extremes });
+            }
             if o.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst)) {
                 return ControlFlow::Break(());
-            }
-            if let Some(b) = best {
-                bar.set_message(format!(
-                    "step {}  F = {:.6e} (F1 {:.3e}, F2 {:.3e}, F3 {:.4})  extremes {}",
-                    b.step(),
-                    b.total(),
-                    b.f1,
-                    b.f2,
-                    b.f3,
-                    r.regions.penalties.len()
-                ));
             }
             ControlFlow::Continue(())
         };
@@ -482,7 +487,6 @@ impl Engine {
                 drive_series(&searcher_name, state, &mut farmed, budget, progress, &mut observer, Some(&mut on_cp))
             }
         };
-        bar.finish_and_clear();
         if let Some(e) = failure {
             return Err(e);
         }
@@ -528,6 +532,7 @@ impl Engine {
             let st = if r.failure.is_some() { None } else { Some(&r.state) };
             scorer.score(task, st, &meta.bindings)
         };
+        let n_extremes = chosen.len();
         if let Some(top) = rows.iter().min_by(|a, b| rescored(a).total().total_cmp(&rescored(b).total())) {
             if !chosen.iter().any(|c| c.seq == top.seq) {
                 chosen.push(top);
@@ -563,6 +568,7 @@ impl Engine {
             evaluations: meta.evaluations,
             step,
             best,
+            extremes: n_extremes,
             simulations: 0,
             stop: meta.status.clone(),
         })
