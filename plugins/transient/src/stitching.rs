@@ -320,7 +320,8 @@ impl RegionForms<'_> {
 /// soft eigenvalue (1e12 N/m beside 1 N/m: 6e-4 of its frequency). The form is
 /// stationary at the exact eigenvector, so the eigenvector's own rounding enters squared.
 /// The velocity part of each refined vector is set to $\lambda x$; a conjugate
-/// partner follows its term. Returns whether anything changed.
+/// partner follows its term. Returns whether anything changed (corrections below 1e-12
+/// of the eigenvalue are not made).
 fn refine_mechanical(
     lam: &mut [C64],
     v: &mut DMatrix<C64>,
@@ -356,7 +357,9 @@ fn refine_mechanical(
         if !new.re.is_finite() || !new.im.is_finite() || (new - old).norm() > 1e-2 * old.norm().max(f64::MIN_POSITIVE) {
             continue;
         }
-        if new == old {
+        // below 1e-12 the generator's eigenvalue is as good (a well-scaled state): keep it and
+        // spare the new inverse of the eigenvectors
+        if (new - old).norm() <= 1e-12 * old.norm() {
             continue;
         }
         let partner = if w == 2.0 { (0..dim).find(|&p| p != j && lam[p] == old.conj()) } else { None };
@@ -411,6 +414,9 @@ impl Propagator {
         forms: Option<&RegionForms<'_>>,
         ctx: &Context<'_>,
     ) -> Result<Propagator, AnalysisError> {
+        if let Some(p) = Self::build_blocks(&m, &funcs, lay, forms, ctx)? {
+            return Ok(p);
+        }
         let original = m.clone();
         let d = balance(&mut m);
         let e = ctx.linalg.eigen(&m)?;
@@ -419,8 +425,10 @@ impl Propagator {
         // the condition of the balanced eigenvectors: a diagonal scaling (exact, powers of two)
         // changes the unbalanced one by the stiffness ratio without costing any accuracy
         if let Some(vb_inv) = e.vectors.clone().try_inverse() {
-            let cond = e.vectors.iter().map(|x| x.norm()).fold(0.0, f64::max)
-                * vb_inv.iter().map(|x| x.norm()).fold(0.0, f64::max)
+            // (largest squared moduli, one square root each: no hypot per entry)
+            let cond = (e.vectors.iter().map(|x| x.norm_sqr()).fold(0.0, f64::max)
+                * vb_inv.iter().map(|x| x.norm_sqr()).fold(0.0, f64::max))
+            .sqrt()
                 * dim as f64;
             // a state that is only badly scaled, not near-defective (a stiff link beside a soft one),
             // keeps the modal form up to a larger condition: its eigenvalues are refined link by link,
@@ -448,6 +456,111 @@ impl Propagator {
             }
         }
         Ok(Propagator::Expm { m: original, nu, funcs, cache: Default::default() })
+    }
+
+    /// The modal propagator from the generator's block-triangular form
+    /// $\begin{bmatrix} A & B \\ 0 & S \end{bmatrix}$: the mechanical block $A$ (order 2n)
+    /// is decomposed alone, and the eigenpairs of $S$ (the constant, eigenvalue 0, and each
+    /// harmonic's rotation, $\pm i\omega$, all known exactly) get their mechanical parts
+    /// $x = -(A - \mu I)^{-1} B s$ through $A$'s own modes. Half the work of decomposing the
+    /// whole generator when the excitation has as many harmonics as the model has bodies, and
+    /// exact excitation frequencies. `None` (the caller decomposes the whole generator) when
+    /// $A$'s eigenvectors are ill-conditioned or an excitation frequency meets a mode (resonance).
+    fn build_blocks(
+        m: &DMatrix<f64>,
+        funcs: &DMatrix<f64>,
+        lay: &Layout,
+        forms: Option<&RegionForms<'_>>,
+        ctx: &Context<'_>,
+    ) -> Result<Option<Propagator>, AnalysisError> {
+        let (dim, n2) = (lay.dim, 2 * lay.n);
+        let r = dim - n2;
+        if n2 == 0 || (n2..dim).any(|i| (0..n2).any(|j| m[(i, j)] != 0.0)) {
+            return Ok(None);
+        }
+        // S: the constant's zero row, then one exact rotation per harmonic slot
+        let mut mus = vec![C64::new(0.0, 0.0)];
+        for (k, &(w, _)) in lay.slots.iter().enumerate() {
+            let c = n2 + 1 + 2 * k;
+            if m[(c, c + 1)] != -w || m[(c + 1, c)] != w || m[(c, c)] != 0.0 || m[(c + 1, c + 1)] != 0.0 {
+                return Ok(None);
+            }
+            mus.push(C64::new(0.0, w));
+            mus.push(C64::new(0.0, -w));
+        }
+        let mut a = m.view((0, 0), (n2, n2)).into_owned();
+        let d = balance(&mut a);
+        let e = ctx.linalg.eigen(&a)?;
+        let Some(vb_inv) = e.vectors.clone().try_inverse() else { return Ok(None) };
+        let cond = (e.vectors.iter().map(|x| x.norm_sqr()).fold(0.0, f64::max)
+            * vb_inv.iter().map(|x| x.norm_sqr()).fold(0.0, f64::max))
+        .sqrt()
+            * n2 as f64;
+        let separated = |l: &[C64]| {
+            (0..l.len()).all(|i| (i + 1..l.len()).all(|j| (l[i] - l[j]).norm() > 1e-6 * l[i].norm().max(l[j].norm())))
+        };
+        if !(cond.is_finite() && (cond < 1e6 || (forms.is_some() && cond < 1e9 && separated(&e.values)))) {
+            return Ok(None);
+        }
+        let mut lam_m = e.values.clone();
+        let mut v_m = DMatrix::from_fn(n2, n2, |i, j| e.vectors[(i, j)] * d[i]);
+        let mut vinv_m = DMatrix::from_fn(n2, n2, |j, i| vb_inv[(j, i)] / d[i]);
+        let terms_m = conjugate_terms(&lam_m);
+        if let Some(f) = forms {
+            if refine_mechanical(&mut lam_m, &mut v_m, &terms_m, lay.n, f) {
+                let vb = DMatrix::from_fn(n2, n2, |i, j| v_m[(i, j)] / d[i]);
+                let Some(inv) = vb.try_inverse() else { return Ok(None) };
+                vinv_m = DMatrix::from_fn(n2, n2, |j, i| inv[(j, i)] / d[i]);
+            }
+        }
+        // an excitation frequency (or the constant) on a mode: resonance, secular terms
+        let scale = lam_m.iter().map(|l| l.norm()).fold(0.0, f64::max);
+        for mu in &mus {
+            if lam_m.iter().any(|l| (l - mu).norm() <= 1e-8 * (l.norm().max(mu.norm())).max(1e-8 * scale)) {
+                return Ok(None);
+            }
+        }
+        // S's eigenvectors: e_0 for the constant, (1, -i) and (1, i) for +-i w on each slot pair,
+        // and the rows of their inverse: 1 and (1, i) / 2, (1, -i) / 2
+        let one = C64::new(1.0, 0.0);
+        let im = C64::new(0.0, 1.0);
+        let mut vs = DMatrix::<C64>::zeros(r, r);
+        let mut vs_inv = DMatrix::<C64>::zeros(r, r);
+        vs[(0, 0)] = one;
+        vs_inv[(0, 0)] = one;
+        for k in 0..lay.slots.len() {
+            let c = 1 + 2 * k;
+            vs[(c, c)] = one;
+            vs[(c + 1, c)] = -im;
+            vs[(c, c + 1)] = one;
+            vs[(c + 1, c + 1)] = im;
+            vs_inv[(c, c)] = one * 0.5;
+            vs_inv[(c, c + 1)] = im * 0.5;
+            vs_inv[(c + 1, c)] = one * 0.5;
+            vs_inv[(c + 1, c + 1)] = -im * 0.5;
+        }
+        // mechanical parts X = -(A - mu I)^-1 B s = V (mu - Lambda)^-1 V^-1 B s
+        let bc = m.view((0, n2), (n2, r)).map(|x| C64::new(x, 0.0));
+        let g = &vinv_m * (&bc * &vs);
+        let mut y = g.clone();
+        for (k, mu) in mus.iter().enumerate() {
+            for j in 0..n2 {
+                y[(j, k)] = g[(j, k)] / (mu - lam_m[j]);
+            }
+        }
+        let x = &v_m * &y;
+        let mut v = DMatrix::<C64>::zeros(dim, dim);
+        v.view_mut((0, 0), (n2, n2)).copy_from(&v_m);
+        v.view_mut((0, n2), (n2, r)).copy_from(&x);
+        v.view_mut((n2, n2), (r, r)).copy_from(&vs);
+        let mut vinv = DMatrix::<C64>::zeros(dim, dim);
+        vinv.view_mut((0, 0), (n2, n2)).copy_from(&vinv_m);
+        vinv.view_mut((0, n2), (n2, r)).copy_from(&(-(&y * &vs_inv)));
+        vinv.view_mut((n2, n2), (r, r)).copy_from(&vs_inv);
+        let lam: Vec<C64> = lam_m.into_iter().chain(mus).collect();
+        let terms = conjugate_terms(&lam);
+        let p = funcs.map(|x| C64::new(x, 0.0)) * &v;
+        Ok(Some(Propagator::Modal { lam, v, vinv, p, terms, m: m.clone(), funcs: funcs.clone() }))
     }
 
     fn generator(&self) -> (&DMatrix<f64>, &DMatrix<f64>) {
