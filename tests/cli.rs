@@ -240,3 +240,37 @@ fn expressions_take_scientific_literals_and_bad_ones_are_located() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("every one of the 100 points tried was undefined"), "{}", stderr(&o));
 }
+
+#[test]
+fn every_searcher_setting_is_checked_against_its_range() {
+    for (set, needle) in [
+        ("a=-1", "setting `a` must lie in (0, 10], found -1"),
+        ("subregions=1", "setting `subregions` must be 0 (automatic) or at least 2"),
+        ("polisher=7", "setting `polisher` must lie in [0, 3], found 7"),
+        ("penalty=0.6", "setting `penalty` must lie in [0, 0.5], found 0.6"),
+        ("points=2.5", "setting `points` needs a whole number >= 0, found 2.5"),
+        ("precision=0", "setting `precision` must lie in (0, 1], found 0"),
+        ("bogus=1", "no setting `bogus`; settings: a, b,"),
+    ] {
+        let o = imita(&["--no-db", "search", "--function", "branin", "--max-evals", "50", "--set", set]);
+        assert_eq!(o.status.code(), Some(2), "--set {set}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "--set {set}: {}", stderr(&o));
+    }
+    let o = imita(&[
+        "--no-db",
+        "search",
+        "--function",
+        "branin",
+        "--max-evals",
+        "50",
+        "--searcher",
+        "supex",
+        "--set",
+        "step=0",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("setting `step` must lie in (0, 1], found 0"), "{}", stderr(&o));
+    // 0 is documented as "by dimension" for points and subregions
+    let o = imita(&["--no-db", "search", "--function", "branin", "--max-evals", "50", "--set", "points=0"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}

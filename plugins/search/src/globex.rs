@@ -171,6 +171,45 @@ impl GlobexParams {
     }
 }
 
+impl crate::space::Settings for GlobexParams {
+    fn check(&self) -> Result<(), String> {
+        use crate::space::in_range;
+        let whole = |k: &str, v: usize, lo: usize, hi: usize| in_range(k, v as f64, lo as f64, false, hi as f64);
+        // 0 is "automatic" where the docs say so
+        whole("subregions", self.subregions, 0, 10_000)?;
+        if self.subregions == 1 {
+            return Err(
+                "setting `subregions` must be 0 (automatic) or at least 2: one subregion has nothing to compete with"
+                    .into(),
+            );
+        }
+        whole("points", self.points, 0, 10_000)?;
+        in_range("a", self.a, 0.0, true, 10.0)?;
+        in_range("b", self.b, 0.0, true, 10.0)?;
+        in_range("side", self.side, 0.0, true, 1.0)?;
+        in_range("precision", self.precision, 0.0, true, 1.0)?;
+        in_range("penalty", self.penalty, 0.0, false, 0.5)?;
+        whole("initial_per_dim", self.initial_per_dim, 0, 1_000_000)?;
+        whole("restart_per_dim", self.restart_per_dim, 0, 1_000_000)?;
+        whole("max_series", self.max_series, 1, 1_000_000)?;
+        whole("polish_per_dim", self.polish_per_dim, 0, 1_000_000)?;
+        in_range("polish_xtol", self.polish_xtol, 0.0, true, 1.0)?;
+        in_range("separation", self.separation, 0.0, false, 1.0)?;
+        in_range("niche_decay", self.niche_decay, 0.0, false, 10.0)?;
+        whole("polish_per_round", self.polish_per_round, 1, 10_000)?;
+        whole("extra_rounds", self.extra_rounds, 0, 100_000)?;
+        whole("polisher", self.polisher, 0, 3)?;
+        in_range("polish_ftol", self.polish_ftol, 0.0, false, 1.0)?;
+        whole("surface", self.surface, 0, 2)?;
+        whole("surface_polish_per_dim", self.surface_polish_per_dim, 0, 1_000_000)?;
+        whole("sweep", self.sweep, 0, 100_000)?;
+        if self.sweep == 1 {
+            return Err("setting `sweep` must be 0 (no sweeps) or at least 2 points per axis".into());
+        }
+        Ok(())
+    }
+}
+
 impl Default for GlobexParams {
     fn default() -> Self {
         GlobexParams {

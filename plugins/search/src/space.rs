@@ -229,13 +229,27 @@ mod tests {
     }
 }
 
+/// A searcher's settings: each value's valid range, checked whenever one is set.
+pub trait Settings: Serialize + for<'de> Deserialize<'de> {
+    /// `Err` naming the first setting outside its range, and the range.
+    fn check(&self) -> Result<(), String>;
+}
+
+/// `Err` unless `lo <= v <= hi` (`open_lo`: `lo < v`), naming the setting.
+pub fn in_range(key: &str, v: f64, lo: f64, open_lo: bool, hi: f64) -> Result<(), String> {
+    let above = if open_lo { v > lo } else { v >= lo };
+    if above && v <= hi {
+        Ok(())
+    } else {
+        let l = if open_lo { "(" } else { "[" };
+        Err(format!("setting `{key}` must lie in {l}{lo}, {hi}], found {v}"))
+    }
+}
+
 /// Set field `key` of a settings struct from `value` through its serde form
-/// (numbers only), naming the known keys when `key` is not one of them.
-pub fn set_field<T: Serialize + for<'de> Deserialize<'de>>(
-    params: &mut T,
-    key: &str,
-    value: f64,
-) -> Result<(), String> {
+/// (numbers only), naming the known keys when `key` is not one of them; the
+/// settings are left as they were when the new value is out of its range.
+pub fn set_field<T: Settings>(params: &mut T, key: &str, value: f64) -> Result<(), String> {
     let mut v = serde_json::to_value(&*params).map_err(|e| e.to_string())?;
     let obj = v.as_object_mut().ok_or("settings are not a table")?;
     let Some(slot) = obj.get_mut(key) else {
@@ -256,6 +270,8 @@ pub fn set_field<T: Serialize + for<'de> Deserialize<'de>>(
         }
         serde_json::json!(value)
     };
-    *params = serde_json::from_value(v).map_err(|e| format!("setting `{key}`: {e}"))?;
+    let new: T = serde_json::from_value(v).map_err(|e| format!("setting `{key}`: {e}"))?;
+    new.check()?;
+    *params = new;
     Ok(())
 }

@@ -28,6 +28,16 @@ pub struct SupexParams {
     pub restarts: usize,
 }
 
+impl crate::space::Settings for SupexParams {
+    fn check(&self) -> Result<(), String> {
+        use crate::space::in_range;
+        in_range("step", self.step, 0.0, true, 1.0)?;
+        in_range("xtol", self.xtol, 0.0, true, 1.0)?;
+        in_range("ftol", self.ftol, 0.0, false, 1.0)?;
+        in_range("restarts", self.restarts as f64, 0.0, false, 10_000.0)
+    }
+}
+
 impl Default for SupexParams {
     fn default() -> Self {
         SupexParams { step: 0.25, xtol: 1e-8, ftol: 1e-12, restarts: 3 }
