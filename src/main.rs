@@ -455,7 +455,19 @@ fn main() -> ExitCode {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     let cli = Cli::parse();
-    match run(cli) {
+    let result = run(cli);
+    // each plugin method that panicked, once, with its count (every call was an error)
+    for p in imita::registry::dynamic::panics() {
+        eprintln!(
+            "warning: plugin `{}`: method `{}` panicked {} time{} (each a failed analysis): {}",
+            p.plugin,
+            p.method,
+            p.count,
+            if p.count == 1 { "" } else { "s" },
+            p.first
+        );
+    }
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");

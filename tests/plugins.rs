@@ -114,3 +114,32 @@ fn a_missing_plugin_file_is_a_clear_error() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("dlopen failed: ") && stderr(&o).contains("not-a-library.so:"), "{}", stderr(&o));
 }
+
+#[test]
+fn a_plugin_that_panics_on_every_trial_point_is_reported_once_with_its_count() {
+    // an optimization whose random analysis is the panicking fixture: every trial point fails
+    let lib = plugin("imita-plugin-panicking");
+    let dir = fresh_dir("panics");
+    std::fs::copy(example("random/two-mass.toml"), dir.join("model.toml")).unwrap();
+    let task = dir.join("task.toml");
+    std::fs::write(
+        &task,
+        "[task]\nname = \"p\"\nmodel = \"model.toml\"\nmax_evals = 50\n\n[[variables]]\nname = \"k\"\n\
+         path = \"links.suspension.stiffness\"\nbounds = [1e4, 3e4]\n\n[[analyses]]\nname = \"r\"\nkind = \"random\"\n\
+         method = \"panicking\"\n\n[criterion]\nexpression = \"r.upper_x.rms\"\n",
+    )
+    .unwrap();
+    let o = imita(&["--plugin", &lib, "--db", dir.join("db").to_str().unwrap(), "optimize", task.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(!err.contains("thread '"), "the plugin's own panic messages are silent: {err}");
+    let lines: Vec<&str> = err.lines().filter(|l| l.contains("panicked")).collect();
+    assert_eq!(lines.len(), 1, "{err}");
+    assert!(
+        lines[0].contains("plugin `imita-plugin-panicking`: method `panicking` panicked 50 times")
+            && lines[0].contains("this fixture always panics"),
+        "{err}"
+    );
+    // and the run says that nothing could be simulated
+    assert!(stdout(&o).contains("no design could be simulated in 50 evaluations"), "{}", stdout(&o));
+}

@@ -19,10 +19,11 @@
 //! and searchers are evaluated in tight loops without a `Result` to carry a
 //! caught panic, and are accepted from linked crates only.
 
+use std::collections::BTreeMap;
 use std::ffi::{c_char, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use imita_core::eigen::EigenProblem;
 use imita_core::linalg::Eigen;
@@ -178,7 +179,7 @@ pub fn load(path: &Path) -> Result<Vec<Registered>, PluginError> {
         return Err(mismatch("rustc version", rustc, imita_core::RUSTC_VERSION.to_string()));
     }
     let crate_name = c_str(decl.crate_name);
-    let mut got = Vec::new();
+    let mut got: Vec<Registered> = Vec::new();
     (decl.register)(&crate_name, &mut |m| got.push(m))
         .map_err(|message| PluginError::Register { path: shown.clone(), message })?;
     for m in &mut got {
@@ -187,8 +188,84 @@ pub fn load(path: &Path) -> Result<Vec<Registered>, PluginError> {
             return Err(PluginError::Kind { path: shown.clone(), name: m.name.clone(), kind: m.kind });
         }
         m.origin = Origin::Plugin(shown.display().to_string());
+        m.make = counted(m.make.clone());
     }
     Ok(got)
+}
+
+/// Panics caught in plugins' methods, by `(plugin, method)`: how many, and the first message.
+static PANICS: Mutex<BTreeMap<(String, String), (usize, String)>> = Mutex::new(BTreeMap::new());
+
+/// One plugin method's caught panics (see [`panics`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PanicCount {
+    /// The plugin.
+    pub plugin: String,
+    /// The method.
+    pub method: String,
+    /// Calls that panicked (each returned as an error).
+    pub count: usize,
+    /// The first panic's message.
+    pub first: String,
+}
+
+/// Every plugin method that panicked in this process, with how often: a caller that
+/// makes many calls (an optimization's trial points) reports each method once with its
+/// count instead of every panic (the plugins' own panic messages are silenced).
+pub fn panics() -> Vec<PanicCount> {
+    let g = PANICS.lock().unwrap_or_else(|e| e.into_inner());
+    g.iter()
+        .map(|((plugin, method), (count, first))| PanicCount {
+            plugin: plugin.clone(),
+            method: method.clone(),
+            count: *count,
+            first: first.clone(),
+        })
+        .collect()
+}
+
+fn note_panic(method: &str, e: &AnalysisError) {
+    if let AnalysisError::Plugin { plugin, message } = e {
+        if let Some(m) = message.strip_prefix("panicked: ") {
+            let mut g = PANICS.lock().unwrap_or_else(|e| e.into_inner());
+            let slot = g.entry((plugin.clone(), method.to_string())).or_insert_with(|| (0, m.to_string()));
+            slot.0 += 1;
+        }
+    }
+}
+
+/// The host's side of a plugin's solver: its caught panics are counted.
+struct Counted<P: Problem> {
+    inner: Box<dyn Solver<P>>,
+}
+
+impl<P: Problem> Solver<P> for Counted<P> {
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+    fn supports(&self, problem: &P) -> Result<(), Unsupported> {
+        self.inner.supports(problem)
+    }
+    fn solve(&self, problem: &P, ctx: &Context<'_>) -> Result<P::Solution, AnalysisError> {
+        let r = self.inner.solve(problem, ctx);
+        if let Err(e) = &r {
+            note_panic(self.inner.name(), e);
+        }
+        r
+    }
+}
+
+fn counted_solver<P: Problem + 'static>(make: crate::Ctor<Box<dyn Solver<P>>>) -> crate::Ctor<Box<dyn Solver<P>>> {
+    Arc::new(move || Box::new(Counted { inner: make() }) as Box<dyn Solver<P>>)
+}
+
+fn counted(make: Make) -> Make {
+    match make {
+        Make::Eigen(f) => Make::Eigen(counted_solver(f)),
+        Make::Transient(f) => Make::Transient(counted_solver(f)),
+        Make::Random(f) => Make::Random(counted_solver(f)),
+        other => other,
+    }
 }
 
 /// The `.so` (`.dylib`, `.dll`) files in the directories of `IMITA_PLUGIN_PATH`, sorted.
@@ -319,6 +396,9 @@ fn guarded_solver<P: Problem + 'static>(
 /// `crate_name` (a plugin's own, not those of crates it links), each
 /// constructor and call wrapped to catch panics. Exported by [`crate::export_plugin!`].
 pub fn register_linked(crate_name: &str, sink: &mut dyn FnMut(Registered)) -> Result<(), String> {
+    // this runs in the plugin's own copy of the standard library: its panic hook would print
+    // every caught panic; the guards return each as an error and the host counts them
+    std::panic::set_hook(Box::new(|_| {}));
     let plugin: Arc<str> = Arc::from(crate_name);
     let mut out = Vec::new();
     catch_unwind(AssertUnwindSafe(|| {
