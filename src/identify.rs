@@ -175,17 +175,33 @@ pub struct Identification {
     pub path: Vec<(String, f64)>,
 }
 
-/// The link laws of an identified model: a table in z and one in z'.
+/// A number at 6 significant digits, as the model file takes it.
+fn num(x: f64) -> String {
+    format!("{x:.5e}")
+}
+
+/// The link keys of an identified model, ready to paste into a `[[links]]` table: the
+/// linear terms (`z`, `z'`) as `stiffness` and `damping`, the rest as a table in z
+/// (`characteristic`) and one in z' (`damping_characteristic`), at 6 significant digits.
 pub fn characteristic(m: &Identified, data: &[Realization]) -> (serde_json::Value, String) {
     if let Some(t) = m.terms.iter().find(|t| t.basis.reads() == Reads::Both) {
         let why = format!("`{}` reads both z and z': no law of the model format expresses it", t.basis.name());
         return (serde_json::json!({ "not_expressible": why }), format!("# {why}\n"));
     }
-    let terms: Vec<(&dyn Basis, f64)> = m.terms.iter().map(|t| (t.basis.as_ref(), t.coefficient)).collect();
+    let linear = |name: &str| m.terms.iter().filter(|t| t.basis.name() == name).map(|t| t.coefficient).sum::<f64>();
+    let (k, b) = (linear("z"), linear("z'"));
+    let terms: Vec<(&dyn Basis, f64)> = m
+        .terms
+        .iter()
+        .filter(|t| !matches!(t.basis.name().as_str(), "z" | "z'"))
+        .map(|t| (t.basis.as_ref(), t.coefficient))
+        .collect();
     let z_max = data.iter().flat_map(|r| r.z.iter()).fold(0.0f64, |a, z| a.max(z.abs()));
     let v_max = data.iter().flat_map(|r| r.v.iter()).fold(0.0f64, |a, v| a.max(v.abs()));
     let mut json = serde_json::Map::new();
-    let mut toml = String::from("stiffness = 0.0\ndamping = 0.0\n");
+    json.insert("stiffness".into(), serde_json::json!(k));
+    json.insert("damping".into(), serde_json::json!(b));
+    let mut toml = format!("stiffness = {}\ndamping = {}\n", num(k), num(b));
     for (key, reads, range) in
         [("characteristic", Reads::Deformation, 1.5 * z_max), ("damping_characteristic", Reads::Rate, 1.5 * v_max)]
     {
@@ -193,7 +209,7 @@ pub fn characteristic(m: &Identified, data: &[Realization]) -> (serde_json::Valu
             continue;
         }
         let pts = imita_disint::tabulate(&terms, reads, range, 60);
-        let list: Vec<String> = pts.iter().map(|(x, f)| format!("[{x:e}, {f:e}]")).collect();
+        let list: Vec<String> = pts.iter().map(|(x, f)| format!("[{}, {}]", num(*x), num(*f))).collect();
         toml.push_str(&format!("{key} = {{ kind = \"table\", axis = \"x\", points = [{}] }}\n", list.join(", ")));
         json.insert(
             key.into(),
@@ -324,6 +340,17 @@ pub enum Case {
     DeadZone,
     /// `k1 z + (k2 - k1) kink(z; s) + b z' + F_c sign(z')`.
     PiecewiseFriction,
+}
+
+impl Case {
+    /// The case in plain words, as the bench prints it.
+    pub fn words(self) -> &'static str {
+        match self {
+            Case::Cubic => "cubic spring",
+            Case::DeadZone => "dead zone",
+            Case::PiecewiseFriction => "kink and friction",
+        }
+    }
 }
 
 /// The true terms of a case: `(name prefix, coefficient, switch)`.
@@ -523,7 +550,7 @@ impl Engine {
             for (k, method) in ["disint", "least-squares"].iter().enumerate() {
                 let n = runs.len().max(1) as f64;
                 rows.push(BenchIdentifyRow {
-                    case: format!("{case:?}"),
+                    case: case.words().into(),
                     method: method.to_string(),
                     trials: runs.len(),
                     right: runs.iter().filter(|r| r[k].0).count() as f64 / n,

@@ -86,21 +86,22 @@ pub fn bench(engine: &Engine, trials: u64, noise: f64, json: bool) -> Result<()>
         return Ok(());
     }
     println!(
-        "{:<18} {:<14} {:>6} {:>8} {:>12} {:>7} {:>11}",
-        "case", "method", "trials", "right", "worst err", "terms", "validation"
+        "{:<18} {:<14} {:>6} {:>8} {:>16} {:>7} {:>16}",
+        "case", "method", "trials", "right", "worst coef err", "terms", "validation err"
     );
+    let pct = |x: f64| if x.is_finite() { format!("{:.2}%", 100.0 * x) } else { "-".into() };
     for r in rows {
-        let worst = if r.median_worst_error.is_finite() { format!("{:.4}", r.median_worst_error) } else { "-".into() };
         println!(
-            "{:<18} {:<14} {:>6} {:>7.0}% {:>12} {:>7.0} {:>11.4}",
+            "{:<18} {:<14} {:>6} {:>7.0}% {:>16} {:>7.0} {:>16}",
             r.case,
             r.method,
             r.trials,
             100.0 * r.right,
-            worst,
+            pct(r.median_worst_error),
             r.median_terms,
-            r.median_validation
+            pct(r.median_validation)
         );
     }
+    println!("right: the true terms and no others, each coefficient within 5%; errors are medians over the trials");
     Ok(())
 }

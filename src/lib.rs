@@ -17,6 +17,46 @@
 //! }
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+//!
+//! A time history, with a number changed at a task-format path:
+//!
+//! ```no_run
+//! let engine = imita::Engine::new()?;
+//! let model = engine.model_with("examples/tutorial/model.toml", &[("links.isolator.stiffness", 4.0e3)])?;
+//! let settings = imita::TransientSettings { t_end: 8.0, dt: 0.002, skip: 4.0, ..Default::default() };
+//! let (_, stats) = engine.simulate(&model, &imita::TransientOptions { settings, ..Default::default() })?;
+//! for (output, s) in &stats {
+//!     println!("{output}: swing {:.4e}, rms {:.4e}", s.swing, s.rms);
+//! }
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! A global search of a closure (each point a design vector; `Err` or NaN: undefined there):
+//!
+//! ```no_run
+//! use std::ops::ControlFlow;
+//! let engine = imita::Engine::new()?;
+//! let spec = imita::search::SearchSpec {
+//!     bounds: imita::core::Bounds { lower: vec![-5.0, -5.0], upper: vec![5.0, 5.0] },
+//!     extremes: 3,
+//!     ..Default::default()
+//! };
+//! let f = |x: &[f64]| -> Result<f64, String> { Ok((x[0] - 1.0).powi(2) + (x[1] * x[0]).sin()) };
+//! let out = engine.search(&spec, &f, &mut |_| ControlFlow::Continue(()))?;
+//! for e in &out.extremes {
+//!     println!("{:?} -> {}", e.x, e.f);
+//! }
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! An optimization task, kept in the results database:
+//!
+//! ```no_run
+//! let engine = imita::Engine::new()?;
+//! let report = engine.optimize("examples/tutorial/task.toml", &imita::task::RunOptions::default())?;
+//! println!("best F = {} after {} evaluations", report.best[0].f, report.evaluations);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub use imita_core as core;
 pub use imita_core::eigen::{EigenProblem, EigenSolution, Mode};
@@ -366,6 +406,34 @@ impl Engine {
     /// Validate model text known to the user as `file`.
     pub fn parse_model(&self, file: &str, text: &str) -> Result<Model, ModelError> {
         imita_core::parse::parse_model(file, text, &self.registry)
+    }
+
+    /// The model in `file` with numbers replaced at the task format's paths
+    /// (`links.S1.stiffness[2]`, `bodies.m1.mass`; see docs/task-format.md), validated
+    /// as a whole: vary parameters without editing text. A path that names no number
+    /// is an error listing the valid paths nearest to it.
+    ///
+    /// ```no_run
+    /// let engine = imita::Engine::new()?;
+    /// let stiffer = engine.model_with("examples/tutorial/model.toml", &[("links.isolator.stiffness", 1.2e4)])?;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn model_with(&self, file: &str, values: &[(&str, f64)]) -> Result<Model, ModelError> {
+        let template = task::design::Template::read(file)?;
+        let paths: Vec<&str> = values.iter().map(|(p, _)| *p).collect();
+        let slots = match template.resolve(&paths)? {
+            Ok(s) => s,
+            Err((i, near)) => {
+                return Err(ModelError::Missing {
+                    at: imita_core::error::Location { file: file.to_string(), line: 1, column: 1 },
+                    key: paths[i].to_string(),
+                    expected: format!("a number at this path in the model; valid paths nearby: {}", near.join(", ")),
+                })
+            }
+        };
+        let refs: Vec<&task::design::Slot> = slots.iter().collect();
+        let numbers: Vec<f64> = values.iter().map(|(_, v)| *v).collect();
+        self.parse_model(file, &template.with(&refs, &numbers))
     }
 
     /// Assemble the linear part.

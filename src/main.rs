@@ -69,6 +69,9 @@ pub(crate) enum Command {
         /// Linear algebra backend: auto, nalgebra or faer.
         #[arg(long, default_value = "auto")]
         linalg: String,
+        /// Run a dense analysis above state order 4000 (see `dense_size_guard`).
+        #[arg(long)]
+        large: bool,
     },
     /// Time history from rest (or the model's [initial] values) to --t-end.
     #[command(allow_negative_numbers = true)]
@@ -153,6 +156,9 @@ pub(crate) enum Command {
     Random {
         /// The model file (TOML).
         model: String,
+        /// Run a dense analysis above state order 4000.
+        #[arg(long)]
+        large: bool,
         /// Random-response method: auto, lyapunov, spectral (see `imita methods`).
         #[arg(long, default_value = "auto")]
         method: String,
@@ -696,7 +702,7 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
             let m = engine.load_model(&model)?;
             check(&m, json)
         }
-        Command::Eigen { model, json, omega, shapes, method, linalg } => {
+        Command::Eigen { model, json, omega, shapes, method, linalg, large } => {
             if let Some(w) = omega {
                 if !(w.is_finite() && w > 0.0) {
                     return Err(BadArgument(format!(
@@ -706,6 +712,7 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
                 }
             }
             let m = engine.load_model(&model)?;
+            dense_size_guard("eigen", m.n(), large)?;
             let opts = EigenOptions { method: auto(&method), linalg: auto(&linalg), shapes };
             let sol = engine.eigen(&m, &opts).with_context(|| format!("eigen analysis of {model}"))?;
             print_eigen(&m, &sol, omega, json);
@@ -792,7 +799,19 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
             let m = engine.load_model(&model)?;
             compare_transient(&engine, &m, t_end, dt, accuracy, repeats.max(1))
         }
-        Command::Random { model, method, tolerance, tolerance_percent, samples, terms, seed, tau, plot, json } => {
+        Command::Random {
+            model,
+            large,
+            method,
+            tolerance,
+            tolerance_percent,
+            samples,
+            terms,
+            seed,
+            tau,
+            plot,
+            json,
+        } => {
             if let Some(t) = tau.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
                 return Err(BadArgument(format!("--tau: expected lags >= 0, found {t}")).into());
             }
@@ -813,6 +832,7 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
                 return Err(BadArgument(format!("--tolerance: expected a number in (0, 1), found {tolerance}")).into());
             }
             let m = engine.load_model(&model)?;
+            dense_size_guard("random", m.n(), large)?;
             let (problem, sol) = engine
                 .random_opts(
                     &m,
@@ -1115,6 +1135,29 @@ fn print_random(m: &Model, p: &imita::RandomProblem, sol: &imita::RandomSolution
     if !p.ignored.is_empty() {
         println!("deterministic excitations left out (they add a mean response): {}", p.ignored.join(", "));
     }
+}
+
+/// The largest state order (twice the coordinates) a dense analysis (eigen, the linear random
+/// methods) takes without `--large`: about 75 s and 1.5 GB on two cores. Its cost grows with
+/// the cube of the order and its memory with the square, so a 5000-body chain (order 10 000)
+/// would take some 20 minutes and 10 GB with no output.
+pub(crate) const DENSE_ORDER_LIMIT: usize = 4000;
+
+/// Refuse a dense analysis above [`DENSE_ORDER_LIMIT`] unless `--large`, with what it would cost.
+fn dense_size_guard(what: &str, n: usize, large: bool) -> Result<()> {
+    let order = 2 * n;
+    if order <= DENSE_ORDER_LIMIT || large {
+        return Ok(());
+    }
+    // measured: state order 1000 in 1.2 s (eigen, 2 cores); about 6 dense complex matrices of the order
+    let secs = 1.2 * (order as f64 / 1000.0).powi(3);
+    let gb = 6.0 * 16.0 * (order as f64).powi(2) / 1e9;
+    Err(BadArgument(format!(
+        "{what}: the model has {n} coordinates, a dense state matrix of order {order}: about {gb:.1} GB and \
+         {:.0} minutes on two cores (the limit without --large is order {DENSE_ORDER_LIMIT}); give --large to run it",
+        secs / 60.0
+    ))
+    .into())
 }
 
 /// How often progress lines are written when standard error is not a terminal:

@@ -187,6 +187,21 @@ pub struct SearchSpec {
     pub settings: Vec<(String, f64)>,
 }
 
+impl Default for SearchSpec {
+    /// Globex, an empty box (set `bounds`), 5000 evaluations, one extreme, seed 0, every core.
+    fn default() -> Self {
+        SearchSpec {
+            searcher: "globex".into(),
+            bounds: Bounds { lower: vec![], upper: vec![] },
+            max_evals: 5000,
+            extremes: 1,
+            seed: 0,
+            threads: None,
+            settings: vec![],
+        }
+    }
+}
+
 impl Engine {
     /// Run a search; `observer` sees every series.
     pub fn search(

@@ -214,19 +214,24 @@ pub fn stats(engine: &Engine, json_out: bool) -> Result<()> {
     for (m, k) in &machines {
         println!("  {k:>6} from {m}{}", if *m == here { " (this machine)" } else { " (not used here)" });
     }
+    // columns as wide as their widest entry (serde_json values ignore width in Display: as text first)
+    let text = |r: &serde_json::Value, k: &str| r[k].as_str().map(str::to_string).unwrap_or_else(|| r[k].to_string());
+    let wk = rows.iter().map(|r| text(r, "kind").len()).chain([4]).max().unwrap_or(4);
+    let wm = rows.iter().map(|r| text(r, "method").len()).chain([6]).max().unwrap_or(6);
+    let ns: Vec<String> = rows.iter().map(|r| format!("{}..{}", text(r, "n_min"), text(r, "n_max"))).collect();
+    let wn = ns.iter().map(String::len).chain([1]).max().unwrap_or(1);
     println!(
-        "{:<24} {:<14} {:>7} {:>6} {:>9} {:>14}  model",
+        "{:<wk$}  {:<wm$}  {:>7}  {:>6}  {:>wn$}  {:>13}  model",
         "kind", "method", "records", "runs", "n", "median s/work"
     );
-    for r in rows {
+    for (r, n) in rows.iter().zip(&ns) {
         println!(
-            "{:<24} {:<14} {:>7} {:>6} {:>4}..{:<4} {:>14.3e}  {}",
-            r["kind"].as_str().unwrap_or(""),
-            r["method"].as_str().unwrap_or(""),
-            r["records"],
-            r["from_runs"],
-            r["n_min"],
-            r["n_max"],
+            "{:<wk$}  {:<wm$}  {:>7}  {:>6}  {:>wn$}  {:>13.3e}  {}",
+            text(r, "kind"),
+            text(r, "method"),
+            text(r, "records"),
+            text(r, "from_runs"),
+            n,
             r["median_seconds_per_work"].as_f64().unwrap_or(0.0),
             if r["fitted"].as_bool() == Some(true) { "fitted" } else { "prior (too few records)" }
         );

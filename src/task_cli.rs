@@ -139,6 +139,13 @@ fn unmet(task: &Task, bindings: &std::collections::BTreeMap<String, [f64; 2]>, r
                 out.push(format!("     {} = {:.6e}, {w}", m.name, get(&m.side.state)));
             }
         }
+    } else if task.minimized().is_empty() && b.f3.abs() > task.penalties.side / 4.0 {
+        out.push(format!(
+            "warning: the criterion's value is beyond the range where F3 is the criterion itself \
+             (|F3| <= side / 4 = {}): F3 is shown compressed (the order is kept); raise [penalties] \
+             (side above 4 |criterion|, pure above 2 side, failed above 1.5 pure + side)",
+            task.penalties.side / 4.0
+        ));
     } else {
         let far: Vec<String> = task
             .bindings_in_force(bindings)

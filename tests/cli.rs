@@ -274,3 +274,32 @@ fn every_searcher_setting_is_checked_against_its_range() {
     let o = imita(&["--no-db", "search", "--function", "branin", "--max-evals", "50", "--set", "points=0"]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+#[test]
+fn a_dense_analysis_above_order_4000_is_refused_with_its_cost_unless_large() {
+    // a chain of 2001 bodies: state order 4002 (a 5000-body chain's eigen once ran past 60 s at 1 GB, silent)
+    let mut m = String::from("[model]\nname = \"long chain\"\nstructure = \"chain\"\n");
+    for i in 0..2001 {
+        m.push_str(&format!("[[bodies]]\nname = \"b{i}\"\nmass = 1.0\n"));
+    }
+    for i in 0..2001 {
+        let other = if i == 0 { "ground".to_string() } else { format!("b{}", i - 1) };
+        m.push_str(&format!(
+            "[[links]]\nname = \"k{i}\"\nbodies = [\"b{i}\", \"{other}\"]\nstiffness = 1.0e3\ndamping = 1.0\n"
+        ));
+    }
+    let model = temp_file("long-chain.toml", &m);
+    for cmd in ["eigen", "random"] {
+        let t0 = std::time::Instant::now();
+        let o = imita(&["--no-db", cmd, &model]);
+        assert_eq!(o.status.code(), Some(2), "{cmd}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(
+            e.contains(&format!("{cmd}: the model has 2001 coordinates, a dense state matrix of order 4002"))
+                && e.contains("GB")
+                && e.contains("give --large to run it"),
+            "{e}"
+        );
+        assert!(t0.elapsed().as_secs() < 20, "refused up front");
+    }
+}

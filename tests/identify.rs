@@ -64,6 +64,18 @@ fn identify_cli_reports_terms_fits_validation_and_a_characteristic() {
     assert!(j["validation"]["relative_error"].as_f64().unwrap() < 0.06);
     assert_eq!(j["characteristic"]["characteristic"]["kind"], "table");
     assert_eq!(j["characteristic"]["damping_characteristic"]["kind"], "table");
+    // paste-ready: the linear terms as the link's stiffness and damping (truth 1e4 N/m and
+    // 60 N s/m), every number at 6 significant digits
+    let (k, b) = (j["characteristic"]["stiffness"].as_f64().unwrap(), j["characteristic"]["damping"].as_f64().unwrap());
+    assert!((k - 1e4).abs() < 0.05 * 1e4 && (b - 60.0).abs() < 0.05 * 60.0, "stiffness {k}, damping {b}");
+    let toml = j["toml"].as_str().unwrap();
+    assert!(toml.starts_with(&format!("stiffness = {k:.5e}\ndamping = {b:.5e}\n")), "{toml}");
+    for n in toml
+        .split(|c: char| c == '[' || c == ']' || c == ',' || c == ' ')
+        .filter(|w| w.contains('e') && w.parse::<f64>().is_ok())
+    {
+        assert_eq!(n.split('e').next().unwrap().trim_start_matches('-').len(), 7, "{n}: not 6 significant digits");
+    }
     assert!(std::fs::metadata(&plot).unwrap().len() > 1000);
 }
 

@@ -406,3 +406,24 @@ fn off_a_terminal_optimize_writes_a_progress_line_at_the_set_interval() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("IMITA_PROGRESS_EVERY=soon: expected seconds in (0, 1e6]; using 10"), "{}", stderr(&o));
 }
+
+#[test]
+fn a_criterion_beyond_the_penalties_range_is_warned_and_larger_penalties_keep_it_whole() {
+    let db = fresh_dir("db");
+    let cut = TASK.find("[[minimize]]").unwrap();
+    // the absorber force's swing is some tens of N: times 1000, tens of thousands
+    let big = format!("{}[criterion]\nexpression = \"run.f2.swing * 1000\"\n", &TASK[..cut]);
+    let file = common::task_dir("big", MODEL, &big);
+    let o = run(&db, &["optimize", &file, "--run", "big", "--max-evals", "60"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("warning: the criterion's value is beyond the range where F3 is the criterion itself"),
+        "{}",
+        stdout(&o)
+    );
+    let file =
+        common::task_dir("big2", MODEL, &format!("{big}\n[penalties]\nside = 1e9\npure = 1e11\nfailed = 1e12\n"));
+    let r = json(&run(&db, &["optimize", &file, "--run", "big2", "--max-evals", "60", "--json"]));
+    let b = &r["best"][0];
+    assert_eq!(b["F3"].as_f64().unwrap(), b["state"]["run.f2.swing"].as_f64().unwrap() * 1000.0);
+}

@@ -112,7 +112,7 @@ fn a_run_killed_at_any_of_twenty_moments_resumes_to_the_uninterrupted_run() {
 fn runs_show_and_export_read_while_an_optimization_writes_and_sigint_leaves_it_resumable() {
     let db = fresh_dir("db").join("timings.sled");
     let file = task(1_000_000);
-    let mut child = spawn(&db, &["optimize", &file, "--run", "live", "--json"]);
+    let child = spawn(&db, &["optimize", &file, "--run", "live", "--json"]);
     // wait for its first series
     let t0 = Instant::now();
     loop {
@@ -127,7 +127,7 @@ fn runs_show_and_export_read_while_an_optimization_writes_and_sigint_leaves_it_r
     let shown = with_db(&db, &["show", "live", "--json"]);
     assert!(shown.status.success(), "show while writing: {}", stderr(&shown));
     let csv = export(&db, "live");
-    assert!(csv.lines().count() > 1);
+    assert!(csv.lines().count() > 2, "the intervals line, the header and points: {csv}");
     let info = with_db(&db, &["db", "info"]);
     assert!(info.status.success() && stdout(&info).contains("live"), "{}", stdout(&info));
     // SIGINT: the series in progress is committed, the run is interrupted, the hint printed

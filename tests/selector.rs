@@ -23,6 +23,16 @@ fn training_stores_records_that_the_selector_then_fits() {
     assert!(stdout(&o).contains("timing records in"), "{}", stdout(&o));
     let s = json(&["--db", &db, "selector", "stats", "--json"]);
     assert!(s["records"].as_u64().unwrap() > 16, "{s}");
+    // the text table's columns line up (serde values once ignored the widths)
+    let text = stdout(&imita(&["--db", &db, "selector", "stats"]));
+    let lines: Vec<&str> = text.lines().skip_while(|l| !l.starts_with("kind ")).collect();
+    assert!(lines.len() > 3, "{text}");
+    let at = lines[0].find("model").unwrap();
+    let records = lines[0].find("records").unwrap() + "records".len();
+    for l in &lines[1..] {
+        assert!(l[at..].starts_with("fitted") || l[at..].starts_with("prior"), "misaligned: {l}\n{text}");
+        assert!(l.as_bytes()[records - 1].is_ascii_digit() && l.as_bytes()[records] == b' ', "records column: {l}");
+    }
     let methods: Vec<&str> = s["methods"].as_array().unwrap().iter().map(|m| m["method"].as_str().unwrap()).collect();
     for m in ["lyapunov", "correlation", "nalgebra", "faer"] {
         assert!(methods.contains(&m), "{m} not trained: {methods:?}");
