@@ -5,7 +5,7 @@
 //! refusing duplicate names with both origins. The registry implements
 //! [`Catalog`], so the model parser finds link and excitation laws here, and
 //! it chooses among applicable methods of a kind by predicted cost
-//! ([`Registry::choose_eigen`], [`Registry::linalg_for`]).
+//! ([`Registry::choose_eigen`], [`Registry::linalg_auto`]).
 //!
 //! A plugin registers a method with one declaration:
 //!

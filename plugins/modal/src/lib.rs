@@ -16,9 +16,9 @@
 //!   problem $C\varphi = \omega^2 A \varphi$ of order $n$, then each mode's
 //!   $\lambda^2 + b_j \lambda + \omega_j^2 = 0$ with $b_j = \varphi_j^T B \varphi_j$.
 //!
-//! ```no_run
-//! // used through the registry: imita_registry::Registry::builtin()?.choose_eigen(None, &problem)
-//! ```
+//! Both are used through the registry, which picks one by predicted cost:
+//! `imita_registry::Registry::builtin()?.choose_eigen(None, &problem)` (or by name,
+//! `Some("classical")`), or `imita::Engine::eigen` from a model file.
 
 use imita_core::assemble::LinearSystem;
 use imita_core::eigen::{modes_from, zero_eigenvalues, EigenProblem, EigenSolution};
