@@ -782,7 +782,7 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
                 write_csv(path, &m, &sol).with_context(|| format!("writing {path}"))?;
             }
             if let Some(path) = &plot {
-                plot::history(path, &m, &sol).with_context(|| format!("writing {path}"))?;
+                plot::history(path, &m, &sol, skip).with_context(|| format!("writing {path}"))?;
             }
             print_transient(&m, &sol, &stats, skip, t_end, json);
             // (on standard error with --json, whose standard output is one JSON document)

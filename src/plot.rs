@@ -15,27 +15,86 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-/// Displacements of every coordinate against time.
-pub fn history(path: &str, m: &Model, sol: &TransientSolution) -> Result<()> {
+/// A tick label that stays short at any magnitude: `0`, `2.5`, `0.013`, `1.2e5`, `-3e-7`.
+pub fn tick(v: &f64) -> String {
+    let v = *v;
+    if v == 0.0 || !v.is_finite() {
+        return if v == 0.0 { "0".into() } else { format!("{v}") };
+    }
+    let a = v.abs();
+    if (1e-3..1e4).contains(&a) {
+        // four significant digits, trailing zeros dropped
+        let digits = (3 - a.log10().floor() as i32).max(0) as usize;
+        let t = format!("{v:.digits$}");
+        let t = if t.contains('.') { t.trim_end_matches('0').trim_end_matches('.').to_string() } else { t };
+        return t;
+    }
+    let t = format!("{v:.2e}");
+    let (m, e) = t.split_once('e').unwrap_or((&t, "0"));
+    let m = if m.contains('.') { m.trim_end_matches('0').trim_end_matches('.') } else { m };
+    format!("{m}e{e}")
+}
+
+/// Samples per coordinate above which a time history is drawn as its envelope
+/// (the least and greatest value in each of this many time bins) instead of a line
+/// through every sample, which on a long run is a solid block.
+const ENVELOPE_BINS: usize = 800;
+
+/// The coordinates against time over `[skip, t_end]` (`--skip`): a line per coordinate,
+/// or on long runs its envelope per time bin, with a legend.
+pub fn history(path: &str, m: &Model, sol: &TransientSolution, skip: f64) -> Result<()> {
     let root = SVGBackend::new(path, (1000, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    let (y0, y1) = range(sol.q.iter().flat_map(|q| q.iter().copied()));
-    let t1 = sol.t.last().copied().unwrap_or(1.0);
+    let first = sol.t.partition_point(|t| *t < skip);
+    let (ts, qs) = (&sol.t[first..], &sol.q[first..]);
+    let (y0, y1) = range(qs.iter().flat_map(|q| q.iter().copied()));
+    let t0 = ts.first().copied().unwrap_or(0.0);
+    let t1 = ts.last().copied().unwrap_or(1.0).max(t0 + 1e-12);
+    let envelope = ts.len() > 2 * ENVELOPE_BINS;
+    let caption = format!(
+        "{} ({}){}",
+        m.name,
+        sol.method,
+        if envelope { format!(": envelope of {} samples in {ENVELOPE_BINS} bins", ts.len()) } else { String::new() }
+    );
     let mut chart = ChartBuilder::on(&root)
-        .caption(format!("{} ({})", m.name, sol.method), ("sans-serif", 22))
+        .caption(caption, ("sans-serif", 20))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(70)
-        .build_cartesian_2d(0.0..t1, y0..y1)
+        .build_cartesian_2d(t0..t1, y0..y1)
         .map_err(|e| anyhow!("{e}"))?;
-    chart.configure_mesh().x_desc("t [s]").y_desc("q").draw().map_err(|e| anyhow!("{e}"))?;
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_desc("q [m, rad]")
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
     for (i, c) in m.coordinates().iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
-        chart
-            .draw_series(LineSeries::new(sol.t.iter().zip(&sol.q).map(|(t, q)| (*t, q[i])), color.stroke_width(2)))
-            .map_err(|e| anyhow!("{e}"))?
-            .label(c.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+        let series = if envelope {
+            // per bin: (mid time, min, max); drawn as a filled band between the two
+            let bins: Vec<(f64, f64, f64)> = (0..ENVELOPE_BINS)
+                .filter_map(|b| {
+                    let (a, z) = (b * ts.len() / ENVELOPE_BINS, ((b + 1) * ts.len() / ENVELOPE_BINS).min(ts.len()));
+                    let vals = qs[a..z].iter().map(|q| q[i]);
+                    let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
+                    (z > a).then(|| (0.5 * (ts[a] + ts[z - 1]), lo, hi))
+                })
+                .collect();
+            let band: Vec<(f64, f64)> =
+                bins.iter().map(|b| (b.0, b.2)).chain(bins.iter().rev().map(|b| (b.0, b.1))).collect();
+            chart
+                .draw_series(std::iter::once(Polygon::new(band, color.mix(0.35).filled())))
+                .map_err(|e| anyhow!("{e}"))?
+        } else {
+            chart
+                .draw_series(LineSeries::new(ts.iter().zip(qs).map(|(t, q)| (*t, q[i])), color.stroke_width(2)))
+                .map_err(|e| anyhow!("{e}"))?
+        };
+        series.label(c.clone()).legend(move |(x, y)| Rectangle::new([(x, y - 4), (x + 20, y + 4)], color.filled()));
     }
     chart
         .configure_series_labels()
@@ -76,7 +135,13 @@ pub fn link(path: &str, l: &LinkDef) -> Result<()> {
             .y_label_area_size(70)
             .build_cartesian_2d(-span..span, f0..f1)
             .map_err(|e| anyhow!("{e}"))?;
-        chart.configure_mesh().y_desc("F [N]").draw().map_err(|e| anyhow!("{e}"))?;
+        chart
+            .configure_mesh()
+            .y_desc("F [N]")
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
         chart
             .draw_series(LineSeries::new(zs.iter().map(|&z| (z, force(z))), BLUE.stroke_width(2)))
             .map_err(|e| anyhow!("{e}"))?;
@@ -102,7 +167,14 @@ pub fn correlations(path: &str, m: &Model, tau: &[f64], k: &[nalgebra::DMatrix<f
         .y_label_area_size(80)
         .build_cartesian_2d(0.0..t1, y0..y1)
         .map_err(|e| anyhow!("{e}"))?;
-    chart.configure_mesh().x_desc("tau [s]").y_desc("K").draw().map_err(|e| anyhow!("{e}"))?;
+    chart
+        .configure_mesh()
+        .x_desc("tau [s]")
+        .y_desc("K")
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
     for (i, c) in m.coordinates().iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
         chart
@@ -214,7 +286,14 @@ pub fn run(
         .y_label_area_size(70)
         .build_cartesian_2d(0.0..n, lo..hi)
         .map_err(|x| e(&x))?;
-    chart.configure_mesh().x_desc("evaluations").y_desc("log10 F").draw().map_err(|x| e(&x))?;
+    chart
+        .configure_mesh()
+        .x_desc("evaluations")
+        .y_desc("log10 F")
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .draw()
+        .map_err(|x| e(&x))?;
     chart
         .draw_series(LineSeries::new(curve.iter().map(|(i, f)| (*i, f.log10())), BLUE.stroke_width(2)))
         .map_err(|x| e(&x))?;
@@ -267,35 +346,66 @@ pub fn run(
     }
     root.present().map_err(|x| e(&x))?;
 
-    // 3. projections on (x1, x2), (x3, x4), ...
+    // 3. projections on (x1, x2), (x3, x4), ...: every design variable in some panel
+    // (an odd last one beside the first; a single one against log10 F)
     let m = task.variables.len();
-    let pairs: Vec<(usize, usize)> = (0..m / 2).map(|k| (2 * k, 2 * k + 1)).take(6).collect();
-    let pairs = if pairs.is_empty() { vec![(0, 0)] } else { pairs };
+    let mut pairs: Vec<(usize, Option<usize>)> = (0..m / 2).map(|k| (2 * k, Some(2 * k + 1))).collect();
+    if m % 2 == 1 {
+        pairs.push((m - 1, (m > 1).then_some(0)));
+    }
     let path = format!("{dir}/projections.svg");
-    let cols = pairs.len().min(3);
-    let rows_n = pairs.len().div_ceil(cols);
-    let root = SVGBackend::new(&path, (400 * cols as u32, 400 * rows_n as u32)).into_drawing_area();
+    let cols = pairs.len().clamp(1, 3);
+    let rows_n = pairs.len().div_ceil(cols).max(1);
+    let root = SVGBackend::new(&path, (420 * cols as u32, 420 * rows_n as u32 + 40)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
+    let top = rows.len() / 10;
+    let root = root
+        .titled(
+            &format!(
+                "run {}: trial points on pairs of design variables; red: the best {top} by F (a tenth), blue: the other {}",
+                meta.id,
+                rows.len() - top
+            ),
+            ("sans-serif", 16),
+        )
+        .map_err(|x| e(&x))?;
     let areas = root.split_evenly((rows_n, cols));
     let mut order: Vec<usize> = (0..rows.len()).collect();
-    order.sort_by(|a, b| {
-        (rows[*b].f1 + rows[*b].f2 + rows[*b].f3).total_cmp(&(rows[*a].f1 + rows[*a].f2 + rows[*a].f3))
-    });
-    let top = rows.len() / 10;
+    let total = |r: &imita::registry::PointRow| r.f1 + r.f2 + r.f3;
+    order.sort_by(|a, b| total(&rows[*b]).total_cmp(&total(&rows[*a])));
+    let flog = |r: &imita::registry::PointRow| total(r).max(1e-300).log10();
+    let (flo, fhi) = range(rows.iter().map(flog).filter(|v| v.is_finite()));
     for ((i, j), area) in pairs.iter().zip(areas.iter()) {
-        let (vi, vj) = (&task.variables[*i], &task.variables[*j]);
+        let vi = &task.variables[*i];
+        let (ylo, yhi, ydesc) = match j {
+            Some(j) => (task.variables[*j].min, task.variables[*j].max, task.variables[*j].name.clone()),
+            None => (flo, fhi, "log10 F".to_string()),
+        };
         let mut chart = ChartBuilder::on(area)
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(55)
-            .build_cartesian_2d(vi.min..vi.max, vj.min..vj.max)
+            .margin(14)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(vi.min..vi.max, ylo..yhi)
             .map_err(|x| e(&x))?;
-        chart.configure_mesh().x_desc(vi.name.as_str()).y_desc(vj.name.as_str()).draw().map_err(|x| e(&x))?;
+        chart
+            .configure_mesh()
+            .x_desc(vi.name.as_str())
+            .y_desc(ydesc.as_str())
+            .x_labels(4)
+            .y_labels(5)
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
+            .draw()
+            .map_err(|x| e(&x))?;
         chart
             .draw_series(order.iter().enumerate().map(|(rank, &k)| {
                 let good = rank + top >= rows.len();
                 let style = if good { RED.filled() } else { BLUE.mix(0.25).filled() };
-                Circle::new((rows[k].x[*i], rows[k].x[*j]), if good { 3 } else { 2 }, style)
+                let y = match j {
+                    Some(j) => rows[k].x[*j],
+                    None => flog(&rows[k]),
+                };
+                Circle::new((rows[k].x[*i], y), if good { 3 } else { 2 }, style)
             }))
             .map_err(|x| e(&x))?;
     }

@@ -124,3 +124,48 @@ fn simulate_out_holds_the_models_outputs_and_every_written_file_is_named() {
     assert_eq!(text.lines().count(), 1 + 51);
     assert!(text.lines().all(|l| l.split(',').count() == head.len()));
 }
+
+/// The text elements of an SVG file.
+fn svg_texts(path: &std::path::Path) -> Vec<String> {
+    let s = std::fs::read_to_string(path).unwrap();
+    s.split("<text")
+        .skip(1)
+        .filter_map(|t| t.split_once('>').and_then(|(_, r)| r.split_once("</text>")))
+        .map(|(t, _)| t.trim().to_string())
+        .collect()
+}
+
+#[test]
+fn a_long_run_is_plotted_as_its_envelope_from_skip_on_with_short_tick_labels() {
+    let dir = common::fresh_dir("plot");
+    let svg = dir.join("long.svg");
+    let model = common::example("tutorial/model.toml");
+    let o = imita(&[
+        "--no-db",
+        "simulate",
+        &model,
+        "--t-end",
+        "60",
+        "--dt",
+        "0.002",
+        "--skip",
+        "20",
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let texts = svg_texts(&svg);
+    assert!(texts.iter().any(|t| t.contains("envelope of 20001 samples in 800 bins")), "{texts:?}");
+    assert!(texts.iter().any(|t| t == "frame.x") && texts.iter().any(|t| t == "machine.x"), "a legend: {texts:?}");
+    let ticks: Vec<f64> = texts.iter().filter_map(|t| t.parse::<f64>().ok()).collect();
+    assert!(ticks.len() > 6, "{texts:?}");
+    for t in texts.iter().filter(|t| t.parse::<f64>().is_ok()) {
+        assert!(t.len() <= 7, "tick label {t}");
+    }
+    // the time axis starts at --skip: no tick below 20 s among the time ticks (the ones >= 1)
+    assert!(ticks.iter().filter(|v| **v >= 1.0).all(|v| *v >= 20.0), "{ticks:?}");
+    // a short run is a line per coordinate, no envelope
+    let o = imita(&["--no-db", "simulate", &model, "--t-end", "2", "--dt", "0.002", "--plot", svg.to_str().unwrap()]);
+    assert!(o.status.success());
+    assert!(!svg_texts(&svg).iter().any(|t| t.contains("envelope")));
+}

@@ -427,3 +427,30 @@ fn a_criterion_beyond_the_penalties_range_is_warned_and_larger_penalties_keep_it
     let b = &r["best"][0];
     assert_eq!(b["F3"].as_f64().unwrap(), b["state"]["run.f2.swing"].as_f64().unwrap() * 1000.0);
 }
+
+#[test]
+fn show_plot_projections_name_every_variable_with_short_ticks_and_a_legend() {
+    let db = fresh_dir("db");
+    // three variables: the odd one gets a panel too
+    let file = task_dir(|t| {
+        t.replace("[[analyses]]\nname = \"modes\"", "[[variables]]\nname = \"c2\"\npath = \"links.k2.damping\"\nbounds = [1.0, 50.0]\n\n[[analyses]]\nname = \"modes\"")
+    });
+    assert!(run(&db, &["optimize", &file, "--run", "pl", "--max-evals", "100"]).status.success());
+    let dir = db.join("plots");
+    let o = run(&db, &["show", "pl", "--plot", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = std::fs::read_to_string(dir.join("projections.svg")).unwrap();
+    let texts: Vec<String> = s
+        .split("<text")
+        .skip(1)
+        .filter_map(|t| t.split_once('>').and_then(|(_, r)| r.split_once("</text>")))
+        .map(|(t, _)| t.trim().to_string())
+        .collect();
+    for v in ["k2", "m2", "c2"] {
+        assert!(texts.iter().any(|t| t == v), "{v} not drawn: {texts:?}");
+    }
+    assert!(texts.iter().any(|t| t.contains("red: the best 10 by F")), "{texts:?}");
+    for t in texts.iter().filter(|t| t.parse::<f64>().is_ok()) {
+        assert!(t.len() <= 7, "tick label {t}: {texts:?}");
+    }
+}
