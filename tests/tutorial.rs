@@ -124,6 +124,8 @@ fn the_tutorial_task_finds_a_design_inside_every_constraint_and_the_dialog_goes_
     // the report's legend, the plots, the export and a tighter interval
     let out = ok(with_db(&db, &["show", "tutorial", "--plot", db.join("plots").to_str().unwrap()]));
     assert!(out.contains("binding intervals: ground_force = [0, 2000]"), "{out}");
+    // the task's units beside the values
+    assert!(out.contains(" N [MQN +") && out.contains("modes.f1 = ") && out.contains(" Hz"), "{out}");
     for f in ["objective.svg", "compromise.svg", "projections.svg"] {
         assert!(db.join("plots").join(f).exists(), "{f}");
     }

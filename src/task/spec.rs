@@ -79,6 +79,8 @@ pub struct Bound {
     pub min: f64,
     /// Upper limit.
     pub max: f64,
+    /// The unit the report prints beside the value (`unit = "mm"`; empty: none).
+    pub unit: String,
 }
 
 /// How a minimized quantity is normalized.
@@ -515,12 +517,13 @@ impl Task {
         // pure constraints
         let mut constraints = Vec::new();
         for t in tables(&root, "constraints")? {
-            t.finish(&["state", "min", "max"])?;
+            t.finish(&["state", "min", "max", "unit"])?;
             let sv = t.req("state", "a state variable or an array of them")?;
             let (min, max) = open_bound(&t, &sv)?;
+            let unit = t.opt_str("unit")?.unwrap_or_default();
             let list = if sv.is_array() { sv.as_array()? } else { vec![sv.clone()] };
             for v in &list {
-                constraints.push(Bound { state: state_of(v)?, min, max });
+                constraints.push(Bound { state: state_of(v)?, min, max, unit: unit.clone() });
             }
         }
 
@@ -558,10 +561,11 @@ impl Task {
             (false, None) => {
                 let mut mqs = Vec::new();
                 for t in &mt {
-                    t.finish(&["name", "state", "min", "max", "binding", "normalize"])?;
+                    t.finish(&["name", "state", "min", "max", "binding", "normalize", "unit"])?;
                     let sv = t.req("state", "a state variable")?;
                     let state = state_of(&sv)?;
                     let (min, max) = open_bound(t, &sv)?;
+                    let unit = t.opt_str("unit")?.unwrap_or_default();
                     let normalize = match t.opt_str("normalize")?.as_deref() {
                         None | Some("zero") => Normalize::Zero,
                         Some("interval") => Normalize::Interval,
@@ -599,7 +603,7 @@ impl Task {
                     if mqs.iter().any(|m: &Minimized| m.name == name) {
                         return Err(t.error("name", format!("minimized quantity `{name}` is defined twice")));
                     }
-                    mqs.push(Minimized { name, side: Bound { state, min, max }, binding, normalize });
+                    mqs.push(Minimized { name, side: Bound { state, min, max, unit }, binding, normalize });
                 }
                 Goal::Minimize(mqs)
             }
@@ -733,7 +737,7 @@ mod tests {
     fn normalization_maps_the_binding_interval() {
         let m = |n| Minimized {
             name: "q".into(),
-            side: Bound { state: "q".into(), min: 0.0, max: 4.0 },
+            side: Bound { state: "q".into(), min: 0.0, max: 4.0, unit: String::new() },
             binding: [1.0, 3.0],
             normalize: n,
         };

@@ -47,7 +47,7 @@ pub fn run(engine: &Engine, a: IdentifyArgs) -> Result<()> {
     o.params.min_gain = a.min_gain;
     let (model, report) = engine.identify(&data, held.as_ref(), &o).map_err(BadArgument)?;
     if let Some(p) = &a.plot {
-        crate::plot::identification(p, &data, &|z, v| model.force(z, v)).with_context(|| format!("writing {p}"))?;
+        super::plot::identification(p, &data, &|z, v| model.force(z, v)).with_context(|| format!("writing {p}"))?;
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report)?);

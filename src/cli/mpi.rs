@@ -9,7 +9,8 @@ use imita::mpi::{Cluster, Setup};
 use imita::task::{RunOptions, Task};
 use imita::Engine;
 
-use crate::{search_args, search_cli, task_cli, BadArgument, Cli, Command};
+use super::{search as search_cli, task as task_cli};
+use crate::{search_args, BadArgument, Cli, Command};
 
 /// Run `cli` as one rank of the job.
 pub fn run(cli: Cli) -> Result<()> {
@@ -46,8 +47,14 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Optimize { task, run, max_evals, seed, threads, json } => match engine.load_task(&task) {
             Ok(t) => {
                 let running = started(task_setup(&t));
-                let o =
-                    RunOptions { run, max_evals, seed, threads, progress: None, stop: Some(crate::stop_on_signals()) };
+                let o = RunOptions {
+                    run,
+                    max_evals,
+                    seed,
+                    threads,
+                    progress: None,
+                    stop: Some(super::progress::stop_on_signals()),
+                };
                 (task_cli::optimize(&engine, &task, &o, json, workers), running)
             }
             Err(e) => (Err(e.into()), started(Setup::Abort)),
@@ -61,7 +68,7 @@ pub fn run(cli: Cli) -> Result<()> {
                     seed: None,
                     threads,
                     progress: None,
-                    stop: Some(crate::stop_on_signals()),
+                    stop: Some(super::progress::stop_on_signals()),
                 };
                 (task_cli::resume(&engine, &run, &binding, &o, json, workers), running)
             }

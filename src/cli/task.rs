@@ -76,7 +76,7 @@ pub fn print_report(task: &Task, bindings: &std::collections::BTreeMap<String, [
                     let v = b.state.get(&m.side.state).copied().unwrap_or(f64::NAN);
                     let n = b.normalized.get(&m.name).copied().unwrap_or(f64::NAN);
                     let mark = if binds.as_deref() == Some(m.name.as_str()) { " (binds)" } else { "" };
-                    format!("{} = {:.4e} [MQN {:+.3}]{mark}", m.name, v, n)
+                    format!("{} = {:.4e}{} [MQN {:+.3}]{mark}", m.name, v, unit(&m.side.unit), n)
                 })
                 .collect();
             println!("     {}", q.join(", "));
@@ -84,7 +84,9 @@ pub fn print_report(task: &Task, bindings: &std::collections::BTreeMap<String, [
         let pcs: Vec<String> = task
             .constraints
             .iter()
-            .map(|c| format!("{} = {:.4}", c.state, b.state.get(&c.state).copied().unwrap_or(f64::NAN)))
+            .map(|c| {
+                format!("{} = {:.4}{}", c.state, b.state.get(&c.state).copied().unwrap_or(f64::NAN), unit(&c.unit))
+            })
             .collect();
         if !pcs.is_empty() {
             println!("     {}", pcs.join(", "));
@@ -92,6 +94,15 @@ pub fn print_report(task: &Task, bindings: &std::collections::BTreeMap<String, [
     }
     for l in unmet(task, bindings, r) {
         println!("{l}");
+    }
+}
+
+/// ` unit` after a value, or nothing.
+fn unit(u: &str) -> String {
+    if u.is_empty() {
+        String::new()
+    } else {
+        format!(" {u}")
     }
 }
 
@@ -128,7 +139,7 @@ fn unmet(task: &Task, bindings: &std::collections::BTreeMap<String, [f64; 2]>, r
         ));
         for c in &task.constraints {
             if let Some(w) = outside_words(get(&c.state), c.min, c.max) {
-                out.push(format!("     {} = {:.6e}, {w}", c.state, get(&c.state)));
+                out.push(format!("     {} = {:.6e}{}, {w}", c.state, get(&c.state), unit(&c.unit)));
             }
         }
         out.push("     more evaluations (--max-evals), wider bounds or a relaxed constraint may reach them".into());
@@ -136,7 +147,7 @@ fn unmet(task: &Task, bindings: &std::collections::BTreeMap<String, [f64; 2]>, r
         out.push("no design satisfies every side constraint yet; the closest (design 1) misses:".into());
         for m in task.minimized() {
             if let Some(w) = outside_words(get(&m.side.state), m.side.min, m.side.max) {
-                out.push(format!("     {} = {:.6e}, {w}", m.name, get(&m.side.state)));
+                out.push(format!("     {} = {:.6e}{}, {w}", m.name, get(&m.side.state), unit(&m.side.unit)));
             }
         }
     } else if task.minimized().is_empty() && b.f3.abs() > task.penalties.side / 4.0 {
@@ -170,7 +181,7 @@ fn unmet(task: &Task, bindings: &std::collections::BTreeMap<String, [f64; 2]>, r
 }
 
 /// A run's progress on standard error: a bar on a terminal (not with `--json`), otherwise a
-/// line every [`crate::progress_every`]; the same extremes count as the final report.
+/// line every [`super::progress::progress_every`]; the same extremes count as the final report.
 struct RunDisplay {
     bar: std::sync::Arc<std::sync::Mutex<Option<indicatif::ProgressBar>>>,
     observer: imita::task::RunObserver,
@@ -182,7 +193,7 @@ impl RunDisplay {
         use std::time::Instant;
         let terminal = std::io::stderr().is_terminal();
         let bar = std::sync::Arc::new(std::sync::Mutex::new(None::<indicatif::ProgressBar>));
-        let every = crate::progress_every();
+        let every = super::progress::progress_every();
         let start = Instant::now();
         let last = std::sync::Mutex::new(start);
         let b = bar.clone();
@@ -424,7 +435,7 @@ pub fn show(engine: &Engine, run: &str, json: bool, plot: Option<&str>) -> Resul
     let report = engine.report(&stored.task, &stored.meta, &extremes)?;
     if let Some(dir) = plot {
         let rows = engine.points_in_force(&stored)?;
-        crate::plot::run(dir, &stored.task, &stored.meta, &rows, &report)
+        super::plot::run(dir, &stored.task, &stored.meta, &rows, &report)
             .with_context(|| format!("writing the plots into {dir}"))?;
         if !json {
             println!("wrote {dir}/objective.svg, {dir}/compromise.svg, {dir}/projections.svg");

@@ -119,7 +119,7 @@ pub fn run(engine: &Engine, a: SearchArgs, farm: Option<&dyn imita::farm::Farm>)
         )
         .with_context(|| format!("search of {label}"))?;
     if let Some(path) = &a.plot {
-        crate::plot::search(path, &bounds, &history, &out.extremes).with_context(|| format!("writing {path}"))?;
+        super::plot::search(path, &bounds, &history, &out.extremes).with_context(|| format!("writing {path}"))?;
     }
     if out.extremes.is_empty() {
         anyhow::bail!(
