@@ -216,12 +216,17 @@ impl Engine {
     /// error: the engine runs on priors without recording, with a warning (see [`Engine::take_warnings`]).
     pub fn with_options(o: &EngineOptions) -> Result<Engine, EngineError> {
         let mut engine = Engine::new()?;
-        let mut paths = o.plugins.clone();
-        if o.plugin_path_env {
-            paths.extend(imita_registry::dynamic::from_env());
-        }
-        for p in &paths {
+        for p in &o.plugins {
             engine.registry.load_plugin(p)?;
+        }
+        // a library found through IMITA_PLUGIN_PATH that cannot be loaded is skipped with a
+        // warning: one bad file in a shared directory must not stop every command
+        if o.plugin_path_env {
+            for p in imita_registry::dynamic::from_env() {
+                if let Err(e) = engine.registry.load_plugin(&p) {
+                    engine.warn(format!("warning: skipping a plugin found through IMITA_PLUGIN_PATH: {e}"));
+                }
+            }
         }
         if o.use_results {
             let path = match &o.db {

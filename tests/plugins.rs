@@ -143,3 +143,37 @@ fn a_plugin_that_panics_on_every_trial_point_is_reported_once_with_its_count() {
     // and the run says that nothing could be simulated
     assert!(stdout(&o).contains("no design could be simulated in 50 evaluations"), "{}", stdout(&o));
 }
+
+#[test]
+fn a_plugin_whose_methods_name_another_origin_is_an_error_naming_the_fix() {
+    let lib = plugin("imita-plugin-wrong-origin");
+    let o = imita(&["--plugin", &lib, "methods"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("registered no method (it holds `misnamed` under origin `my-plugin`)")
+            && e.contains("must give `origin: env!(\"CARGO_PKG_NAME\")` (here `imita-plugin-wrong-origin`)"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_bad_library_on_the_plugin_path_is_skipped_with_one_warning() {
+    // a refused library and a good one in the same directory: the command runs with the good one
+    let dir = fresh_dir("plugin-path-bad");
+    std::fs::copy(plugin("imita-plugin-wrong-version"), dir.join("libbad.so")).unwrap();
+    std::fs::copy(plugin("imita-example-dylib"), dir.join("libgood.so")).unwrap();
+    let o = command().env("IMITA_PLUGIN_PATH", &dir).args(["methods"]).output().unwrap();
+    let e = stderr(&o);
+    assert!(o.status.success(), "{e}");
+    assert_eq!(
+        e.lines().filter(|l| l.contains("warning: skipping a plugin found through IMITA_PLUGIN_PATH")).count(),
+        1,
+        "{e}"
+    );
+    assert!(e.contains("libbad.so") && e.contains("imita-core version mismatch"), "{e}");
+    assert!(stdout(&o).contains("modal-lyapunov"), "the good plugin is loaded: {}", stdout(&o));
+    // named explicitly, the same library stays an error
+    let o = imita(&["--plugin", dir.join("libbad.so").to_str().unwrap(), "methods"]);
+    assert_eq!(o.status.code(), Some(2));
+}

@@ -124,6 +124,19 @@ pub enum PluginError {
         /// What happened.
         message: String,
     },
+    /// It registered no method under its own package name.
+    #[error(
+        "plugin {path}: registered no method{detail}; every `imita_registry::submit!` in it must give \
+         `origin: env!(\"CARGO_PKG_NAME\")` (here `{crate_name}`), and a plugin needs at least one"
+    )]
+    NoMethods {
+        /// The library.
+        path: PathBuf,
+        /// The package name the declaration carries.
+        crate_name: String,
+        /// What the plugin's registry held instead, if anything.
+        detail: String,
+    },
     /// It registered a kind of method that dynamic plugins may not provide.
     #[error("plugin {path}: method `{name}` is of kind {kind}, which only linked crates may provide (see imita_registry::dynamic)")]
     Kind {
@@ -180,8 +193,17 @@ pub fn load(path: &Path) -> Result<Vec<Registered>, PluginError> {
     }
     let crate_name = c_str(decl.crate_name);
     let mut got: Vec<Registered> = Vec::new();
-    (decl.register)(&crate_name, &mut |m| got.push(m))
-        .map_err(|message| PluginError::Register { path: shown.clone(), message })?;
+    let registered = (decl.register)(&crate_name, &mut |m| got.push(m));
+    if let Err(message) = registered {
+        // the plugin's side names what it found under other origins
+        return Err(match message.strip_prefix(NO_METHODS) {
+            Some(detail) => PluginError::NoMethods { path: shown, crate_name, detail: detail.to_string() },
+            None => PluginError::Register { path: shown, message },
+        });
+    }
+    if got.is_empty() {
+        return Err(PluginError::NoMethods { path: shown, crate_name, detail: String::new() });
+    }
     for m in &mut got {
         if matches!(m.kind, MethodKind::LinkLaw | MethodKind::ExcitationLaw | MethodKind::Searcher | MethodKind::Basis)
         {
@@ -392,6 +414,10 @@ fn guarded_solver<P: Problem + 'static>(
     })
 }
 
+/// How `register_linked` reports that nothing carried the plugin's origin (the rest of
+/// the message says what did).
+const NO_METHODS: &str = "no methods:";
+
 /// Registers the methods this copy of the registry collected from crate
 /// `crate_name` (a plugin's own, not those of crates it links), each
 /// constructor and call wrapped to catch panics. Exported by [`crate::export_plugin!`].
@@ -401,9 +427,11 @@ pub fn register_linked(crate_name: &str, sink: &mut dyn FnMut(Registered)) -> Re
     std::panic::set_hook(Box::new(|_| {}));
     let plugin: Arc<str> = Arc::from(crate_name);
     let mut out = Vec::new();
+    let mut others: Vec<String> = Vec::new();
     catch_unwind(AssertUnwindSafe(|| {
         for e in inventory::iter::<Entry> {
             if e.origin != crate_name {
+                others.push(format!("`{}` under origin `{}`", e.name, e.origin));
                 continue;
             }
             let mut m = Registered::from_entry(e);
@@ -424,6 +452,10 @@ pub fn register_linked(crate_name: &str, sink: &mut dyn FnMut(Registered)) -> Re
         }
     }))
     .map_err(|p| format!("panicked: {}", panic_message(p)))?;
+    if out.is_empty() {
+        let detail = if others.is_empty() { String::new() } else { format!(" (it holds {})", others.join(", ")) };
+        return Err(format!("{NO_METHODS}{detail}"));
+    }
     for m in out {
         sink(m);
     }

@@ -317,12 +317,17 @@ impl Registry {
         Ok(())
     }
 
-    /// Load a shared-library plugin and add its methods.
+    /// Load a shared-library plugin and add its methods: all of them or, on any error
+    /// (a duplicate name included), none.
     pub fn load_plugin(&mut self, path: &std::path::Path) -> Result<Vec<String>, RegistryError> {
         let methods = dynamic::load(path)?;
         let names = methods.iter().map(|m| format!("{} {}", m.kind, m.name)).collect();
+        let before = self.methods.len();
         for m in methods {
-            self.add(m)?;
+            if let Err(e) = self.add(m) {
+                self.methods.truncate(before);
+                return Err(e);
+            }
         }
         Ok(names)
     }

@@ -93,6 +93,8 @@ pub fn plugin_dir() -> &'static Path {
             "imita-plugin-wrong-version",
             "-p",
             "imita-plugin-panicking",
+            "-p",
+            "imita-plugin-wrong-origin",
         ])
         .arg("--target-dir")
         .arg(target_dir())
