@@ -388,19 +388,52 @@ impl Engine {
         linalg: Option<&str>,
         problem: &P,
     ) -> Result<P::Solution, AnalysisError> {
-        let solver = self.registry.choose(method, problem)?;
         let linalg = match linalg {
             Some(name) => self.registry.linalg(name)?,
             None => self.registry.linalg_auto()?,
         };
-        let start = Instant::now();
-        let sol = solver.solve(problem, &Context { linalg: linalg.as_ref(), inner: Some(&self.registry) })?;
-        if method.is_none() {
-            let f: Features = problem.features();
-            let secs = start.elapsed().as_secs_f64();
-            self.record(&[Record::now(P::KIND.as_str(), solver.name(), f, secs, problem.work(), "run")]);
+        let ctx = Context { linalg: linalg.as_ref(), inner: Some(&self.registry) };
+        let ranked = if method.is_none() { self.registry.ranked(problem) } else { vec![] };
+        if ranked.is_empty() {
+            // a named method, or no method with a finite predicted time: the registry's choice
+            return self.registry.choose(method, problem)?.solve(problem, &ctx);
         }
-        Ok(sol)
+        // the automatic choice, and should it fail at run time (no convergence, a panic, a
+        // refusal only the run finds), the next fastest, said in one line
+        let mut failed: Vec<(String, AnalysisError)> = Vec::new();
+        for (name, solver) in ranked {
+            let start = Instant::now();
+            match solver.solve(problem, &ctx) {
+                Ok(sol) => {
+                    let f: Features = problem.features();
+                    let secs = start.elapsed().as_secs_f64();
+                    self.record(&[Record::now(P::KIND.as_str(), solver.name(), f, secs, problem.work(), "run")]);
+                    if !failed.is_empty() {
+                        let tried: Vec<String> = failed.iter().map(|(n, e)| format!("`{n}` ({e})")).collect();
+                        self.warn(format!(
+                            "note: the automatic choice failed: {}; `{name}` solved the {} problem",
+                            tried.join(", then "),
+                            P::KIND
+                        ));
+                    }
+                    return Ok(sol);
+                }
+                Err(e) => failed.push((name, e)),
+            }
+        }
+        // the same error from every method is the problem's, not a method's (a start inside a
+        // stop, a memory limit): said once, without the list
+        let same = failed.windows(2).all(|w| w[0].1.to_string() == w[1].1.to_string());
+        let mut failed = failed.into_iter();
+        let (first_name, first) = failed.next().expect("at least one was tried");
+        let rest: Vec<String> = failed.map(|(n, e)| format!("`{n}`: {e}")).collect();
+        if !rest.is_empty() && !same {
+            self.warn(format!(
+                "note: every applicable method failed; after `{first_name}` (below) also {}",
+                rest.join("; ")
+            ));
+        }
+        Err(first)
     }
 
     /// Read and validate a model file.

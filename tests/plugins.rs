@@ -177,3 +177,25 @@ fn a_bad_library_on_the_plugin_path_is_skipped_with_one_warning() {
     let o = imita(&["--plugin", dir.join("libbad.so").to_str().unwrap(), "methods"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn a_failing_automatic_choice_falls_back_to_the_next_candidate_and_says_so() {
+    let lib = plugin("imita-plugin-panicking");
+    let model = example("random/two-mass.toml");
+    let plain = imita(&["--no-db", "random", &model, "--json"]);
+    assert!(plain.status.success(), "{}", stderr(&plain));
+    // with the plugin, auto's first choice is `panicking-fast` (predicted 1e-12 s): it panics
+    let o = imita(&["--no-db", "--plugin", &lib, "random", &model, "--json"]);
+    let e = stderr(&o);
+    assert!(o.status.success(), "{e}");
+    let notes: Vec<&str> = e.lines().filter(|l| l.starts_with("note: the automatic choice failed")).collect();
+    assert_eq!(notes.len(), 1, "{e}");
+    assert!(notes[0].contains("`panicking-fast`") && notes[0].contains("always panics"), "{e}");
+    let (a, b): (serde_json::Value, serde_json::Value) =
+        (serde_json::from_slice(&plain.stdout).unwrap(), serde_json::from_slice(&o.stdout).unwrap());
+    assert_eq!(a["method"], b["method"], "the fallback is the choice made without the plugin");
+    assert_eq!(a["rms"], b["rms"]);
+    // named explicitly, a failing method stays an error (exit 1)
+    let o = imita(&["--no-db", "--plugin", &lib, "random", &model, "--method", "panicking-fast"]);
+    assert_eq!(o.status.code(), Some(1));
+}

@@ -464,6 +464,18 @@ impl Registry {
             .ok_or_else(|| AnalysisError::NoMethod { kind: kind.to_string(), reasons: reasons.join("; ") })
     }
 
+    /// The applicable methods that may be chosen automatically (a finite predicted time),
+    /// fastest first: the automatic choice and, should it fail, the ones to fall back to.
+    pub fn ranked<P: Buildable>(&self, problem: &P) -> Vec<(String, Box<dyn Solver<P>>)> {
+        let mut out: Vec<(f64, String, Box<dyn Solver<P>>)> = self
+            .candidates_built(problem)
+            .into_iter()
+            .filter_map(|(m, s, c)| c.ok().filter(|p| p.seconds.is_finite()).map(|p| (p.seconds, m.name.clone(), s)))
+            .collect();
+        out.sort_by(|a, b| a.0.total_cmp(&b.0));
+        out.into_iter().map(|(_, n, s)| (n, s)).collect()
+    }
+
     /// Every method of the problem's kind with its predicted time or refusal,
     /// fastest first (what `imita selector explain` prints).
     pub fn candidates<P: Buildable>(&self, problem: &P) -> Vec<Candidate> {
