@@ -108,8 +108,10 @@ pub struct Entry {
     pub description: &'static str,
     /// What it can handle (shown by `imita methods`).
     pub handles: &'static str,
-    /// The built-in prior: predicted seconds for a problem of these features,
-    /// used where no timing records exist.
+    /// The built-in prior, used where no timing records exist: predicted seconds **per
+    /// unit of the problem's work** (`Problem::work`: per output sample for a transient,
+    /// per problem for eigen and random analyses) for these features. An infinite value
+    /// keeps the method out of automatic choice (it runs only when named).
     pub prior_cost: fn(&Features) -> f64,
     /// Its constructor.
     pub factory: Factory,
