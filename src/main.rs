@@ -61,61 +61,13 @@ pub(crate) enum Command {
         /// Linear algebra backend: auto, nalgebra or faer.
         #[arg(long, default_value = "auto")]
         linalg: String,
-        /// Run a dense analysis above state order 4000 (see `dense_size_guard`).
+        /// Run a dense analysis above state order 4000 (about 75 s and 1.5 GB).
         #[arg(long)]
         large: bool,
     },
     /// Time history from rest (or the model's [initial] values) to --t-end.
     #[command(allow_negative_numbers = true)]
-    Simulate {
-        /// The model file (TOML).
-        model: String,
-        /// Transient method: auto, stitching, rk45, newmark (see `imita methods`).
-        #[arg(long, default_value = "auto")]
-        method: String,
-        /// End time (s).
-        #[arg(long)]
-        t_end: f64,
-        /// Output interval (s); also newmark's step.
-        #[arg(long)]
-        dt: f64,
-        /// Relative tolerance of adaptive methods.
-        #[arg(long, default_value_t = 1e-8)]
-        tolerance: f64,
-        /// Seed of every random choice.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Statistics over [skip, t_end] (skip the start-up).
-        #[arg(long, default_value_t = 0.0)]
-        skip: f64,
-        /// Harmonics of each random excitation's realization.
-        #[arg(value_parser = count, long, default_value_t = 16)]
-        terms: usize,
-        /// Limit on switches and impacts (more is an error).
-        #[arg(value_parser = count, long, default_value_t = 1_000_000)]
-        max_events: usize,
-        /// Print JSON.
-        #[arg(long)]
-        json: bool,
-        /// Write the history as CSV (t, q:<coord>, v:<coord>).
-        #[arg(long)]
-        out: Option<String>,
-        /// Draw the displacements against time (SVG).
-        #[arg(long)]
-        plot: Option<String>,
-        /// Keep every K-th sample for --out, --plot and --json (statistics see every sample).
-        #[arg(value_parser = count, long, default_value_t = 1, value_name = "K")]
-        every: usize,
-        /// Memory the kept samples may take (bytes); a run that would need more is refused up front.
-        #[arg(long, default_value_t = 1e9, value_name = "BYTES")]
-        max_memory: f64,
-        /// A body that starts inside a stop is moved onto it (default: an error naming the link).
-        #[arg(long)]
-        push_out: bool,
-        /// Allow --dt below 1e-12 of --t-end.
-        #[arg(long)]
-        fine_dt: bool,
-    },
+    Simulate(cli::analysis::SimulateArgs),
     /// Draw a link's characteristic (elastic and dissipative force) as SVG.
     PlotLink {
         /// The model file (TOML).
@@ -145,41 +97,7 @@ pub(crate) enum Command {
     },
     /// Stationary random response: dispersion of the coordinates, rms of outputs.
     #[command(allow_negative_numbers = true)]
-    Random {
-        /// The model file (TOML).
-        model: String,
-        /// Run a dense analysis above state order 4000.
-        #[arg(long)]
-        large: bool,
-        /// Random-response method: auto, lyapunov, spectral (see `imita methods`).
-        #[arg(long, default_value = "auto")]
-        method: String,
-        /// Relative tolerance of the method's quadrature.
-        #[arg(long, default_value_t = 1e-10)]
-        tolerance: f64,
-        /// statlin stops when no dispersion changes by more than this (percent).
-        #[arg(long, default_value_t = 0.1)]
-        tolerance_percent: f64,
-        /// monte-carlo: realizations.
-        #[arg(value_parser = count, long, default_value_t = 16)]
-        samples: usize,
-        /// monte-carlo: harmonics per random source and realization.
-        #[arg(value_parser = count, long, default_value_t = 128)]
-        terms: usize,
-        /// Seed of every random choice.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Lags (s) of the correlation functions K_qq(tau), comma-separated.
-        #[arg(long, value_delimiter = ',')]
-        tau: Vec<f64>,
-        /// Draw the correlation functions of the coordinates (SVG), up to the largest --tau
-        /// (default: 8 decay times of the slowest mode).
-        #[arg(long)]
-        plot: Option<String>,
-        /// Print JSON.
-        #[arg(long)]
-        json: bool,
-    },
+    Random(cli::analysis::RandomArgs),
     /// List every registered method.
     Methods {
         /// Print JSON.
@@ -547,9 +465,9 @@ fn run(cli: Cli) -> Result<()> {
     // (a named method and backend choose nothing and record nothing: no database for them)
     let chooses = match &cli.command {
         Command::Eigen { method, linalg, .. } => method == "auto" || linalg == "auto",
-        Command::Simulate { method, .. } => method == "auto",
+        Command::Simulate(a) => a.method == "auto",
         // a random analysis checks stability with an automatic eigen analysis, whatever its method
-        Command::Random { .. }
+        Command::Random(_)
         | Command::Train { .. }
         | Command::Selector { .. }
         | Command::Optimize { .. }
@@ -674,76 +592,12 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
             cli::analysis::eigen(engine, &model, json, omega, shapes, &method, &linalg, large)
         }
         Command::PlotLink { model, link, file } => cli::analysis::plot_link(engine, &model, &link, &file),
-        Command::Simulate {
-            model,
-            method,
-            t_end,
-            dt,
-            tolerance,
-            seed,
-            skip,
-            terms,
-            max_events,
-            json,
-            out,
-            plot,
-            every,
-            max_memory,
-            push_out,
-            fine_dt,
-        } => cli::analysis::simulate(
-            engine,
-            cli::analysis::SimulateArgs {
-                model,
-                method,
-                t_end,
-                dt,
-                tolerance,
-                seed,
-                skip,
-                terms,
-                max_events,
-                json,
-                out,
-                plot,
-                every,
-                max_memory,
-                push_out,
-                fine_dt,
-            },
-        ),
+        Command::Simulate(a) => cli::analysis::simulate(engine, a),
         Command::CompareTransient { model, t_end, dt, accuracy, repeats } => {
             let m = engine.load_model(&model)?;
             cli::analysis::compare_transient(engine, &m, t_end, dt, accuracy, repeats.max(1))
         }
-        Command::Random {
-            model,
-            large,
-            method,
-            tolerance,
-            tolerance_percent,
-            samples,
-            terms,
-            seed,
-            tau,
-            plot,
-            json,
-        } => cli::analysis::random(
-            engine,
-            cli::analysis::RandomArgs {
-                model,
-                large,
-                method,
-                tolerance,
-                tolerance_percent,
-                samples,
-                terms,
-                seed,
-                tau,
-                plot,
-                json,
-            },
-        ),
+        Command::Random(a) => cli::analysis::random(engine, a),
         Command::Methods { json } => {
             cli::analysis::methods(engine.registry(), json);
             Ok(())

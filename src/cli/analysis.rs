@@ -9,40 +9,95 @@ use serde_json::json;
 
 use super::plot;
 use super::progress::progress_reporter;
-use crate::{auto, BadArgument};
+use crate::{auto, count, BadArgument};
 
 /// The options of `imita simulate`, as parsed.
+#[derive(clap::Args)]
 pub struct SimulateArgs {
+    /// The model file (TOML).
     pub model: String,
+    /// Transient method: auto, stitching, rk45, newmark (see `imita methods`).
+    #[arg(long, default_value = "auto")]
     pub method: String,
+    /// End time (s).
+    #[arg(long)]
     pub t_end: f64,
+    /// Output interval (s); also newmark's step.
+    #[arg(long)]
     pub dt: f64,
+    /// Relative tolerance of adaptive methods.
+    #[arg(long, default_value_t = 1e-8)]
     pub tolerance: f64,
+    /// Seed of every random choice.
+    #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Statistics over [skip, t_end] (skip the start-up).
+    #[arg(long, default_value_t = 0.0)]
     pub skip: f64,
+    /// Harmonics of each random excitation's realization.
+    #[arg(value_parser = count, long, default_value_t = 16)]
     pub terms: usize,
+    /// Limit on switches and impacts (more is an error).
+    #[arg(value_parser = count, long, default_value_t = 1_000_000)]
     pub max_events: usize,
+    /// Print JSON.
+    #[arg(long)]
     pub json: bool,
+    /// Write the history as CSV (t, q:<coord>, v:<coord>).
+    #[arg(long)]
     pub out: Option<String>,
+    /// Draw the displacements against time (SVG).
+    #[arg(long)]
     pub plot: Option<String>,
+    /// Keep every K-th sample for --out, --plot and --json (statistics see every sample).
+    #[arg(value_parser = count, long, default_value_t = 1, value_name = "K")]
     pub every: usize,
+    /// Memory the kept samples may take (bytes); a run that would need more is refused up front.
+    #[arg(long, default_value_t = 1e9, value_name = "BYTES")]
     pub max_memory: f64,
+    /// A body that starts inside a stop is moved onto it (default: an error naming the link).
+    #[arg(long)]
     pub push_out: bool,
+    /// Allow --dt below 1e-12 of --t-end.
+    #[arg(long)]
     pub fine_dt: bool,
 }
 
 /// The options of `imita random`, as parsed.
+#[derive(clap::Args)]
 pub struct RandomArgs {
+    /// The model file (TOML).
     pub model: String,
+    /// Run a dense analysis above state order 4000.
+    #[arg(long)]
     pub large: bool,
+    /// Random-response method: auto, lyapunov, spectral (see `imita methods`).
+    #[arg(long, default_value = "auto")]
     pub method: String,
+    /// Relative tolerance of the method's quadrature.
+    #[arg(long, default_value_t = 1e-10)]
     pub tolerance: f64,
+    /// statlin stops when no dispersion changes by more than this (percent).
+    #[arg(long, default_value_t = 0.1)]
     pub tolerance_percent: f64,
+    /// monte-carlo: realizations.
+    #[arg(value_parser = count, long, default_value_t = 16)]
     pub samples: usize,
+    /// monte-carlo: harmonics per random source and realization.
+    #[arg(value_parser = count, long, default_value_t = 128)]
     pub terms: usize,
+    /// Seed of every random choice.
+    #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Lags (s) of the correlation functions K_qq(tau), comma-separated.
+    #[arg(long, value_delimiter = ',')]
     pub tau: Vec<f64>,
+    /// Draw the correlation functions of the coordinates (SVG), up to the largest --tau
+    /// (default: 8 decay times of the slowest mode).
+    #[arg(long)]
     pub plot: Option<String>,
+    /// Print JSON.
+    #[arg(long)]
     pub json: bool,
 }
 

@@ -4,6 +4,7 @@
 use anyhow::{anyhow, Result};
 use imita::core::model::{LinkDef, Model};
 use imita::TransientSolution;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -35,6 +36,23 @@ pub fn tick(v: &f64) -> String {
     format!("{m}e{e}")
 }
 
+/// A chart of two real axes on an SVG file.
+type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The mesh of every plot: axis names and short tick labels ([`tick`]).
+fn mesh(chart: &mut Chart<'_, '_>, x: &str, y: &str) -> Result<()> {
+    chart
+        .configure_mesh()
+        .x_desc(x)
+        .y_desc(y)
+        .x_labels(6)
+        .y_labels(6)
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .draw()
+        .map_err(|e| anyhow!("{e}"))
+}
+
 /// Samples per coordinate above which a time history is drawn as its envelope
 /// (the least and greatest value in each of this many time bins) instead of a line
 /// through every sample, which on a long run is a solid block.
@@ -64,14 +82,7 @@ pub fn history(path: &str, m: &Model, sol: &TransientSolution, skip: f64) -> Res
         .y_label_area_size(70)
         .build_cartesian_2d(t0..t1, y0..y1)
         .map_err(|e| anyhow!("{e}"))?;
-    chart
-        .configure_mesh()
-        .x_desc("t [s]")
-        .y_desc("q [m, rad]")
-        .x_label_formatter(&tick)
-        .y_label_formatter(&tick)
-        .draw()
-        .map_err(|e| anyhow!("{e}"))?;
+    mesh(&mut chart, "t [s]", "q [m, rad]")?;
     for (i, c) in m.coordinates().iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
         let series = if envelope {
@@ -135,13 +146,7 @@ pub fn link(path: &str, l: &LinkDef) -> Result<()> {
             .y_label_area_size(70)
             .build_cartesian_2d(-span..span, f0..f1)
             .map_err(|e| anyhow!("{e}"))?;
-        chart
-            .configure_mesh()
-            .y_desc("F [N]")
-            .x_label_formatter(&tick)
-            .y_label_formatter(&tick)
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
+        mesh(&mut chart, "", "F [N]")?;
         chart
             .draw_series(LineSeries::new(zs.iter().map(|&z| (z, force(z))), BLUE.stroke_width(2)))
             .map_err(|e| anyhow!("{e}"))?;
@@ -167,14 +172,7 @@ pub fn correlations(path: &str, m: &Model, tau: &[f64], k: &[nalgebra::DMatrix<f
         .y_label_area_size(80)
         .build_cartesian_2d(0.0..t1, y0..y1)
         .map_err(|e| anyhow!("{e}"))?;
-    chart
-        .configure_mesh()
-        .x_desc("tau [s]")
-        .y_desc("K")
-        .x_label_formatter(&tick)
-        .y_label_formatter(&tick)
-        .draw()
-        .map_err(|e| anyhow!("{e}"))?;
+    mesh(&mut chart, "tau [s]", "K")?;
     for (i, c) in m.coordinates().iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
         chart
@@ -223,7 +221,7 @@ pub fn search(
             .y_label_area_size(45)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(|e| anyhow!("{e}"))?;
-        chart.configure_mesh().x_desc("x1").y_desc("x2").draw().map_err(|e| anyhow!("{e}"))?;
+        mesh(&mut chart, "x1", "x2")?;
         for (s, (points, _)) in history.iter().take(upto).enumerate() {
             let color = HSLColor(0.66 * (1.0 - s as f64 / total as f64), 0.8, 0.45);
             chart
@@ -286,14 +284,7 @@ pub fn run(
         .y_label_area_size(70)
         .build_cartesian_2d(0.0..n, lo..hi)
         .map_err(|x| e(&x))?;
-    chart
-        .configure_mesh()
-        .x_desc("evaluations")
-        .y_desc("log10 F")
-        .x_label_formatter(&tick)
-        .y_label_formatter(&tick)
-        .draw()
-        .map_err(|x| e(&x))?;
+    mesh(&mut chart, "evaluations", "log10 F")?;
     chart
         .draw_series(LineSeries::new(curve.iter().map(|(i, f)| (*i, f.log10())), BLUE.stroke_width(2)))
         .map_err(|x| e(&x))?;
@@ -387,16 +378,7 @@ pub fn run(
             .y_label_area_size(60)
             .build_cartesian_2d(vi.min..vi.max, ylo..yhi)
             .map_err(|x| e(&x))?;
-        chart
-            .configure_mesh()
-            .x_desc(vi.name.as_str())
-            .y_desc(ydesc.as_str())
-            .x_labels(4)
-            .y_labels(5)
-            .x_label_formatter(&tick)
-            .y_label_formatter(&tick)
-            .draw()
-            .map_err(|x| e(&x))?;
+        mesh(&mut chart, vi.name.as_str(), ydesc.as_str())?;
         chart
             .draw_series(order.iter().enumerate().map(|(rank, &k)| {
                 let good = rank + top >= rows.len();
