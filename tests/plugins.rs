@@ -199,3 +199,15 @@ fn a_failing_automatic_choice_falls_back_to_the_next_candidate_and_says_so() {
     let o = imita(&["--no-db", "--plugin", &lib, "random", &model, "--method", "panicking-fast"]);
     assert_eq!(o.status.code(), Some(1));
 }
+
+#[test]
+fn a_host_panic_in_a_callback_from_a_plugin_comes_back_as_an_error() {
+    // the fixture calls the host's linear algebra with mismatched shapes: the host's
+    // backend panics on the host's side of the boundary, and must not unwind into the plugin
+    let lib = plugin("imita-plugin-panicking");
+    let o =
+        imita(&["--no-db", "--plugin", &lib, "random", &example("random/two-mass.toml"), "--method", "host-panics"]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "a failed analysis, not an abort: {e}");
+    assert!(e.contains("the host panicked in `linalg.solve` called from a plugin"), "{e}");
+}

@@ -269,11 +269,61 @@ impl<P: Problem> Solver<P> for Counted<P> {
         self.inner.supports(problem)
     }
     fn solve(&self, problem: &P, ctx: &Context<'_>) -> Result<P::Solution, AnalysisError> {
-        let r = self.inner.solve(problem, ctx);
+        // the host's callbacks the plugin may make (linear algebra, the inner choice) catch
+        // their own panics: an unwind must not cross into the plugin's copy of std
+        let linalg = HostLinalg(ctx.linalg);
+        let inner = ctx.inner.map(HostInner);
+        let guarded = Context { linalg: &linalg, inner: inner.as_ref().map(|i| i as &dyn imita_core::Inner) };
+        let r = self.inner.solve(problem, &guarded);
         if let Err(e) = &r {
             note_panic(self.inner.name(), e);
         }
         r
+    }
+}
+
+/// A host panic in a call a plugin made, as the error the plugin gets back.
+fn host_guard<T>(what: &str, f: impl FnOnce() -> Result<T, AnalysisError>) -> Result<T, AnalysisError> {
+    catch_unwind(AssertUnwindSafe(f)).unwrap_or_else(|p| {
+        Err(AnalysisError::Numerical(format!(
+            "the host panicked in `{what}` called from a plugin: {}",
+            panic_message(p)
+        )))
+    })
+}
+
+/// The host's linear algebra as a plugin sees it: every call catches the host's panics.
+struct HostLinalg<'a>(&'a dyn DenseLinalg);
+
+impl DenseLinalg for HostLinalg<'_> {
+    fn name(&self) -> &'static str {
+        self.0.name()
+    }
+    fn solve(&self, a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        host_guard("linalg.solve", || self.0.solve(a, b))
+    }
+    fn solve_spd(&self, a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        host_guard("linalg.solve_spd", || self.0.solve_spd(a, b))
+    }
+    fn eigen(&self, a: &DMatrix<f64>) -> Result<Eigen, AnalysisError> {
+        host_guard("linalg.eigen", || self.0.eigen(a))
+    }
+    fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
+        host_guard("linalg.eigen_symmetric", || self.0.eigen_symmetric(a))
+    }
+}
+
+/// The registry's inner choice as a plugin sees it, likewise guarded.
+struct HostInner<'a>(&'a dyn imita_core::Inner);
+
+impl imita_core::Inner for HostInner<'_> {
+    fn random(
+        &self,
+        problem: &RandomProblem,
+        except: &str,
+        ctx: &Context<'_>,
+    ) -> Result<imita_core::random::RandomSolution, AnalysisError> {
+        host_guard("inner.random", || self.0.random(problem, except, ctx))
     }
 }
 

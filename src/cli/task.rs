@@ -257,9 +257,19 @@ fn interrupted_hint(r: &RunReport) {
 
 /// `imita optimize` (`farm`: the ranks of an MPI job).
 pub fn optimize(engine: &Engine, task: &str, o: &RunOptions, json: bool, farm: Option<&dyn Farm>) -> Result<()> {
+    shown(engine, o, json, |o| engine.optimize_with(task, o, farm))
+}
+
+/// Run `go` with the progress display, then print its report.
+fn shown(
+    engine: &Engine,
+    o: &RunOptions,
+    json: bool,
+    go: impl FnOnce(&RunOptions) -> Result<RunReport, imita::task::TaskError>,
+) -> Result<()> {
     let display = RunDisplay::new(json);
     let o = RunOptions { progress: Some(display.observer.clone()), ..o.clone() };
-    let r = engine.optimize_with(task, &o, farm);
+    let r = go(&o);
     display.finish();
     let r = r?;
     let stored = engine.stored_run(&r.run)?;
@@ -278,15 +288,7 @@ pub fn resume(
     farm: Option<&dyn Farm>,
 ) -> Result<()> {
     let b = bindings(binding)?;
-    let display = RunDisplay::new(json);
-    let o = RunOptions { progress: Some(display.observer.clone()), ..o.clone() };
-    let r = engine.resume_with(run, &b, &o, farm);
-    display.finish();
-    let r = r?;
-    let stored = engine.stored_run(&r.run)?;
-    print_report(&stored.task, &stored.meta.bindings, &r, json);
-    interrupted_hint(&r);
-    Ok(())
+    shown(engine, o, json, |o| engine.resume_with(run, &b, o, farm))
 }
 
 fn results(engine: &Engine) -> Result<&imita::registry::Results> {
