@@ -139,15 +139,53 @@ fn bad_train_arguments_exit_2() {
 
 #[test]
 fn explain_says_a_method_without_a_finite_cost_is_not_chosen_automatically() {
-    let db = db();
-    let model = example("crumbling/impact-optimum4.toml");
-    let o = imita(&["--db", &db, "selector", "explain", &model]);
+    // the fixture's `host-panics` has an infinite prior: it runs only when named
+    let lib = common::plugin("imita-plugin-panicking");
+    let model = example("random/two-mass.toml");
+    let o = imita(&["--no-db", "--plugin", &lib, "selector", "explain", &model]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stdout(&o);
-    assert!(text.contains("newmark        not chosen automatically"), "{text}");
+    assert!(text.contains("host-panics    not chosen automatically: it runs only when named"), "{text}");
     assert!(!text.contains("inf s"), "{text}");
-    let e = json(&["--db", &db, "selector", "explain", &model, "--json"]);
-    let tr = e["kinds"]["transient"]["candidates"].as_array().expect("transient candidates");
-    let nm = tr.iter().find(|c| c["name"] == "newmark").unwrap();
-    assert!(nm["not_chosen_automatically"].is_string(), "{nm}");
+    let e = json(&["--no-db", "--plugin", &lib, "selector", "explain", &model, "--json"]);
+    let r = e["kinds"]["random"]["candidates"].as_array().expect("random candidates");
+    let hp = r.iter().find(|c| c["name"] == "host-panics").unwrap();
+    assert!(hp["not_chosen_automatically"].is_string(), "{hp}");
+}
+
+#[test]
+fn auto_chooses_only_methods_that_can_meet_the_tolerance_and_explain_shows_each_contract() {
+    // a cubic link: stitching does not apply; newmark at dt = 0.01 is far from 1e-8
+    let model = common::temp_file(
+        "cubic.toml",
+        "[model]\nname = \"cubic\"\nstructure = \"chain\"\n[[bodies]]\nname = \"m\"\nmass = 1.0\n\
+         [[links]]\nname = \"k\"\nbodies = [\"m\", \"ground\"]\nstiffness = 400.0\ndamping = 0.5\n\
+         characteristic = { kind = \"cubic\", cubic = 1e5 }\n[initial]\nvelocity = { \"m.x\" = 0.3 }\n",
+    );
+    let e = json(&["--no-db", "selector", "explain", &model, "--t-end", "5", "--dt", "0.01", "--json"]);
+    let t = &e["kinds"]["transient"];
+    assert_eq!(t["choice"], "rk45", "{t}");
+    let by = |n: &str| t["candidates"].as_array().unwrap().iter().find(|c| c["name"] == n).unwrap().clone();
+    let nm = by("newmark");
+    assert_eq!(nm["accuracy"], "fixed order 2");
+    let why = nm["refused"].as_str().unwrap();
+    assert!(why.starts_with("not chosen automatically: fixed order 2 at dt = 0.01: estimated error"), "{why}");
+    assert_eq!(by("rk45")["accuracy"], "adaptive to the tolerance");
+    assert_eq!(by("stitching")["accuracy"], "exact");
+    let o = imita(&["--no-db", "simulate", &model, "--t-end", "5", "--dt", "0.01"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("by rk45"), "{}", stdout(&o));
+    // named, newmark runs at any step
+    let o = imita(&["--no-db", "simulate", &model, "--t-end", "5", "--dt", "0.01", "--method", "newmark"]);
+    assert!(o.status.success() && stdout(&o).contains("by newmark"), "{}", stderr(&o));
+    // a step fine enough for the tolerance asked makes newmark a candidate again
+    let e = json(&["--no-db", "selector", "explain", &model, "--t-end", "0.01", "--dt", "1e-6", "--json"]);
+    let nm = e["kinds"]["transient"]["candidates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == "newmark")
+        .unwrap()
+        .clone();
+    assert!(nm["predicted_seconds"].is_number(), "{nm}");
 }

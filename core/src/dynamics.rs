@@ -452,6 +452,33 @@ impl Dynamics {
         f
     }
 
+    /// An upper bound on the angular frequencies of every linear state (rad/s): the
+    /// Gershgorin bound of $A^{-1} C$ with each elastic law at its stiffest segment (its
+    /// breakpoints' slopes; a law without breakpoints at its slope at zero). What a
+    /// fixed-step method's error estimate takes.
+    pub fn frequency_bound(&self) -> f64 {
+        let mut c = self.system.stiffness.clone();
+        for l in self.laws.iter().filter(|l| !l.on_rate) {
+            let bps = l.law.breakpoints();
+            let probes: Vec<f64> = if bps.is_empty() {
+                vec![0.0]
+            } else {
+                let mut p: Vec<f64> = bps.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect();
+                p.push(bps[0] - 1.0 - bps[0].abs());
+                p.push(bps[bps.len() - 1] + 1.0 + bps[bps.len() - 1].abs());
+                p
+            };
+            let extra = probes.iter().map(|&x| l.law.slope(x) - l.slope0).fold(0.0, f64::max);
+            for &(i, a) in &l.row {
+                for &(j, b) in &l.row {
+                    c[(i, j)] += extra * a * b;
+                }
+            }
+        }
+        let k = &self.mass_inv * c;
+        (0..k.nrows()).map(|i| k.row(i).iter().map(|x| x.abs()).sum::<f64>()).fold(0.0, f64::max).sqrt()
+    }
+
     /// Accelerations `A^-1 force`.
     pub fn acceleration(&self, t: f64, q: &DVector<f64>, v: &DVector<f64>) -> DVector<f64> {
         &self.mass_inv * self.force(t, q, v)

@@ -54,8 +54,8 @@ pub mod transient;
 pub use error::{AnalysisError, Location, ModelError, Unsupported};
 pub use linalg::{DenseLinalg, Eigen, C64};
 pub use traits::{
-    Basis, BasisFamily, Bounds, Catalog, Context, Excitation, Extreme, Features, Impact, Inner, Link, MethodKind,
-    Problem, Reads, Regions, SearchState, Searcher, Shaping, Solver,
+    Accuracy, Basis, BasisFamily, Bounds, Catalog, Context, Excitation, Extreme, Features, Impact, Inner, Link,
+    MethodKind, Problem, Reads, Regions, SearchState, Searcher, Shaping, Solver,
 };
 
 /// The engine version, which plugins compare against.

@@ -234,12 +234,56 @@ pub trait Inner: Send + Sync {
     ) -> Result<crate::random::RandomSolution, AnalysisError>;
 }
 
+/// How accurate a method is: part of its selection contract (`imita selector explain`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[non_exhaustive]
+pub enum Accuracy {
+    /// Exact up to rounding (closed-form propagation, direct linear algebra).
+    Exact,
+    /// Adaptive: its own error control meets the tolerance asked.
+    Adaptive,
+    /// A fixed order with the user's step: it meets a tolerance only when the step is
+    /// small enough (see [`Solver::meets`]).
+    FixedOrder(u8),
+    /// A statistical estimate with a confidence interval (Monte Carlo).
+    Statistical,
+    /// An approximation of known bias (equivalent linearization).
+    Approximate,
+    /// Not stated by the method.
+    Unstated,
+}
+
+impl std::fmt::Display for Accuracy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Accuracy::Exact => f.write_str("exact"),
+            Accuracy::Adaptive => f.write_str("adaptive to the tolerance"),
+            Accuracy::FixedOrder(p) => write!(f, "fixed order {p}"),
+            Accuracy::Statistical => f.write_str("statistical (confidence interval)"),
+            Accuracy::Approximate => f.write_str("approximate (known bias)"),
+            Accuracy::Unstated => f.write_str("unstated"),
+        }
+    }
+}
+
 /// An analysis method of one kind.
 pub trait Solver<P: Problem>: Send + Sync {
     /// The registered name.
     fn name(&self) -> &'static str;
     /// Whether the method can solve `problem`; the reason if not.
     fn supports(&self, problem: &P) -> Result<(), Unsupported>;
+    /// Its accuracy class (the selection contract).
+    fn accuracy(&self) -> Accuracy {
+        Accuracy::Unstated
+    }
+    /// Whether it can meet the accuracy `problem` asks for (its tolerance) as the problem
+    /// is posed: the automatic choice skips a method that cannot, with this reason; a
+    /// method named by the user runs anyway. A fixed-order method estimates its error
+    /// from its step here.
+    fn meets(&self, problem: &P) -> Result<(), Unsupported> {
+        let _ = problem;
+        Ok(())
+    }
     /// Solve.
     fn solve(&self, problem: &P, ctx: &Context<'_>) -> Result<P::Solution, AnalysisError>;
 }

@@ -35,7 +35,7 @@ use nalgebra::DMatrix;
 use crate::{Entry, Factory, Make, Origin, Registered};
 
 /// The plugin ABI version: the layout of [`Declaration`] and [`Registered`].
-pub const ABI_VERSION: u32 = 1;
+pub const ABI_VERSION: u32 = 2;
 
 /// The exported name of a plugin's declaration.
 pub const SYMBOL: &[u8] = b"IMITA_PLUGIN\0";
@@ -268,6 +268,12 @@ impl<P: Problem> Solver<P> for Counted<P> {
     fn supports(&self, problem: &P) -> Result<(), Unsupported> {
         self.inner.supports(problem)
     }
+    fn accuracy(&self) -> imita_core::Accuracy {
+        self.inner.accuracy()
+    }
+    fn meets(&self, problem: &P) -> Result<(), Unsupported> {
+        self.inner.meets(problem)
+    }
     fn solve(&self, problem: &P, ctx: &Context<'_>) -> Result<P::Solution, AnalysisError> {
         // the host's callbacks the plugin may make (linear algebra, the inner choice) catch
         // their own panics: an unwind must not cross into the plugin's copy of std
@@ -385,6 +391,14 @@ impl<P: Problem> Solver<P> for GuardedSolver<P> {
     fn supports(&self, problem: &P) -> Result<(), Unsupported> {
         catch_unwind(AssertUnwindSafe(|| self.inner.supports(problem))).unwrap_or_else(|p| {
             Err(Unsupported(format!("plugin {} panicked in `supports`: {}", self.plugin, panic_message(p))))
+        })
+    }
+    fn accuracy(&self) -> imita_core::Accuracy {
+        catch_unwind(AssertUnwindSafe(|| self.inner.accuracy())).unwrap_or(imita_core::Accuracy::Unstated)
+    }
+    fn meets(&self, problem: &P) -> Result<(), Unsupported> {
+        catch_unwind(AssertUnwindSafe(|| self.inner.meets(problem))).unwrap_or_else(|p| {
+            Err(Unsupported(format!("plugin {} panicked in `meets`: {}", self.plugin, panic_message(p))))
         })
     }
     fn solve(&self, problem: &P, ctx: &Context<'_>) -> Result<P::Solution, AnalysisError> {

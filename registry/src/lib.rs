@@ -282,9 +282,14 @@ pub enum RegistryError {
 pub struct Candidate {
     /// The method's name.
     pub name: String,
-    /// Predicted time, if the method applies.
+    /// Predicted time, if the method applies and can meet the accuracy asked.
     pub prediction: Result<Prediction, String>,
+    /// Its accuracy class (the selection contract).
+    pub accuracy: imita_core::Accuracy,
 }
+
+/// How a candidate's reason begins when it applies but cannot meet the accuracy asked.
+pub const NOT_AUTOMATIC: &str = "not chosen automatically: ";
 
 /// All registered methods, and the cost models that choose among them.
 #[derive(Clone, Default)]
@@ -484,7 +489,7 @@ impl Registry {
         let mut out: Vec<Candidate> = self
             .candidates_built(problem)
             .into_iter()
-            .map(|(m, _, c)| Candidate { name: m.name.clone(), prediction: c })
+            .map(|(m, s, c)| Candidate { name: m.name.clone(), prediction: c, accuracy: s.accuracy() })
             .collect();
         out.sort_by(|a, b| match (&a.prediction, &b.prediction) {
             (Ok(x), Ok(y)) => x.seconds.total_cmp(&y.seconds),
@@ -505,10 +510,13 @@ impl Registry {
         for m in self.of_kind(P::KIND) {
             let Some(ctor) = P::constructor(&m.make) else { continue };
             let s = ctor();
-            let c = match s.supports(problem) {
-                Ok(()) => Ok(self.selector.predict(P::KIND.as_str(), m, &features)),
-                Err(r) => Err(r.0),
-            };
+            // applicable, and able to meet the accuracy the problem asks (a fixed-order
+            // method at too coarse a step is not chosen automatically; named, it runs)
+            let c = s
+                .supports(problem)
+                .map_err(|r| r.0)
+                .and_then(|()| s.meets(problem).map_err(|r| format!("{NOT_AUTOMATIC}{}", r.0)))
+                .map(|()| self.selector.predict(P::KIND.as_str(), m, &features));
             out.push((m, s, c));
         }
         out

@@ -72,12 +72,13 @@ fn candidate_json(c: &Candidate, work: f64) -> serde_json::Value {
                 CostSource::Prior => ("prior", 0),
             };
             if !(p.seconds * work).is_finite() {
-                return json!({"name": c.name, "not_chosen_automatically":
+                return json!({"name": c.name, "accuracy": c.accuracy.to_string(), "not_chosen_automatically":
                     "no finite cost: it runs only when named (--method)"});
             }
-            json!({"name": c.name, "predicted_seconds": p.seconds * work, "source": source, "records": records})
+            json!({"name": c.name, "accuracy": c.accuracy.to_string(), "predicted_seconds": p.seconds * work,
+                   "source": source, "records": records})
         }
-        Err(r) => json!({"name": c.name, "refused": r}),
+        Err(r) => json!({"name": c.name, "accuracy": c.accuracy.to_string(), "refused": r}),
     }
 }
 
@@ -93,10 +94,13 @@ fn print_candidates(title: &str, cands: &[Candidate], work: f64) {
                     CostSource::Prior => "built-in prior".into(),
                 };
                 if (p.seconds * work).is_finite() {
-                    println!("  {mark} {:<14} {:>11.3e} s  ({source})", c.name, p.seconds * work);
+                    println!("  {mark} {:<14} {:>11.3e} s  ({source}; {})", c.name, p.seconds * work, c.accuracy);
                 } else {
                     println!("     {:<14} not chosen automatically: it runs only when named (--method)", c.name);
                 }
+            }
+            Err(r) if r.starts_with(imita::registry::NOT_AUTOMATIC) => {
+                println!("     {:<14} {r} ({})", c.name, c.accuracy)
             }
             Err(r) => println!("     {:<14} refused: {r}", c.name),
         }
@@ -113,7 +117,12 @@ pub fn explain(engine: &Engine, m: &Model, settings: TransientSettings, json_out
     match imita::RandomProblem::new(m, system, 1e-10) {
         Ok(p) => kinds.push(("random".into(), engine.registry().candidates(&p), 1.0)),
         Err(e) => {
-            kinds.push(("random".into(), vec![Candidate { name: "(all)".into(), prediction: Err(e.to_string()) }], 1.0))
+            let all = Candidate {
+                name: "(all)".into(),
+                prediction: Err(e.to_string()),
+                accuracy: imita::core::Accuracy::Unstated,
+            };
+            kinds.push(("random".into(), vec![all], 1.0))
         }
     }
     let tp = engine.transient_problem(m, settings)?;
@@ -130,6 +139,7 @@ pub fn explain(engine: &Engine, m: &Model, settings: TransientSettings, json_out
                 .map(|m| Candidate {
                     name: m.name.clone(),
                     prediction: Ok(engine.registry().selector().predict(op, m, &f)),
+                    accuracy: imita::core::Accuracy::Exact,
                 })
                 .collect();
             c.sort_by(|a, b| {

@@ -83,6 +83,10 @@ impl Solver<EigenProblem> for StateSpace {
         Ok(())
     }
 
+    fn accuracy(&self) -> imita_core::Accuracy {
+        imita_core::Accuracy::Exact
+    }
+
     fn solve(&self, problem: &EigenProblem, ctx: &Context<'_>) -> Result<EigenSolution, AnalysisError> {
         let sys = &problem.system;
         let n = sys.n();
@@ -126,6 +130,10 @@ impl Solver<EigenProblem> for Classical {
             ))),
             None => Err(Unsupported("the mass matrix is not positive definite".into())),
         }
+    }
+
+    fn accuracy(&self) -> imita_core::Accuracy {
+        imita_core::Accuracy::Exact
     }
 
     fn solve(&self, problem: &EigenProblem, ctx: &Context<'_>) -> Result<EigenSolution, AnalysisError> {

@@ -107,6 +107,10 @@ impl Solver<RandomProblem> for Lyapunov {
         p.refuse_delays()
     }
 
+    fn accuracy(&self) -> imita_core::Accuracy {
+        imita_core::Accuracy::Exact
+    }
+
     fn solve(&self, p: &RandomProblem, ctx: &Context<'_>) -> Result<RandomSolution, AnalysisError> {
         self.supports(p).map_err(|r| AnalysisError::Unsupported { method: self.name().into(), reason: r.0 })?;
         let aug = Augmented::new(p, ctx)?;

@@ -64,6 +64,10 @@ impl Solver<RandomProblem> for MonteCarlo {
         Ok(())
     }
 
+    fn accuracy(&self) -> imita_core::Accuracy {
+        imita_core::Accuracy::Statistical
+    }
+
     fn solve(&self, p: &RandomProblem, ctx: &Context<'_>) -> Result<RandomSolution, AnalysisError> {
         self.supports(p).map_err(|r| AnalysisError::Unsupported { method: self.name().into(), reason: r.0 })?;
         let n = p.system.n();

@@ -346,6 +346,10 @@ impl Solver<RandomProblem> for Spectral {
         Ok(())
     }
 
+    fn accuracy(&self) -> imita_core::Accuracy {
+        imita_core::Accuracy::Adaptive
+    }
+
     fn solve(&self, p: &RandomProblem, ctx: &Context<'_>) -> Result<RandomSolution, AnalysisError> {
         let sys = &p.system;
         // resonances of W, for the initial partition

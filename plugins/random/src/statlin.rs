@@ -99,6 +99,10 @@ impl Solver<RandomProblem> for Statlin {
         Lyapunov.supports(&lin).or_else(|_| Spectral.supports(&lin))
     }
 
+    fn accuracy(&self) -> imita_core::Accuracy {
+        imita_core::Accuracy::Approximate
+    }
+
     fn solve(&self, p: &RandomProblem, ctx: &Context<'_>) -> Result<RandomSolution, AnalysisError> {
         self.supports(p).map_err(|r| AnalysisError::Unsupported { method: self.name().into(), reason: r.0 })?;
         let n = p.system.n();

@@ -44,9 +44,13 @@ pub fn rk45_cost(f: &Features) -> f64 {
     let n = f.n as f64;
     1e-6 * (20.0 + 0.3 * n * n)
 }
-/// Prior cost of `newmark` (it is chosen automatically only when asked for by name).
-pub fn newmark_cost(_f: &Features) -> f64 {
-    f64::INFINITY
+/// Prior cost of `newmark`, seconds per output sample (one step per sample: a few Newton
+/// iterations, each an LU of order n). Automatic choice takes it only where its error
+/// estimate meets the tolerance ([`Newmark`]'s `meets`), which at the default 1e-8 needs a
+/// fine step.
+pub fn newmark_cost(f: &Features) -> f64 {
+    let n = f.n as f64;
+    1e-6 * (5.0 + 0.05 * n * n * n)
 }
 
 submit! { Entry { name: "stitching", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),

@@ -69,6 +69,30 @@ impl Solver<TransientProblem> for Newmark {
         Ok(())
     }
 
+    fn accuracy(&self) -> imita_core::Accuracy {
+        imita_core::Accuracy::FixedOrder(2)
+    }
+
+    /// The average-acceleration rule's phase error is $(\omega h)^2 / 12$ per radian, so
+    /// over the run about $\omega t_{end} (\omega h)^2 / 12$ of the motion, taken at the
+    /// fastest frequency ([`imita_core::dynamics::Dynamics::frequency_bound`]).
+    fn meets(&self, p: &TransientProblem) -> Result<(), Unsupported> {
+        let s = &p.settings;
+        let w = p.dynamics.frequency_bound();
+        let e = w * s.t_end * (w * s.dt).powi(2) / 12.0;
+        if e <= s.tolerance {
+            Ok(())
+        } else {
+            Err(Unsupported(format!(
+                "fixed order 2 at dt = {}: estimated error {e:.1e} of the motion (omega_max = {w:.3e} rad/s) \
+                 above the tolerance {:.0e}; name it (--method newmark) or take dt below {:.1e}",
+                s.dt,
+                s.tolerance,
+                (12.0 * s.tolerance / (w.powi(3) * s.t_end)).sqrt()
+            )))
+        }
+    }
+
     fn solve(&self, p: &TransientProblem, _ctx: &Context<'_>) -> Result<TransientSolution, AnalysisError> {
         let d = &p.dynamics;
         let s = &p.settings;

@@ -75,6 +75,10 @@ impl Solver<TransientProblem> for Rk45 {
         Ok(())
     }
 
+    fn accuracy(&self) -> imita_core::Accuracy {
+        imita_core::Accuracy::Adaptive
+    }
+
     fn solve(&self, p: &TransientProblem, _ctx: &Context<'_>) -> Result<TransientSolution, AnalysisError> {
         let d = &p.dynamics;
         let s = &p.settings;

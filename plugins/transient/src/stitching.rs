@@ -881,6 +881,10 @@ impl Solver<TransientProblem> for Stitching {
         Ok(())
     }
 
+    fn accuracy(&self) -> imita_core::Accuracy {
+        imita_core::Accuracy::Exact
+    }
+
     fn solve(&self, p: &TransientProblem, ctx: &Context<'_>) -> Result<TransientSolution, AnalysisError> {
         self.supports(p).map_err(|r| AnalysisError::Unsupported { method: self.name().into(), reason: r.0 })?;
         let d = &p.dynamics;

@@ -8,7 +8,7 @@
 //! impacts are refused in `supports`, as a method must refuse what it cannot do right.
 
 use imita_core::transient::{Recorder, Samples, TransientProblem, TransientSolution};
-use imita_core::{AnalysisError, Context, Features, Solver, Unsupported};
+use imita_core::{Accuracy, AnalysisError, Context, Features, Solver, Unsupported};
 use nalgebra::DVector;
 
 /// The method.
@@ -33,6 +33,27 @@ impl Solver<TransientProblem> for Rk4 {
             return Err(Unsupported("impacts need event location: use stitching, rk45 or newmark".into()));
         }
         Ok(())
+    }
+
+    fn accuracy(&self) -> Accuracy {
+        Accuracy::FixedOrder(4)
+    }
+
+    /// RK4's phase error on an oscillator is about $(\omega h)^5 / 120$ per step, so
+    /// $\omega t_{end} (\omega h)^4 / 120$ over the run at the fastest frequency: auto
+    /// chooses this method only where that meets the tolerance asked.
+    fn meets(&self, p: &TransientProblem) -> Result<(), Unsupported> {
+        let w = p.dynamics.frequency_bound();
+        let h = p.settings.dt / substeps(p) as f64;
+        let e = w * p.settings.t_end * (w * h).powi(4) / 120.0;
+        if e <= p.settings.tolerance {
+            Ok(())
+        } else {
+            Err(Unsupported(format!(
+                "fixed order 4 at a step of {h:.2e}: estimated error {e:.1e} above the tolerance {:.0e}",
+                p.settings.tolerance
+            )))
+        }
     }
 
     fn solve(&self, p: &TransientProblem, _ctx: &Context<'_>) -> Result<TransientSolution, AnalysisError> {
