@@ -46,7 +46,7 @@ pub fn rk45_cost(f: &Features) -> f64 {
 }
 /// Prior cost of `newmark`, seconds per output sample (one step per sample: a few Newton
 /// iterations, each an LU of order n). Automatic choice takes it only where its error
-/// estimate meets the tolerance ([`Newmark`]'s `meets`), which at the default 1e-8 needs a
+/// estimate meets the tolerance ([`newmark::Newmark`]'s `meets`), which at the default 1e-8 needs a
 /// fine step.
 pub fn newmark_cost(f: &Features) -> f64 {
     let n = f.n as f64;
