@@ -303,13 +303,16 @@ impl Engine {
 
     /// Measure every applicable method of a problem's kind (those predicted
     /// slower than `max_run`, or with an infinite prior, are left out).
-    fn measure_all<P: Buildable>(&self, p: &P, o: &TrainOptions) -> Vec<Measured> {
+    /// `eligible`: only the methods automatic choice may take (those that can meet the
+    /// tolerance asked), for judging the choice; training times every applicable one.
+    fn measure_all<P: Buildable>(&self, p: &P, o: &TrainOptions, eligible: bool) -> Vec<Measured> {
         let linalg = match self.registry.linalg_auto() {
             Ok(l) => l,
             Err(_) => return vec![],
         };
         let mut out = Vec::new();
-        for c in self.registry.candidates(p) {
+        let cands = if eligible { self.registry.candidates(p) } else { self.registry.applicable(p) };
+        for c in cands {
             let Ok(pred) = c.prediction else { continue };
             if !(pred.seconds * p.work() <= o.max_run) {
                 continue;
@@ -329,11 +332,11 @@ impl Engine {
         out
     }
 
-    fn measure_case(&self, case: &Case, o: &TrainOptions) -> Vec<Measured> {
+    fn measure_case(&self, case: &Case, o: &TrainOptions, eligible: bool) -> Vec<Measured> {
         match case {
-            Case::Eigen(p) => self.measure_all(p, o),
-            Case::Random(p) => self.measure_all(p, o),
-            Case::Transient(p) => self.measure_all(p, o),
+            Case::Eigen(p) => self.measure_all(p, o, eligible),
+            Case::Random(p) => self.measure_all(p, o, eligible),
+            Case::Transient(p) => self.measure_all(p, o, eligible),
             Case::Linalg(ops) => {
                 let mut out = Vec::new();
                 for (m, l) in self.registry.linalg_backends() {
@@ -381,7 +384,7 @@ impl Engine {
                 f.n_nonlinear = f.n_nonlinear.min(f.n);
                 let seed = o.seed.wrapping_mul(1_000_003).wrapping_add(points as u64);
                 let case = self.case(kind, &f, seed)?;
-                let measured = self.measure_case(&case, o);
+                let measured = self.measure_case(&case, o, false);
                 let records: Vec<Record> = measured
                     .iter()
                     .map(|m| Record::now(&m.kind, &m.method, m.features, m.seconds, m.work, "train"))
@@ -443,7 +446,7 @@ impl Engine {
                     .collect()
             }
         };
-        let measured = self.measure_case(case, o);
+        let measured = self.measure_case(case, o, true);
         let mut out = Vec::new();
         for (kind, pick, features) in chosen {
             let times: Vec<&Measured> = measured.iter().filter(|m| m.kind == kind).collect();

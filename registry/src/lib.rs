@@ -486,8 +486,20 @@ impl Registry {
     /// Every method of the problem's kind with its predicted time or refusal,
     /// fastest first (what `imita selector explain` prints).
     pub fn candidates<P: Buildable>(&self, problem: &P) -> Vec<Candidate> {
-        let mut out: Vec<Candidate> = self
-            .candidates_built(problem)
+        Self::sorted(self.candidates_built(problem))
+    }
+
+    /// Every method that supports the problem with its predicted time, whether or not
+    /// it can meet the tolerance asked: what `train` times (speed is measured for every
+    /// method; accuracy decides only the automatic choice).
+    pub fn applicable<P: Buildable>(&self, problem: &P) -> Vec<Candidate> {
+        Self::sorted(self.candidates_checked(problem, false))
+    }
+
+    fn sorted<P: Buildable>(
+        built: Vec<(&Registered, Box<dyn Solver<P>>, Result<Prediction, String>)>,
+    ) -> Vec<Candidate> {
+        let mut out: Vec<Candidate> = built
             .into_iter()
             .map(|(m, s, c)| Candidate { name: m.name.clone(), prediction: c, accuracy: s.accuracy() })
             .collect();
@@ -505,6 +517,15 @@ impl Registry {
         &self,
         problem: &P,
     ) -> Vec<(&Registered, Box<dyn Solver<P>>, Result<Prediction, String>)> {
+        self.candidates_checked(problem, true)
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn candidates_checked<P: Buildable>(
+        &self,
+        problem: &P,
+        check_meets: bool,
+    ) -> Vec<(&Registered, Box<dyn Solver<P>>, Result<Prediction, String>)> {
         let features = problem.features();
         let mut out = Vec::new();
         for m in self.of_kind(P::KIND) {
@@ -515,7 +536,10 @@ impl Registry {
             let c = s
                 .supports(problem)
                 .map_err(|r| r.0)
-                .and_then(|()| s.meets(problem).map_err(|r| format!("{NOT_AUTOMATIC}{}", r.0)))
+                .and_then(|()| match check_meets {
+                    true => s.meets(problem).map_err(|r| format!("{NOT_AUTOMATIC}{}", r.0)),
+                    false => Ok(()),
+                })
                 .map(|()| self.selector.predict(P::KIND.as_str(), m, &features));
             out.push((m, s, c));
         }
