@@ -72,6 +72,32 @@ impl Mode {
     }
 }
 
+/// Roots of `a x^2 + b x + c = 0`, computed without cancellation.
+pub fn quadratic_roots(a: C64, b: C64, c: C64) -> [C64; 2] {
+    let disc = (b * b - a * c * 4.0).sqrt();
+    // choose the sign that avoids cancellation in b + sqrt(disc)
+    let s = if (b.conj() * disc).re >= 0.0 { disc } else { -disc };
+    let q = -(b + s) * 0.5;
+    if q.norm() == 0.0 {
+        return [C64::new(0.0, 0.0); 2];
+    }
+    [q / a, c / q]
+}
+
+/// The root nearest `lambda` of the Rayleigh functional $\lambda^2 a + \lambda b + c = 0$
+/// of a quadratic eigenproblem, with $a = x^T A x$, $b = x^T B x$, $c = x^T C x$ for a
+/// mode shape $x$ (the forms summed link by link: [`LinearSystem::stiffness_form`]).
+/// Stationary at the exact shape, so the shape's rounding enters squared; each caller
+/// decides how large a correction it accepts.
+pub fn nearest_root(a: C64, b: C64, c: C64, lambda: C64) -> C64 {
+    let r = quadratic_roots(a, b, c);
+    if (r[0] - lambda).norm() <= (r[1] - lambda).norm() {
+        r[0]
+    } else {
+        r[1]
+    }
+}
+
 /// Scale a shape so that its largest component is exactly 1.
 pub fn normalize_shape(x: &DVector<C64>) -> Vec<C64> {
     let (mut best, mut big) = (0, 0.0);

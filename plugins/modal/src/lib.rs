@@ -21,7 +21,7 @@
 //! `Some("classical")`), or `imita::Engine::eigen` from a model file.
 
 use imita_core::assemble::LinearSystem;
-use imita_core::eigen::{modes_from, zero_eigenvalues, EigenProblem, EigenSolution};
+use imita_core::eigen::{modes_from, nearest_root, quadratic_roots, zero_eigenvalues, EigenProblem, EigenSolution};
 use imita_core::{AnalysisError, Context, Features, Solver, Unsupported, C64};
 use imita_registry::{submit, Entry, Factory};
 use nalgebra::{DMatrix, DVector};
@@ -34,18 +34,6 @@ pub struct StateSpace;
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Classical;
 
-/// Roots of `a x^2 + b x + c = 0`, computed without cancellation.
-pub fn quadratic_roots(a: C64, b: C64, c: C64) -> [C64; 2] {
-    let disc = (b * b - a * c * 4.0).sqrt();
-    // choose the sign that avoids cancellation in b + sqrt(disc)
-    let s = if (b.conj() * disc).re >= 0.0 { disc } else { -disc };
-    let q = -(b + s) * 0.5;
-    if q.norm() == 0.0 {
-        return [C64::new(0.0, 0.0); 2];
-    }
-    [q / a, c / q]
-}
-
 /// Refine `lambda` with the Rayleigh functional of the quadratic problem for
 /// the shape `x`; returns `lambda` unchanged when the refinement is not a small
 /// correction (a poor shape, a zero eigenvalue).
@@ -57,8 +45,7 @@ pub fn refine(sys: &LinearSystem, lambda: C64, x: &DVector<C64>) -> C64 {
     if a.norm() == 0.0 || !(a.re.is_finite() && b.re.is_finite() && c.re.is_finite()) {
         return lambda;
     }
-    let roots = quadratic_roots(a, b, c);
-    let best = if (roots[0] - lambda).norm() <= (roots[1] - lambda).norm() { roots[0] } else { roots[1] };
+    let best = nearest_root(a, b, c, lambda);
     let best = if lambda.im == 0.0 {
         if best.im.abs() > 1e-9 * best.norm() {
             return lambda;

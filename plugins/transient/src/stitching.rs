@@ -340,16 +340,11 @@ fn refine_mechanical(
         }
         let x: DVector<C64> = col.rows(n, n).into_owned();
         let (a, b, c) = f.forms(&x);
-        let disc = (b * b - a * c * 4.0).sqrt();
-        // the root of larger modulus without cancellation, the other from the product c / a
-        let s = if (b + disc).norm() >= (b - disc).norm() { b + disc } else { b - disc };
-        if !(s.norm() > 0.0) || !(a.norm() > 0.0) {
+        if !(a.norm() > 0.0) {
             continue;
         }
-        let r1 = -s / (a * 2.0);
-        let r2 = c * 2.0 / -s;
         let old = lam[j];
-        let mut new = if (r1 - old).norm() <= (r2 - old).norm() { r1 } else { r2 };
+        let mut new = imita_core::eigen::nearest_root(a, b, c, old);
         if old.im == 0.0 {
             new = C64::new(new.re, 0.0);
         }
@@ -376,6 +371,27 @@ fn refine_mechanical(
         changed = true;
     }
     changed
+}
+
+/// Whether the modal form of an eigendecomposition (balanced vectors and their inverse
+/// `vb_inv`) keeps its rounding, eps times the vectors' condition, below 1e-6 of the motion.
+/// The condition is judged on the balanced vectors: a diagonal scaling (exact, powers of
+/// two) changes the unbalanced one by the stiffness ratio without costing any accuracy.
+/// A state that is only badly scaled, not near-defective (a stiff link beside a soft one,
+/// every eigenvalue apart), keeps the modal form up to a larger condition when its
+/// eigenvalues are refined link by link (`refinable`).
+fn modal_is_accurate(e: &imita_core::linalg::Eigen, vb_inv: &DMatrix<C64>, refinable: bool) -> bool {
+    let dim = e.values.len();
+    // largest squared moduli, one square root each: no hypot per entry
+    let cond = (e.vectors.iter().map(|x| x.norm_sqr()).fold(0.0, f64::max)
+        * vb_inv.iter().map(|x| x.norm_sqr()).fold(0.0, f64::max))
+    .sqrt()
+        * dim as f64;
+    let separated = || {
+        let l = &e.values;
+        (0..dim).all(|i| (i + 1..dim).all(|j| (l[i] - l[j]).norm() > 1e-6 * l[i].norm().max(l[j].norm())))
+    };
+    cond.is_finite() && (cond < 1e6 || (refinable && cond < 1e9 && separated()))
 }
 
 /// One index of each conjugate pair (weight 2) and every real eigenvalue (weight 1);
@@ -422,22 +438,8 @@ impl Propagator {
         let e = ctx.linalg.eigen(&m)?;
         let nu = e.values.iter().map(|l| l.im.abs()).fold(0.0, f64::max);
         let dim = lay.dim;
-        // the condition of the balanced eigenvectors: a diagonal scaling (exact, powers of two)
-        // changes the unbalanced one by the stiffness ratio without costing any accuracy
         if let Some(vb_inv) = e.vectors.clone().try_inverse() {
-            // (largest squared moduli, one square root each: no hypot per entry)
-            let cond = (e.vectors.iter().map(|x| x.norm_sqr()).fold(0.0, f64::max)
-                * vb_inv.iter().map(|x| x.norm_sqr()).fold(0.0, f64::max))
-            .sqrt()
-                * dim as f64;
-            // a state that is only badly scaled, not near-defective (a stiff link beside a soft one),
-            // keeps the modal form up to a larger condition: its eigenvalues are refined link by link,
-            // and its rounding, eps times the condition, stays below 1e-6 of the motion
-            let separated = || {
-                let l = &e.values;
-                (0..dim).all(|i| (i + 1..dim).all(|j| (l[i] - l[j]).norm() > 1e-6 * l[i].norm().max(l[j].norm())))
-            };
-            if cond.is_finite() && (cond < 1e6 || (forms.is_some() && cond < 1e9 && separated())) {
+            if modal_is_accurate(&e, &vb_inv, forms.is_some()) {
                 let mut lam = e.values;
                 let mut v = DMatrix::from_fn(dim, dim, |i, j| e.vectors[(i, j)] * d[i]);
                 let mut vinv = DMatrix::from_fn(dim, dim, |j, i| vb_inv[(j, i)] / d[i]);
@@ -492,14 +494,7 @@ impl Propagator {
         let d = balance(&mut a);
         let e = ctx.linalg.eigen(&a)?;
         let Some(vb_inv) = e.vectors.clone().try_inverse() else { return Ok(None) };
-        let cond = (e.vectors.iter().map(|x| x.norm_sqr()).fold(0.0, f64::max)
-            * vb_inv.iter().map(|x| x.norm_sqr()).fold(0.0, f64::max))
-        .sqrt()
-            * n2 as f64;
-        let separated = |l: &[C64]| {
-            (0..l.len()).all(|i| (i + 1..l.len()).all(|j| (l[i] - l[j]).norm() > 1e-6 * l[i].norm().max(l[j].norm())))
-        };
-        if !(cond.is_finite() && (cond < 1e6 || (forms.is_some() && cond < 1e9 && separated(&e.values)))) {
+        if !modal_is_accurate(&e, &vb_inv, forms.is_some()) {
             return Ok(None);
         }
         let mut lam_m = e.values.clone();
