@@ -67,6 +67,10 @@ pub use imita_core::{AnalysisError, ModelError};
 pub use imita_registry as registry;
 pub use imita_registry::{Registry, RegistryError, StoreError};
 
+// the command line's modules name the library `imita::`, as the binary did
+extern crate self as imita;
+
+pub mod cli;
 pub mod farm;
 pub mod identify;
 #[cfg(feature = "mpi")]

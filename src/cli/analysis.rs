@@ -9,7 +9,7 @@ use serde_json::json;
 
 use super::plot;
 use super::progress::progress_reporter;
-use crate::{auto, count, BadArgument};
+use super::{auto, count, BadArgument};
 
 /// The options of `imita simulate`, as parsed.
 #[derive(clap::Args)]

@@ -5,7 +5,7 @@ use imita::identify::{self, IdentifyOptions, Signals};
 use imita::Engine;
 use serde_json::json;
 
-use crate::BadArgument;
+use super::BadArgument;
 
 /// Options of `imita identify`.
 pub struct IdentifyArgs {

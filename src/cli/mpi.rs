@@ -10,7 +10,7 @@ use imita::task::{RunOptions, Task};
 use imita::Engine;
 
 use super::{search as search_cli, task as task_cli};
-use crate::{search_args, BadArgument, Cli, Command};
+use super::{search_args, BadArgument, Cli, Command};
 
 /// Run `cli` as one rank of the job.
 pub fn run(cli: Cli) -> Result<()> {

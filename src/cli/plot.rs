@@ -201,7 +201,7 @@ pub fn search(
     extremes: &[imita::core::Extreme],
 ) -> Result<()> {
     if bounds.lower.len() != 2 {
-        return Err(crate::BadArgument(format!(
+        return Err(super::BadArgument(format!(
             "--plot draws 2-D searches only; this one has {} dimensions",
             bounds.lower.len()
         ))

@@ -7,7 +7,7 @@ use imita::search::{self, SearchSpec};
 use imita::Engine;
 use serde_json::json;
 
-use crate::BadArgument;
+use super::BadArgument;
 
 /// Options of `imita search`.
 pub struct SearchArgs {

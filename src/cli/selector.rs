@@ -13,7 +13,7 @@ use imita::{Engine, TransientSettings};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
-use crate::BadArgument;
+use super::BadArgument;
 
 /// Parse `--kinds`; empty means all.
 pub fn kinds(names: &[String]) -> Result<Vec<TrainKind>> {

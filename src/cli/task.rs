@@ -8,7 +8,7 @@ use imita::task::{RunOptions, RunReport, Task};
 use imita::Engine;
 use serde_json::json;
 
-use crate::BadArgument;
+use super::BadArgument;
 
 /// Parse `NAME=LO:HI` items.
 pub fn bindings(items: &[String]) -> Result<Vec<(String, [f64; 2])>> {
@@ -383,10 +383,10 @@ pub fn delete(engine: &Engine, run: &str) -> Result<()> {
 }
 
 /// `imita db check | vacuum | info`.
-pub fn db(engine: &Engine, what: crate::DbCommand) -> Result<()> {
+pub fn db(engine: &Engine, what: super::DbCommand) -> Result<()> {
     let store = results(engine)?;
     match what {
-        crate::DbCommand::Check => {
+        super::DbCommand::Check => {
             let found = store.check()?;
             if found == ["ok"] {
                 println!("{}: ok", store.path().display());
@@ -402,14 +402,14 @@ pub fn db(engine: &Engine, what: crate::DbCommand) -> Result<()> {
                 )
             }
         }
-        crate::DbCommand::Vacuum => {
+        super::DbCommand::Vacuum => {
             let before = store.info()?.0;
             store.vacuum()?;
             let after = store.info()?.0;
             println!("{}: {before} -> {after} bytes", store.path().display());
             Ok(())
         }
-        crate::DbCommand::Info { json } => {
+        super::DbCommand::Info { json } => {
             let (file, runs) = store.info()?;
             if json {
                 let list: Vec<_> =
