@@ -313,6 +313,9 @@ impl Engine {
         let mut out = Vec::new();
         let cands = if eligible { self.registry.candidates(p) } else { self.registry.applicable(p) };
         for c in cands {
+            if !c.trained {
+                continue;
+            }
             let Ok(pred) = c.prediction else { continue };
             if !(pred.seconds * p.work() <= o.max_run) {
                 continue;

@@ -158,6 +158,48 @@ fn a_plugin_whose_methods_name_another_origin_is_an_error_naming_the_fix() {
 }
 
 #[test]
+fn a_plugin_built_with_panic_abort_is_refused_naming_the_profile_fix() {
+    // the fixture's own crate compiled with `-C panic=abort` (its dependencies as they are):
+    // a panic in it would abort the host, so the declaration's strategy must be refused
+    let exe_dir = std::path::Path::new(env!("CARGO_BIN_EXE_imita")).parent().unwrap();
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut c = std::process::Command::new(cargo);
+    c.args(["rustc", "-p", "imita-plugin-panic-abort", "--target-dir"])
+        .arg(exe_dir.parent().unwrap())
+        .current_dir(env!("CARGO_MANIFEST_DIR"));
+    if exe_dir.file_name().is_some_and(|n| n == "release") {
+        c.arg("--release");
+    }
+    let o = c.args(["--", "-C", "panic=abort"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let lib = exe_dir.join(format!(
+        "{}imita_plugin_panic_abort{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    ));
+    let o = imita(&["--no-db", "--plugin", lib.to_str().unwrap(), "methods"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("panic strategy mismatch: plugin has abort, host has unwind")
+            && e.contains("set `panic = \"unwind\"` in the plugin's profile"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_plugin_with_another_layout_of_a_shared_dependency_is_refused_showing_both() {
+    let o = imita(&["--no-db", "--plugin", &plugin("imita-plugin-other-layout"), "methods"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("nalgebra layout mismatch: plugin has DMatrix<f64> 32/8 (nalgebra 0.36), host has DMatrix<f64> "),
+        "{e}"
+    );
+    assert!(e.contains("build the plugin with the engine's Cargo.lock"), "{e}");
+}
+
+#[test]
 fn a_bad_library_on_the_plugin_path_is_skipped_with_one_warning() {
     // a refused library and a good one in the same directory: the command runs with the good one
     let dir = fresh_dir("plugin-path-bad");
@@ -176,6 +218,39 @@ fn a_bad_library_on_the_plugin_path_is_skipped_with_one_warning() {
     // named explicitly, the same library stays an error
     let o = imita(&["--plugin", dir.join("libbad.so").to_str().unwrap(), "methods"]);
     assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn a_method_whose_contract_says_named_only_is_neither_chosen_nor_trained() {
+    let lib = plugin("imita-plugin-panicking");
+    let model = example("random/two-mass.toml");
+    // predicted the fastest of all (1e-14 s), yet the automatic choice passes it over
+    let o = imita(&["--no-db", "--plugin", &lib, "selector", "explain", &model, "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let c = v["kinds"]["random"]["candidates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == "reference-only")
+        .expect("listed");
+    assert_eq!((c["automatic"].as_bool(), c["trained"].as_bool()), (Some(false), Some(false)), "{c}");
+    assert!(c["refused"].as_str().unwrap().contains("its contract keeps it to runs that name it"), "{c}");
+    // named, it runs (and hands over to the host's choice, so it equals the plain run)
+    let named = imita(&["--no-db", "--plugin", &lib, "random", &model, "--method", "reference-only", "--json"]);
+    assert!(named.status.success(), "{}", stderr(&named));
+    let plain = imita(&["--no-db", "random", &model, "--json"]);
+    let (a, b): (serde_json::Value, serde_json::Value) =
+        (serde_json::from_slice(&plain.stdout).unwrap(), serde_json::from_slice(&named.stdout).unwrap());
+    assert_eq!(a["dispersion"], b["dispersion"]);
+    // train times the others and leaves it out
+    let dir = fresh_dir("contract-train");
+    let db = dir.join("timings.sled");
+    let o = imita(&["--db", db.to_str().unwrap(), "--plugin", &lib, "train", "--kinds", "random", "--budget", "4"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = imita(&["--db", db.to_str().unwrap(), "--plugin", &lib, "selector", "stats"]);
+    let stats = stdout(&o);
+    assert!(stats.contains("lyapunov") && !stats.contains("reference-only"), "{stats}");
 }
 
 #[test]

@@ -66,3 +66,30 @@ pub const VERSION_NUL: &str = concat!(env!("CARGO_PKG_VERSION"), "\0");
 pub const RUSTC_VERSION: &str = env!("IMITA_RUSTC_VERSION");
 /// [`RUSTC_VERSION`], NUL-terminated.
 pub const RUSTC_VERSION_NUL: &str = concat!(env!("IMITA_RUSTC_VERSION"), "\0");
+/// A hash of this crate's sources (its `Cargo.toml` and `src/`): an edited copy with the
+/// same [`VERSION`] has another.
+pub const SOURCE_HASH: &str = env!("IMITA_CORE_SOURCE");
+
+/// The layouts of the dependencies' types that this crate's public types carry across a
+/// dynamic plugin's boundary (matrices, complex numbers, random generators), as
+/// `(crate, layout)`: the size and alignment of each type and, for the generator, its first
+/// output from a fixed seed. Host and plugin exchange these values in memory, each running
+/// its own copy of the code, so they must agree on exactly this. (The exact build, a
+/// `TypeId`, also changes with features that unification turns on elsewhere in a build,
+/// which would refuse every plugin built outside the engine's own workspace.)
+pub fn dependency_layouts() -> Vec<(&'static str, String)> {
+    use rand::{RngCore, SeedableRng};
+    fn layout<T>(name: &str) -> String {
+        format!("{name} {}/{}", std::mem::size_of::<T>(), std::mem::align_of::<T>())
+    }
+    let nalgebra = [
+        layout::<nalgebra::DMatrix<f64>>("DMatrix<f64>"),
+        layout::<nalgebra::DVector<f64>>("DVector<f64>"),
+        layout::<nalgebra::DMatrix<C64>>("DMatrix<Complex<f64>>"),
+        layout::<C64>("Complex<f64>"),
+    ]
+    .join(", ");
+    let first = rand_chacha::ChaCha8Rng::seed_from_u64(0).next_u64();
+    let chacha = format!("{}, first {first:016x}", layout::<rand_chacha::ChaCha8Rng>("ChaCha8Rng"));
+    vec![("nalgebra", nalgebra), ("rand_chacha", chacha)]
+}

@@ -284,6 +284,15 @@ pub trait Solver<P: Problem>: Send + Sync {
         let _ = problem;
         Ok(())
     }
+    /// Whether the automatic choice may take it at all (where it supports and meets the
+    /// problem). A reference or diagnostic method returns `false`: it runs only when named.
+    fn automatic(&self) -> bool {
+        true
+    }
+    /// Whether `imita train` times it (the selector's records then cover it).
+    fn trained(&self) -> bool {
+        true
+    }
     /// Solve.
     fn solve(&self, problem: &P, ctx: &Context<'_>) -> Result<P::Solution, AnalysisError>;
 }

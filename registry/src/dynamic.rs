@@ -3,11 +3,15 @@
 //! A plugin is a `cdylib` crate that registers methods with [`crate::submit!`]
 //! like a built-in one and adds one line, [`crate::export_plugin!`], which
 //! exports the symbol `IMITA_PLUGIN`: a [`Declaration`] with the plugin ABI
-//! version, the imita-core version and the `rustc --version` it was built
-//! with, and its register function. The host reads the ABI version first and
-//! refuses any mismatch with a message showing both sides: the Rust ABI is not
-//! stable, so host and plugin must come from the same compiler and the same
-//! imita-core.
+//! version, the imita-core version, the `rustc --version` and the panic
+//! strategy it was built with, the build fingerprint of what crosses the
+//! boundary ([`fingerprint`]: the sources of imita-core and imita-registry,
+//! and the layouts of the dependencies' types they carry), and its register
+//! function. The host reads the ABI version first and refuses any mismatch
+//! with a message showing both sides and the fix: the Rust ABI is not stable,
+//! so host and plugin must come from the same compiler, the same imita and the
+//! same builds of the shared dependencies (the engine's `Cargo.lock`, features
+//! and profile).
 //!
 //! A plugin links its own copy of the standard library, so a panic in it
 //! cannot unwind into the host: the register function and every call into a
@@ -35,7 +39,7 @@ use nalgebra::DMatrix;
 use crate::{Entry, Factory, Make, Origin, Registered};
 
 /// The plugin ABI version: the layout of [`Declaration`] and [`Registered`].
-pub const ABI_VERSION: u32 = 2;
+pub const ABI_VERSION: u32 = 3;
 
 /// The exported name of a plugin's declaration.
 pub const SYMBOL: &[u8] = b"IMITA_PLUGIN\0";
@@ -50,6 +54,10 @@ pub struct Declaration {
     pub core_version: *const c_char,
     /// `rustc --version`, NUL-terminated.
     pub rustc_version: *const c_char,
+    /// The panic strategy the plugin crate was compiled with, `unwind` or `abort`, NUL-terminated.
+    pub panic_strategy: *const c_char,
+    /// The plugin's [`fingerprint`], NUL-terminated.
+    pub fingerprint: extern "C" fn() -> *const c_char,
     /// The plugin crate's name, NUL-terminated.
     pub crate_name: *const c_char,
     /// Hands each of the plugin's methods to `sink`; a panic is returned as `Err`.
@@ -68,6 +76,10 @@ macro_rules! export_plugin {
             abi_version: $crate::dynamic::ABI_VERSION,
             core_version: $crate::dynamic::core_version_nul().as_ptr() as *const ::std::ffi::c_char,
             rustc_version: $crate::dynamic::rustc_version_nul().as_ptr() as *const ::std::ffi::c_char,
+            // evaluated in the plugin crate: its own profile's strategy
+            panic_strategy: if cfg!(panic = "unwind") { "unwind\0" } else { "abort\0" }.as_ptr()
+                as *const ::std::ffi::c_char,
+            fingerprint: $crate::dynamic::fingerprint_nul,
             crate_name: concat!(env!("CARGO_PKG_NAME"), "\0").as_ptr() as *const ::std::ffi::c_char,
             register: $crate::dynamic::register_linked,
         };
@@ -82,6 +94,39 @@ pub const fn core_version_nul() -> &'static str {
 /// The compiler of this copy, NUL-terminated.
 pub const fn rustc_version_nul() -> &'static str {
     imita_core::RUSTC_VERSION_NUL
+}
+
+/// The build fingerprint of this copy of the engine's shared crates, one `name=value`
+/// per component, joined by `;`: the source hashes of imita-core and imita-registry
+/// ([`imita_core::SOURCE_HASH`]) and the layouts of the dependencies' types that cross
+/// the boundary ([`imita_core::dependency_layouts`]). Host and plugin must agree on each.
+pub fn fingerprint() -> Vec<(String, String)> {
+    let mut parts = vec![
+        ("imita-core source".to_string(), imita_core::SOURCE_HASH.to_string()),
+        ("imita-registry source".to_string(), env!("IMITA_REGISTRY_SOURCE").to_string()),
+    ];
+    parts.extend(imita_core::dependency_layouts().into_iter().map(|(n, h)| (format!("{n} layout"), h)));
+    parts
+}
+
+/// [`fingerprint`] as one NUL-terminated string, for a plugin's [`Declaration`].
+pub extern "C" fn fingerprint_nul() -> *const c_char {
+    static TEXT: std::sync::OnceLock<std::ffi::CString> = std::sync::OnceLock::new();
+    TEXT.get_or_init(|| {
+        let text = fingerprint().iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(";");
+        std::ffi::CString::new(text).unwrap_or_default()
+    })
+    .as_ptr()
+}
+
+/// The fix for a mismatch of the fingerprint's component `what`.
+fn fix_for(what: &str) -> &'static str {
+    if what.ends_with(" layout") {
+        "build the plugin with the engine's Cargo.lock (copy it beside the plugin's Cargo.toml), \
+         without other features of the shared dependencies, and with the engine's profile (`--release`)"
+    } else {
+        "rebuild the plugin against this imita's sources"
+    }
 }
 
 /// Errors of loading a plugin.
@@ -102,19 +147,20 @@ pub enum PluginError {
         /// The library.
         path: PathBuf,
     },
-    /// Built against another ABI, imita-core or compiler.
-    #[error(
-        "plugin {path}: {what} mismatch: plugin has {plugin}, host has {host}; rebuild the plugin against this imita"
-    )]
+    /// Built against another ABI, imita, compiler, panic strategy or build of a shared dependency.
+    #[error("plugin {path}: {what} mismatch: plugin has {plugin}, host has {host}; {fix}")]
     Mismatch {
         /// The library.
         path: PathBuf,
-        /// `ABI version`, `imita-core version` or `rustc version`.
-        what: &'static str,
+        /// `ABI version`, `imita-core version`, `rustc version`, `panic strategy` or a
+        /// component of the [`fingerprint`] (`imita-core source`, `nalgebra layout`, ...).
+        what: String,
         /// The plugin's side.
         plugin: String,
         /// The host's side.
         host: String,
+        /// What to do about it.
+        fix: &'static str,
     },
     /// Its register function failed or panicked.
     #[error("plugin {path}: registration failed: {message}")]
@@ -178,18 +224,39 @@ pub fn load(path: &Path) -> Result<Vec<Registered>, PluginError> {
             lib.get::<*const Declaration>(SYMBOL).map_err(|_| PluginError::NoDeclaration { path: shown.clone() })?;
         &**sym
     };
-    let mismatch =
-        |what, plugin: String, host: String| PluginError::Mismatch { path: shown.clone(), what, plugin, host };
+    let rebuild = "rebuild the plugin against this imita";
+    let mismatch = |what: &str, plugin: String, host: String, fix| PluginError::Mismatch {
+        path: shown.clone(),
+        what: what.to_string(),
+        plugin,
+        host,
+        fix,
+    };
     if decl.abi_version != ABI_VERSION {
-        return Err(mismatch("ABI version", decl.abi_version.to_string(), ABI_VERSION.to_string()));
+        return Err(mismatch("ABI version", decl.abi_version.to_string(), ABI_VERSION.to_string(), rebuild));
     }
     let core = c_str(decl.core_version);
     if core != imita_core::VERSION {
-        return Err(mismatch("imita-core version", core, imita_core::VERSION.to_string()));
+        return Err(mismatch("imita-core version", core, imita_core::VERSION.to_string(), rebuild));
     }
     let rustc = c_str(decl.rustc_version);
     if rustc != imita_core::RUSTC_VERSION {
-        return Err(mismatch("rustc version", rustc, imita_core::RUSTC_VERSION.to_string()));
+        let fix = "build the plugin with the host's compiler (a rust-toolchain file pins it)";
+        return Err(mismatch("rustc version", rustc, imita_core::RUSTC_VERSION.to_string(), fix));
+    }
+    let panic = c_str(decl.panic_strategy);
+    if panic != "unwind" {
+        let fix = "set `panic = \"unwind\"` in the plugin's profile: the host contains a plugin's panics by unwinding";
+        return Err(mismatch("panic strategy", panic, "unwind".into(), fix));
+    }
+    // only now, with the compiler and the strategy agreed, is calling into the library safe
+    let theirs = c_str((decl.fingerprint)());
+    let theirs: BTreeMap<&str, &str> = theirs.split(';').filter_map(|kv| kv.split_once('=')).collect();
+    for (what, host) in fingerprint() {
+        let plugin = theirs.get(what.as_str()).copied().unwrap_or("(none)");
+        if plugin != host {
+            return Err(mismatch(&what, plugin.to_string(), host, fix_for(&what)));
+        }
     }
     let crate_name = c_str(decl.crate_name);
     let mut got: Vec<Registered> = Vec::new();
@@ -273,6 +340,12 @@ impl<P: Problem> Solver<P> for Counted<P> {
     }
     fn meets(&self, problem: &P) -> Result<(), Unsupported> {
         self.inner.meets(problem)
+    }
+    fn automatic(&self) -> bool {
+        self.inner.automatic()
+    }
+    fn trained(&self) -> bool {
+        self.inner.trained()
     }
     fn solve(&self, problem: &P, ctx: &Context<'_>) -> Result<P::Solution, AnalysisError> {
         // the host's callbacks the plugin may make (linear algebra, the inner choice) catch
@@ -400,6 +473,12 @@ impl<P: Problem> Solver<P> for GuardedSolver<P> {
         catch_unwind(AssertUnwindSafe(|| self.inner.meets(problem))).unwrap_or_else(|p| {
             Err(Unsupported(format!("plugin {} panicked in `meets`: {}", self.plugin, panic_message(p))))
         })
+    }
+    fn automatic(&self) -> bool {
+        catch_unwind(AssertUnwindSafe(|| self.inner.automatic())).unwrap_or(false)
+    }
+    fn trained(&self) -> bool {
+        catch_unwind(AssertUnwindSafe(|| self.inner.trained())).unwrap_or(false)
     }
     fn solve(&self, problem: &P, ctx: &Context<'_>) -> Result<P::Solution, AnalysisError> {
         guard(&self.plugin, || self.inner.solve(problem, ctx))

@@ -110,8 +110,8 @@ pub struct Entry {
     pub handles: &'static str,
     /// The built-in prior, used where no timing records exist: predicted seconds **per
     /// unit of the problem's work** (`Problem::work`: per output sample for a transient,
-    /// per problem for eigen and random analyses) for these features. An infinite value
-    /// keeps the method out of automatic choice (it runs only when named).
+    /// per problem for eigen and random analyses) for these features. (A method that must
+    /// never be chosen automatically says so by `Solver::automatic`, not by its prior.)
     pub prior_cost: fn(&Features) -> f64,
     /// Its constructor.
     pub factory: Factory,
@@ -286,6 +286,10 @@ pub struct Candidate {
     pub prediction: Result<Prediction, String>,
     /// Its accuracy class (the selection contract).
     pub accuracy: imita_core::Accuracy,
+    /// Whether the automatic choice may take it (the contract; [`Solver::automatic`]).
+    pub automatic: bool,
+    /// Whether `train` times it (the contract; [`Solver::trained`]).
+    pub trained: bool,
 }
 
 /// How a candidate's reason begins when it applies but cannot meet the accuracy asked.
@@ -501,7 +505,13 @@ impl Registry {
     ) -> Vec<Candidate> {
         let mut out: Vec<Candidate> = built
             .into_iter()
-            .map(|(m, s, c)| Candidate { name: m.name.clone(), prediction: c, accuracy: s.accuracy() })
+            .map(|(m, s, c)| Candidate {
+                name: m.name.clone(),
+                prediction: c,
+                accuracy: s.accuracy(),
+                automatic: s.automatic(),
+                trained: s.trained(),
+            })
             .collect();
         out.sort_by(|a, b| match (&a.prediction, &b.prediction) {
             (Ok(x), Ok(y)) => x.seconds.total_cmp(&y.seconds),
@@ -537,6 +547,9 @@ impl Registry {
                 .supports(problem)
                 .map_err(|r| r.0)
                 .and_then(|()| match check_meets {
+                    true if !s.automatic() => {
+                        Err(format!("{NOT_AUTOMATIC}its contract keeps it to runs that name it (--method {})", m.name))
+                    }
                     true => s.meets(problem).map_err(|r| format!("{NOT_AUTOMATIC}{}", r.0)),
                     false => Ok(()),
                 })
@@ -554,18 +567,22 @@ impl imita_core::Inner for Registry {
         except: &str,
         ctx: &imita_core::Context<'_>,
     ) -> Result<imita_core::random::RandomSolution, AnalysisError> {
-        let best = self.candidates_built(problem).into_iter().filter(|(m, _, c)| m.name != except && c.is_ok()).min_by(
-            |a, b| {
-                let t = |c: &Result<Prediction, String>| c.as_ref().map(|p| p.seconds).unwrap_or(f64::INFINITY);
-                t(&a.2).total_cmp(&t(&b.2))
-            },
-        );
-        match best {
-            Some((_, s, _)) => s.solve(problem, ctx),
-            None => {
-                Err(AnalysisError::NoMethod { kind: "random".into(), reasons: format!("nothing but {except} applies") })
+        // the automatic choice among the others, fastest first; a failed one hands over to
+        // the next, as `Engine::solve` does (its error is kept if none succeeds)
+        let mut last = None;
+        for (name, s) in self.ranked(problem) {
+            if name == except {
+                continue;
+            }
+            match s.solve(problem, ctx) {
+                Ok(sol) => return Ok(sol),
+                Err(e) => last = Some(e),
             }
         }
+        Err(last.unwrap_or_else(|| AnalysisError::NoMethod {
+            kind: "random".into(),
+            reasons: format!("nothing but {except} applies"),
+        }))
     }
 }
 

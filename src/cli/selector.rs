@@ -65,6 +65,13 @@ pub fn train(engine: &Engine, o: &TrainOptions) -> Result<()> {
 }
 
 fn candidate_json(c: &Candidate, work: f64) -> serde_json::Value {
+    let mut v = candidate_prediction_json(c, work);
+    v["automatic"] = json!(c.automatic);
+    v["trained"] = json!(c.trained);
+    v
+}
+
+fn candidate_prediction_json(c: &Candidate, work: f64) -> serde_json::Value {
     match &c.prediction {
         Ok(p) => {
             let (source, records) = match p.source {
@@ -93,8 +100,10 @@ fn print_candidates(title: &str, cands: &[Candidate], work: f64) {
                     CostSource::Fitted(k) => format!("fitted to {k} records"),
                     CostSource::Prior => "built-in prior".into(),
                 };
+                let untrained = if c.trained { "" } else { "; not timed by train" };
                 if (p.seconds * work).is_finite() {
-                    println!("  {mark} {:<14} {:>11.3e} s  ({source}; {})", c.name, p.seconds * work, c.accuracy);
+                    let (name, s) = (&c.name, p.seconds * work);
+                    println!("  {mark} {name:<14} {s:>11.3e} s  ({source}; {}{untrained})", c.accuracy);
                 } else {
                     println!("     {:<14} not chosen automatically: it runs only when named (--method)", c.name);
                 }
@@ -121,6 +130,8 @@ pub fn explain(engine: &Engine, m: &Model, settings: TransientSettings, json_out
                 name: "(all)".into(),
                 prediction: Err(e.to_string()),
                 accuracy: imita::core::Accuracy::Unstated,
+                automatic: true,
+                trained: true,
             };
             kinds.push(("random".into(), vec![all], 1.0))
         }
@@ -140,6 +151,8 @@ pub fn explain(engine: &Engine, m: &Model, settings: TransientSettings, json_out
                     name: m.name.clone(),
                     prediction: Ok(engine.registry().selector().predict(op, m, &f)),
                     accuracy: imita::core::Accuracy::Exact,
+                    automatic: true,
+                    trained: true,
                 })
                 .collect();
             c.sort_by(|a, b| {

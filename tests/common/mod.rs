@@ -95,6 +95,8 @@ pub fn plugin_dir() -> &'static Path {
             "imita-plugin-panicking",
             "-p",
             "imita-plugin-wrong-origin",
+            "-p",
+            "imita-plugin-other-layout",
         ])
         .arg("--target-dir")
         .arg(target_dir())
