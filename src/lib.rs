@@ -131,8 +131,11 @@ pub struct RandomOptions {
     pub tolerance: f64,
     /// Statistical linearization's stopping rule (percent).
     pub tolerance_percent: f64,
-    /// Monte Carlo realizations.
+    /// Monte Carlo realizations (the least number, with `confidence_percent`).
     pub samples: usize,
+    /// Monte Carlo: realizations go on until every variance's 95% interval is within this
+    /// percentage of it (default 2); `None`: exactly `samples` realizations.
+    pub confidence_percent: Option<f64>,
     /// Monte Carlo harmonics per source.
     pub terms: usize,
     /// Seed.
@@ -150,6 +153,7 @@ impl Default for RandomOptions {
             tolerance: 1e-10,
             tolerance_percent: 0.1,
             samples: 16,
+            confidence_percent: Some(2.0),
             terms: 128,
             seed: 0,
             tau: vec![],
@@ -526,6 +530,7 @@ impl Engine {
             tolerance,
             tolerance_percent,
             samples,
+            confidence_percent: None,
             terms,
             seed,
             tau: vec![],
@@ -542,8 +547,13 @@ impl Engine {
     ) -> Result<(RandomProblem, RandomSolution), AnalysisError> {
         let method = o.method.as_deref();
         let system = assemble(model)?;
-        let modes = self.eigen(model, &EigenOptions::default())?;
-        for (k, m) in modes.modes.iter().enumerate() {
+        // stationarity is decided by what governs it: for a linear model its linear part
+        // (here); for a nonlinear one the method's own system (statlin's linearization at
+        // each iterate, the simulated response for monte-carlo), as the slope at zero of a
+        // clearance or an impact says nothing about it
+        let nonlinear = model.links.iter().any(|l| l.is_nonlinear());
+        let modes = if nonlinear { vec![] } else { self.eigen(model, &EigenOptions::default())?.modes };
+        for (k, m) in modes.iter().enumerate() {
             let modulus = m.mu.hypot(m.nu);
             if !(m.mu > 1e-12 * modulus) || modulus == 0.0 {
                 return Err(AnalysisError::Numerical(format!(
@@ -567,6 +577,7 @@ impl Engine {
         let mut problem = RandomProblem::new(model, system, o.tolerance)?;
         problem.tolerance_percent = o.tolerance_percent;
         problem.samples = o.samples;
+        problem.confidence_percent = o.confidence_percent;
         problem.terms = o.terms;
         problem.seed = o.seed;
         problem.tau = o.tau.clone();

@@ -95,3 +95,86 @@ fn monte_carlo_reproduces_the_fokker_planck_variance() {
     assert_eq!(quick(3), quick(3));
     assert_ne!(quick(3), quick(4));
 }
+
+/// One mass on a damper between two stops: stiffness 0 inside +-0.05, 400 beyond.
+const DEAD_ZONE: &str = r#"
+[model]
+name = "dead zone"
+structure = "chain"
+[[bodies]]
+name = "m"
+mass = 1.0
+[[links]]
+name = "damper"
+bodies = ["m", "ground"]
+damping = 0.4
+[[links]]
+name = "upper"
+bodies = ["m", "ground"]
+characteristic = { kind = "piecewise", switch = 0.05, stiffness = [0.0, 400.0] }
+[[links]]
+name = "lower"
+bodies = ["m", "ground"]
+characteristic = { kind = "piecewise", switch = -0.05, stiffness = [0.0, 400.0] }
+[[excitations]]
+name = "noise"
+kind = "random"
+body = "m"
+white = { intensity = 0.01 }
+"#;
+
+/// The exact stationary (mean, variance) of one mass m = 1 with damping c under white noise
+/// of intensity s0, restoring potential `g`: the Fokker-Planck density exp(-c G(x) / (pi s0)).
+fn fokker_planck_moments(g: impl Fn(f64) -> f64, c: f64, s0: f64, lo: f64, hi: f64) -> (f64, f64) {
+    let steps = 400_000;
+    let h = (hi - lo) / steps as f64;
+    let (mut s_0, mut s_1, mut s_2) = (0.0, 0.0, 0.0);
+    for i in 0..steps {
+        let x = lo + (i as f64 + 0.5) * h;
+        let p = (-c * g(x) / (std::f64::consts::PI * s0)).exp();
+        s_0 += p;
+        s_1 += x * p;
+        s_2 += x * x * p;
+    }
+    let mean = s_1 / s_0;
+    (mean, s_2 / s_0 - mean * mean)
+}
+
+#[test]
+fn a_clearance_with_a_free_linear_part_is_not_refused_and_statlin_converges() {
+    let eng = Engine::new().unwrap();
+    let model = eng.parse_model("dz.toml", DEAD_ZONE).unwrap();
+    let (_, exact) = fokker_planck_moments(
+        |x: f64| if x.abs() > 0.05 { 200.0 * (x.abs() - 0.05).powi(2) } else { 0.0 },
+        0.4,
+        0.01,
+        -1.0,
+        1.0,
+    );
+    // the linear part (slopes at zero) is a free mass: no method refuses for that
+    let (_, sol) = eng.random_with(&model, Some("statlin"), 1e-10, 0.01).unwrap();
+    let v = sol.dispersion[(0, 0)];
+    // equivalent linearization's known bias on a clearance: about -22% here
+    let err = (v - exact) / exact;
+    assert!(err < -0.1 && err > -0.3, "statlin {v} against the exact {exact}: {err}");
+    assert!(sol.mean.is_none(), "a symmetric clearance keeps a zero mean: {:?}", sol.mean);
+    let (_, auto) = eng.random(&model, None, 1e-10).unwrap();
+    assert_eq!(auto.method, "statlin");
+}
+
+#[test]
+fn a_one_sided_stop_moves_the_mean_and_statlin_computes_it() {
+    let eng = Engine::new().unwrap();
+    let text = DEAD_ZONE
+        .replace("damping = 0.4", "damping = 0.4\nstiffness = 10.0")
+        .replace("switch = 0.05, stiffness = [0.0, 400.0]", "switch = 0.02, stiffness = [0.0, 400.0]");
+    let text = text[..text.find("[[links]]\nname = \"lower\"").unwrap()].to_string()
+        + &text[text.find("[[excitations]]").unwrap()..];
+    let model = eng.parse_model("one.toml", &text).unwrap();
+    let g = |x: f64| 5.0 * x * x + if x > 0.02 { 200.0 * (x - 0.02).powi(2) } else { 0.0 };
+    let (mean, var) = fokker_planck_moments(g, 0.4, 0.01, -3.0, 1.0);
+    let (_, sol) = eng.random_with(&model, Some("statlin"), 1e-10, 0.01).unwrap();
+    let m = sol.mean.as_ref().expect("a mean")[0];
+    assert!(m < 0.0 && ((m - mean) / mean).abs() < 0.15, "statlin mean {m} against the exact {mean}");
+    assert!(sol.dispersion[(0, 0)] > 0.3 * var && sol.dispersion[(0, 0)] < var, "{} vs {var}", sol.dispersion[(0, 0)]);
+}

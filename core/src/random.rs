@@ -55,8 +55,11 @@ pub struct RandomProblem {
     pub tolerance: f64,
     /// Statistical linearization stops when no dispersion changes by more than this (percent).
     pub tolerance_percent: f64,
-    /// Monte Carlo: realizations.
+    /// Monte Carlo: realizations (the least number, with `confidence_percent`).
     pub samples: usize,
+    /// Monte Carlo: go on until the 95% interval of every variance is within this
+    /// percentage of it; `None` runs exactly `samples` realizations.
+    pub confidence_percent: Option<f64>,
     /// Monte Carlo: harmonics per random source and realization.
     pub terms: usize,
     /// Seed of every random choice.
@@ -89,8 +92,12 @@ impl Problem for RandomProblem {
 pub struct RandomSolution {
     /// The method.
     pub method: String,
-    /// Covariance of the coordinates, `n x n`.
+    /// Covariance of the coordinates about their mean, `n x n`.
     pub dispersion: DMatrix<f64>,
+    /// The mean of the coordinates, where a method computes one that is not zero (an
+    /// asymmetric characteristic under zero-mean excitation: a one-sided stop, a
+    /// preloaded spring); `None` is a zero mean.
+    pub mean: Option<DVector<f64>>,
     /// Covariance of the velocities, when the method computes it.
     pub velocity_dispersion: Option<DMatrix<f64>>,
     /// Iterations (statistical linearization); 1 otherwise.
@@ -165,6 +172,7 @@ impl RandomProblem {
             tolerance,
             tolerance_percent: 0.1,
             samples: 16,
+            confidence_percent: None,
             terms: 128,
             seed: 0,
             tau: vec![],
@@ -250,7 +258,13 @@ pub fn output_rms(p: &RandomProblem, sol: &RandomSolution) -> Vec<(String, Optio
                 }
                 _ => None,
             };
-            (o.name.clone(), cov.map(|d| (c.transpose() * d * &c)[0].max(0.0).sqrt()))
+            // the root mean square: the fluctuation about the mean and the mean itself
+            // (velocities have a zero mean in a stationary state)
+            let mean = match (o.kind, &sol.mean) {
+                (OutputKind::Velocity, _) | (_, None) => 0.0,
+                (_, Some(m)) => c.dot(m),
+            };
+            (o.name.clone(), cov.map(|d| ((c.transpose() * d * &c)[0].max(0.0) + mean * mean).sqrt()))
         })
         .collect()
 }

@@ -80,9 +80,13 @@ pub struct RandomArgs {
     /// statlin stops when no dispersion changes by more than this (percent).
     #[arg(long, default_value_t = 0.1)]
     pub tolerance_percent: f64,
-    /// monte-carlo: realizations.
+    /// monte-carlo: realizations (the least number; more run until --confidence-percent holds).
     #[arg(value_parser = count, long, default_value_t = 16)]
     pub samples: usize,
+    /// monte-carlo: realizations go on until every variance's 95% interval is within this
+    /// percentage of it (0: exactly --samples realizations).
+    #[arg(long, default_value_t = 2.0)]
+    pub confidence_percent: f64,
     /// monte-carlo: harmonics per random source and realization.
     #[arg(value_parser = count, long, default_value_t = 128)]
     pub terms: usize,
@@ -268,8 +272,9 @@ fn print_random(m: &Model, p: &imita::RandomProblem, sol: &imita::RandomSolution
     let outs = imita::core::random::output_rms(p, sol);
     if json {
         let mut rms = serde_json::Map::new();
+        let mean = |i: usize| sol.mean.as_ref().map_or(0.0, |m| m[i]);
         for (i, c) in coords.iter().enumerate() {
-            rms.insert(c.clone(), json!(sol.dispersion[(i, i)].max(0.0).sqrt()));
+            rms.insert(c.clone(), json!((sol.dispersion[(i, i)].max(0.0) + mean(i).powi(2)).sqrt()));
         }
         for (name, r) in &outs {
             if let Some(r) = r {
@@ -277,8 +282,9 @@ fn print_random(m: &Model, p: &imita::RandomProblem, sol: &imita::RandomSolution
             }
         }
         let disp: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| sol.dispersion[(i, j)]).collect()).collect();
-        let mut v = json!({"method": sol.method, "coordinates": coords, "dispersion": disp, "rms": rms,
-            "iterations": sol.iterations, "ignored": p.ignored});
+        let means: Vec<f64> = (0..n).map(mean).collect();
+        let mut v = json!({"method": sol.method, "coordinates": coords, "mean": means, "dispersion": disp,
+            "rms": rms, "iterations": sol.iterations, "ignored": p.ignored});
         if !p.tau.is_empty() {
             let k: Vec<Vec<Vec<f64>>> =
                 sol.correlation.iter().map(|m| (0..n).map(|i| (0..n).map(|j| m[(i, j)]).collect()).collect()).collect();
@@ -309,7 +315,10 @@ fn print_random(m: &Model, p: &imita::RandomProblem, sol: &imita::RandomSolution
             .as_ref()
             .map(|h| format!("   variance {:.6e} +- {:.2e} (95%)", sol.dispersion[(i, i)], h[(i, i)]))
             .unwrap_or_default();
-        println!("  {c:<16} rms {:.6e}{vel}{ci}", sol.dispersion[(i, i)].max(0.0).sqrt());
+        let mean = sol.mean.as_ref().map_or(0.0, |m| m[i]);
+        let shown = if mean != 0.0 { format!("   mean {mean:.6e}") } else { String::new() };
+        let rms = (sol.dispersion[(i, i)].max(0.0) + mean * mean).sqrt();
+        println!("  {c:<16} rms {rms:.6e}{shown}{vel}{ci}");
     }
     for (name, r) in outs {
         match r {
@@ -570,7 +579,27 @@ pub fn simulate(engine: &Engine, a: SimulateArgs) -> Result<()> {
 
 /// `imita random`.
 pub fn random(engine: &Engine, a: RandomArgs) -> Result<()> {
-    let RandomArgs { model, large, method, tolerance, tolerance_percent, samples, terms, seed, tau, plot, json } = a;
+    let RandomArgs {
+        model,
+        large,
+        method,
+        tolerance,
+        tolerance_percent,
+        samples,
+        confidence_percent,
+        terms,
+        seed,
+        tau,
+        plot,
+        json,
+    } = a;
+    if !(confidence_percent.is_finite() && confidence_percent >= 0.0) {
+        return Err(BadArgument(format!(
+            "--confidence-percent: expected a number >= 0 (0: exactly --samples realizations), found {confidence_percent}"
+        ))
+        .into());
+    }
+    let confidence_percent = (confidence_percent > 0.0).then_some(confidence_percent);
     if let Some(t) = tau.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
         return Err(BadArgument(format!("--tau: expected lags >= 0, found {t}")).into());
     }
@@ -599,6 +628,7 @@ pub fn random(engine: &Engine, a: RandomArgs) -> Result<()> {
                 tolerance,
                 tolerance_percent,
                 samples,
+                confidence_percent,
                 terms,
                 seed,
                 tau: tau.clone(),
@@ -622,6 +652,7 @@ pub fn random(engine: &Engine, a: RandomArgs) -> Result<()> {
             tolerance,
             tolerance_percent,
             samples,
+            confidence_percent,
             terms,
             seed,
             tau: grid.clone(),

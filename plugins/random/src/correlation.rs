@@ -222,6 +222,7 @@ impl Solver<RandomProblem> for Correlation {
             dispersion: (&dq + dq.transpose()) * 0.5,
             velocity_dispersion: Some((&dv + dv.transpose()) * 0.5),
             iterations: 1,
+            mean: None,
             confidence: None,
             correlation,
         })

@@ -24,9 +24,85 @@ pub mod montecarlo;
 pub mod spectral;
 pub mod statlin;
 
+use imita_core::assemble::LinearSystem;
 use imita_core::random::RandomProblem;
-use imita_core::{Features, Solver};
+use imita_core::{Features, Link, Solver};
 use imita_registry::{submit, Entry, Factory};
+use nalgebra::DVector;
+
+/// A nonlinear law acting on one link deformation (or its rate) `z = row^T q`.
+pub(crate) struct Term {
+    pub(crate) row: DVector<f64>,
+    pub(crate) law: std::sync::Arc<dyn Link>,
+    pub(crate) axis: usize,
+    pub(crate) link: usize,
+    pub(crate) on_rate: bool,
+}
+
+impl Term {
+    /// The largest tangent of the law over its breakpoints' neighbourhoods and over
+    /// `|z| <= reach`: what makes the model stiffest (a stop, an impact layer).
+    pub(crate) fn stiffest(&self, reach: f64) -> f64 {
+        let law = self.law.as_ref();
+        let mut k = law.slope_at_zero();
+        for b in law.breakpoints() {
+            let h = 1e-9 * b.abs().max(1e-12);
+            k = k.max(law.slope(b - h)).max(law.slope(b + h));
+        }
+        for i in 0..=16 {
+            let z = reach * (i as f64 / 8.0 - 1.0);
+            k = k.max(law.slope(z));
+        }
+        k
+    }
+}
+
+/// Every nonlinear law of the model's links, with the row that maps coordinates to its deformation.
+pub(crate) fn link_terms(p: &RandomProblem) -> Vec<Term> {
+    let n = p.system.n();
+    let mut terms = Vec::new();
+    for (li, l) in p.model.links.iter().enumerate() {
+        for (law, on_rate) in [(&l.characteristic, false), (&l.damping_characteristic, true)] {
+            if let Some(law) = law {
+                let mut row = DVector::zeros(n);
+                for &(a, c, v) in &p.system.elements[li].jacobian {
+                    if a == law.axis {
+                        row[c] += v;
+                    }
+                }
+                terms.push(Term { row, law: law.law.clone(), axis: law.axis, link: li, on_rate });
+            }
+        }
+    }
+    terms
+}
+
+/// The linear system with slopes `slopes` in place of each law's slope at zero.
+pub(crate) fn system_with(p: &RandomProblem, terms: &[Term], slopes: &[f64]) -> LinearSystem {
+    let mut sys = p.system.clone();
+    for (t, k) in terms.iter().zip(slopes) {
+        let dk = k - t.law.slope_at_zero();
+        let target = if t.on_rate { &mut sys.damping } else { &mut sys.stiffness };
+        *target += &t.row * t.row.transpose() * dk;
+        let el = &mut sys.elements[t.link];
+        if t.on_rate {
+            el.damping[t.axis] += dk;
+        } else {
+            el.stiffness[t.axis] += dk;
+        }
+    }
+    sys
+}
+
+/// The slowest decay rate of the damping alone: the smallest eigenvalue of `B x = r A x`
+/// (what governs motion that no spring holds, inside a clearance).
+pub(crate) fn damping_rate(sys: &LinearSystem) -> f64 {
+    let Some(l) = sys.mass.clone().cholesky() else { return 0.0 };
+    let linv = l.l().try_inverse().unwrap_or_else(|| sys.mass.clone() * 0.0);
+    let s = &linv * &sys.damping * linv.transpose();
+    let s = (&s + s.transpose()) * 0.5;
+    s.symmetric_eigenvalues().iter().copied().fold(f64::INFINITY, f64::min)
+}
 
 fn make_lyapunov() -> Box<dyn Solver<RandomProblem>> {
     Box::new(lyapunov::Lyapunov)

@@ -214,6 +214,7 @@ impl Augmented {
             dispersion: x.view((0, 0), (n, n)).into_owned(),
             velocity_dispersion: Some(x.view((n, n), (n, n)).into_owned()),
             iterations: 1,
+            mean: None,
             confidence: None,
             correlation,
         }

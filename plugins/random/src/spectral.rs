@@ -421,6 +421,7 @@ impl Solver<RandomProblem> for Spectral {
                     dispersion: (&dq + dq.transpose()) * 0.5,
                     velocity_dispersion: Some((&dv + dv.transpose()) * 0.5),
                     iterations: 1,
+                    mean: None,
                     confidence: None,
                     correlation,
                 });
