@@ -178,3 +178,107 @@ fn a_one_sided_stop_moves_the_mean_and_statlin_computes_it() {
     assert!(m < 0.0 && ((m - mean) / mean).abs() < 0.15, "statlin mean {m} against the exact {mean}");
     assert!(sol.dispersion[(0, 0)] > 0.3 * var && sol.dispersion[(0, 0)] < var, "{} vs {var}", sol.dispersion[(0, 0)]);
 }
+
+/// `monte-carlo` at its defaults (realizations until the 95% interval is within 2%).
+fn monte_carlo(eng: &Engine, model: &imita::Model) -> imita::RandomSolution {
+    let o = imita::RandomOptions { method: Some("monte-carlo".into()), ..Default::default() };
+    eng.random_opts(model, &o).unwrap().1
+}
+
+/// The estimate `v +- half` holds `exact` and its interval is at most +-2% of it.
+fn holds(what: &str, v: f64, half: f64, exact: f64) {
+    assert!((v - exact).abs() <= half, "{what}: monte-carlo {v} +- {half} against the exact {exact}");
+    assert!(half <= 0.02 * v.abs() * 1.0001, "{what}: interval +-{half} wider than 2% of {v}");
+}
+
+#[test]
+fn monte_carlo_holds_the_exact_variance_of_a_clearance_in_a_two_percent_interval() {
+    let eng = Engine::new().unwrap();
+    let model = eng.parse_model("dz.toml", DEAD_ZONE).unwrap();
+    let (_, exact) = fokker_planck_moments(
+        |x: f64| if x.abs() > 0.05 { 200.0 * (x.abs() - 0.05).powi(2) } else { 0.0 },
+        0.4,
+        0.01,
+        -1.0,
+        1.0,
+    );
+    let mc = monte_carlo(&eng, &model);
+    holds("dead zone", mc.dispersion[(0, 0)], mc.confidence.as_ref().unwrap()[(0, 0)], exact);
+}
+
+#[test]
+fn monte_carlo_holds_the_mean_and_variance_beside_a_one_sided_stop() {
+    let eng = Engine::new().unwrap();
+    let text = DEAD_ZONE
+        .replace("damping = 0.4", "damping = 0.4\nstiffness = 10.0")
+        .replace("switch = 0.05, stiffness = [0.0, 400.0]", "switch = 0.02, stiffness = [0.0, 400.0]");
+    let text = text[..text.find("[[links]]\nname = \"lower\"").unwrap()].to_string()
+        + &text[text.find("[[excitations]]").unwrap()..];
+    let model = eng.parse_model("one.toml", &text).unwrap();
+    let g = |x: f64| 5.0 * x * x + if x > 0.02 { 200.0 * (x - 0.02).powi(2) } else { 0.0 };
+    let (mean, var) = fokker_planck_moments(g, 0.4, 0.01, -3.0, 1.0);
+    let mc = monte_carlo(&eng, &model);
+    let half = mc.confidence.as_ref().unwrap()[(0, 0)];
+    // the dispersion is the covariance about the mean, not the raw mean square
+    holds("one-sided stop", mc.dispersion[(0, 0)], half, var);
+    let m = mc.mean.as_ref().expect("a mean")[0];
+    // the mean's own interval: the spread of the realizations' means is within sigma / 10 here
+    assert!((m - mean).abs() <= 0.02 * mean.abs(), "mean {m} against the exact {mean}");
+}
+
+#[test]
+fn monte_carlo_holds_the_exact_duffing_variance_at_every_strength() {
+    let eng = Engine::new().unwrap();
+    let (zeta, w, s0) = (0.05_f64, 2.0_f64, 0.01_f64);
+    let s2 = std::f64::consts::PI * s0 / (2.0 * zeta * w.powi(3));
+    for es2 in [0.1, 1.0, 10.0] {
+        let e = es2 / s2;
+        let model = eng.parse_model("d.toml", &duffing(zeta, w, e, s0)).unwrap();
+        let mc = monte_carlo(&eng, &model);
+        let exact = fokker_planck_variance(zeta, w, e, s0);
+        holds(
+            &format!("duffing e s0^2 = {es2}"),
+            mc.dispersion[(0, 0)],
+            mc.confidence.as_ref().unwrap()[(0, 0)],
+            exact,
+        );
+    }
+}
+
+#[test]
+fn an_impact_oscillator_goes_to_monte_carlo_and_statlin_says_why_not() {
+    let eng = Engine::new().unwrap();
+    let text = r#"
+[model]
+name = "impact oscillator"
+structure = "chain"
+[[bodies]]
+name = "m"
+mass = 1.0
+[[links]]
+name = "spring"
+bodies = ["m", "ground"]
+stiffness = 100.0
+damping = 0.4
+[[links]]
+name = "stop"
+bodies = ["m", "ground"]
+characteristic = { kind = "impact", gap = 0.03, restitution = 0.7 }
+[[excitations]]
+name = "noise"
+kind = "random"
+body = "m"
+white = { intensity = 0.01 }
+"#;
+    let model = eng.parse_model("impact.toml", text).unwrap();
+    let err = eng.random(&model, Some("statlin"), 1e-10).unwrap_err().to_string();
+    assert!(err.contains("link stop: an impact has no smooth equivalent slope (use monte-carlo)"), "{err}");
+    let o = imita::RandomOptions { confidence_percent: Some(5.0), ..Default::default() };
+    let (_, sol) = eng.random_opts(&model, &o).unwrap();
+    assert_eq!(sol.method, "monte-carlo");
+    // the stop holds the mass below the gap: less spread than the free linear oscillator's
+    // pi s0 / (c k) = 7.85e-4, and a mean pushed away from the stop
+    let v = sol.dispersion[(0, 0)];
+    assert!(v > 0.0 && v < 7.854e-4, "{v}");
+    assert!(sol.mean.as_ref().expect("a mean")[0] < 0.0, "{:?}", sol.mean);
+}

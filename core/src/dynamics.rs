@@ -32,15 +32,49 @@ pub struct Harmonic {
     pub phase: f64,
 }
 
-/// A force pattern times a polyharmonic signal, possibly switched.
+/// A signal sampled on a uniform grid and interpolated linearly between samples:
+/// `values[k]` at `start + k step` (zero outside the grid). Monte Carlo realizes white
+/// noise this way: independent Gaussian samples of variance $2\pi S_0 / h$ at spacing $h$
+/// give the density $S_0 \,\mathrm{sinc}^4(\omega h / 2)$, flat to $(\omega h)^2/6$.
+#[derive(Debug, Clone)]
+pub struct Sampled {
+    /// Time of the first sample (s).
+    pub start: f64,
+    /// Spacing of the samples (s).
+    pub step: f64,
+    /// The samples.
+    pub values: std::sync::Arc<Vec<f64>>,
+}
+
+impl Sampled {
+    /// The interpolated value at `t`.
+    pub fn at(&self, t: f64) -> f64 {
+        let x = (t - self.start) / self.step;
+        if !(x >= 0.0) {
+            return 0.0;
+        }
+        let k = x.floor() as usize;
+        let f = x - k as f64;
+        match (self.values.get(k), self.values.get(k + 1)) {
+            (Some(a), Some(b)) => a + (b - a) * f,
+            _ => 0.0,
+        }
+    }
+}
+
+/// A force pattern times a signal (polyharmonic, or sampled), possibly switched.
 #[derive(Debug, Clone)]
 pub struct Forcing {
     /// The excitation's name.
     pub name: String,
     /// Generalized force per unit signal.
     pub pattern: DVector<f64>,
-    /// The signal.
+    /// The signal's harmonics.
     pub harmonics: Vec<Harmonic>,
+    /// A sampled signal added to the harmonics (Monte Carlo's white noise); only methods
+    /// that evaluate forces in time take it (stitching propagates harmonics in closed form
+    /// and refuses it).
+    pub sampled: Option<Sampled>,
     /// Acts only for `t_on <= t < t_off`.
     pub window: Option<(f64, f64)>,
     /// Acts only while a probe is above (or below) a level.
@@ -280,7 +314,14 @@ impl Dynamics {
                 Target::Body { body, dof } => {
                     let mut pattern = DVector::zeros(n);
                     pattern[model.coordinate(body, dof)] = 1.0;
-                    forcings.push(Forcing { name: e.name.clone(), pattern, harmonics, window: e.window, when: None });
+                    forcings.push(Forcing {
+                        name: e.name.clone(),
+                        pattern,
+                        harmonics,
+                        sampled: None,
+                        window: e.window,
+                        when: None,
+                    });
                 }
                 Target::Ground { link, axis } => {
                     grounds.push(GroundMotion { name: e.name.clone(), link, axis, harmonics });
@@ -429,7 +470,10 @@ impl Dynamics {
             if !self.forcing_on(k, t, q, v) {
                 continue;
             }
-            let s: f64 = fo.harmonics.iter().map(|h| h.amplitude * (h.frequency * t + h.phase).cos()).sum();
+            let mut s: f64 = fo.harmonics.iter().map(|h| h.amplitude * (h.frequency * t + h.phase).cos()).sum();
+            if let Some(x) = &fo.sampled {
+                s += x.at(t);
+            }
             f.axpy(s, &fo.pattern, 1.0);
         }
         for (g, gm) in self.grounds.iter().enumerate() {

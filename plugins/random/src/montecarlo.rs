@@ -27,12 +27,12 @@
 //! Correlation functions are lagged time averages about the mean, at the nearest
 //! multiple of the sampling step.
 
-use imita_core::dynamics::Dynamics;
+use imita_core::dynamics::{Dynamics, Sampled};
 use imita_core::random::{RandomProblem, RandomSolution};
 use imita_core::transient::{TransientProblem, TransientSettings};
 use imita_core::{AnalysisError, Context, Solver, Unsupported};
 use nalgebra::{DMatrix, DVector};
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 
 /// Monte Carlo simulation.
 #[derive(Debug, Clone, Copy, Default)]
@@ -223,6 +223,30 @@ impl Scales {
     }
 }
 
+/// The spacing of sampled white noise times the highest natural frequency: its density
+/// $S_0\,\mathrm{sinc}^4(\omega h/2)$ is then within $(0.077)^2/6 = 0.1\%$ of flat up to there.
+const NOISE_STEP: f64 = 0.077;
+
+/// A white excitation on a body with its own source: realized by samples, not harmonics.
+fn sampled_white(e: &imita_core::model::ExcitationDef) -> bool {
+    let flat = match (e.law.spectral_density(0.5), e.law.spectral_density(2.0e3)) {
+        (Some(a), Some(b)) => a == b && a > 0.0,
+        _ => false,
+    };
+    e.law.is_random()
+        && e.law.band().is_none()
+        && flat
+        && e.source.is_none()
+        && matches!(e.target, imita_core::model::Target::Body { .. })
+}
+
+/// A standard normal number (Box-Muller).
+fn standard_normal(rng: &mut rand_chacha::ChaCha8Rng) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>();
+    let u2: f64 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
 /// One realization's kept window: its time averages and its samples.
 struct Realization {
     mean: DVector<f64>,
@@ -271,14 +295,37 @@ fn realize(
         ..TransientSettings::default()
     };
     let top = sc.top;
-    let dynamics = Dynamics::new_with(model, p.system.clone(), &mut |law: &dyn imita_core::Excitation| {
+    let mut dynamics = Dynamics::new_with(model, p.system.clone(), &mut |law: &dyn imita_core::Excitation| {
         let band = law.band().unwrap_or((0.0, 8.0 * top));
         Ok(imita_core::dynamics::realize_in_band(law, band, p.terms, true, rng))
     })?;
+    // white noise on a body: independent Gaussian samples, interpolated. A mixing process,
+    // where a sum of harmonics would put a few discrete lines into a lightly damped
+    // resonance (for a nonlinear model that biases the response, not only its spread).
+    let h = NOISE_STEP / top.max(1e-12);
+    for e in model.excitations.iter().filter(|e| sampled_white(e)) {
+        let Some(f) = dynamics.forcings.iter_mut().find(|f| f.name == e.name) else { continue };
+        let s0 = e.law.spectral_density(1.0).unwrap_or(0.0);
+        let sd = (2.0 * std::f64::consts::PI * s0 / h).sqrt() * e.scale;
+        let count = (sc.t_end / h).ceil() as usize + 3;
+        let values: Vec<f64> = (0..count).map(|_| sd * standard_normal(rng)).collect();
+        f.harmonics.clear();
+        f.sampled = Some(Sampled { start: e.delay - h, step: h, values: std::sync::Arc::new(values) });
+    }
+    let sampled = dynamics.forcings.iter().any(|f| f.sampled.is_some());
+    // sampled noise: newmark steps on the samples' grid (its period error (w h)^2 / 12 is
+    // 5e-4 at the top frequency); rk45 would shorten its steps at every kink of the signal
+    let settings = if sampled { TransientSettings { dt: h, ..settings } } else { settings };
     let tp = TransientProblem::new(model.clone(), dynamics, settings);
     // stitching carries every harmonic as two states: with many harmonics rk45 is the faster
     let stitch = imita_transient::stitching::Stitching;
-    let sol = if p.terms <= 16 && stitch.supports(&tp).is_ok() {
+    let sol = if sampled {
+        // a contact that chatters to rest and holds needs rk45's sticking contacts
+        match imita_transient::newmark::Newmark.solve(&tp, ctx) {
+            Err(AnalysisError::Unsupported { .. }) => imita_transient::rk45::Rk45.solve(&tp, ctx)?,
+            other => other?,
+        }
+    } else if p.terms <= 16 && stitch.supports(&tp).is_ok() {
         stitch.solve(&tp, ctx)?
     } else {
         imita_transient::rk45::Rk45.solve(&tp, ctx)?

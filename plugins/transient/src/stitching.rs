@@ -851,6 +851,12 @@ impl Solver<TransientProblem> for Stitching {
     }
 
     fn supports(&self, p: &TransientProblem) -> Result<(), Unsupported> {
+        if let Some(f) = p.dynamics.forcings.iter().find(|f| f.sampled.is_some()) {
+            return Err(Unsupported(format!(
+                "excitation {}: a sampled signal has no closed-form propagation (use rk45 or newmark)",
+                f.name
+            )));
+        }
         for l in &p.dynamics.laws {
             if !l.law.is_piecewise_linear() {
                 return Err(Unsupported(format!(
