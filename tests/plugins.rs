@@ -200,6 +200,14 @@ fn a_plugin_with_another_layout_of_a_shared_dependency_is_refused_showing_both()
 }
 
 #[test]
+fn a_plugin_that_registers_no_method_is_an_error_naming_the_fix() {
+    let o = imita(&["--no-db", "--plugin", &plugin("imita-plugin-empty"), "methods"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("registered no method;") && e.contains("and a plugin needs at least one"), "{e}");
+}
+
+#[test]
 fn a_bad_library_on_the_plugin_path_is_skipped_with_one_warning() {
     // a refused library and a good one in the same directory: the command runs with the good one
     let dir = fresh_dir("plugin-path-bad");

@@ -140,6 +140,20 @@ fn fokker_planck_moments(g: impl Fn(f64) -> f64, c: f64, s0: f64, lo: f64, hi: f
     (mean, s_2 / s_0 - mean * mean)
 }
 
+/// A soft spring (10 N/m) beside the dead zone's upper stop only (400 N/m beyond 0.02 m),
+/// with its exact (mean, variance).
+fn one_sided_stop(eng: &Engine) -> (imita::Model, f64, f64) {
+    let text = DEAD_ZONE
+        .replace("damping = 0.4", "damping = 0.4\nstiffness = 10.0")
+        .replace("switch = 0.05, stiffness = [0.0, 400.0]", "switch = 0.02, stiffness = [0.0, 400.0]");
+    let text = text[..text.find("[[links]]\nname = \"lower\"").unwrap()].to_string()
+        + &text[text.find("[[excitations]]").unwrap()..];
+    let model = eng.parse_model("one.toml", &text).unwrap();
+    let g = |x: f64| 5.0 * x * x + if x > 0.02 { 200.0 * (x - 0.02).powi(2) } else { 0.0 };
+    let (mean, var) = fokker_planck_moments(g, 0.4, 0.01, -3.0, 1.0);
+    (model, mean, var)
+}
+
 #[test]
 fn a_clearance_with_a_free_linear_part_is_not_refused_and_statlin_converges() {
     let eng = Engine::new().unwrap();
@@ -165,14 +179,7 @@ fn a_clearance_with_a_free_linear_part_is_not_refused_and_statlin_converges() {
 #[test]
 fn a_one_sided_stop_moves_the_mean_and_statlin_computes_it() {
     let eng = Engine::new().unwrap();
-    let text = DEAD_ZONE
-        .replace("damping = 0.4", "damping = 0.4\nstiffness = 10.0")
-        .replace("switch = 0.05, stiffness = [0.0, 400.0]", "switch = 0.02, stiffness = [0.0, 400.0]");
-    let text = text[..text.find("[[links]]\nname = \"lower\"").unwrap()].to_string()
-        + &text[text.find("[[excitations]]").unwrap()..];
-    let model = eng.parse_model("one.toml", &text).unwrap();
-    let g = |x: f64| 5.0 * x * x + if x > 0.02 { 200.0 * (x - 0.02).powi(2) } else { 0.0 };
-    let (mean, var) = fokker_planck_moments(g, 0.4, 0.01, -3.0, 1.0);
+    let (model, mean, var) = one_sided_stop(&eng);
     let (_, sol) = eng.random_with(&model, Some("statlin"), 1e-10, 0.01).unwrap();
     let m = sol.mean.as_ref().expect("a mean")[0];
     assert!(m < 0.0 && ((m - mean) / mean).abs() < 0.15, "statlin mean {m} against the exact {mean}");
@@ -209,14 +216,7 @@ fn monte_carlo_holds_the_exact_variance_of_a_clearance_in_a_two_percent_interval
 #[test]
 fn monte_carlo_holds_the_mean_and_variance_beside_a_one_sided_stop() {
     let eng = Engine::new().unwrap();
-    let text = DEAD_ZONE
-        .replace("damping = 0.4", "damping = 0.4\nstiffness = 10.0")
-        .replace("switch = 0.05, stiffness = [0.0, 400.0]", "switch = 0.02, stiffness = [0.0, 400.0]");
-    let text = text[..text.find("[[links]]\nname = \"lower\"").unwrap()].to_string()
-        + &text[text.find("[[excitations]]").unwrap()..];
-    let model = eng.parse_model("one.toml", &text).unwrap();
-    let g = |x: f64| 5.0 * x * x + if x > 0.02 { 200.0 * (x - 0.02).powi(2) } else { 0.0 };
-    let (mean, var) = fokker_planck_moments(g, 0.4, 0.01, -3.0, 1.0);
+    let (model, mean, var) = one_sided_stop(&eng);
     let mc = monte_carlo(&eng, &model);
     let half = mc.confidence.as_ref().unwrap()[(0, 0)];
     // the dispersion is the covariance about the mean, not the raw mean square
@@ -281,4 +281,23 @@ white = { intensity = 0.01 }
     let v = sol.dispersion[(0, 0)];
     assert!(v > 0.0 && v < 7.854e-4, "{v}");
     assert!(sol.mean.as_ref().expect("a mean")[0] < 0.0, "{:?}", sol.mean);
+}
+
+#[test]
+fn statlin_converges_on_a_chain_with_two_clearances_and_auto_takes_it() {
+    let eng = Engine::new().unwrap();
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/random-nonlinear/chain-clearances.toml");
+    let model = eng.load_model(path).unwrap();
+    let (_, sol) = eng.random_with(&model, Some("statlin"), 1e-10, 0.01).unwrap();
+    assert!(sol.iterations > 2 && sol.iterations < 400, "{}", sol.iterations);
+    // symmetric clearances: a zero mean; a covariance (symmetric, positive diagonal)
+    assert!(sol.mean.is_none());
+    for i in 0..3 {
+        assert!(sol.dispersion[(i, i)] > 0.0);
+        for j in 0..3 {
+            assert!((sol.dispersion[(i, j)] - sol.dispersion[(j, i)]).abs() <= 1e-12 * sol.dispersion[(i, i)]);
+        }
+    }
+    let (_, auto) = eng.random(&model, None, 1e-10).unwrap();
+    assert_eq!(auto.method, "statlin");
 }

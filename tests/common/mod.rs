@@ -97,6 +97,8 @@ pub fn plugin_dir() -> &'static Path {
             "imita-plugin-wrong-origin",
             "-p",
             "imita-plugin-other-layout",
+            "-p",
+            "imita-plugin-empty",
         ])
         .arg("--target-dir")
         .arg(target_dir())
