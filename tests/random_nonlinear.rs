@@ -301,3 +301,14 @@ fn statlin_converges_on_a_chain_with_two_clearances_and_auto_takes_it() {
     let (_, auto) = eng.random(&model, None, 1e-10).unwrap();
     assert_eq!(auto.method, "statlin");
 }
+
+#[test]
+fn an_undamped_clearance_is_refused_by_both_methods_saying_why() {
+    let eng = Engine::new().unwrap();
+    let text = DEAD_ZONE.replace("[[links]]\nname = \"damper\"\nbodies = [\"m\", \"ground\"]\ndamping = 0.4\n", "");
+    let model = eng.parse_model("undamped.toml", &text).unwrap();
+    let e = eng.random(&model, Some("statlin"), 1e-10).unwrap_err().to_string();
+    assert!(e.contains("with no decay: no stationary response"), "{e}");
+    let e = eng.random(&model, Some("monte-carlo"), 1e-10).unwrap_err().to_string();
+    assert!(e.contains("no damping acts on some motion of the model"), "{e}");
+}

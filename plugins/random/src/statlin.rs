@@ -215,6 +215,15 @@ impl Solver<RandomProblem> for Statlin {
         let mut solve_linear = |slopes: &[f64]| -> Result<(DMatrix<f64>, RandomSolution), AnalysisError> {
             let sys = system_with(slopes);
             let stiffness = sys.stiffness.clone();
+            // a linearized system with an undamped, free or unstable mode has no stationary
+            // response: say so, rather than let a linear method fail on it
+            let eig = sys.state_eigen(ctx.linalg)?;
+            if let Some(l) = eig.values.iter().find(|l| !(-l.re > 1e-12 * l.norm()) || l.norm() == 0.0) {
+                return Err(AnalysisError::Numerical(format!(
+                    "the linearized system has a mode lambda = {:.4e} {:+.4e} i with no decay: no stationary response",
+                    l.re, l.im
+                )));
+            }
             lin.system = sys;
             let sol = match ctx.inner {
                 Some(choose) => choose.random(&lin, self.name(), ctx)?,
