@@ -222,8 +222,9 @@ fn monte_carlo_holds_the_mean_and_variance_beside_a_one_sided_stop() {
     // the dispersion is the covariance about the mean, not the raw mean square
     holds("one-sided stop", mc.dispersion[(0, 0)], half, var);
     let m = mc.mean.as_ref().expect("a mean")[0];
-    // the mean's own interval: the spread of the realizations' means is within sigma / 10 here
-    assert!((m - mean).abs() <= 0.02 * mean.abs(), "mean {m} against the exact {mean}");
+    let m_half = mc.mean_confidence.as_ref().expect("an interval of the mean")[0];
+    assert!((m - mean).abs() <= m_half, "mean {m} +- {m_half} against the exact {mean}");
+    assert!(m_half <= 0.02 * mean.abs(), "mean interval +-{m_half} of {m}");
 }
 
 #[test]

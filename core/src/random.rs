@@ -98,6 +98,8 @@ pub struct RandomSolution {
     /// asymmetric characteristic under zero-mean excitation: a one-sided stop, a
     /// preloaded spring); `None` is a zero mean.
     pub mean: Option<DVector<f64>>,
+    /// Half-width of the 95% confidence interval of each mean (Monte Carlo).
+    pub mean_confidence: Option<DVector<f64>>,
     /// Covariance of the velocities, when the method computes it.
     pub velocity_dispersion: Option<DMatrix<f64>>,
     /// Iterations (statistical linearization); 1 otherwise.

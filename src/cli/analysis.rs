@@ -294,6 +294,9 @@ fn print_random(m: &Model, p: &imita::RandomProblem, sol: &imita::RandomSolution
             let half: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| c[(i, j)]).collect()).collect();
             v["confidence_95"] = json!(half);
         }
+        if let Some(c) = &sol.mean_confidence {
+            v["mean_confidence_95"] = json!(c.iter().collect::<Vec<_>>());
+        }
         println!("{}", serde_json::to_string_pretty(&v).unwrap());
         return;
     }

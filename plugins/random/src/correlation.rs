@@ -223,6 +223,7 @@ impl Solver<RandomProblem> for Correlation {
             velocity_dispersion: Some((&dv + dv.transpose()) * 0.5),
             iterations: 1,
             mean: None,
+            mean_confidence: None,
             confidence: None,
             correlation,
         })

@@ -215,6 +215,7 @@ impl Augmented {
             velocity_dispersion: Some(x.view((n, n), (n, n)).into_owned()),
             iterations: 1,
             mean: None,
+            mean_confidence: None,
             confidence: None,
             correlation,
         }

@@ -166,6 +166,7 @@ impl Solver<RandomProblem> for MonteCarlo {
                     method: self.name().into(),
                     dispersion: est.cov,
                     mean: (!zero).then_some(est.mean),
+                    mean_confidence: Some(est.mean_half),
                     velocity_dispersion: Some(est.vel),
                     iterations: runs.len(),
                     confidence: Some(est.half),
@@ -366,6 +367,8 @@ struct Estimate {
     cov: DMatrix<f64>,
     vel: DMatrix<f64>,
     half: DMatrix<f64>,
+    /// Half-width of the 95% interval of each mean.
+    mean_half: DVector<f64>,
 }
 
 impl Estimate {
@@ -384,7 +387,14 @@ impl Estimate {
                 half[(i, j)] = t975(runs.len() - 1) * (var / r).sqrt();
             }
         }
-        Estimate { mean, cov, vel, half }
+        let mean_half = DVector::from_iterator(
+            n,
+            (0..n).map(|i| {
+                let var: f64 = runs.iter().map(|x| (x.mean[i] - mean[i]).powi(2)).sum::<f64>() / (r - 1.0);
+                t975(runs.len() - 1) * (var / r).sqrt()
+            }),
+        );
+        Estimate { mean, cov, vel, half, mean_half }
     }
 
     /// The two halves of the kept windows agree within their combined interval (with a

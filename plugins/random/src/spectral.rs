@@ -422,6 +422,7 @@ impl Solver<RandomProblem> for Spectral {
                     velocity_dispersion: Some((&dv + dv.transpose()) * 0.5),
                     iterations: 1,
                     mean: None,
+                    mean_confidence: None,
                     confidence: None,
                     correlation,
                 });
