@@ -140,6 +140,13 @@ fn fokker_planck_moments(g: impl Fn(f64) -> f64, c: f64, s0: f64, lo: f64, hi: f
     (mean, s_2 / s_0 - mean * mean)
 }
 
+/// [`DEAD_ZONE`] with its exact variance.
+fn dead_zone(eng: &Engine) -> (imita::Model, f64) {
+    let model = eng.parse_model("dz.toml", DEAD_ZONE).unwrap();
+    let g = |x: f64| if x.abs() > 0.05 { 200.0 * (x.abs() - 0.05).powi(2) } else { 0.0 };
+    (model, fokker_planck_moments(g, 0.4, 0.01, -1.0, 1.0).1)
+}
+
 /// A soft spring (10 N/m) beside the dead zone's upper stop only (400 N/m beyond 0.02 m),
 /// with its exact (mean, variance).
 fn one_sided_stop(eng: &Engine) -> (imita::Model, f64, f64) {
@@ -157,14 +164,7 @@ fn one_sided_stop(eng: &Engine) -> (imita::Model, f64, f64) {
 #[test]
 fn a_clearance_with_a_free_linear_part_is_not_refused_and_statlin_converges() {
     let eng = Engine::new().unwrap();
-    let model = eng.parse_model("dz.toml", DEAD_ZONE).unwrap();
-    let (_, exact) = fokker_planck_moments(
-        |x: f64| if x.abs() > 0.05 { 200.0 * (x.abs() - 0.05).powi(2) } else { 0.0 },
-        0.4,
-        0.01,
-        -1.0,
-        1.0,
-    );
+    let (model, exact) = dead_zone(&eng);
     // the linear part (slopes at zero) is a free mass: no method refuses for that
     let (_, sol) = eng.random_with(&model, Some("statlin"), 1e-10, 0.01).unwrap();
     let v = sol.dispersion[(0, 0)];
@@ -201,14 +201,7 @@ fn holds(what: &str, v: f64, half: f64, exact: f64) {
 #[test]
 fn monte_carlo_holds_the_exact_variance_of_a_clearance_in_a_two_percent_interval() {
     let eng = Engine::new().unwrap();
-    let model = eng.parse_model("dz.toml", DEAD_ZONE).unwrap();
-    let (_, exact) = fokker_planck_moments(
-        |x: f64| if x.abs() > 0.05 { 200.0 * (x.abs() - 0.05).powi(2) } else { 0.0 },
-        0.4,
-        0.01,
-        -1.0,
-        1.0,
-    );
+    let (model, exact) = dead_zone(&eng);
     let mc = monte_carlo(&eng, &model);
     holds("dead zone", mc.dispersion[(0, 0)], mc.confidence.as_ref().unwrap()[(0, 0)], exact);
 }
