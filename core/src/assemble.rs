@@ -190,10 +190,14 @@ impl LinearSystem {
             .sum()
     }
 
-    /// $x^T A x$ (no conjugation).
+    /// $x^T A x$ (no conjugation): with $x = u + i w$ and $A$ real symmetric,
+    /// $u^T A u - w^T A w + 2 i\, u^T A w$, by two real products (no complex copy of $A$,
+    /// which made this the costliest step of a refined eigen analysis at order 1000).
     pub fn mass_form(&self, x: &DVector<C64>) -> C64 {
-        let ax = self.mass.map(|v| C64::new(v, 0.0)) * x;
-        x.iter().zip(ax.iter()).map(|(a, b)| a * b).sum()
+        let u = x.map(|z| z.re);
+        let w = x.map(|z| z.im);
+        let (au, aw) = (&self.mass * &u, &self.mass * &w);
+        C64::new(u.dot(&au) - w.dot(&aw), u.dot(&aw) + w.dot(&au))
     }
 
     /// Eigenvalues and eigenvectors of the state matrix $W$ (order 2n, on the
