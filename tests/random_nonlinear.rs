@@ -14,21 +14,11 @@ fn duffing(zeta: f64, w: f64, e: f64, s0: f64) -> String {
 }
 
 /// Exact stationary variance from the Fokker-Planck density p(x) ~ exp(-c G(x) / (pi S0)),
-/// G(x) = w^2 (x^2/2 + e x^4/4), c = 2 zeta w (midpoint rule on a wide grid).
+/// G(x) = w^2 (x^2/2 + e x^4/4), c = 2 zeta w.
 pub fn fokker_planck_variance(zeta: f64, w: f64, e: f64, s0: f64) -> f64 {
-    let c = 2.0 * zeta * w;
-    let g = |x: f64| w * w * (x * x / 2.0 + e * x.powi(4) / 4.0);
     let s = (std::f64::consts::PI * s0 / (2.0 * zeta * w.powi(3))).sqrt();
-    let (lo, hi, steps) = (-12.0 * s, 12.0 * s, 400_000);
-    let h = (hi - lo) / steps as f64;
-    let (mut num, mut den) = (0.0, 0.0);
-    for i in 0..steps {
-        let x = lo + (i as f64 + 0.5) * h;
-        let p = (-c * g(x) / (std::f64::consts::PI * s0)).exp();
-        num += x * x * p;
-        den += p;
-    }
-    num / den
+    let g = |x: f64| w * w * (x * x / 2.0 + e * x.powi(4) / 4.0);
+    fokker_planck_moments(g, 2.0 * zeta * w, s0, -12.0 * s, 12.0 * s).1
 }
 
 #[test]
@@ -96,32 +86,11 @@ fn monte_carlo_reproduces_the_fokker_planck_variance() {
     assert_ne!(quick(3), quick(4));
 }
 
-/// One mass on a damper between two stops: stiffness 0 inside +-0.05, 400 beyond.
-const DEAD_ZONE: &str = r#"
-[model]
-name = "dead zone"
-structure = "chain"
-[[bodies]]
-name = "m"
-mass = 1.0
-[[links]]
-name = "damper"
-bodies = ["m", "ground"]
-damping = 0.4
-[[links]]
-name = "upper"
-bodies = ["m", "ground"]
-characteristic = { kind = "piecewise", switch = 0.05, stiffness = [0.0, 400.0] }
-[[links]]
-name = "lower"
-bodies = ["m", "ground"]
-characteristic = { kind = "piecewise", switch = -0.05, stiffness = [0.0, 400.0] }
-[[excitations]]
-name = "noise"
-kind = "random"
-body = "m"
-white = { intensity = 0.01 }
-"#;
+/// The text of a model in `examples/random-nonlinear`.
+fn example(name: &str) -> String {
+    let path = format!("{}/examples/random-nonlinear/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
 
 /// The exact stationary (mean, variance) of one mass m = 1 with damping c under white noise
 /// of intensity s0, restoring potential `g`: the Fokker-Planck density exp(-c G(x) / (pi s0)).
@@ -140,22 +109,18 @@ fn fokker_planck_moments(g: impl Fn(f64) -> f64, c: f64, s0: f64, lo: f64, hi: f
     (mean, s_2 / s_0 - mean * mean)
 }
 
-/// [`DEAD_ZONE`] with its exact variance.
+/// One mass on a damper between two stops (stiffness 0 inside +-0.05, 400 beyond), with
+/// its exact variance.
 fn dead_zone(eng: &Engine) -> (imita::Model, f64) {
-    let model = eng.parse_model("dz.toml", DEAD_ZONE).unwrap();
+    let model = eng.parse_model("dead-zone.toml", &example("dead-zone")).unwrap();
     let g = |x: f64| if x.abs() > 0.05 { 200.0 * (x.abs() - 0.05).powi(2) } else { 0.0 };
     (model, fokker_planck_moments(g, 0.4, 0.01, -1.0, 1.0).1)
 }
 
-/// A soft spring (10 N/m) beside the dead zone's upper stop only (400 N/m beyond 0.02 m),
-/// with its exact (mean, variance).
+/// A soft spring (10 N/m) with a stop on one side (400 N/m beyond 0.02 m), with its exact
+/// (mean, variance).
 fn one_sided_stop(eng: &Engine) -> (imita::Model, f64, f64) {
-    let text = DEAD_ZONE
-        .replace("damping = 0.4", "damping = 0.4\nstiffness = 10.0")
-        .replace("switch = 0.05, stiffness = [0.0, 400.0]", "switch = 0.02, stiffness = [0.0, 400.0]");
-    let text = text[..text.find("[[links]]\nname = \"lower\"").unwrap()].to_string()
-        + &text[text.find("[[excitations]]").unwrap()..];
-    let model = eng.parse_model("one.toml", &text).unwrap();
+    let model = eng.parse_model("one-sided-stop.toml", &example("one-sided-stop")).unwrap();
     let g = |x: f64| 5.0 * x * x + if x > 0.02 { 200.0 * (x - 0.02).powi(2) } else { 0.0 };
     let (mean, var) = fokker_planck_moments(g, 0.4, 0.01, -3.0, 1.0);
     (model, mean, var)
@@ -242,29 +207,8 @@ fn monte_carlo_holds_the_exact_duffing_variance_at_every_strength() {
 #[test]
 fn an_impact_oscillator_goes_to_monte_carlo_and_statlin_says_why_not() {
     let eng = Engine::new().unwrap();
-    let text = r#"
-[model]
-name = "impact oscillator"
-structure = "chain"
-[[bodies]]
-name = "m"
-mass = 1.0
-[[links]]
-name = "spring"
-bodies = ["m", "ground"]
-stiffness = 100.0
-damping = 0.4
-[[links]]
-name = "stop"
-bodies = ["m", "ground"]
-characteristic = { kind = "impact", gap = 0.03, restitution = 0.7 }
-[[excitations]]
-name = "noise"
-kind = "random"
-body = "m"
-white = { intensity = 0.01 }
-"#;
-    let model = eng.parse_model("impact.toml", text).unwrap();
+    let text = example("impact");
+    let model = eng.parse_model("impact.toml", &text).unwrap();
     let err = eng.random(&model, Some("statlin"), 1e-10).unwrap_err().to_string();
     assert!(err.contains("link stop: an impact has no smooth equivalent slope (use monte-carlo)"), "{err}");
     let o = imita::RandomOptions { confidence_percent: Some(5.0), ..Default::default() };
@@ -299,7 +243,8 @@ fn statlin_converges_on_a_chain_with_two_clearances_and_auto_takes_it() {
 #[test]
 fn an_undamped_clearance_is_refused_by_both_methods_saying_why() {
     let eng = Engine::new().unwrap();
-    let text = DEAD_ZONE.replace("[[links]]\nname = \"damper\"\nbodies = [\"m\", \"ground\"]\ndamping = 0.4\n", "");
+    let text =
+        example("dead-zone").replace("[[links]]\nname = \"damper\"\nbodies = [\"m\", \"ground\"]\ndamping = 0.4\n", "");
     let model = eng.parse_model("undamped.toml", &text).unwrap();
     let e = eng.random(&model, Some("statlin"), 1e-10).unwrap_err().to_string();
     assert!(e.contains("with no decay: no stationary response"), "{e}");
