@@ -294,3 +294,26 @@ fn a_host_panic_in_a_callback_from_a_plugin_comes_back_as_an_error() {
     assert_eq!(o.status.code(), Some(1), "a failed analysis, not an abort: {e}");
     assert!(e.contains("the host panicked in `linalg.solve` called from a plugin"), "{e}");
 }
+
+#[test]
+fn the_fingerprint_carries_the_locked_versions_of_every_shared_dependency() {
+    // independent of the build script's reading of the manifests: the lock file cargo built from
+    let lock = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/Cargo.lock")).unwrap();
+    let locked: Vec<(&str, &str)> = lock
+        .split("[[package]]")
+        .filter_map(|p| {
+            let field = |k: &str| p.lines().find_map(|l| l.strip_prefix(k)).map(|v| v.trim_matches('"'));
+            Some((field("name = ")?, field("version = ")?))
+        })
+        .collect();
+    let shared = imita_core::shared_versions();
+    let names: Vec<&str> = shared.iter().map(|(n, _)| *n).collect();
+    assert_eq!(names, ["nalgebra", "num-complex", "rand", "rand_core", "rand_chacha"]);
+    let fingerprint = imita_registry::dynamic::fingerprint();
+    for (name, version) in shared {
+        let versions: Vec<&str> = locked.iter().filter(|(n, _)| *n == name).map(|(_, v)| *v).collect();
+        assert_eq!(versions, [version], "{name}: the lock has {versions:?}");
+        let key = format!("{name} version");
+        assert!(fingerprint.iter().any(|(k, v)| *k == key && v == version), "{key} not in {fingerprint:?}");
+    }
+}

@@ -70,6 +70,21 @@ pub const RUSTC_VERSION_NUL: &str = concat!(env!("IMITA_RUSTC_VERSION"), "\0");
 /// same [`VERSION`] has another.
 pub const SOURCE_HASH: &str = env!("IMITA_CORE_SOURCE");
 
+/// The exact versions of the dependencies whose types cross a dynamic plugin's boundary,
+/// as `(crate, version)`: those named in this crate's `package.metadata.imita.shared`,
+/// each pinned `=x.y.z` (the build script refuses a looser requirement), so these are the
+/// versions compiled into this copy.
+pub fn shared_versions() -> Vec<(&'static str, &'static str)> {
+    env!("IMITA_SHARED_VERSIONS").split(',').filter_map(|nv| nv.split_once(' ')).collect()
+}
+
+/// This crate's enabled cargo features, space-separated (`(none)` without any).
+pub const FEATURES: &str = env!("IMITA_CORE_FEATURES");
+
+/// The profile this crate was compiled with: its optimization level and whether debug
+/// assertions are on.
+pub const PROFILE: &str = env!("IMITA_PROFILE");
+
 /// The layouts of the dependencies' types that this crate's public types carry across a
 /// dynamic plugin's boundary (matrices, complex numbers, random generators), as
 /// `(crate, layout)`: the size and alignment of each type and, for the generator, its first

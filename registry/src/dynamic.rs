@@ -5,8 +5,9 @@
 //! exports the symbol `IMITA_PLUGIN`: a [`Declaration`] with the plugin ABI
 //! version, the imita-core version, the `rustc --version` and the panic
 //! strategy it was built with, the build fingerprint of what crosses the
-//! boundary ([`fingerprint`]: the sources of imita-core and imita-registry,
-//! and the layouts of the dependencies' types they carry), and its register
+//! boundary ([`fingerprint`]: the exact versions and the layouts of the
+//! dependencies' types that imita-core carries, the profile, the features and
+//! the sources of imita-core and imita-registry), and its register
 //! function. The host reads the ABI version first and refuses any mismatch
 //! with a message showing both sides and the fix: the Rust ABI is not stable,
 //! so host and plugin must come from the same compiler, the same imita and the
@@ -97,15 +98,20 @@ pub const fn rustc_version_nul() -> &'static str {
 }
 
 /// The build fingerprint of this copy of the engine's shared crates, one `name=value`
-/// per component, joined by `;`: the source hashes of imita-core and imita-registry
-/// ([`imita_core::SOURCE_HASH`]) and the layouts of the dependencies' types that cross
-/// the boundary ([`imita_core::dependency_layouts`]). Host and plugin must agree on each.
+/// per component, joined by `;`, most specific first: the exact versions of the
+/// dependencies whose types cross the boundary ([`imita_core::shared_versions`]), the
+/// layouts of those types ([`imita_core::dependency_layouts`]), the profile and the
+/// features of imita-core and imita-registry, and their source hashes
+/// ([`imita_core::SOURCE_HASH`]). Host and plugin must agree on each.
 pub fn fingerprint() -> Vec<(String, String)> {
-    let mut parts = vec![
-        ("imita-core source".to_string(), imita_core::SOURCE_HASH.to_string()),
-        ("imita-registry source".to_string(), env!("IMITA_REGISTRY_SOURCE").to_string()),
-    ];
+    let mut parts: Vec<(String, String)> =
+        imita_core::shared_versions().into_iter().map(|(n, v)| (format!("{n} version"), v.to_string())).collect();
     parts.extend(imita_core::dependency_layouts().into_iter().map(|(n, h)| (format!("{n} layout"), h)));
+    parts.push(("profile".into(), imita_core::PROFILE.into()));
+    parts.push(("imita-core features".into(), imita_core::FEATURES.into()));
+    parts.push(("imita-registry features".into(), env!("IMITA_REGISTRY_FEATURES").into()));
+    parts.push(("imita-core source".into(), imita_core::SOURCE_HASH.into()));
+    parts.push(("imita-registry source".into(), env!("IMITA_REGISTRY_SOURCE").into()));
     parts
 }
 
@@ -121,9 +127,16 @@ pub extern "C" fn fingerprint_nul() -> *const c_char {
 
 /// The fix for a mismatch of the fingerprint's component `what`.
 fn fix_for(what: &str) -> &'static str {
-    if what.ends_with(" layout") {
+    if what.ends_with(" version") {
+        "build the plugin against the same imita checkout as the host with its Cargo.lock: the \
+         shared dependencies are pinned exactly in its workspace Cargo.toml"
+    } else if what.ends_with(" layout") {
         "build the plugin with the engine's Cargo.lock (copy it beside the plugin's Cargo.toml), \
          without other features of the shared dependencies, and with the engine's profile (`--release`)"
+    } else if what == "profile" {
+        "build the plugin with the host's profile (`cargo build --release` for a release host)"
+    } else if what.ends_with(" features") {
+        "build the plugin with the same features of imita-core and imita-registry as the host"
     } else {
         "rebuild the plugin against this imita's sources"
     }
