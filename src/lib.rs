@@ -73,6 +73,7 @@ extern crate self as imita;
 pub mod cli;
 pub mod farm;
 pub mod identify;
+pub mod json;
 #[cfg(feature = "mpi")]
 pub mod mpi;
 pub mod search;
@@ -159,6 +160,40 @@ impl Default for RandomOptions {
             tau: vec![],
             progress: None,
         }
+    }
+}
+
+impl RandomOptions {
+    /// Refuses options no analysis can honour, naming the option as the task format and
+    /// the command line do (`samples`, `terms`, `tolerance`, ...; the command line adds `--`).
+    pub fn validate(&self) -> Result<(), String> {
+        if let Some(c) = self.confidence_percent {
+            if !(c.is_finite() && c > 0.0) {
+                return Err(format!(
+                    "confidence-percent: expected a number > 0 (or none: exactly `samples` realizations), found {c}"
+                ));
+            }
+        }
+        if let Some(t) = self.tau.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
+            return Err(format!("tau: expected lags >= 0, found {t}"));
+        }
+        if self.samples < 2 {
+            return Err(format!("samples: expected at least 2, found {}", self.samples));
+        }
+        if self.terms == 0 || self.terms > imita_core::transient::MAX_TERMS {
+            return Err(format!(
+                "terms: expected a number between 1 and {}, found {}",
+                imita_core::transient::MAX_TERMS,
+                self.terms
+            ));
+        }
+        if !(self.tolerance_percent.is_finite() && self.tolerance_percent > 0.0) {
+            return Err(format!("tolerance-percent: expected a positive number, found {}", self.tolerance_percent));
+        }
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0 && self.tolerance < 1.0) {
+            return Err(format!("tolerance: expected a number in (0, 1), found {}", self.tolerance));
+        }
+        Ok(())
     }
 }
 
@@ -465,7 +500,14 @@ impl Engine {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn model_with(&self, file: &str, values: &[(&str, f64)]) -> Result<Model, ModelError> {
-        let template = task::design::Template::read(file)?;
+        let text = std::fs::read_to_string(file)
+            .map_err(|e| ModelError::Read { file: file.to_string(), message: e.to_string() })?;
+        self.model_text_with(file, &text, values)
+    }
+
+    /// [`Engine::model_with`] of model text known to the user as `file`.
+    pub fn model_text_with(&self, file: &str, text: &str, values: &[(&str, f64)]) -> Result<Model, ModelError> {
+        let template = task::design::Template::new(file, text);
         let paths: Vec<&str> = values.iter().map(|(p, _)| *p).collect();
         let slots = match template.resolve(&paths)? {
             Ok(s) => s,

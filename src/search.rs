@@ -222,24 +222,48 @@ impl Engine {
         observer: &mut dyn FnMut(&SeriesReport<'_>) -> ControlFlow<()>,
         farm: Option<&dyn crate::farm::Farm>,
     ) -> Result<Outcome, AnalysisError> {
-        let mut searcher = self.registry.searcher(&spec.searcher)?;
-        for (k, v) in &spec.settings {
-            searcher.set(k, *v).map_err(|e| AnalysisError::Numerical(format!("--set {k}={v}: {e}")))?;
-        }
-        let mut state = searcher.start(&spec.bounds, spec.extremes, spec.seed)?;
-        let mut out = match farm {
+        match farm {
             None => {
+                let (searcher, mut state) = self.search_start(spec)?;
                 let opts = DriveOptions { max_evals: spec.max_evals, threads: spec.threads };
-                drive(searcher.name(), state.as_mut(), objective, &opts, (0, 0), observer, None)?
+                let mut out = drive(searcher.name(), state.as_mut(), objective, &opts, (0, 0), observer, None)?;
+                out.extremes.truncate(spec.extremes.max(1));
+                Ok(out)
             }
             Some(farm) => {
                 let mut farmed =
                     |points: &[Vec<f64>]| farm.map(points).iter().map(|t| crate::farm::value_result(t)).collect();
-                drive_series(searcher.name(), state.as_mut(), &mut farmed, spec.max_evals, (0, 0), observer, None)?
+                self.search_series(spec, &mut farmed, observer)
             }
-        };
+        }
+    }
+
+    /// [`Engine::search`] with the trial points of each series evaluated in one call of
+    /// `evaluate`, which returns one value per point (NaN: undefined there): a vectorised
+    /// objective, or one that hands the series to other processes.
+    pub fn search_series(
+        &self,
+        spec: &SearchSpec,
+        evaluate: &mut dyn FnMut(&[Vec<f64>]) -> Vec<f64>,
+        observer: &mut dyn FnMut(&SeriesReport<'_>) -> ControlFlow<()>,
+    ) -> Result<Outcome, AnalysisError> {
+        let (searcher, mut state) = self.search_start(spec)?;
+        let mut out = drive_series(searcher.name(), state.as_mut(), evaluate, spec.max_evals, (0, 0), observer, None)?;
         out.extremes.truncate(spec.extremes.max(1));
         Ok(out)
+    }
+
+    /// The spec's searcher with its settings, started on the box.
+    fn search_start(
+        &self,
+        spec: &SearchSpec,
+    ) -> Result<(Box<dyn imita_core::Searcher>, Box<dyn imita_core::SearchState>), AnalysisError> {
+        let mut searcher = self.registry.searcher(&spec.searcher)?;
+        for (k, v) in &spec.settings {
+            searcher.set(k, *v).map_err(|e| AnalysisError::Numerical(format!("--set {k}={v}: {e}")))?;
+        }
+        let state = searcher.start(&spec.bounds, spec.extremes, spec.seed)?;
+        Ok((searcher, state))
     }
 }
 

@@ -203,7 +203,7 @@ fn argument_values_that_once_aborted_or_hung_get_a_message_and_a_status() {
     let two = common::example("random/two-mass.toml");
     let o = imita(&["random", &two, "--method", "monte-carlo", "--terms", "10000000"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--terms between 1 and 65536"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--terms: expected a number between 1 and 65536, found 10000000"), "{}", stderr(&o));
     let o = imita(&["random", &two, "--method", "monte-carlo", "--tau", "1e300"]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("exceeds half the kept window"), "{}", stderr(&o));

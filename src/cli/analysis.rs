@@ -5,7 +5,6 @@ use anyhow::{Context as _, Result};
 use imita::core::model::{End, Model, OutputOf, Target};
 use imita::core::MethodKind;
 use imita::{EigenOptions, Engine};
-use serde_json::json;
 
 use super::plot;
 use super::progress::progress_reporter;
@@ -113,28 +112,13 @@ fn end_name(m: &Model, e: End) -> String {
 }
 
 pub fn check(m: &Model, json: bool) -> Result<()> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(&imita::json::check(m))?);
+        return Ok(());
+    }
     let f = m.features();
     let coords = m.coordinates();
     let free = m.unattached_bodies();
-    if json {
-        let links: Vec<_> = m
-            .links
-            .iter()
-            .map(|l| {
-                json!({"name": l.name, "bodies": [m.bodies[l.first].name, end_name(m, l.second)],
-                       "characteristic": l.characteristic.as_ref().map(|c| c.law.kind().to_string()),
-                       "damping_characteristic": l.damping_characteristic.as_ref().map(|c| c.law.kind().to_string())})
-            })
-            .collect();
-        let exc: Vec<_> = m.excitations.iter().map(|e| json!({"name": e.name, "law": e.law.kind()})).collect();
-        let outs: Vec<_> = m.outputs.iter().map(|o| json!({"name": o.name, "kind": o.kind.as_str()})).collect();
-        let v = json!({"model": m.name, "structure": m.structure.as_str(), "coordinates": coords,
-            "links": links, "excitations": exc, "outputs": outs,
-            "features": {"n": f.n, "n_h": f.n_h, "n_p": f.n_p, "n_nonlinear": f.n_nonlinear},
-            "unattached_bodies": free});
-        println!("{}", serde_json::to_string_pretty(&v)?);
-        return Ok(());
-    }
     println!("model \"{}\" ({}): valid", m.name, m.structure.as_str());
     println!("coordinates ({}): {}", coords.len(), coords.join(", "));
     println!("links ({}):", m.links.len());
@@ -175,28 +159,11 @@ pub fn check(m: &Model, json: bool) -> Result<()> {
 }
 
 fn print_eigen(m: &Model, sol: &imita::EigenSolution, omega: Option<f64>, json: bool) {
-    let coords = m.coordinates();
     if json {
-        let modes: Vec<_> = sol
-            .modes
-            .iter()
-            .map(|md| {
-                let mut v = json!({"mu": md.mu, "nu": md.nu, "frequency_hz": md.frequency_hz,
-                    "natural_frequency_hz": md.natural_frequency_hz, "damping_ratio": md.damping_ratio});
-                if let Some(w) = omega {
-                    v["nu_over_omega"] = json!(md.nu / w);
-                }
-                if let Some(s) = &md.shape {
-                    let shape: serde_json::Map<String, serde_json::Value> =
-                        coords.iter().zip(s).map(|(c, z)| (c.clone(), json!([z.re, z.im]))).collect();
-                    v["shape"] = serde_json::Value::Object(shape);
-                }
-                v
-            })
-            .collect();
-        println!("{}", serde_json::to_string_pretty(&json!({"method": sol.method, "modes": modes})).unwrap());
+        println!("{}", serde_json::to_string_pretty(&imita::json::eigen(m, sol, omega)).unwrap());
         return;
     }
+    let coords = m.coordinates();
     println!("eigenvalues lambda = -mu +- i nu of \"{}\" (method {})", m.name, sol.method);
     let ratio = if omega.is_some() { "   nu/omega" } else { "" };
     println!("{:>4} {:>14} {:>14} {:>12} {:>12}{ratio}", "mode", "mu [1/s]", "nu [rad/s]", "f [Hz]", "zeta");
@@ -271,33 +238,7 @@ fn print_random(m: &Model, p: &imita::RandomProblem, sol: &imita::RandomSolution
     let n = coords.len();
     let outs = imita::core::random::output_rms(p, sol);
     if json {
-        let mut rms = serde_json::Map::new();
-        let mean = |i: usize| sol.mean.as_ref().map_or(0.0, |m| m[i]);
-        for (i, c) in coords.iter().enumerate() {
-            rms.insert(c.clone(), json!((sol.dispersion[(i, i)].max(0.0) + mean(i).powi(2)).sqrt()));
-        }
-        for (name, r) in &outs {
-            if let Some(r) = r {
-                rms.insert(name.clone(), json!(r));
-            }
-        }
-        let disp: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| sol.dispersion[(i, j)]).collect()).collect();
-        let means: Vec<f64> = (0..n).map(mean).collect();
-        let mut v = json!({"method": sol.method, "coordinates": coords, "mean": means, "dispersion": disp,
-            "rms": rms, "iterations": sol.iterations, "ignored": p.ignored});
-        if !p.tau.is_empty() {
-            let k: Vec<Vec<Vec<f64>>> =
-                sol.correlation.iter().map(|m| (0..n).map(|i| (0..n).map(|j| m[(i, j)]).collect()).collect()).collect();
-            v["correlation"] = json!({"tau": p.tau, "kqq": k});
-        }
-        if let Some(c) = &sol.confidence {
-            let half: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| c[(i, j)]).collect()).collect();
-            v["confidence_95"] = json!(half);
-        }
-        if let Some(c) = &sol.mean_confidence {
-            v["mean_confidence_95"] = json!(c.iter().collect::<Vec<_>>());
-        }
-        println!("{}", serde_json::to_string_pretty(&v).unwrap());
+        println!("{}", serde_json::to_string_pretty(&imita::json::random(m, p, sol)).unwrap());
         return;
     }
     println!(
@@ -390,35 +331,13 @@ fn print_transient(
     t_end: f64,
     json: bool,
 ) {
-    let coords = m.coordinates();
-    let window: Vec<_> = sol.impacts.iter().filter(|i| i.t >= skip).collect();
-    let energy: f64 = window.iter().map(|i| i.energy_lost).sum();
-    let power = energy / (t_end - skip);
-    // one excitation frequency: impacts per period of it
-    let mut freqs: Vec<f64> =
-        m.excitations.iter().filter_map(|e| e.law.harmonics()).flatten().map(|h| h.1).filter(|w| *w > 0.0).collect();
-    freqs.dedup();
-    let period = (freqs.len() == 1 && m.excitations.iter().all(|e| !e.law.is_random()))
-        .then(|| 2.0 * std::f64::consts::PI / freqs[0]);
-    let per_period = period.map(|p| window.len() as f64 / ((t_end - skip) / p));
     if json {
-        let series = |x: &Vec<nalgebra::DVector<f64>>| -> serde_json::Map<String, serde_json::Value> {
-            coords
-                .iter()
-                .enumerate()
-                .map(|(i, c)| (c.clone(), json!(x.iter().map(|v| v[i]).collect::<Vec<_>>())))
-                .collect()
-        };
-        let outs: serde_json::Map<String, serde_json::Value> =
-            stats.iter().map(|(n, s)| (n.clone(), json!(s))).collect();
-        let v = json!({"method": sol.method, "t": sol.t, "q": series(&sol.q), "v": series(&sol.v),
-            "switches": sol.switches, "outputs": outs,
-            "impacts": {"count": sol.impacts.len(), "in_window": window.len(), "energy_lost": energy, "power_lost": power,
-                        "excitation_period": period, "per_period": per_period,
-                        "list": sol.impacts}});
-        println!("{}", serde_json::to_string(&v).unwrap());
+        println!("{}", serde_json::to_string(&imita::json::transient(m, sol, stats, skip, t_end)).unwrap());
         return;
     }
+    let coords = m.coordinates();
+    let imita::json::ImpactSummary { in_window, energy, power, period, per_period } =
+        imita::json::impacts(m, sol, skip, t_end);
     println!(
         "transient of \"{}\" by {}: {} samples, {} switches, {} impacts",
         m.name,
@@ -428,10 +347,7 @@ fn print_transient(
         sol.impacts.len()
     );
     if !sol.impacts.is_empty() {
-        println!(
-            "impacts in [{skip}, {t_end}] s: {}, energy lost {energy:.6e} J, power lost {power:.6e} W",
-            window.len()
-        );
+        println!("impacts in [{skip}, {t_end}] s: {}, energy lost {energy:.6e} J, power lost {power:.6e} W", in_window);
         if let (Some(p), Some(k)) = (period, per_period) {
             println!("excitation period {p:.6e} s: {k:.3} impacts per period");
         }
@@ -448,15 +364,7 @@ fn print_transient(
 
 pub fn methods(r: &imita::Registry, json: bool) {
     if json {
-        let list: Vec<_> = r
-            .methods()
-            .iter()
-            .map(|m| {
-                json!({"name": m.name, "kind": m.kind.as_str(), "origin": m.origin.to_string(),
-                "version": m.version, "description": m.description, "handles": m.handles})
-            })
-            .collect();
-        println!("{}", serde_json::to_string_pretty(&json!({"methods": list})).unwrap());
+        println!("{}", serde_json::to_string_pretty(&imita::json::methods(r)).unwrap());
         return;
     }
     for kind in MethodKind::ALL {
@@ -603,42 +511,21 @@ pub fn random(engine: &Engine, a: RandomArgs) -> Result<()> {
         .into());
     }
     let confidence_percent = (confidence_percent > 0.0).then_some(confidence_percent);
-    if let Some(t) = tau.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
-        return Err(BadArgument(format!("--tau: expected lags >= 0, found {t}")).into());
-    }
-    if samples < 2 || terms == 0 || terms > imita::core::transient::MAX_TERMS {
-        return Err(BadArgument(format!(
-            "--samples must be at least 2 and --terms between 1 and {}",
-            imita::core::transient::MAX_TERMS
-        ))
-        .into());
-    }
-    if !(tolerance_percent.is_finite() && tolerance_percent > 0.0) {
-        return Err(
-            BadArgument(format!("--tolerance-percent: expected a positive number, found {tolerance_percent}")).into()
-        );
-    }
-    if !(tolerance.is_finite() && tolerance > 0.0 && tolerance < 1.0) {
-        return Err(BadArgument(format!("--tolerance: expected a number in (0, 1), found {tolerance}")).into());
-    }
+    let opts = imita::RandomOptions {
+        method: auto(&method),
+        tolerance,
+        tolerance_percent,
+        samples,
+        confidence_percent,
+        terms,
+        seed,
+        tau: tau.clone(),
+        progress: Some(progress_reporter("random", None)),
+    };
+    opts.validate().map_err(|e| BadArgument(format!("--{e}")))?;
     let m = engine.load_model(&model)?;
     dense_size_guard("random", m.n(), large)?;
-    let (problem, sol) = engine
-        .random_opts(
-            &m,
-            &imita::RandomOptions {
-                method: auto(&method),
-                tolerance,
-                tolerance_percent,
-                samples,
-                confidence_percent,
-                terms,
-                seed,
-                tau: tau.clone(),
-                progress: Some(progress_reporter("random", None)),
-            },
-        )
-        .with_context(|| format!("random analysis of {model}"))?;
+    let (problem, sol) = engine.random_opts(&m, &opts).with_context(|| format!("random analysis of {model}"))?;
     print_random(&m, &problem, &sol, json);
     if let Some(path) = &plot {
         let modes = engine.eigen(&m, &imita::EigenOptions::default())?;

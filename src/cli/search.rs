@@ -128,11 +128,8 @@ pub fn run(engine: &Engine, a: SearchArgs, farm: Option<&dyn imita::farm::Farm>)
             out.evaluations
         );
     }
-    let best = out.extremes.first().cloned();
     if a.json {
-        let v = json!({"searcher": a.searcher, "best": best, "extremes": out.extremes, "evaluations": out.evaluations,
-                       "series": out.series, "stop": format!("{:?}", out.stop).to_lowercase()});
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        println!("{}", serde_json::to_string_pretty(&imita::json::search(&a.searcher, &out))?);
         return Ok(());
     }
     println!("{} on {label}: {} evaluations in {} series ({:?})", a.searcher, out.evaluations, out.series, out.stop);

@@ -4,7 +4,6 @@
 use std::collections::BTreeMap;
 
 use anyhow::{bail, Result};
-use imita::core::eigen::EigenProblem;
 use imita::core::model::Model;
 use imita::registry::store::machine_fingerprint;
 use imita::registry::{Candidate, CostSource};
@@ -64,31 +63,6 @@ pub fn train(engine: &Engine, o: &TrainOptions) -> Result<()> {
     Ok(())
 }
 
-fn candidate_json(c: &Candidate, work: f64) -> serde_json::Value {
-    let mut v = candidate_prediction_json(c, work);
-    v["automatic"] = json!(c.automatic);
-    v["trained"] = json!(c.trained);
-    v
-}
-
-fn candidate_prediction_json(c: &Candidate, work: f64) -> serde_json::Value {
-    match &c.prediction {
-        Ok(p) => {
-            let (source, records) = match p.source {
-                CostSource::Fitted(k) => ("fitted", k),
-                CostSource::Prior => ("prior", 0),
-            };
-            if !(p.seconds * work).is_finite() {
-                return json!({"name": c.name, "accuracy": c.accuracy.to_string(), "not_chosen_automatically":
-                    "no finite cost: it runs only when named (--method)"});
-            }
-            json!({"name": c.name, "accuracy": c.accuracy.to_string(), "predicted_seconds": p.seconds * work,
-                   "source": source, "records": records})
-        }
-        Err(r) => json!({"name": c.name, "accuracy": c.accuracy.to_string(), "refused": r}),
-    }
-}
-
 fn print_candidates(title: &str, cands: &[Candidate], work: f64) {
     println!("{title}:");
     let chosen = cands.iter().position(|c| c.prediction.is_ok());
@@ -119,61 +93,9 @@ fn print_candidates(title: &str, cands: &[Candidate], work: f64) {
 /// `imita selector explain MODEL`.
 pub fn explain(engine: &Engine, m: &Model, settings: TransientSettings, json_out: bool) -> Result<()> {
     let f = m.features();
-    let mut kinds: Vec<(String, Vec<Candidate>, f64)> = Vec::new();
-    let system = engine.assemble(m)?;
-    let eigen = EigenProblem { system: system.clone(), features: f, shapes: false };
-    kinds.push(("eigen".into(), engine.registry().candidates(&eigen), 1.0));
-    match imita::RandomProblem::new(m, system, 1e-10) {
-        Ok(p) => kinds.push(("random".into(), engine.registry().candidates(&p), 1.0)),
-        Err(e) => {
-            let all = Candidate {
-                name: "(all)".into(),
-                prediction: Err(e.to_string()),
-                accuracy: imita::core::Accuracy::Unstated,
-                automatic: true,
-                trained: true,
-            };
-            kinds.push(("random".into(), vec![all], 1.0))
-        }
-    }
-    let tp = engine.transient_problem(m, settings)?;
-    let work = imita::core::Problem::work(&tp);
-    kinds.push(("transient".into(), engine.registry().candidates(&tp), work));
-    let linalg: Vec<_> = imita::registry::selector::LINALG_OPS
-        .iter()
-        .map(|op| {
-            let order = if op.ends_with("spd") { f.n } else { 2 * f.n };
-            let f = imita::core::Features { n: order, ..Default::default() };
-            let mut c: Vec<Candidate> = engine
-                .registry()
-                .of_kind(imita::core::MethodKind::Linalg)
-                .map(|m| Candidate {
-                    name: m.name.clone(),
-                    prediction: Ok(engine.registry().selector().predict(op, m, &f)),
-                    accuracy: imita::core::Accuracy::Exact,
-                    automatic: true,
-                    trained: true,
-                })
-                .collect();
-            c.sort_by(|a, b| {
-                let s = |c: &Candidate| c.prediction.as_ref().map(|p| p.seconds).unwrap_or(f64::INFINITY);
-                s(a).total_cmp(&s(b))
-            });
-            (format!("{op} (order {order})"), c)
-        })
-        .collect();
+    let imita::json::Explained { kinds, linalg } = imita::json::explain_candidates(engine, m, settings)?;
     if json_out {
-        let mut out = serde_json::Map::new();
-        for (k, c, w) in kinds.iter() {
-            let choice = c.iter().find(|c| c.prediction.is_ok()).map(|c| c.name.clone());
-            let list: Vec<_> = c.iter().map(|c| candidate_json(c, *w)).collect();
-            out.insert(k.clone(), json!({"choice": choice, "candidates": list}));
-        }
-        for (k, c) in &linalg {
-            let list: Vec<_> = c.iter().map(|c| candidate_json(c, 1.0)).collect();
-            out.insert(k.clone(), json!({"choice": c[0].name, "candidates": list}));
-        }
-        let v = json!({"model": m.name, "features": f, "machine": machine_fingerprint(), "kinds": out});
+        let v = imita::json::explain(m, &imita::json::Explained { kinds, linalg });
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }

@@ -317,24 +317,12 @@ fn date(secs: u64) -> String {
 /// `imita runs`: every run with its state, start, evaluations and best F.
 pub fn runs(engine: &Engine, json: bool) -> Result<()> {
     let store = results(engine)?;
-    let runs = store.runs()?;
-    // best F, and whether any stored design satisfies every pure constraint (F1 = 0)
-    let best = |id: &str| -> Result<(Option<f64>, bool)> {
-        let (_, pts) = store.points_raw(id)?;
-        let f = pts.iter().map(|p| p.f1 + p.f2 + p.f3).filter(|f| f.is_finite()).min_by(f64::total_cmp);
-        Ok((f, pts.iter().any(|p| p.failure.is_none() && p.f1 == 0.0)))
-    };
     if json {
-        let mut list = Vec::new();
-        for m in &runs {
-            let (f, feasible) = best(&m.id)?;
-            list.push(json!({"run": m.id, "task": m.task_file, "evaluations": m.evaluations, "series": m.series,
-                   "step": m.step, "status": m.status, "created": m.created, "bindings": m.bindings,
-                   "best_f": f, "feasible": feasible}));
-        }
-        println!("{}", serde_json::to_string_pretty(&json!({ "runs": list }))?);
+        println!("{}", serde_json::to_string_pretty(&imita::json::runs(store)?)?);
         return Ok(());
     }
+    let runs = store.runs()?;
+    let best = |id: &str| imita::json::best_stored(store, id);
     if runs.is_empty() {
         println!("no runs in {}", store.path().display());
         return Ok(());

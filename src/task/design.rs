@@ -145,6 +145,11 @@ pub fn nearby(all: &[String], path: &str, k: usize) -> Vec<String> {
 }
 
 impl Template {
+    /// Model text known to the user as `file`.
+    pub fn new(file: &str, text: &str) -> Template {
+        Template { file: file.to_string(), text: text.to_string() }
+    }
+
     /// Read the model file's text.
     pub fn read(file: &str) -> Result<Template, ModelError> {
         let text = std::fs::read_to_string(file)

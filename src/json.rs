@@ -1,0 +1,330 @@
+//! The results as JSON values: one shape for every front (`imita ... --json` prints these;
+//! the Python package turns the same values into dictionaries and numpy arrays), so a
+//! number reaches a user the same, bit for bit, whichever way they asked.
+
+use std::collections::BTreeMap;
+
+use imita_core::model::{End, Model};
+use serde_json::{json, Map, Value};
+
+use imita_core::eigen::EigenProblem;
+use imita_registry::{Candidate, CostSource};
+
+use crate::{EigenSolution, OutputStats, RandomProblem, RandomSolution, Registry, TransientSolution};
+
+fn end_name(m: &Model, e: End) -> String {
+    match e {
+        End::Body(b) => m.bodies[b].name.clone(),
+        End::Ground => "ground".into(),
+    }
+}
+
+/// A model's summary (`imita check --json`): coordinates, links and their laws,
+/// excitations, outputs, features and the bodies attached to nothing.
+pub fn check(m: &Model) -> Value {
+    let f = m.features();
+    let links: Vec<_> = m
+        .links
+        .iter()
+        .map(|l| {
+            json!({"name": l.name, "bodies": [m.bodies[l.first].name, end_name(m, l.second)],
+                   "characteristic": l.characteristic.as_ref().map(|c| c.law.kind().to_string()),
+                   "damping_characteristic": l.damping_characteristic.as_ref().map(|c| c.law.kind().to_string())})
+        })
+        .collect();
+    let exc: Vec<_> = m.excitations.iter().map(|e| json!({"name": e.name, "law": e.law.kind()})).collect();
+    let outs: Vec<_> = m.outputs.iter().map(|o| json!({"name": o.name, "kind": o.kind.as_str()})).collect();
+    json!({"model": m.name, "structure": m.structure.as_str(), "coordinates": m.coordinates(),
+        "links": links, "excitations": exc, "outputs": outs,
+        "features": {"n": f.n, "n_h": f.n_h, "n_p": f.n_p, "n_nonlinear": f.n_nonlinear},
+        "unattached_bodies": m.unattached_bodies()})
+}
+
+/// An eigen analysis (`imita eigen --json`): the method and every mode's decay rate `mu`,
+/// damped angular frequency `nu`, frequencies and damping ratio (`null` for a rigid mode),
+/// `nu / omega` when an excitation frequency is given, and the shape by coordinate as
+/// `[re, im]` when it was asked for.
+pub fn eigen(m: &Model, sol: &EigenSolution, omega: Option<f64>) -> Value {
+    let coords = m.coordinates();
+    let modes: Vec<_> = sol
+        .modes
+        .iter()
+        .map(|md| {
+            let mut v = json!({"mu": md.mu, "nu": md.nu, "frequency_hz": md.frequency_hz,
+                "natural_frequency_hz": md.natural_frequency_hz, "damping_ratio": md.damping_ratio});
+            if let Some(w) = omega {
+                v["nu_over_omega"] = json!(md.nu / w);
+            }
+            if let Some(s) = &md.shape {
+                let shape: Map<String, Value> =
+                    coords.iter().zip(s).map(|(c, z)| (c.clone(), json!([z.re, z.im]))).collect();
+                v["shape"] = Value::Object(shape);
+            }
+            v
+        })
+        .collect();
+    json!({"method": sol.method, "modes": modes})
+}
+
+/// A stationary random response (`imita random --json`): means, the dispersion matrix
+/// (covariance about the mean) by coordinate, the rms of every coordinate and output, the
+/// correlation matrices at the lags asked for, and Monte Carlo's 95% half-widths.
+pub fn random(m: &Model, p: &RandomProblem, sol: &RandomSolution) -> Value {
+    let coords = m.coordinates();
+    let n = coords.len();
+    let square =
+        |a: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> { (0..n).map(|i| (0..n).map(|j| a[(i, j)]).collect()).collect() };
+    let mean = |i: usize| sol.mean.as_ref().map_or(0.0, |m| m[i]);
+    let mut rms = Map::new();
+    for (i, c) in coords.iter().enumerate() {
+        rms.insert(c.clone(), json!((sol.dispersion[(i, i)].max(0.0) + mean(i).powi(2)).sqrt()));
+    }
+    for (name, r) in imita_core::random::output_rms(p, sol) {
+        if let Some(r) = r {
+            rms.insert(name, json!(r));
+        }
+    }
+    let means: Vec<f64> = (0..n).map(mean).collect();
+    let mut v = json!({"method": sol.method, "coordinates": coords, "mean": means,
+        "dispersion": square(&sol.dispersion), "rms": rms, "iterations": sol.iterations, "ignored": p.ignored});
+    if !p.tau.is_empty() {
+        let k: Vec<Vec<Vec<f64>>> = sol.correlation.iter().map(square).collect();
+        v["correlation"] = json!({"tau": p.tau, "kqq": k});
+    }
+    if let Some(c) = &sol.confidence {
+        v["confidence_95"] = json!(square(c));
+    }
+    if let Some(c) = &sol.mean_confidence {
+        v["mean_confidence_95"] = json!(c.iter().collect::<Vec<_>>());
+    }
+    v
+}
+
+/// The impacts of a transient in the window `[skip, t_end]`: how many, the energy and power
+/// lost, and per period of the excitation where there is one harmonic frequency.
+pub struct ImpactSummary {
+    /// Impacts at `t >= skip`.
+    pub in_window: usize,
+    /// Energy they lost (J).
+    pub energy: f64,
+    /// That energy per second of the window (W).
+    pub power: f64,
+    /// The period of the one harmonic excitation frequency, if there is exactly one.
+    pub period: Option<f64>,
+    /// Impacts per such period.
+    pub per_period: Option<f64>,
+}
+
+/// [`ImpactSummary`] of a solution.
+pub fn impacts(m: &Model, sol: &TransientSolution, skip: f64, t_end: f64) -> ImpactSummary {
+    let window: Vec<_> = sol.impacts.iter().filter(|i| i.t >= skip).collect();
+    let energy: f64 = window.iter().map(|i| i.energy_lost).sum();
+    let power = energy / (t_end - skip);
+    let mut freqs: Vec<f64> =
+        m.excitations.iter().filter_map(|e| e.law.harmonics()).flatten().map(|h| h.1).filter(|w| *w > 0.0).collect();
+    freqs.dedup();
+    let period = (freqs.len() == 1 && m.excitations.iter().all(|e| !e.law.is_random()))
+        .then(|| 2.0 * std::f64::consts::PI / freqs[0]);
+    let per_period = period.map(|p| window.len() as f64 / ((t_end - skip) / p));
+    ImpactSummary { in_window: window.len(), energy, power, period, per_period }
+}
+
+/// A transient (`imita simulate --json`): the kept samples `t`, `q` and `v` by coordinate,
+/// the switches, every output's statistics over `[skip, t_end]` and the impacts.
+pub fn transient(m: &Model, sol: &TransientSolution, stats: &[(String, OutputStats)], skip: f64, t_end: f64) -> Value {
+    let coords = m.coordinates();
+    let series = |x: &Vec<nalgebra::DVector<f64>>| -> Map<String, Value> {
+        coords.iter().enumerate().map(|(i, c)| (c.clone(), json!(x.iter().map(|v| v[i]).collect::<Vec<_>>()))).collect()
+    };
+    let outs: Map<String, Value> = stats.iter().map(|(n, s)| (n.clone(), json!(s))).collect();
+    let i = impacts(m, sol, skip, t_end);
+    json!({"method": sol.method, "t": sol.t, "q": series(&sol.q), "v": series(&sol.v),
+        "switches": sol.switches, "outputs": outs,
+        "impacts": {"count": sol.impacts.len(), "in_window": i.in_window, "energy_lost": i.energy,
+                    "power_lost": i.power, "excitation_period": i.period, "per_period": i.per_period,
+                    "list": sol.impacts}})
+}
+
+/// Every registered method (`imita methods --json`).
+pub fn methods(r: &Registry) -> Value {
+    let list: Vec<_> = r
+        .methods()
+        .iter()
+        .map(|m| {
+            json!({"name": m.name, "kind": m.kind.as_str(), "origin": m.origin.to_string(),
+            "version": m.version, "description": m.description, "handles": m.handles})
+        })
+        .collect();
+    json!({ "methods": list })
+}
+
+/// Every run in the results database (`imita runs --json`): its task, evaluations, series,
+/// step, state, start (seconds since the epoch), binding intervals, best stored F and
+/// whether any stored design satisfies every pure constraint (F1 = 0).
+pub fn runs(store: &imita_registry::Results) -> Result<Value, imita_registry::ResultsError> {
+    let mut list = Vec::new();
+    for m in store.runs()? {
+        let (f, feasible) = best_stored(store, &m.id)?;
+        list.push(json!({"run": m.id, "task": m.task_file, "evaluations": m.evaluations, "series": m.series,
+               "step": m.step, "status": m.status, "created": m.created, "bindings": m.bindings,
+               "best_f": f, "feasible": feasible}));
+    }
+    Ok(json!({ "runs": list }))
+}
+
+/// A run's best stored F (under the intervals it was stored with) and whether any stored
+/// design satisfies every pure constraint (F1 = 0).
+pub fn best_stored(
+    store: &imita_registry::Results,
+    run: &str,
+) -> Result<(Option<f64>, bool), imita_registry::ResultsError> {
+    let (_, pts) = store.points_raw(run)?;
+    let f = pts.iter().map(|p| p.f1 + p.f2 + p.f3).filter(|f| f.is_finite()).min_by(f64::total_cmp);
+    Ok((f, pts.iter().any(|p| p.failure.is_none() && p.f1 == 0.0)))
+}
+
+/// Every stored point of a run as columns (`imita export`'s table): `seq`, `series`, each
+/// design variable as `x.<name>`, `F`, `F1`, `F2`, `F3` scored under the binding intervals
+/// now in force, `failure` (`null` where the point simulated) and each state variable
+/// (`null` where it failed).
+pub fn points(task: &crate::task::Task, rows: &[imita_registry::PointRow]) -> Value {
+    let mut cols: BTreeMap<String, Vec<Value>> = BTreeMap::new();
+    let mut order: Vec<String> = vec!["seq".into(), "series".into()];
+    order.extend(task.variables.iter().map(|v| format!("x.{}", v.name)));
+    order.extend(["F", "F1", "F2", "F3", "failure"].map(String::from));
+    order.extend(task.states.iter().cloned());
+    for r in rows {
+        let mut push = |k: &str, v: Value| cols.entry(k.to_string()).or_default().push(v);
+        push("seq", json!(r.seq));
+        push("series", json!(r.series));
+        for (v, x) in task.variables.iter().zip(&r.x) {
+            push(&format!("x.{}", v.name), json!(x));
+        }
+        push("F", json!(r.f1 + r.f2 + r.f3));
+        push("F1", json!(r.f1));
+        push("F2", json!(r.f2));
+        push("F3", json!(r.f3));
+        push("failure", json!(r.failure));
+        for s in &task.states {
+            let v = r.state.get(s).filter(|_| r.failure.is_none());
+            push(s, json!(v));
+        }
+    }
+    let columns: Map<String, Value> =
+        order.into_iter().map(|k| (k.clone(), Value::Array(cols.remove(&k).unwrap_or_default()))).collect();
+    json!({ "columns": columns, "points": rows.len() })
+}
+
+/// A search's outcome (`imita search --json`): the searcher, the best extreme, every
+/// distinct extreme found (best first), the evaluations and series made, and why it stopped.
+pub fn search(searcher: &str, out: &imita_core::search::Outcome) -> Value {
+    json!({"searcher": searcher, "best": out.extremes.first(), "extremes": out.extremes,
+           "evaluations": out.evaluations, "series": out.series, "stop": format!("{:?}", out.stop).to_lowercase()})
+}
+
+/// One candidate of a choice (`selector explain --json`): its accuracy class, the predicted
+/// seconds of a problem of `work` units and where the prediction comes from, or why it is
+/// refused; whether auto may choose it and `train` times it.
+pub fn candidate(c: &Candidate, work: f64) -> Value {
+    let mut v = candidate_prediction(c, work);
+    v["automatic"] = json!(c.automatic);
+    v["trained"] = json!(c.trained);
+    v
+}
+
+/// [`candidate`] without the selection contract.
+pub fn candidate_prediction(c: &Candidate, work: f64) -> Value {
+    match &c.prediction {
+        Ok(p) => {
+            let (source, records) = match p.source {
+                CostSource::Fitted(k) => ("fitted", k),
+                CostSource::Prior => ("prior", 0),
+            };
+            if !(p.seconds * work).is_finite() {
+                return json!({"name": c.name, "accuracy": c.accuracy.to_string(), "not_chosen_automatically":
+                    "no finite cost: it runs only when named (--method)"});
+            }
+            json!({"name": c.name, "accuracy": c.accuracy.to_string(), "predicted_seconds": p.seconds * work,
+                   "source": source, "records": records})
+        }
+        Err(r) => json!({"name": c.name, "accuracy": c.accuracy.to_string(), "refused": r}),
+    }
+}
+
+/// What `selector explain` shows: for each kind of analysis its candidates best first with
+/// the work of the problem in the prediction's units, and each linear-algebra operation's.
+pub struct Explained {
+    /// `(kind, candidates, work)`.
+    pub kinds: Vec<(String, Vec<Candidate>, f64)>,
+    /// `(operation at its order, candidates)`.
+    pub linalg: Vec<(String, Vec<Candidate>)>,
+}
+
+/// The selector's candidates for every kind of analysis of `m` (the transient with `settings`).
+pub fn explain_candidates(
+    engine: &crate::Engine,
+    m: &Model,
+    settings: crate::TransientSettings,
+) -> Result<Explained, imita_core::AnalysisError> {
+    let f = m.features();
+    let mut kinds: Vec<(String, Vec<Candidate>, f64)> = Vec::new();
+    let system = engine.assemble(m)?;
+    let eigen = EigenProblem { system: system.clone(), features: f, shapes: false };
+    kinds.push(("eigen".into(), engine.registry().candidates(&eigen), 1.0));
+    match imita::RandomProblem::new(m, system, 1e-10) {
+        Ok(p) => kinds.push(("random".into(), engine.registry().candidates(&p), 1.0)),
+        Err(e) => {
+            let all = Candidate {
+                name: "(all)".into(),
+                prediction: Err(e.to_string()),
+                accuracy: imita::core::Accuracy::Unstated,
+                automatic: true,
+                trained: true,
+            };
+            kinds.push(("random".into(), vec![all], 1.0))
+        }
+    }
+    let tp = engine.transient_problem(m, settings)?;
+    let work = imita::core::Problem::work(&tp);
+    kinds.push(("transient".into(), engine.registry().candidates(&tp), work));
+    let linalg: Vec<_> = imita::registry::selector::LINALG_OPS
+        .iter()
+        .map(|op| {
+            let order = if op.ends_with("spd") { f.n } else { 2 * f.n };
+            let f = imita::core::Features { n: order, ..Default::default() };
+            let mut c: Vec<Candidate> = engine
+                .registry()
+                .of_kind(imita::core::MethodKind::Linalg)
+                .map(|m| Candidate {
+                    name: m.name.clone(),
+                    prediction: Ok(engine.registry().selector().predict(op, m, &f)),
+                    accuracy: imita::core::Accuracy::Exact,
+                    automatic: true,
+                    trained: true,
+                })
+                .collect();
+            c.sort_by(|a, b| {
+                let s = |c: &Candidate| c.prediction.as_ref().map(|p| p.seconds).unwrap_or(f64::INFINITY);
+                s(a).total_cmp(&s(b))
+            });
+            (format!("{op} (order {order})"), c)
+        })
+        .collect();
+    Ok(Explained { kinds, linalg })
+}
+
+/// [`Explained`] as `selector explain --json` prints it: the model, its features, the
+/// machine, and each kind's choice and candidates.
+pub fn explain(m: &Model, e: &Explained) -> Value {
+    let mut out = Map::new();
+    for (k, c, w) in e.kinds.iter() {
+        let choice = c.iter().find(|c| c.prediction.is_ok()).map(|c| c.name.clone());
+        let list: Vec<_> = c.iter().map(|c| candidate(c, *w)).collect();
+        out.insert(k.clone(), json!({"choice": choice, "candidates": list}));
+    }
+    for (k, c) in &e.linalg {
+        let list: Vec<_> = c.iter().map(|c| candidate(c, 1.0)).collect();
+        out.insert(k.clone(), json!({"choice": c[0].name, "candidates": list}));
+    }
+    json!({"model": m.name, "features": m.features(), "machine": imita_registry::store::machine_fingerprint(), "kinds": out})
+}
