@@ -1,0 +1,56 @@
+"""Optimization runs through the results database the command line shares."""
+
+import numpy as np
+
+import imita
+from conftest import EXAMPLES, cli_json
+
+TASK = EXAMPLES / "tutorial" / "task.toml"
+
+
+def test_optimize_resume_with_new_intervals_and_points_round_trip(db):
+    r = imita.optimize(str(TASK), run="tut", max_evals=60, seed=2)
+    assert r.run == "tut" and r.evaluations == 60
+    assert r.json == cli_json("show", "tut", "--json", db=db) | {"simulations": r.simulations, "stop": r.stop}
+    (listed,) = [x for x in imita.runs() if x["run"] == "tut"]
+    assert listed == next(x for x in cli_json("runs", "--json", db=db)["runs"] if x["run"] == "tut")
+    pts = imita.Run("tut").points()
+    assert len(pts) == 60 and "x.k_iso" in pts.dtype.names
+    assert np.array_equal(pts["F"], pts["F1"] + pts["F2"] + pts["F3"])
+
+    # new binding intervals: every stored point re-scored, nothing simulated
+    again = imita.resume("tut", binding={"ground_force": (0.0, 500.0)}, max_evals=0)
+    assert again.simulations == 0 and again.evaluations == 60
+    assert again.json == cli_json("show", "tut", "--json", db=db) | {"simulations": 0, "stop": again.stop}
+    rescored = imita.Run("tut").points()
+    assert np.array_equal(rescored["x.k_iso"], pts["x.k_iso"])
+    assert not np.array_equal(np.nan_to_num(rescored["F3"]), np.nan_to_num(pts["F3"]))
+    # the best design under the new intervals is the least F among the stored points
+    finite = rescored["F"][np.isfinite(rescored["F"])]
+    assert again.best[0]["F"] == finite.min()
+
+    # and the search goes on from there
+    more = imita.resume(imita.Run("tut"), max_evals=20)
+    assert more.evaluations == 80 and more.simulations == 20
+    assert len(imita.Run("tut").points()) == 80
+
+
+def test_a_bad_task_raises_model_error_with_its_place(db, tmp_path):
+    bad = tmp_path / "task.toml"
+    bad.write_text(TASK.read_text().replace('model = "model.toml"', f'model = "{EXAMPLES / "tutorial" / "model.toml"}"')
+                   .replace("max_evals = 300", "max_evals = -3"))
+    try:
+        imita.optimize(str(bad), max_evals=5)
+    except imita.ModelError as e:
+        assert e.file == str(bad) and e.line == 8 and e.key is not None
+    else:
+        raise AssertionError("a negative max_evals was accepted")
+
+
+def test_an_unknown_run_is_an_analysis_error(db):
+    try:
+        imita.Run("never-made").points()
+    except imita.AnalysisError as e:
+        assert "never-made" in str(e)
+    else:
+        raise AssertionError("an unknown run gave points")
