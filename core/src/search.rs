@@ -22,7 +22,6 @@ use crate::traits::{Extreme, Regions, SearchState, Searcher};
 pub type Objective<'a> = &'a (dyn Fn(&[f64]) -> Result<f64, String> + Sync);
 
 /// What the driver tells its observer after each series.
-#[derive(Debug)]
 pub struct SeriesReport<'a> {
     /// Series number, from 1.
     pub series: usize,
@@ -36,8 +35,28 @@ pub struct SeriesReport<'a> {
     pub regions: Regions,
     /// The best extreme so far.
     pub best: Option<Extreme>,
-    /// How many distinct extremes the searcher would return now.
-    pub extremes: usize,
+    /// The searcher's state after learning the series.
+    pub state: &'a dyn SearchState,
+}
+
+impl std::fmt::Debug for SeriesReport<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SeriesReport")
+            .field("series", &self.series)
+            .field("evaluations", &self.evaluations)
+            .field("points", &self.points.len())
+            .field("best", &self.best)
+            .finish_non_exhaustive()
+    }
+}
+
+impl SeriesReport<'_> {
+    /// How many distinct extremes the searcher would return now (computed when asked:
+    /// it reads the whole archive, which a driver told every series should not pay for
+    /// on every series).
+    pub fn extremes(&self) -> usize {
+        self.state.extremes().len()
+    }
 }
 
 /// Why a search stopped.
@@ -219,7 +238,7 @@ pub fn drive_series(
             values: &values,
             regions: state.regions(),
             best: state.best(),
-            extremes: state.extremes().len(),
+            state: &*state,
         };
         if observer(&report).is_break() {
             break Stop::Interrupted;

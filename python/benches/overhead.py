@@ -81,7 +81,8 @@ def main():
     for searcher in ["random", "lptau", "globex"]:
         nat = native(searcher, a.dim, a.evals, a.repeats) * 1e6
         for mode in ["batch", "point"]:
-            best = None
+            # the least time of the search and the least of its replay, each over the repeats
+            search_s, replay_s, evals = float("inf"), float("inf"), 0
             for _ in range(a.repeats):
                 sizes = []
                 if mode == "batch":
@@ -92,12 +93,13 @@ def main():
                     f = rosen_point
                 t = time.perf_counter()
                 r = imita.search(f, bounds, searcher=searcher, max_evals=a.evals, batch=(mode == "batch"), seed=1)
-                total = time.perf_counter() - t
+                search_s = min(search_s, time.perf_counter() - t)
                 X = np.ascontiguousarray(r.history_x)
-                obj = replay_batch(rosen_batch, X, sizes) if mode == "batch" else replay_point(rosen_point, X)
-                per = (total / r.evaluations * 1e6, obj / r.evaluations * 1e6)
-                if best is None or per[0] - per[1] < best[0] - best[1]:
-                    best = per
+                for _ in range(2):
+                    obj = replay_batch(rosen_batch, X, sizes) if mode == "batch" else replay_point(rosen_point, X)
+                    replay_s = min(replay_s, obj)
+                evals = r.evaluations
+            best = (search_s / evals * 1e6, replay_s / evals * 1e6)
             over = best[0] - best[1]
             print(f"{searcher:<8} {mode:<6} {best[0]:9.2f} {best[1]:10.2f} {over:9.2f} {nat:8.2f} {over - nat:8.2f}")
 

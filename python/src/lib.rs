@@ -415,7 +415,7 @@ fn search<'py>(
             let d = PyDict::new(py);
             d.set_item("series", r.series)?;
             d.set_item("evaluations", r.evaluations)?;
-            d.set_item("extremes", r.extremes)?;
+            d.set_item("extremes", r.extremes())?;
             match &r.best {
                 Some(b) => {
                     d.set_item("best_x", PyArray1::from_slice(py, &b.x))?;

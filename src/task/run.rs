@@ -449,7 +449,7 @@ impl Engine {
                 return ControlFlow::Break(());
             }
             if let Some(p) = &o.progress {
-                (p.0)(&RunProgress { evaluations: r.evaluations, budget, best, extremes: r.extremes });
+                (p.0)(&RunProgress { evaluations: r.evaluations, budget, best, extremes: r.extremes() });
             }
             if o.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst)) {
                 return ControlFlow::Break(());

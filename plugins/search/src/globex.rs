@@ -56,7 +56,7 @@ use std::hash::{BuildHasherDefault, Hasher};
 use serde::{Deserialize, Serialize};
 
 use crate::quad::Quad;
-use crate::space::{dist, distinct, from_json, key, to_json, ShiftedSobol, Space, Stream};
+use crate::space::{dist, distinct_of, from_json, key, to_json, ShiftedSobol, Space, Stream};
 use crate::supex::{Compass, Simplex, SupexParams};
 use crate::sweep::{Sweep, SweepParams};
 
@@ -595,12 +595,12 @@ impl SearchState for GlobexState {
     }
 
     fn extremes(&self) -> Vec<Extreme> {
-        let mut cands = self.found.clone();
+        let mut cands: Vec<(&[f64], f64)> = self.found.iter().map(|(u, f)| (u.as_slice(), *f)).collect();
         if cands.len() < self.wanted {
             // the best trial points so far stand in for extremes not yet found
-            cands.extend(self.archive.iter().filter(|(u, _)| !self.in_penalty(u)).cloned());
+            cands.extend(self.archive.iter().filter(|(u, _)| !self.in_penalty(u)).map(|(u, f)| (u.as_slice(), *f)));
         }
-        distinct(&self.space, &cands, self.wanted.max(1), self.params.penalty)
+        distinct_of(&self.space, &cands, self.wanted.max(1), self.params.penalty)
     }
 
     fn best(&self) -> Option<Extreme> {

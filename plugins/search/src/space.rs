@@ -152,18 +152,39 @@ pub fn dist(a: &[f64], b: &[f64]) -> f64 {
 /// From `(unit point, value)` candidates, the best `k` with finite values that
 /// are at least `sep` apart (unit max-norm), best first, in user coordinates.
 pub fn distinct(space: &Space, cands: &[(Vec<f64>, f64)], k: usize, sep: f64) -> Vec<Extreme> {
+    let refs: Vec<(&[f64], f64)> = cands.iter().map(|(u, f)| (u.as_slice(), *f)).collect();
+    distinct_of(space, &refs, k, sep)
+}
+
+/// [`distinct`] of borrowed candidates. The greedy pass only ever reads a prefix of the
+/// candidates in value order, so it sorts a prefix: the best `8 k` by (value, position),
+/// doubled until the pass finds `k` or the prefix is all of them. The answer is the
+/// full sort's (ties in the candidates' order, as a stable sort leaves them), at a cost
+/// linear in the candidates instead of `N log N` (the driver asks after every series).
+pub fn distinct_of(space: &Space, cands: &[(&[f64], f64)], k: usize, sep: f64) -> Vec<Extreme> {
     let mut idx: Vec<usize> = (0..cands.len()).filter(|&i| cands[i].1.is_finite()).collect();
-    idx.sort_by(|&a, &b| cands[a].1.total_cmp(&cands[b].1));
-    let mut out: Vec<usize> = Vec::new();
-    for i in idx {
-        if out.len() == k {
-            break;
+    let order = |a: &usize, b: &usize| cands[*a].1.total_cmp(&cands[*b].1).then(a.cmp(b));
+    let mut take = (8 * k.max(1)).min(idx.len());
+    loop {
+        if take < idx.len() {
+            idx.select_nth_unstable_by(take, order);
         }
-        if out.iter().all(|&j| dist(&cands[i].0, &cands[j].0) >= sep) {
-            out.push(i);
+        let prefix = &mut idx[..take];
+        prefix.sort_unstable_by(order);
+        let mut out: Vec<usize> = Vec::new();
+        for &i in prefix.iter() {
+            if out.len() == k {
+                break;
+            }
+            if out.iter().all(|&j| dist(cands[i].0, cands[j].0) >= sep) {
+                out.push(i);
+            }
         }
+        if out.len() == k || take == idx.len() {
+            return out.into_iter().map(|i| Extreme { x: space.user(cands[i].0), f: cands[i].1 }).collect();
+        }
+        take = (2 * take).min(idx.len());
     }
-    out.into_iter().map(|i| Extreme { x: space.user(&cands[i].0), f: cands[i].1 }).collect()
 }
 
 /// The checkpoint text of a state: CBOR in hexadecimal. (JSON has no NaN or
@@ -197,6 +218,36 @@ pub fn from_json<T: for<'de> Deserialize<'de>>(s: &str) -> Result<T, AnalysisErr
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn distinct_from_a_sorted_prefix_equals_the_greedy_pass_over_the_full_sort() {
+        let space = Space::new(&Bounds { lower: vec![0.0, 0.0], upper: vec![1.0, 1.0] }).unwrap();
+        let mut rng = Stream::new(11);
+        for case in 0..200 {
+            let n = 1 + case * 7 % 400;
+            // values on a coarse grid (many ties), some undefined; points clustered
+            let cands: Vec<(Vec<f64>, f64)> = (0..n)
+                .map(|_| {
+                    let f = if rng.uniform() < 0.05 { f64::NAN } else { (rng.uniform() * 20.0).floor() };
+                    (vec![rng.uniform() * 0.3, rng.uniform()], f)
+                })
+                .collect();
+            let k = 1 + case % 9;
+            let sep = [0.01, 0.1, 0.3][case % 3];
+            let mut idx: Vec<usize> = (0..n).filter(|&i| cands[i].1.is_finite()).collect();
+            idx.sort_by(|&a, &b| cands[a].1.total_cmp(&cands[b].1));
+            let mut naive: Vec<usize> = Vec::new();
+            for i in idx {
+                if naive.len() < k && naive.iter().all(|&j| dist(&cands[i].0, &cands[j].0) >= sep) {
+                    naive.push(i);
+                }
+            }
+            let got = distinct(&space, &cands, k, sep);
+            let want: Vec<Extreme> =
+                naive.into_iter().map(|i| Extreme { x: space.user(&cands[i].0), f: cands[i].1 }).collect();
+            assert_eq!(got, want, "case {case}: n {n}, k {k}, sep {sep}");
+        }
+    }
 
     #[test]
     fn checkpoints_keep_nan_and_infinities_bit_for_bit() {
