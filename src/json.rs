@@ -186,7 +186,7 @@ pub fn best_stored(
 /// Every stored point of a run as columns (`imita export`'s table): `seq`, `series`, each
 /// design variable as `x.<name>`, `F`, `F1`, `F2`, `F3` scored under the binding intervals
 /// now in force, `failure` (`null` where the point simulated) and each state variable
-/// (`null` where it failed).
+/// (`null` where it failed); `order` lists the columns in that order.
 pub fn points(task: &crate::task::Task, rows: &[imita_registry::PointRow]) -> Value {
     let mut cols: BTreeMap<String, Vec<Value>> = BTreeMap::new();
     let mut order: Vec<String> = vec!["seq".into(), "series".into()];
@@ -211,8 +211,9 @@ pub fn points(task: &crate::task::Task, rows: &[imita_registry::PointRow]) -> Va
         }
     }
     let columns: Map<String, Value> =
-        order.into_iter().map(|k| (k.clone(), Value::Array(cols.remove(&k).unwrap_or_default()))).collect();
-    json!({ "columns": columns, "points": rows.len() })
+        order.iter().map(|k| (k.clone(), Value::Array(cols.remove(k).unwrap_or_default()))).collect();
+    // (an object's keys come out sorted: `order` keeps the table's)
+    json!({ "columns": columns, "order": order, "points": rows.len() })
 }
 
 /// A search's outcome (`imita search --json`): the searcher, the best extreme, every

@@ -471,7 +471,8 @@ class Run:
         j = _imita.points(self.name)
         cols = j["columns"]
         arrays = {}
-        for k, v in cols.items():
+        for k in j["order"]:
+            v = cols[k]
             if k in ("seq", "series"):
                 arrays[k] = np.asarray(v, dtype=np.int64)
             elif k == "failure":

@@ -15,7 +15,9 @@ def test_optimize_resume_with_new_intervals_and_points_round_trip(db):
     (listed,) = [x for x in imita.runs() if x["run"] == "tut"]
     assert listed == next(x for x in cli_json("runs", "--json", db=db)["runs"] if x["run"] == "tut")
     pts = imita.Run("tut").points()
-    assert len(pts) == 60 and "x.k_iso" in pts.dtype.names
+    assert len(pts) == 60
+    assert pts.dtype.names[:7] == ("seq", "series", "x.k_iso", "F", "F1", "F2", "F3")
+    assert list(pts["seq"]) == list(range(60))
     assert np.array_equal(pts["F"], pts["F1"] + pts["F2"] + pts["F3"])
 
     # new binding intervals: every stored point re-scored, nothing simulated
@@ -33,6 +35,23 @@ def test_optimize_resume_with_new_intervals_and_points_round_trip(db):
     more = imita.resume(imita.Run("tut"), max_evals=20)
     assert more.evaluations == 80 and more.simulations == 20
     assert len(imita.Run("tut").points()) == 80
+
+
+def test_ctrl_c_leaves_a_run_interrupted_and_resumable(db):
+    import signal
+    import threading
+
+    timer = threading.Timer(1.0, lambda: signal.raise_signal(signal.SIGINT))
+    timer.start()
+    try:
+        r = imita.optimize(str(TASK), run="cut", max_evals=100_000, threads=1)
+    finally:
+        timer.cancel()
+    assert r.stop == "interrupted" and 0 < r.evaluations < 100_000
+    (listed,) = [x for x in imita.runs() if x["run"] == "cut"]
+    assert listed["status"] == "interrupted" and listed["evaluations"] == r.evaluations
+    more = imita.resume("cut", max_evals=10)
+    assert more.evaluations == r.evaluations + 10
 
 
 def test_a_bad_task_raises_model_error_with_its_place(db, tmp_path):

@@ -115,6 +115,23 @@ def test_ctrl_c_in_the_objective_returns_what_the_search_has(no_db):
     assert 300 <= r.evaluations < 10_000 and r.best is not None
 
 
+def test_a_real_sigint_stops_the_search_cleanly(no_db):
+    import os
+    import signal
+
+    count = [0]
+
+    def f(x):
+        count[0] += 1
+        if count[0] == 200:
+            os.kill(os.getpid(), signal.SIGINT)
+        return float((x**2).sum())
+
+    r = imita.search(f, [(-1, 1)] * 2, max_evals=100_000, seed=0)
+    assert r.stop == "interrupted" and r.evaluations < 100_000
+    assert len(r.history_f) == r.evaluations
+
+
 def test_a_batch_returning_the_wrong_count_is_an_error(no_db):
     with pytest.raises(ValueError, match="returned 1 values"):
         imita.search(lambda X: np.zeros(1), [(-1, 1)] * 2, batch=True, max_evals=100)
