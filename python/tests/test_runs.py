@@ -1,9 +1,13 @@
 """Optimization runs through the results database the command line shares."""
 
+import csv
+import io
+import subprocess
+
 import numpy as np
 
 import imita
-from conftest import EXAMPLES, cli_json
+from conftest import BIN, EXAMPLES, ROOT, cli_json
 
 TASK = EXAMPLES / "tutorial" / "task.toml"
 
@@ -73,3 +77,24 @@ def test_an_unknown_run_is_an_analysis_error(db):
         assert "never-made" in str(e)
     else:
         raise AssertionError("an unknown run gave points")
+
+
+def test_points_equal_the_command_lines_export_bit_for_bit(db):
+    imita.optimize(str(TASK), run="csv", max_evals=40, seed=4)
+    imita.resume("csv", binding={"ground_force": (0.0, 800.0)}, max_evals=0)
+    out = subprocess.run([str(BIN), "--db", str(db), "export", "csv", "--csv", "-"], capture_output=True, text=True,
+                         cwd=ROOT, check=True).stdout
+    lines = [l for l in out.splitlines() if not l.startswith("#")]
+    rows = list(csv.DictReader(io.StringIO("\n".join(lines))))
+    pts = imita.Run("csv").points()
+    assert len(rows) == len(pts) == 40
+    for name in pts.dtype.names:
+        mine = pts[name]
+        theirs = [r[name] for r in rows]
+        if name == "failure":
+            assert list(mine) == theirs
+        elif name in ("seq", "series"):
+            assert list(mine) == [int(v) for v in theirs]
+        else:
+            col = np.array([float(v) if v != "" else np.nan for v in theirs])
+            assert np.array_equal(mine, col, equal_nan=True), name
