@@ -346,3 +346,113 @@ fn globex_sweeps_the_axes_of_an_extreme_so_schwefel_and_rastrigin_are_solved() {
         assert!(row["median_evals_to_success"].as_f64().unwrap() <= de_median, "{v}");
     }
 }
+
+/// The six local minima of the six-hump camel (each polished by BFGS to a gradient of 1e-12).
+const CAMEL_MINIMA: [([f64; 2], f64); 6] = [
+    ([0.08984201, -0.71265641], -1.031628453489877),
+    ([-0.08984202, 0.7126564], -1.0316284534898768),
+    ([1.7036067, -0.79608357], -0.21546382438371858),
+    ([-1.70360672, 0.79608357], -0.21546382438371992),
+    ([1.60710475, 0.56865145], 2.104250310311257),
+    ([-1.60710476, -0.56865146], 2.1042503103112566),
+];
+
+#[test]
+fn every_converged_extreme_of_the_camel_is_one_of_its_six_minima_and_the_rest_say_why_not() {
+    let engine = imita::Engine::new().unwrap();
+    let f = imita::search::test_function(&imita_search::functions::by_name("camel").unwrap());
+    let mut converged = Vec::new();
+    for seed in 0..20 {
+        let spec = imita::search::SearchSpec {
+            bounds: Bounds { lower: vec![-3.0, -2.0], upper: vec![3.0, 2.0] },
+            extremes: 6,
+            max_evals: 5000,
+            seed,
+            threads: Some(1),
+            ..Default::default()
+        };
+        let out = engine.search(&spec, &f, &mut |_| ControlFlow::Continue(())).unwrap();
+        assert_eq!(out.extremes.len(), 6, "seed {seed}");
+        let mut n = 0;
+        for e in &out.extremes {
+            if e.converged {
+                let far = |x: &[f64; 2]| (e.x[0] - x[0]).abs().max((e.x[1] - x[1]).abs());
+                let (x, fm) = CAMEL_MINIMA.iter().min_by(|a, b| far(&a.0).total_cmp(&far(&b.0))).expect("six minima");
+                assert!((e.f - fm).abs() <= 1e-6, "seed {seed}: {e:?} is no minimum (nearest f {fm})");
+                assert!((e.x[0] - x[0]).abs() < 1e-3 && (e.x[1] - x[1]).abs() < 1e-3, "seed {seed}: {e:?} vs {x:?}");
+                assert!(e.note.is_none());
+                n += 1;
+            } else {
+                assert!(e.note.as_deref().is_some_and(|n| !n.is_empty()), "seed {seed}: {e:?} says not why");
+            }
+        }
+        converged.push(n);
+    }
+    // the two global and the two -0.2155 minima in every run (the two at f = 2.1043 lie
+    // beyond the basins the rounds keep descending into: not yet found)
+    assert!(converged.iter().all(|&n| n >= 4), "converged extremes per seed: {converged:?}");
+}
+
+#[test]
+fn no_converged_extreme_of_a_random_quadratic_with_ripples_has_a_descent_direction() {
+    use rand::{Rng, SeedableRng};
+    let engine = imita::Engine::new().unwrap();
+    for case in 0..24u64 {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(case);
+        let m = 2 + (case as usize) % 3;
+        let c: Vec<f64> = (0..m).map(|_| rng.random_range(-1.0..1.0)).collect();
+        // a positive definite A = L L^T + 0.1 I and ripples a sin(w x_i + p_i)
+        let l: Vec<Vec<f64>> = (0..m).map(|_| (0..m).map(|_| rng.random_range(-1.0..1.0)).collect()).collect();
+        let a = rng.random_range(0.05..0.5);
+        let w: Vec<f64> = (0..m).map(|_| rng.random_range(2.0..8.0)).collect();
+        let p: Vec<f64> = (0..m).map(|_| rng.random_range(0.0..6.28)).collect();
+        let f = move |x: &[f64]| -> Result<f64, String> {
+            let d: Vec<f64> = x.iter().zip(&c).map(|(x, c)| x - c).collect();
+            let mut q = 0.1 * d.iter().map(|v| v * v).sum::<f64>();
+            for row in &l {
+                let r: f64 = row.iter().zip(&d).map(|(a, b)| a * b).sum();
+                q += r * r;
+            }
+            Ok(q + a * x.iter().zip(&w).zip(&p).map(|((x, w), p)| (w * x + p).sin()).sum::<f64>())
+        };
+        let (lo, hi) = (-2.0, 2.0);
+        let spec = imita::search::SearchSpec {
+            bounds: Bounds { lower: vec![lo; m], upper: vec![hi; m] },
+            extremes: 3,
+            max_evals: 3000,
+            seed: case,
+            threads: Some(1),
+            ..Default::default()
+        };
+        let out = engine.search(&spec, &f, &mut |_| ControlFlow::Continue(())).unwrap();
+        let checked = out.extremes.iter().filter(|e| e.converged).count();
+        assert!(checked >= 1, "case {case}: no converged extreme in {:?}", out.extremes);
+        for e in out.extremes.iter().filter(|e| e.converged) {
+            let fx = f(&e.x).unwrap();
+            assert_eq!(fx, e.f, "case {case}: the reported value is not the objective's");
+            // axis and random directions at steps other than the searcher's own probes
+            let mut dirs: Vec<Vec<f64>> =
+                (0..m).map(|i| (0..m).map(|j| f64::from(u8::from(i == j))).collect()).collect();
+            for _ in 0..2 * m {
+                let v: Vec<f64> = (0..m).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+                dirs.push(v.iter().map(|x| x / n).collect());
+            }
+            for h in [3e-5, 3e-4] {
+                for d in &dirs {
+                    for s in [1.0, -1.0] {
+                        let y: Vec<f64> = e.x.iter().zip(d).map(|(x, d)| x + s * h * (hi - lo) * d).collect();
+                        if y.iter().any(|v| *v < lo || *v > hi) {
+                            continue;
+                        }
+                        let fy = f(&y).unwrap();
+                        assert!(
+                            fy >= fx - 1e-12 * (1.0 + fx.abs()),
+                            "case {case}: {e:?} descends to {fy} at {y:?} (step {h})"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

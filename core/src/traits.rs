@@ -313,6 +313,32 @@ pub struct Extreme {
     pub x: Vec<f64>,
     /// The objective there.
     pub f: f64,
+    /// Whether it is a local minimum within the searcher's stated precision (polished, and
+    /// no descent among the probes around it at the final step); `false` with `note`
+    /// saying why not (a trial point standing in for an extreme not found, a check the
+    /// budget cut short, descent that remained).
+    #[serde(default = "converged_by_default")]
+    pub converged: bool,
+    /// Why it is not `converged`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+}
+
+/// Extremes stored before the flag existed were presented as converged.
+fn converged_by_default() -> bool {
+    true
+}
+
+impl Extreme {
+    /// A converged extreme.
+    pub fn converged(x: Vec<f64>, f: f64) -> Extreme {
+        Extreme { x, f, converged: true, note: None }
+    }
+
+    /// An extreme that is not (or not known to be) a local minimum, and why.
+    pub fn unconverged(x: Vec<f64>, f: f64, note: impl Into<String>) -> Extreme {
+        Extreme { x, f, converged: false, note: Some(note.into()) }
+    }
 }
 
 /// Boxes a search works in, for plots: its current subregions and the

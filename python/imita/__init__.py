@@ -338,10 +338,15 @@ def selector_explain(model: Union[Model, str], t_end: float = 10.0, dt: float = 
 
 @dataclass
 class Extreme:
-    """A distinct extreme: the point and the objective there."""
+    """A distinct extreme: the point, the objective there, and whether it is a converged
+    local minimum (polished, and no descent among the probes around it at the final step);
+    ``note`` says why not (a trial point standing in for an extreme not found, descent
+    that remained, a check the budget cut short)."""
 
     x: np.ndarray
     f: float
+    converged: bool = True
+    note: Optional[str] = None
 
 
 @dataclass
@@ -402,7 +407,7 @@ def search(
     j = _imita.search(f, lower, upper, searcher, int(max_evals), int(extremes), int(seed), bool(batch), workers,
                       callback, s)
     hx, hf = j.pop("history_x"), j.pop("history_f")
-    ex = [Extreme(np.asarray(e["x"], dtype=float), e["f"]) for e in j["extremes"]]
+    ex = [Extreme(np.asarray(e["x"], dtype=float), e["f"], e["converged"], e.get("note")) for e in j["extremes"]]
     best = ex[0] if ex else None
     return SearchResult(j["searcher"], best, ex, j["evaluations"], j["series"], j["stop"], hx, hf, j)
 

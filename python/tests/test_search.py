@@ -36,7 +36,8 @@ def test_per_point_batch_and_command_line_find_the_same_extremes(no_db):
     # all four wells
     assert len(one.extremes) == 4
     for e in one.extremes:
-        assert e.f == pytest.approx(-0.0025, abs=1e-7)
+        assert e.converged and e.note is None
+        assert e.f == pytest.approx(-0.0025, abs=1e-10)
         assert np.allclose(np.abs(e.x), [1.0, np.sqrt(0.95)], atol=1e-3)
     corners = sorted((float(np.sign(e.x[0])), float(np.sign(e.x[1]))) for e in one.extremes)
     assert corners == [(-1, -1), (-1, 1), (1, -1), (1, 1)]

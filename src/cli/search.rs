@@ -136,6 +136,9 @@ pub fn run(engine: &Engine, a: SearchArgs, farm: Option<&dyn imita::farm::Farm>)
     for (i, e) in out.extremes.iter().enumerate() {
         let x: Vec<String> = e.x.iter().map(|v| format!("{v:.6}")).collect();
         println!("  {}. f = {:.10}  at [{}]", i + 1, e.f, x.join(", "));
+        if !e.converged {
+            println!("     (not converged: {})", e.note.as_deref().unwrap_or("no reason given"));
+        }
     }
     Ok(())
 }

@@ -65,6 +65,9 @@ pub fn print_report(task: &Task, bindings: &std::collections::BTreeMap<String, [
     println!("best designs, F ascending ({} distinct extremes{extra}):", r.extremes);
     for (k, b) in r.best.iter().enumerate() {
         println!("{:>3}. F = {:.6e}  (F1 {:.3e}, F2 {:.3e}, F3 {:.6})", k + 1, b.f, b.f1, b.f2, b.f3);
+        if !b.converged {
+            println!("     (not a converged extreme: {})", b.note.as_deref().unwrap_or("no reason given"));
+        }
         let xs: Vec<String> = task.variables.iter().map(|v| format!("{} = {:.6e}", v.name, b.x[&v.name])).collect();
         println!("     {}", xs.join(", "));
         if !b.normalized.is_empty() {

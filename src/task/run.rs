@@ -121,6 +121,13 @@ pub struct Best {
     /// Normalized minimized quantities (MQN) by name.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub normalized: BTreeMap<String, f64>,
+    /// Whether it is a converged local minimum of the search's objective (see
+    /// [`imita_core::Extreme::converged`]); the best stored point that is not one of the
+    /// extremes is not.
+    pub converged: bool,
+    /// Why it is not `converged`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
 }
 
 /// What a run (or a resumption) reports.
@@ -527,20 +534,23 @@ impl Engine {
         let rows = store.points(&meta.id)?;
         let scorer = Scorer::new(task).map_err(TaskError::Argument)?;
         let by_x: HashMap<Vec<u64>, &PointRow> = rows.iter().map(|r| (key(&r.x), r)).collect();
-        let mut chosen: Vec<&PointRow> = extremes.iter().filter_map(|e| by_x.get(&key(&e.x)).copied()).collect();
+        let mut chosen: Vec<(&PointRow, bool, Option<String>)> =
+            extremes.iter().filter_map(|e| by_x.get(&key(&e.x)).map(|r| (*r, e.converged, e.note.clone()))).collect();
         let rescored = |r: &PointRow| {
             let st = if r.failure.is_some() { None } else { Some(&r.state) };
             scorer.score(task, st, &meta.bindings)
         };
         let n_extremes = chosen.len();
         if let Some(top) = rows.iter().min_by(|a, b| rescored(a).total().total_cmp(&rescored(b).total())) {
-            if !chosen.iter().any(|c| c.seq == top.seq) {
-                chosen.push(top);
+            if !chosen.iter().any(|c| c.0.seq == top.seq) {
+                let note =
+                    "the best stored point under the binding intervals in force, not one of the search's extremes";
+                chosen.push((top, false, Some(note.into())));
             }
         }
         let mut best: Vec<Best> = chosen
             .into_iter()
-            .map(|r| {
+            .map(|(r, converged, note)| {
                 let p = rescored(r);
                 let normalized = task
                     .minimized()
@@ -558,6 +568,8 @@ impl Engine {
                     f3: p.f3,
                     state: r.state.clone(),
                     normalized,
+                    converged,
+                    note,
                 }
             })
             .collect();

@@ -64,10 +64,10 @@ impl SearchState for SampleState {
         self.table.truncate(TABLE);
     }
     fn extremes(&self) -> Vec<Extreme> {
-        distinct(&self.space, &self.table, self.wanted, SEPARATION)
+        distinct(&self.space, &self.table, self.wanted, SEPARATION, "a trial point of a baseline search: not polished")
     }
     fn best(&self) -> Option<Extreme> {
-        self.table.first().map(|(u, f)| Extreme { x: self.space.user(u), f: *f })
+        self.table.first().map(|(u, f)| Extreme::unconverged(self.space.user(u), *f, "the best trial point so far"))
     }
     fn checkpoint(&self) -> Result<String, AnalysisError> {
         to_json(self)

@@ -57,9 +57,17 @@ use serde::{Deserialize, Serialize};
 
 use crate::quad::Quad;
 use crate::space::{dist, distinct_of, from_json, key, to_json, ShiftedSobol, Space, Stream};
-use crate::supex::{Compass, Simplex, SupexParams};
+use crate::supex::{Compass, Probe, Simplex, SupexParams};
 use crate::sweep::{Sweep, SweepParams};
 
+/// How far a penalty box grows over the start of a polish that slid into it, in
+/// multiples of the start's distance.
+const GROWTH: f64 = 2.0;
+/// Polls of the probes that check an extreme: beyond them a point that still descends
+/// is returned flagged as not converged.
+const PROBE_POLLS: usize = 3;
+/// The first step (unit cube) of the final polish of an extreme.
+const FINAL_STEP: f64 = 1e-3;
 /// Line minima refined per axis in a coordinate sweep.
 const SWEEP_BRACKETS: usize = 4;
 /// Refinement rounds of a coordinate sweep.
@@ -127,6 +135,15 @@ pub struct GlobexParams {
     /// into an extreme; 0: no sweeps.
     #[serde(default = "sweep_points")]
     pub sweep: usize,
+    /// The relative value spread to which an extreme that would be returned is polished
+    /// once more before the probes check it (the search's own polishes stop at
+    /// `polish_ftol`, looser: they only need to tell basins apart).
+    #[serde(default = "final_ftol")]
+    pub ftol: f64,
+}
+
+fn final_ftol() -> f64 {
+    1e-13
 }
 
 fn sweep_points() -> usize {
@@ -203,6 +220,7 @@ impl crate::space::Settings for GlobexParams {
         whole("surface", self.surface, 0, 2)?;
         whole("surface_polish_per_dim", self.surface_polish_per_dim, 0, 1_000_000)?;
         whole("sweep", self.sweep, 0, 100_000)?;
+        in_range("ftol", self.ftol, 0.0, false, 1.0)?;
         if self.sweep == 1 {
             return Err("setting `sweep` must be 0 (no sweeps) or at least 2 points per axis".into());
         }
@@ -234,6 +252,7 @@ impl Default for GlobexParams {
             surface: 0,
             surface_polish_per_dim: 25,
             sweep: 24,
+            ftol: 1e-13,
         }
     }
 }
@@ -263,6 +282,18 @@ impl Polisher {
     }
 
     /// A quadratic model on a function rough at its scale hands over to the simplex.
+    /// Continue in place to a tighter value spread, if this polisher can (the quadratic
+    /// model keeps its points); `false`: a fresh polish is needed.
+    fn tighten(&mut self, ftol: f64) -> bool {
+        match self {
+            Polisher::Quad(q) => {
+                q.tighten(ftol);
+                true
+            }
+            _ => false,
+        }
+    }
+
     fn settle(&mut self, params: SupexParams) {
         if let Polisher::Quad(q) = self {
             if q.rough() {
@@ -304,6 +335,8 @@ enum Purpose {
     Surface,
     /// A coordinate sweep's best line point.
     Sweep,
+    /// The final polish of an extreme that would be returned (to `ftol`).
+    Refine,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -315,7 +348,20 @@ enum Phase {
     /// Competing subregions.
     Series { subs: Vec<Sub>, count: usize },
     /// Polishing the converged supports, best first (the rest wait in `queue`).
-    Polish { simplex: Box<Polisher>, evals: usize, queue: Vec<Sub>, purpose: Purpose },
+    Polish {
+        simplex: Box<Polisher>,
+        evals: usize,
+        queue: Vec<Sub>,
+        purpose: Purpose,
+        /// Where the polish started.
+        #[serde(default)]
+        start: Vec<f64>,
+        /// A final polish's own purpose, resumed after it.
+        #[serde(default)]
+        then: Option<Purpose>,
+    },
+    /// Checking that a polished point is a local minimum (probes around it).
+    Verify { probe: Box<Probe>, queue: Vec<Sub>, purpose: Purpose, start: Vec<f64> },
     /// Sweeping the axes through the best extreme.
     Sweep(Box<Sweep>),
     /// Finished.
@@ -345,6 +391,16 @@ struct GlobexState {
     #[serde(default)]
     swept: Vec<Vec<f64>>,
     found: Vec<(Vec<f64>, f64)>,
+    /// Why each extreme of `found` is not a converged minimum (`None`: it is; an extreme
+    /// without an entry, from an earlier version's checkpoint, was not checked).
+    #[serde(default)]
+    notes: Vec<Option<String>>,
+    /// Each extreme's penalty box, as how far it reaches below and above the extreme
+    /// along each axis (unit cube; an extreme without an entry has the cube of half-side
+    /// `penalty`). A box grows over the start of a round's polish that slid into it: the
+    /// start lay in its basin.
+    #[serde(default)]
+    reach: Vec<Vec<[f64; 2]>>,
     phase: Phase,
     /// The coordinate sweeps' points (kept out of the archive).
     #[serde(default)]
@@ -395,6 +451,30 @@ impl Hasher for Mix {
     }
 }
 
+/// The penalty box of `found` holding `u` (boxes as [`GlobexState::reach`]; cubes of
+/// half-side `penalty` where there is no entry).
+fn box_in(found: &[(Vec<f64>, f64)], reach: &[Vec<[f64; 2]>], penalty: f64, u: &[f64]) -> Option<usize> {
+    found.iter().enumerate().position(|(i, (c, _))| match reach.get(i) {
+        Some(reach) => c.iter().zip(u).zip(reach).all(|((c, u), [lo, hi])| u - c <= *hi && c - u <= *lo),
+        None => dist(c, u) <= penalty,
+    })
+}
+
+/// [`GlobexState::returned`] over its parts (callable while the phase is borrowed).
+fn returned_in(
+    found: &[(Vec<f64>, f64)],
+    reach: &[Vec<[f64; 2]>],
+    penalty: f64,
+    wanted: usize,
+    u: &[f64],
+    f: f64,
+) -> bool {
+    let own = box_in(found, reach, penalty, u);
+    let discarded = own.is_some_and(|i| !(f < found[i].1)) || !f.is_finite();
+    let better = found.iter().enumerate().filter(|(i, (_, g))| Some(*i) != own && key(*g) < key(f)).count();
+    !discarded && better < wanted.max(1)
+}
+
 fn bits(x: &[f64]) -> Vec<u64> {
     x.iter().map(|v| v.to_bits()).collect()
 }
@@ -411,7 +491,26 @@ impl GlobexState {
 
     /// The penalty box holding `u`, if any.
     fn box_of(&self, u: &[f64]) -> Option<usize> {
-        self.found.iter().position(|(c, _)| dist(c, u) <= self.params.penalty)
+        box_in(&self.found, &self.reach, self.params.penalty, u)
+    }
+
+    /// Grow extreme `i`'s box over `start`, a point whose polish slid into it: along each
+    /// axis to twice the start's distance (the basin reaches at least that far; the next
+    /// round's subregions would otherwise converge on the same slope, just outside).
+    fn grow(&mut self, i: usize, start: &[f64]) {
+        let r = self.params.penalty;
+        while self.reach.len() < self.found.len() {
+            self.reach.push(vec![[r, r]; self.space.dim()]);
+        }
+        let c = &self.found[i].0;
+        for ((s, c), [lo, hi]) in start.iter().zip(c).zip(self.reach[i].iter_mut()) {
+            let d = s - c;
+            if d > 0.0 {
+                *hi = hi.max(GROWTH * d).min(1.0);
+            } else {
+                *lo = lo.max(-GROWTH * d).min(1.0);
+            }
+        }
     }
 
     fn in_penalty(&self, u: &[f64]) -> bool {
@@ -452,7 +551,7 @@ impl GlobexState {
         let cands: Vec<(Vec<f64>, f64)> = self
             .archive
             .iter()
-            .filter(|(u, f)| f.is_finite() && self.found.iter().all(|(c, _)| dist(c, u) > zone))
+            .filter(|(u, f)| f.is_finite() && !self.in_penalty(u) && self.found.iter().all(|(c, _)| dist(c, u) > zone))
             .cloned()
             .collect();
         let mut idx: Vec<usize> = (0..cands.len()).collect();
@@ -513,7 +612,8 @@ impl GlobexState {
                     }
                     _ => Polisher::Simplex(Simplex::new(best.centre.clone(), best.f, params)),
                 });
-                self.phase = Phase::Polish { simplex, evals: 0, queue, purpose };
+                self.phase =
+                    Phase::Polish { simplex, evals: 0, queue, purpose, start: best.centre.clone(), then: None };
             }
             None => self.chain_end(),
         }
@@ -543,15 +643,66 @@ impl GlobexState {
         }
     }
 
-    fn record(&mut self, u: Vec<f64>, f: f64, queue: Vec<Sub>, purpose: Purpose) {
+    /// A polish has ended at `u`: check it by probes if it would be among the extremes
+    /// returned (the best `wanted` so far; one that is not never becomes one, since
+    /// later extremes only add better ones), else record it as it is.
+    /// Whether a polish ending at `u` of value `f` would be among the extremes returned:
+    /// recorded (new, or better than the known extreme whose box holds it) and among the
+    /// best `wanted` so far.
+    fn returned(&self, u: &[f64], f: f64) -> bool {
+        returned_in(&self.found, &self.reach, self.params.penalty, self.wanted, u, f)
+    }
+
+    fn verify(&mut self, u: Vec<f64>, f: f64, queue: Vec<Sub>, purpose: Purpose, start: Vec<f64>) {
+        if !self.returned(&u, f) {
+            let note = Some("not among the best extremes when found: not checked by probes".to_string());
+            self.record(u, f, note, queue, purpose, &start);
+        } else {
+            // polished once more, to `ftol`, then probed
+            let step = FINAL_STEP;
+            let simplex = Box::new(match self.params.polisher {
+                1 => Polisher::Compass(Compass::new(u.clone(), f, step, self.params.polish_xtol)),
+                2 => {
+                    let near: Vec<(Vec<f64>, f64)> =
+                        self.archive.iter().filter(|(v, _)| dist(v, &u) <= 2.0 * step).cloned().collect();
+                    Polisher::Quad(Quad::new(u.clone(), f, step, self.params.polish_xtol, self.params.ftol, near))
+                }
+                _ => Polisher::Simplex(Simplex::new(
+                    u.clone(),
+                    f,
+                    SupexParams { ftol: self.params.ftol, ..self.params.simplex(step) },
+                )),
+            });
+            self.phase =
+                Phase::Polish { simplex, evals: 0, queue, purpose: Purpose::Refine, start, then: Some(purpose) };
+        }
+    }
+
+    /// Check the finally polished `u` by probes, then record it.
+    fn probe(&mut self, u: Vec<f64>, f: f64, queue: Vec<Sub>, purpose: Purpose, start: Vec<f64>) {
+        let probe = Probe::new(u, f, self.params.polish_xtol, PROBE_POLLS);
+        self.phase = Phase::Verify { probe: Box::new(probe), queue, purpose, start };
+    }
+
+    fn record(&mut self, u: Vec<f64>, f: f64, note: Option<String>, queue: Vec<Sub>, purpose: Purpose, start: &[f64]) {
+        if self.notes.len() < self.found.len() {
+            self.notes.resize(self.found.len(), Some("found by an earlier version: not checked by probes".into()));
+        }
         match self.box_of(&u) {
             // polishing left the round's basin for a known one: keep the better of the two
             Some(i) => {
                 if f < self.found[i].1 {
                     self.found[i] = (u, f);
+                    self.notes[i] = note;
+                }
+                if purpose == Purpose::Round && start.len() == self.space.dim() {
+                    self.grow(i, start);
                 }
             }
-            None if f.is_finite() && self.found.len() < self.rounds() => self.found.push((u, f)),
+            None if f.is_finite() && self.found.len() < self.rounds() => {
+                self.found.push((u, f));
+                self.notes.push(note);
+            }
             None => {}
         }
         self.polish_next(queue, purpose);
@@ -596,15 +747,33 @@ impl SearchState for GlobexState {
 
     fn extremes(&self) -> Vec<Extreme> {
         let mut cands: Vec<(&[f64], f64)> = self.found.iter().map(|(u, f)| (u.as_slice(), *f)).collect();
-        if cands.len() < self.wanted {
+        let found = cands.len();
+        if found < self.wanted {
             // the best trial points so far stand in for extremes not yet found
             cands.extend(self.archive.iter().filter(|(u, _)| !self.in_penalty(u)).map(|(u, f)| (u.as_slice(), *f)));
         }
-        distinct_of(&self.space, &cands, self.wanted.max(1), self.params.penalty)
+        let unchecked = "found by an earlier version: not checked by probes";
+        distinct_of(&cands, self.wanted.max(1), self.params.penalty)
+            .into_iter()
+            .map(|i| {
+                let x = self.space.user(cands[i].0);
+                match self.notes.get(i) {
+                    _ if i >= found => Extreme::unconverged(
+                        x,
+                        cands[i].1,
+                        "a trial point standing in for an extreme: the search has isolated fewer distinct \
+                         extremes than asked so far",
+                    ),
+                    Some(None) => Extreme::converged(x, cands[i].1),
+                    Some(Some(n)) => Extreme::unconverged(x, cands[i].1, n.clone()),
+                    None => Extreme::unconverged(x, cands[i].1, unchecked),
+                }
+            })
+            .collect()
     }
 
     fn best(&self) -> Option<Extreme> {
-        self.best.as_ref().map(|(u, f)| Extreme { x: self.space.user(u), f: *f })
+        self.best.as_ref().map(|(u, f)| Extreme::unconverged(self.space.user(u), *f, "the best trial point so far"))
     }
 
     fn regions(&self) -> Regions {
@@ -674,7 +843,7 @@ impl GlobexState {
                     }
                     break pts;
                 }
-                Phase::Polish { simplex, evals, queue, purpose } => {
+                Phase::Polish { simplex, evals, queue, purpose, start, then } => {
                     let m = self.space.dim();
                     let surface = *purpose == Purpose::Surface;
                     let per = if surface { self.params.surface_polish_per_dim } else { self.params.polish_per_dim };
@@ -697,8 +866,31 @@ impl GlobexState {
                     let pts = if *evals >= cap { vec![] } else { simplex.ask() };
                     if pts.is_empty() {
                         let (x, f) = simplex.best().map(|(x, f)| (x.to_vec(), f)).expect("a vertex");
-                        let (queue, purpose) = (std::mem::take(queue), *purpose);
-                        self.record(x, f, queue, purpose);
+                        if let Some(p) = *then {
+                            let (queue, start) = (std::mem::take(queue), std::mem::take(start));
+                            self.probe(x, f, queue, p, start);
+                            continue;
+                        }
+                        let wanted = returned_in(&self.found, &self.reach, self.params.penalty, self.wanted, &x, f);
+                        if wanted && *evals < cap && simplex.tighten(self.params.ftol) {
+                            // the final polish goes on in place, the model's points kept
+                            (*then, *purpose) = (Some(*purpose), Purpose::Refine);
+                            continue;
+                        }
+                        let (queue, start, purpose) = (std::mem::take(queue), std::mem::take(start), *purpose);
+                        self.verify(x, f, queue, purpose, start);
+                        continue;
+                    }
+                    break pts;
+                }
+                Phase::Verify { probe, queue, purpose, start } => {
+                    let pts = probe.ask();
+                    if pts.is_empty() {
+                        let (x, f) = probe.best();
+                        let note = probe.outcome().and_then(Result::err);
+                        let (x, queue, purpose, start) =
+                            (x.to_vec(), std::mem::take(queue), *purpose, std::mem::take(start));
+                        self.record(x, f, note, queue, purpose, &start);
                         continue;
                     }
                     break pts;
@@ -794,9 +986,13 @@ impl GlobexState {
                     Phase::Series { subs: new, count: count + 1 }
                 }
             }
-            Phase::Polish { mut simplex, evals, queue, purpose } => {
+            Phase::Polish { mut simplex, evals, queue, purpose, start, then } => {
                 simplex.tell(&units, &values);
-                Phase::Polish { simplex, evals: evals + units.len(), queue, purpose }
+                Phase::Polish { simplex, evals: evals + units.len(), queue, purpose, start, then }
+            }
+            Phase::Verify { mut probe, queue, purpose, start } => {
+                probe.tell(&units, &values);
+                Phase::Verify { probe, queue, purpose, start }
             }
             Phase::Sweep(mut sweep) => {
                 sweep.tell(&values);
@@ -840,6 +1036,8 @@ impl Globex {
             series_after_polish: false,
             swept: vec![],
             found: vec![],
+            notes: vec![],
+            reach: vec![],
             phase: Phase::Plan,
             lines: vec![],
             asked: vec![],

@@ -150,18 +150,22 @@ pub fn dist(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// From `(unit point, value)` candidates, the best `k` with finite values that
-/// are at least `sep` apart (unit max-norm), best first, in user coordinates.
-pub fn distinct(space: &Space, cands: &[(Vec<f64>, f64)], k: usize, sep: f64) -> Vec<Extreme> {
+/// are at least `sep` apart (unit max-norm), best first, in user coordinates: trial
+/// points, flagged as not converged with `note`.
+pub fn distinct(space: &Space, cands: &[(Vec<f64>, f64)], k: usize, sep: f64, note: &str) -> Vec<Extreme> {
     let refs: Vec<(&[f64], f64)> = cands.iter().map(|(u, f)| (u.as_slice(), *f)).collect();
-    distinct_of(space, &refs, k, sep)
+    distinct_of(&refs, k, sep)
+        .into_iter()
+        .map(|i| Extreme::unconverged(space.user(&cands[i].0), cands[i].1, note))
+        .collect()
 }
 
-/// [`distinct`] of borrowed candidates. The greedy pass only ever reads a prefix of the
+/// The positions in `cands` of [`distinct`]'s choice. The greedy pass only ever reads a prefix of the
 /// candidates in value order, so it sorts a prefix: the best `8 k` by (value, position),
 /// doubled until the pass finds `k` or the prefix is all of them. The answer is the
 /// full sort's (ties in the candidates' order, as a stable sort leaves them), at a cost
 /// linear in the candidates instead of `N log N` (the driver asks after every series).
-pub fn distinct_of(space: &Space, cands: &[(&[f64], f64)], k: usize, sep: f64) -> Vec<Extreme> {
+pub fn distinct_of(cands: &[(&[f64], f64)], k: usize, sep: f64) -> Vec<usize> {
     let mut idx: Vec<usize> = (0..cands.len()).filter(|&i| cands[i].1.is_finite()).collect();
     let order = |a: &usize, b: &usize| cands[*a].1.total_cmp(&cands[*b].1).then(a.cmp(b));
     let mut take = (8 * k.max(1)).min(idx.len());
@@ -181,7 +185,7 @@ pub fn distinct_of(space: &Space, cands: &[(&[f64], f64)], k: usize, sep: f64) -
             }
         }
         if out.len() == k || take == idx.len() {
-            return out.into_iter().map(|i| Extreme { x: space.user(cands[i].0), f: cands[i].1 }).collect();
+            return out;
         }
         take = (2 * take).min(idx.len());
     }
@@ -242,9 +246,11 @@ mod tests {
                     naive.push(i);
                 }
             }
-            let got = distinct(&space, &cands, k, sep);
-            let want: Vec<Extreme> =
-                naive.into_iter().map(|i| Extreme { x: space.user(&cands[i].0), f: cands[i].1 }).collect();
+            let got = distinct(&space, &cands, k, sep, "a trial point");
+            let want: Vec<Extreme> = naive
+                .into_iter()
+                .map(|i| Extreme::unconverged(space.user(&cands[i].0), cands[i].1, "a trial point"))
+                .collect();
             assert_eq!(got, want, "case {case}: n {n}, k {k}, sep {sep}");
         }
     }

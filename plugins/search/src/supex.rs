@@ -244,25 +244,62 @@ impl Simplex {
     }
 }
 
-/// A standalone Supex search.
+/// A standalone Supex search: the simplex with its restarts, then the check of its
+/// best point by probes ([`Probe`]).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct SupexState {
     space: Space,
     simplex: Simplex,
+    /// The check under way or made (after the simplex has converged).
+    #[serde(default)]
+    probe: Option<Probe>,
+    /// The simplex size at convergence: the probes' final step.
+    #[serde(default = "default_xtol")]
+    xtol: f64,
+}
+
+fn default_xtol() -> f64 {
+    SupexParams::default().xtol
 }
 
 impl SearchState for SupexState {
     fn ask(&mut self) -> Vec<Vec<f64>> {
-        let space = &self.space;
-        self.simplex.ask().iter().map(|u| space.user(u)).collect()
+        if self.probe.is_none() {
+            let pts = self.simplex.ask();
+            if !pts.is_empty() {
+                return pts.iter().map(|u| self.space.user(u)).collect();
+            }
+            match self.simplex.best() {
+                Some((x, f)) if f.is_finite() => {
+                    self.probe = Some(Probe::new(x.to_vec(), f, self.xtol, 20.max(self.space.dim())));
+                }
+                _ => return vec![],
+            }
+        }
+        let pts = self.probe.as_mut().map(Probe::ask).unwrap_or_default();
+        pts.iter().map(|u| self.space.user(u)).collect()
     }
     fn tell(&mut self, points: &[Vec<f64>], values: &[f64]) {
         let units: Vec<Vec<f64>> = points.iter().map(|x| self.space.unit(x)).collect();
-        self.simplex.tell(&units, values);
+        match &mut self.probe {
+            Some(p) => p.tell(&units, values),
+            None => self.simplex.tell(&units, values),
+        }
     }
     fn extremes(&self) -> Vec<Extreme> {
-        match self.simplex.best() {
-            Some((x, f)) if f.is_finite() => vec![Extreme { x: self.space.user(x), f }],
+        match (&self.probe, self.simplex.best()) {
+            (Some(p), _) => {
+                let (x, f) = p.best();
+                let x = self.space.user(x);
+                match p.outcome() {
+                    Some(Ok(())) => vec![Extreme::converged(x, f)],
+                    Some(Err(why)) => vec![Extreme::unconverged(x, f, why)],
+                    None => vec![Extreme::unconverged(x, f, "the search stopped before the check by probes ended")],
+                }
+            }
+            (None, Some((x, f))) if f.is_finite() => {
+                vec![Extreme::unconverged(self.space.user(x), f, "the search stopped before the simplex converged")]
+            }
             _ => vec![],
         }
     }
@@ -290,7 +327,12 @@ impl Searcher for Supex {
         // a seeded start: the box centre would favour functions centred on their minimum
         let mut rng = crate::space::Stream::new(seed);
         let x0 = (0..space.dim()).map(|_| rng.uniform()).collect();
-        Ok(Box::new(SupexState { space, simplex: Simplex::new(x0, f64::NAN, self.params) }))
+        Ok(Box::new(SupexState {
+            space,
+            simplex: Simplex::new(x0, f64::NAN, self.params),
+            probe: None,
+            xtol: self.params.xtol,
+        }))
     }
     /// Start from the best point of the history.
     fn start_from(
@@ -305,7 +347,12 @@ impl Searcher for Supex {
         };
         let space = Space::new(bounds)?;
         let x0 = space.unit(x);
-        Ok(Box::new(SupexState { space, simplex: Simplex::new(x0, *f, self.params) }))
+        Ok(Box::new(SupexState {
+            space,
+            simplex: Simplex::new(x0, *f, self.params),
+            probe: None,
+            xtol: self.params.xtol,
+        }))
     }
     fn resume(&self, checkpoint: &str) -> Result<Box<dyn SearchState>, AnalysisError> {
         Ok(Box::new(from_json::<SupexState>(checkpoint)?))
@@ -444,6 +491,99 @@ impl Compass {
     }
 }
 
+/// The check that a polished point is a local minimum: polls of the `2m` points
+/// `x +- h e_i` (one parallel series each; a probe beyond a bound is left out, so a
+/// minimum on a bound is judged by the directions into the box), starting at the final
+/// step `xtol`. A probe that descends becomes the centre and the step doubles (up to
+/// 1/8 of the box); a poll with no descent halves it; the point is a converged minimum
+/// when a poll at `h <= xtol` finds no descent. After `max_polls` polls it is not, and
+/// [`Probe::outcome`] says so with the step and the descent that remained.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Probe {
+    x: Vec<f64>,
+    f: f64,
+    h: f64,
+    xtol: f64,
+    polls: usize,
+    max_polls: usize,
+    /// `Some(converged)` once decided.
+    done: Option<bool>,
+    /// The largest descent of the last poll that found one (relative to `1 + |f|`).
+    last_descent: f64,
+}
+
+impl Probe {
+    /// A check of unit point `x` of value `f` (finite), at final step `xtol`.
+    pub fn new(x: Vec<f64>, f: f64, xtol: f64, max_polls: usize) -> Probe {
+        Probe { x, f, h: xtol, xtol, polls: 0, max_polls: max_polls.max(1), done: None, last_descent: 0.0 }
+    }
+
+    /// The point (moved by descent) and its value.
+    pub fn best(&self) -> (&[f64], f64) {
+        (&self.x, self.f)
+    }
+
+    /// `None` while polling; then `Ok(())` for a converged minimum, or why it is not one.
+    pub fn outcome(&self) -> Option<Result<(), String>> {
+        self.done.map(|ok| {
+            if ok {
+                Ok(())
+            } else {
+                Err(format!(
+                    "not a converged minimum: {} polls of the 2m probes around it still descended \
+                     (by {:.1e} of 1 + |f| at step {:.1e} of the box)",
+                    self.polls, self.last_descent, self.h
+                ))
+            }
+        })
+    }
+
+    /// The next poll (unit cube); empty once decided.
+    pub fn ask(&mut self) -> Vec<Vec<f64>> {
+        if self.done.is_some() {
+            return vec![];
+        }
+        let mut pts = Vec::with_capacity(2 * self.x.len());
+        for i in 0..self.x.len() {
+            for s in [1.0, -1.0] {
+                let mut y = self.x.clone();
+                y[i] = (y[i] + s * self.h).clamp(0.0, 1.0);
+                if y[i] != self.x[i] {
+                    pts.push(y);
+                }
+            }
+        }
+        if pts.is_empty() {
+            // a point with no room around it (a degenerate box) cannot descend
+            self.done = Some(true);
+        }
+        pts
+    }
+
+    /// The values of the poll last asked (a prefix if the budget cut it short: then
+    /// undecided, it is asked again).
+    pub fn tell(&mut self, points: &[Vec<f64>], values: &[f64]) {
+        if points.is_empty() || self.done.is_some() {
+            return;
+        }
+        self.polls += 1;
+        let best = points.iter().zip(values).filter(|(_, v)| v.is_finite()).min_by(|a, b| a.1.total_cmp(b.1));
+        match best {
+            Some((y, &fy)) if fy < self.f => {
+                self.last_descent = (self.f - fy) / (1.0 + self.f.abs());
+                self.x = y.clone();
+                self.f = fy;
+                self.h = (2.0 * self.h).min(0.125);
+            }
+            _ if self.h <= self.xtol => self.done = Some(true),
+            _ => self.h = (0.5 * self.h).max(self.xtol),
+        }
+        if self.done.is_none() && self.polls >= self.max_polls {
+            self.done = Some(false);
+        }
+    }
+}
+
 #[cfg(test)]
 mod compass_tests {
     use super::*;
@@ -467,5 +607,42 @@ mod compass_tests {
         let (x, _) = c.best().unwrap();
         // the third coordinate is held at the bound 1
         assert!((x[0] - 0.3).abs() < 1e-8 && (x[1] - 0.8).abs() < 1e-8 && (x[2] - 1.0).abs() < 1e-12, "{x:?}");
+    }
+}
+
+#[cfg(test)]
+mod probe_tests {
+    use super::*;
+
+    fn run(p: &mut Probe, f: impl Fn(&[f64]) -> f64) {
+        loop {
+            let pts = p.ask();
+            if pts.is_empty() {
+                break;
+            }
+            let v: Vec<f64> = pts.iter().map(|x| f(x)).collect();
+            p.tell(&pts, &v);
+        }
+    }
+
+    #[test]
+    fn a_probe_passes_a_minimum_in_one_poll_and_fails_a_slope_point() {
+        let bowl = |u: &[f64]| (u[0] - 0.3).powi(2) + 3.0 * (u[1] - 0.6).powi(2);
+        let mut p = Probe::new(vec![0.3, 0.6], 0.0, 1e-6, 3);
+        run(&mut p, bowl);
+        assert_eq!(p.outcome(), Some(Ok(())));
+        assert_eq!(p.polls, 1);
+        // a point on the slope descends at every poll: not a minimum within 3 polls
+        let mut p = Probe::new(vec![0.5, 0.6], bowl(&[0.5, 0.6]), 1e-6, 3);
+        run(&mut p, bowl);
+        assert!(p.outcome().is_some_and(|o| o.is_err_and(|e| e.contains("still descended"))), "{:?}", p.outcome());
+    }
+
+    #[test]
+    fn a_minimum_on_a_bound_is_judged_by_the_directions_into_the_box() {
+        let slope = |u: &[f64]| u[0] + (u[1] - 0.5).powi(2);
+        let mut p = Probe::new(vec![0.0, 0.5], 0.0, 1e-6, 3);
+        run(&mut p, slope);
+        assert_eq!(p.outcome(), Some(Ok(())));
     }
 }
