@@ -282,18 +282,6 @@ impl Polisher {
     }
 
     /// A quadratic model on a function rough at its scale hands over to the simplex.
-    /// Continue in place to a tighter value spread, if this polisher can (the quadratic
-    /// model keeps its points); `false`: a fresh polish is needed.
-    fn tighten(&mut self, ftol: f64) -> bool {
-        match self {
-            Polisher::Quad(q) => {
-                q.tighten(ftol);
-                true
-            }
-            _ => false,
-        }
-    }
-
     fn settle(&mut self, params: SupexParams) {
         if let Polisher::Quad(q) = self {
             if q.rough() {
@@ -460,7 +448,7 @@ fn box_in(found: &[(Vec<f64>, f64)], reach: &[Vec<[f64; 2]>], penalty: f64, u: &
     })
 }
 
-/// [`GlobexState::returned`] over its parts (callable while the phase is borrowed).
+/// [`GlobexState::returned`] over its parts.
 fn returned_in(
     found: &[(Vec<f64>, f64)],
     reach: &[Vec<[f64; 2]>],
@@ -869,12 +857,6 @@ impl GlobexState {
                         if let Some(p) = *then {
                             let (queue, start) = (std::mem::take(queue), std::mem::take(start));
                             self.probe(x, f, queue, p, start);
-                            continue;
-                        }
-                        let wanted = returned_in(&self.found, &self.reach, self.params.penalty, self.wanted, &x, f);
-                        if wanted && *evals < cap && simplex.tighten(self.params.ftol) {
-                            // the final polish goes on in place, the model's points kept
-                            (*then, *purpose) = (Some(*purpose), Purpose::Refine);
                             continue;
                         }
                         let (queue, start, purpose) = (std::mem::take(queue), std::mem::take(start), *purpose);

@@ -295,16 +295,6 @@ impl Quad {
         vec![]
     }
 
-    /// Go on to a tighter `ftol` from where it stopped, with the points it has (a
-    /// converged search is asked again).
-    pub fn tighten(&mut self, ftol: f64) {
-        if ftol < self.ftol {
-            self.ftol = ftol;
-            self.done = false;
-            self.restarts = 0;
-        }
-    }
-
     /// The next points to evaluate (unit cube); empty when done.
     pub fn ask(&mut self) -> Vec<Vec<f64>> {
         if self.done {
