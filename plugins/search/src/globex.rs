@@ -35,6 +35,18 @@
 //!    two coordinates a polished extreme has in a wrong basin, as on
 //!    Schwefel's and Rastrigin's functions.
 //!
+//! 5. An extreme that would be returned (among the best wanted so far) is polished
+//!    once more from a small step to the value spread `ftol` (default $10^{-13}$; the
+//!    search's own polishes stop at `polish_ftol`, enough to tell basins apart) and
+//!    checked by [`crate::supex::Probe`]: polls of the $2m$ points $x \pm h e_i$ from
+//!    the final step $h$ = `polish_xtol`, following any descent, until a poll finds
+//!    none (a converged minimum) or three polls have passed (returned with
+//!    `converged: false` and the descent that remained). Trial points that stand in
+//!    for extremes not yet isolated are returned flagged too, never as extremes.
+//! 6. A round whose polish slides into a known extreme's penalty box started in that
+//!    extreme's basin: the box grows along each axis to twice the start's distance, so
+//!    the next round's subregions do not converge on the same slope again.
+//!
 //! Spare budget buys safety: the search goes on for `extra_rounds` more
 //! extremes than wanted and returns the best of all it isolated. No point is
 //! evaluated twice: one asked again (a simplex vertex clamped onto a bound, a
