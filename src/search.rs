@@ -314,17 +314,25 @@ impl Engine {
         function: &TestFunction,
         m: usize,
         seeds: u64,
+        transformed: bool,
         max_evals: usize,
         extremes: usize,
         settings: &[(String, f64)],
     ) -> Result<BenchRow, AnalysisError> {
         let f_star = (function.f_star)(m);
         let tol = tolerance(f_star);
-        let objective = test_function(function);
         // seeds run in parallel, each search on one thread: the same results as one by one
         let runs: Vec<(Option<f64>, f64, bool)> = (0..seeds)
             .into_par_iter()
             .map(|seed| -> Result<(Option<f64>, f64, bool), AnalysisError> {
+                // each run its own instance when transformed: rotated and shifted with its seed
+                let objective: BoxedObjective = if transformed {
+                    let t = functions::Transformed::new(*function, m, Some(seed), Some(seed))
+                        .map_err(AnalysisError::Numerical)?;
+                    Box::new(move |x: &[f64]| Ok(t.eval(x)))
+                } else {
+                    test_function(function)
+                };
                 let spec = SearchSpec {
                     searcher: searcher.into(),
                     bounds: (function.bounds)(m),
@@ -344,6 +352,7 @@ impl Engine {
                 let best = out.extremes.first().map(|e| e.f).unwrap_or(f64::NAN);
                 let hit = ((best - f_star).abs() <= tol).then(|| first_hit.unwrap_or(out.evaluations) as f64);
                 let four = function.name == "paper"
+                    && !transformed
                     && PAPER_FOUR_BEST.iter().all(|p| out.extremes.iter().any(|e| (e.f - p).abs() <= 0.006));
                 Ok((hit, out.evaluations as f64, four))
             })
@@ -359,14 +368,14 @@ impl Engine {
             success: hits.len() as f64 / seeds as f64,
             median_evals_to_success: median(hits),
             median_evals: median(totals).unwrap_or(0.0),
-            four_best: (function.name == "paper").then(|| four as f64 / seeds as f64),
+            four_best: (function.name == "paper" && !transformed).then(|| four as f64 / seeds as f64),
         })
     }
 }
 
 /// The bench suite: every catalogue function.
 pub fn suite() -> Vec<TestFunction> {
-    functions::catalogue()
+    functions::catalogue().into_iter().filter(|f| !functions::LANDSCAPES.contains(&f.name)).collect()
 }
 
 /// Group rows by function for printing.

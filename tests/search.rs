@@ -456,3 +456,35 @@ fn no_converged_extreme_of_a_random_quadratic_with_ripples_has_a_descent_directi
         }
     }
 }
+
+#[test]
+fn a_rotated_and_shifted_catalogue_function_is_searched_and_benched() {
+    let v = json(&[
+        "search", "--function", "rastrigin", "--rotate", "3", "--shift", "3", "--max-evals", "3000", "--seed", "1",
+        "--json",
+    ]);
+    let t = imita_search::functions::Transformed::new(
+        imita_search::functions::by_name("rastrigin").unwrap(),
+        4,
+        Some(3),
+        Some(3),
+    )
+    .unwrap();
+    // the value reported is the moved function's at the point reported
+    let x: Vec<f64> = v["best"]["x"].as_array().unwrap().iter().map(|c| c.as_f64().unwrap()).collect();
+    assert_eq!(t.eval(&x), v["best"]["f"].as_f64().unwrap());
+    let b = json(&[
+        "bench-search", "--searchers", "globex", "--functions", "ellipsoid", "--transformed", "--seeds", "3",
+        "--max-evals", "2000", "--json",
+    ]);
+    assert_eq!(b["transformed"], true);
+    assert_eq!(b["rows"][0]["function"], "ellipsoid");
+    assert!(b["rows"][0]["success"].as_f64().unwrap() > 0.0, "{b}");
+    // a function without a known minimizer cannot be moved, nor can an expression
+    let o = imita(&["search", "--function", "shekel5", "--rotate", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("minimizer is not known"), "{}", stderr(&o));
+    let o = imita(&["search", "--expr", "x1*x1", "--bounds", "-1:1", "--shift", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("move a catalogue --function"), "{}", stderr(&o));
+}

@@ -28,7 +28,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from . import _imita
-from ._imita import AnalysisError, ImitaError, ModelError
+from ._imita import AnalysisError, ImitaError, ModelError, TestFunction
 
 __all__ = [
     "AnalysisError",
@@ -42,6 +42,7 @@ __all__ = [
     "Report",
     "Run",
     "SearchResult",
+    "TestFunction",
     "Transient",
     "configure",
     "methods",

@@ -630,6 +630,94 @@ fn points(py: Python<'_>, run: String) -> PyResult<Bound<'_, PyAny>> {
     to_py(py, &v)
 }
 
+/// A function of the test catalogue, optionally rotated and shifted as BBOB moves its
+/// functions (`imita search --function NAME --rotate SEED --shift SEED`).
+#[pyclass(module = "imita._imita", frozen)]
+struct TestFunction {
+    f: imita_search::functions::Transformed,
+}
+
+#[pymethods]
+impl TestFunction {
+    #[new]
+    #[pyo3(signature = (name, dim=None, rotate=None, shift=None))]
+    fn new(name: String, dim: Option<usize>, rotate: Option<u64>, shift: Option<u64>) -> PyResult<TestFunction> {
+        let base = imita_search::functions::by_name(&name).ok_or_else(|| {
+            let names: Vec<&str> = imita_search::functions::catalogue().iter().map(|f| f.name).collect();
+            pyo3::exceptions::PyValueError::new_err(format!(
+                "unknown function `{name}`; catalogue: {}",
+                names.join(", ")
+            ))
+        })?;
+        let m = base.dim(dim).map_err(pyo3::exceptions::PyValueError::new_err)?;
+        let f = if rotate.is_none() && shift.is_none() {
+            // unmoved: also the functions whose minimizer is not known in closed form
+            imita_search::functions::Transformed::identity(base, m)
+        } else {
+            imita_search::functions::Transformed::new(base, m, rotate, shift)
+                .map_err(pyo3::exceptions::PyValueError::new_err)?
+        };
+        Ok(TestFunction { f })
+    }
+
+    /// The value at one point.
+    fn __call__(&self, x: PyReadonlyArray1<'_, f64>) -> PyResult<f64> {
+        // (a strided view, as some optimizers pass, is copied)
+        let x = x.as_array().to_vec();
+        if x.len() != self.f.m {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "expected a point of {} coordinates, found {}",
+                self.f.m,
+                x.len()
+            )));
+        }
+        Ok(self.f.eval(&x))
+    }
+
+    /// The values at the rows of a 2-D array.
+    fn batch<'py>(&self, py: Python<'py>, x: numpy::PyReadonlyArray2<'_, f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let a = x.as_array();
+        if a.ncols() != self.f.m {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "expected rows of {} coordinates, found {}",
+                self.f.m,
+                a.ncols()
+            )));
+        }
+        let v: Vec<f64> = a.rows().into_iter().map(|r| self.f.eval(&r.to_vec())).collect();
+        Ok(PyArray1::from_vec(py, v))
+    }
+
+    /// `(lower, upper)` pairs, one per variable.
+    #[getter]
+    fn bounds(&self) -> Vec<(f64, f64)> {
+        let b = self.f.bounds();
+        b.lower.into_iter().zip(b.upper).collect()
+    }
+
+    /// The global minimum's value.
+    #[getter]
+    fn f_star(&self) -> f64 {
+        self.f.f_star()
+    }
+
+    /// Where it is (`None` where not known in closed form).
+    #[getter]
+    fn x_opt(&self) -> Option<Vec<f64>> {
+        self.f.x_opt_known().map(<[f64]>::to_vec)
+    }
+
+    #[getter]
+    fn dim(&self) -> usize {
+        self.f.m
+    }
+
+    #[getter]
+    fn name(&self) -> &'static str {
+        self.f.base.name
+    }
+}
+
 #[pymodule]
 fn _imita(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -637,6 +725,7 @@ fn _imita(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ModelError", py.get_type::<ModelError>())?;
     m.add("AnalysisError", py.get_type::<AnalysisError>())?;
     m.add_class::<Model>()?;
+    m.add_class::<TestFunction>()?;
     m.add_function(wrap_pyfunction!(configure, m)?)?;
     m.add_function(wrap_pyfunction!(methods, m)?)?;
     m.add_function(wrap_pyfunction!(search, m)?)?;

@@ -151,3 +151,18 @@ def test_workers_do_not_change_the_result(no_db):
     a = imita.search(four_wells, [(-2, 2), (-2, 2)], max_evals=1000, seed=5)
     b = imita.search(four_wells, [(-2, 2), (-2, 2)], max_evals=1000, seed=5, workers=2)
     assert a.json == b.json
+
+
+def test_a_moved_catalogue_function_from_python_equals_the_command_line(no_db):
+    tf = imita.TestFunction("rastrigin", 4, rotate=3, shift=3)
+    assert tf.dim == 4 and tf.f_star == 0.0
+    assert tf(np.asarray(tf.x_opt)) == pytest.approx(0.0, abs=1e-9)
+    r = imita.search(tf.batch, tf.bounds, max_evals=3000, seed=1, batch=True)
+    cli = cli_json("search", "--function", "rastrigin", "--rotate", 3, "--shift", 3, "--max-evals", 3000, "--seed", 1,
+                   "--json")
+    assert r.json == cli
+    # a strided view is evaluated as its copy
+    X = np.asfortranarray(r.history_x[:5])
+    assert [tf(X[i]) for i in range(5)] == list(tf.batch(np.ascontiguousarray(X)))
+    with pytest.raises(ValueError, match="minimizer is not known"):
+        imita.TestFunction("shekel5", rotate=1)

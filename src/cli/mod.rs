@@ -153,6 +153,12 @@ pub(crate) enum Command {
         /// Its dimension (functions of any dimension).
         #[arg(value_parser = count, long)]
         dim: Option<usize>,
+        /// Rotate the function (BBOB's y = R (x - x_opt)) by a random rotation of this seed.
+        #[arg(long, value_name = "SEED")]
+        rotate: Option<u64>,
+        /// Move the function's minimum to a random point (of this seed) within 0.8 of each half-side.
+        #[arg(long, value_name = "SEED")]
+        shift: Option<u64>,
         /// The searcher: globex, supex, random, lptau.
         #[arg(long, default_value = "globex")]
         searcher: String,
@@ -198,6 +204,10 @@ pub(crate) enum Command {
         /// Seeds 0..N per searcher and function.
         #[arg(long, default_value_t = 50)]
         seeds: u64,
+        /// Each run's function rotated and shifted with its seed (BBOB's instances); the
+        /// catalogue's functions without a known minimizer are left out.
+        #[arg(long)]
+        transformed: bool,
         /// Evaluation budget per run.
         #[arg(value_parser = count, long, default_value_t = 5000)]
         max_evals: usize,
@@ -554,6 +564,8 @@ pub(crate) fn search_args(command: Command) -> Result<self::search::SearchArgs> 
         bounds,
         function,
         dim,
+        rotate,
+        shift,
         searcher,
         max_evals,
         extremes,
@@ -572,6 +584,8 @@ pub(crate) fn search_args(command: Command) -> Result<self::search::SearchArgs> 
         bounds,
         function,
         dim,
+        rotate,
+        shift,
         searcher,
         max_evals,
         extremes,
@@ -651,12 +665,12 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
             self::selector::train(engine, &self::selector::options(&kinds, budget, seed)?)
         }
         cmd @ Command::Search { .. } => self::search::run(engine, search_args(cmd)?, None),
-        Command::BenchSearch { searchers, functions, dim, seeds, max_evals, set, json } => {
+        Command::BenchSearch { searchers, functions, dim, seeds, transformed, max_evals, set, json } => {
             if seeds == 0 || max_evals == 0 || dim == Some(0) {
                 return Err(BadArgument("--seeds, --max-evals and --dim must be at least 1".into()).into());
             }
             let settings = self::search::settings(&set)?;
-            self::search::bench(engine, &searchers, &functions, dim, seeds, max_evals, &settings, json)
+            self::search::bench(engine, &searchers, &functions, dim, seeds, transformed, max_evals, &settings, json)
         }
         Command::Selector { command } => match command {
             SelectorCommand::Explain { model, t_end, dt, json } => {

@@ -15,6 +15,10 @@ pub struct SearchArgs {
     pub bounds: Option<String>,
     pub function: Option<String>,
     pub dim: Option<usize>,
+    /// Rotation seed of a catalogue function.
+    pub rotate: Option<u64>,
+    /// Shift seed of a catalogue function.
+    pub shift: Option<u64>,
     pub searcher: String,
     pub max_evals: usize,
     pub extremes: usize,
@@ -45,6 +49,9 @@ pub fn objective(a: &SearchArgs) -> Result<(search::BoxedObjective, imita::core:
         return Err(BadArgument(format!("--busy-ms: expected a non-negative number, found {}", a.busy_ms)).into());
     }
     let (objective, bounds, label) = match (&a.expr, &a.function) {
+        (Some(_), None) if a.rotate.is_some() || a.shift.is_some() => {
+            return Err(BadArgument("--rotate and --shift move a catalogue --function, not an --expr".into()).into())
+        }
         (Some(e), None) => {
             let text = a.bounds.as_deref().ok_or_else(|| BadArgument("--expr needs --bounds LO:HI,..".into()))?;
             let b = search::parse_bounds(text).map_err(BadArgument)?;
@@ -63,7 +70,13 @@ pub fn objective(a: &SearchArgs) -> Result<(search::BoxedObjective, imita::core:
                     BadArgument(format!("--bounds gives {} dimensions, the function has {m}", b.lower.len())).into()
                 );
             }
-            (search::test_function(&tf), b, name.clone())
+            if a.rotate.is_none() && a.shift.is_none() {
+                (search::test_function(&tf), b, name.clone())
+            } else {
+                let t = imita_search::functions::Transformed::new(tf, m, a.rotate, a.shift).map_err(BadArgument)?;
+                let label = format!("{name} (rotated {:?}, shifted {:?})", a.rotate, a.shift);
+                (Box::new(move |x: &[f64]| Ok(t.eval(x))) as search::BoxedObjective, b, label)
+            }
         }
         _ => return Err(BadArgument("give either --expr EXPR --bounds .. or --function NAME [--dim M]".into()).into()),
     };
@@ -160,18 +173,30 @@ pub fn bench(
     functions: &[String],
     dim: Option<usize>,
     seeds: u64,
+    transformed: bool,
     max_evals: usize,
     settings: &[(String, f64)],
     json_out: bool,
 ) -> Result<()> {
+    let movable = |f: &imita_search::functions::TestFunction, m: usize| {
+        !transformed || imita_search::functions::x_star(f.name, m).is_some()
+    };
     let suite: Vec<(imita_search::functions::TestFunction, usize)> = if functions.is_empty() {
-        search::suite().into_iter().filter_map(|f| f.dim(dim).ok().map(|m| (f, m))).collect()
+        let all = if transformed { imita_search::functions::catalogue() } else { search::suite() };
+        all.into_iter().filter_map(|f| f.dim(dim).ok().map(|m| (f, m))).filter(|(f, m)| movable(f, *m)).collect()
     } else {
         functions
             .iter()
             .map(|n| {
                 let f = imita_search_function(n)?;
                 let m = f.dim(dim).map_err(|e| BadArgument(format!("--dim: {e}")))?;
+                if !movable(&f, m) {
+                    return Err(BadArgument(format!(
+                        "--transformed: function {} cannot be moved, its minimizer is not known in closed form",
+                        f.name
+                    ))
+                    .into());
+                }
                 Ok((f, m))
             })
             .collect::<Result<_>>()?
@@ -180,11 +205,12 @@ pub fn bench(
     for (f, m) in &suite {
         for s in searchers {
             let extremes = if f.name == "paper" { 4 } else { 1 };
-            let row = engine.bench_search(s, f, *m, seeds, max_evals, extremes, settings)?;
+            let row = engine.bench_search(s, f, *m, seeds, transformed, max_evals, extremes, settings)?;
             if !json_out {
                 println!(
-                    "{:<21} {:<8} success {:>5.1}%  median evals to success {:>8}  median evals {:>8.0}{}",
+                    "{:<21}{} {:<8} success {:>5.1}%  median evals to success {:>8}  median evals {:>8.0}{}",
                     format!("{} ({})", row.function, row.dim),
+                    if transformed { " rotated+shifted" } else { "" },
                     row.searcher,
                     100.0 * row.success,
                     row.median_evals_to_success.map(|v| format!("{v:.0}")).unwrap_or_else(|| "-".into()),
@@ -196,7 +222,12 @@ pub fn bench(
         }
     }
     if json_out {
-        println!("{}", serde_json::to_string_pretty(&json!({"seeds": seeds, "max_evals": max_evals, "rows": rows}))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &json!({"seeds": seeds, "max_evals": max_evals, "transformed": transformed, "rows": rows})
+            )?
+        );
     }
     Ok(())
 }

@@ -144,6 +144,168 @@ fn rosenbrock(x: &[f64]) -> f64 {
     x.windows(2).map(|w| 100.0 * (w[1] - w[0] * w[0]).powi(2) + (1.0 - w[0]).powi(2)).sum()
 }
 
+/// Ellipsoid of condition $10^6$: $\sum_i 10^{6 (i-1)/(m-1)} x_i^2$.
+fn ellipsoid(x: &[f64]) -> f64 {
+    let m = x.len();
+    x.iter()
+        .enumerate()
+        .map(|(i, v)| if m > 1 { 10f64.powf(6.0 * i as f64 / (m - 1) as f64) * v * v } else { v * v })
+        .sum()
+}
+
+/// Bent cigar: $x_1^2 + 10^6 \sum_{i > 1} x_i^2$.
+fn bent_cigar(x: &[f64]) -> f64 {
+    x[0] * x[0] + 1e6 * x[1..].iter().map(|v| v * v).sum::<f64>()
+}
+
+/// Schaffer's F7: $\left(\frac{1}{m-1} \sum_i \sqrt{s_i} (1 + \sin^2(50 s_i^{0.2}))\right)^2$,
+/// $s_i = \sqrt{x_i^2 + x_{i+1}^2}$.
+fn schaffer_f7(x: &[f64]) -> f64 {
+    if x.len() < 2 {
+        return x[0].abs();
+    }
+    let t: f64 = x
+        .windows(2)
+        .map(|w| {
+            let s = (w[0] * w[0] + w[1] * w[1]).sqrt();
+            s.sqrt() * (1.0 + (50.0 * s.powf(0.2)).sin().powi(2))
+        })
+        .sum::<f64>()
+        / (x.len() - 1) as f64;
+    t * t
+}
+
+/// Weierstrass: $\sum_i \sum_{k=0}^{20} a^k \cos(2\pi b^k (x_i + 1/2)) - m \sum_k a^k \cos(\pi b^k)$,
+/// $a = 1/2$, $b = 3$: continuous, nowhere differentiable, minimum 0 at 0.
+fn weierstrass(x: &[f64]) -> f64 {
+    let (mut s, mut c) = (0.0, 0.0);
+    let (mut ak, mut bk) = (1.0, 1.0);
+    for _ in 0..=20 {
+        s += ak * x.iter().map(|v| (2.0 * PI * bk * (v + 0.5)).cos()).sum::<f64>();
+        c += ak * (PI * bk).cos();
+        ak *= 0.5;
+        bk *= 3.0;
+    }
+    s - x.len() as f64 * c
+}
+
+/// The functions of the catalogue that are not in the default bench suite (they serve the
+/// transformed bench: ill-conditioned and non-separable landscapes).
+pub const LANDSCAPES: [&str; 4] = ["ellipsoid", "bent-cigar", "schaffer-f7", "weierstrass"];
+
+/// Where a function of the catalogue attains its minimum in dimension `m`, where known.
+pub fn x_star(name: &str, m: usize) -> Option<Vec<f64>> {
+    match name {
+        "rastrigin" | "griewank" | "ackley" | "ellipsoid" | "bent-cigar" | "schaffer-f7" | "weierstrass" => {
+            Some(vec![0.0; m])
+        }
+        "rosenbrock" => Some(vec![1.0; m]),
+        "schwefel" => Some(vec![SCHWEFEL_X; m]),
+        "paper" if m == 4 => Some(PAPER_X_STAR_4.to_vec()),
+        _ => None,
+    }
+}
+
+/// A catalogue function moved as BBOB moves its functions: $f_T(x) = f(x^* + R (x - x_{opt}))$,
+/// $R$ a seeded random rotation (Gram-Schmidt on a Gaussian matrix) and $x_{opt}$ uniform
+/// in $[-0.8, 0.8]$ of each half-side about the box's centre (seeded), so that the
+/// minimum, of the same value, lies at $x_{opt}$ and its valleys run across the axes.
+#[derive(Debug, Clone)]
+pub struct Transformed {
+    /// The function moved.
+    pub base: TestFunction,
+    /// Its dimension.
+    pub m: usize,
+    /// `None`: not moved (the base function as it is).
+    r: Option<Vec<Vec<f64>>>,
+    x_opt: Vec<f64>,
+    z_star: Vec<f64>,
+}
+
+impl Transformed {
+    /// `base` in dimension `m`, not moved (also a function whose minimizer is not known).
+    pub fn identity(base: TestFunction, m: usize) -> Transformed {
+        let x = x_star(base.name, m).unwrap_or_default();
+        Transformed { base, m, r: None, x_opt: x.clone(), z_star: x }
+    }
+
+    /// Where the minimum is, if known.
+    pub fn x_opt_known(&self) -> Option<&[f64]> {
+        (!self.x_opt.is_empty()).then_some(self.x_opt.as_slice())
+    }
+
+    /// `base` in dimension `m`, rotated with seed `rotate` and shifted with seed `shift`
+    /// (`None`: not rotated, not shifted).
+    pub fn new(base: TestFunction, m: usize, rotate: Option<u64>, shift: Option<u64>) -> Result<Transformed, String> {
+        use rand::{Rng, SeedableRng};
+        let z_star = x_star(base.name, m).ok_or_else(|| {
+            format!("function {} cannot be rotated or shifted: its minimizer is not known in closed form", base.name)
+        })?;
+        let mut r: Vec<Vec<f64>> = (0..m).map(|i| (0..m).map(|j| f64::from(u8::from(i == j))).collect()).collect();
+        if let Some(seed) = rotate {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x0726_0fa7_e5ee_d000);
+            let mut rows: Vec<Vec<f64>> = Vec::with_capacity(m);
+            while rows.len() < m {
+                // Box-Muller Gaussians, then Gram-Schmidt against the rows so far
+                let mut v: Vec<f64> = (0..m)
+                    .map(|_| {
+                        let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+                        (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
+                    })
+                    .collect();
+                for q in &rows {
+                    let d: f64 = v.iter().zip(q).map(|(a, b)| a * b).sum();
+                    v.iter_mut().zip(q).for_each(|(a, b)| *a -= d * b);
+                }
+                let n = v.iter().map(|a| a * a).sum::<f64>().sqrt();
+                if n > 1e-8 {
+                    rows.push(v.into_iter().map(|a| a / n).collect());
+                }
+            }
+            r = rows;
+        }
+        let b = (base.bounds)(m);
+        let mut x_opt = z_star.clone();
+        if let Some(seed) = shift {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5a1f_7ed0_0c0f_fee5);
+            x_opt = (0..m)
+                .map(|i| {
+                    let (c, h) = (0.5 * (b.lower[i] + b.upper[i]), 0.5 * (b.upper[i] - b.lower[i]));
+                    c + rng.random_range(-0.8..0.8) * h
+                })
+                .collect();
+        }
+        Ok(Transformed { base, m, r: Some(r), x_opt, z_star })
+    }
+
+    /// The moved function's value at `x`.
+    pub fn eval(&self, x: &[f64]) -> f64 {
+        let Some(r) = &self.r else { return (self.base.f)(x) };
+        let d: Vec<f64> = x.iter().zip(&self.x_opt).map(|(a, b)| a - b).collect();
+        let z: Vec<f64> = r
+            .iter()
+            .zip(&self.z_star)
+            .map(|(row, zs)| zs + row.iter().zip(&d).map(|(a, b)| a * b).sum::<f64>())
+            .collect();
+        (self.base.f)(&z)
+    }
+
+    /// Its box (the base function's).
+    pub fn bounds(&self) -> Bounds {
+        (self.base.bounds)(self.m)
+    }
+
+    /// Its minimum (the base function's), attained at [`Transformed::x_opt`].
+    pub fn f_star(&self) -> f64 {
+        (self.base.f_star)(self.m)
+    }
+
+    /// Where the minimum is (empty for an unmoved function whose minimizer is not known).
+    pub fn x_opt(&self) -> &[f64] {
+        &self.x_opt
+    }
+}
+
 /// The paper function's global minimum for m = 4, at [`PAPER_X_STAR_4`] (the
 /// printed X* polished; the tests check it is a stationary point of value -42.93).
 pub const PAPER_F_STAR_4: f64 = -42.925_768_556_253_33;
@@ -269,6 +431,38 @@ pub fn catalogue() -> Vec<TestFunction> {
             f_star: zero,
             f: rosenbrock,
         },
+        TestFunction {
+            name: "ellipsoid",
+            fixed_dim: None,
+            default_dim: 4,
+            bounds: |m| cube(-5.0, 5.0)(m),
+            f_star: zero,
+            f: ellipsoid,
+        },
+        TestFunction {
+            name: "bent-cigar",
+            fixed_dim: None,
+            default_dim: 4,
+            bounds: |m| cube(-5.0, 5.0)(m),
+            f_star: zero,
+            f: bent_cigar,
+        },
+        TestFunction {
+            name: "schaffer-f7",
+            fixed_dim: None,
+            default_dim: 4,
+            bounds: |m| cube(-100.0, 100.0)(m),
+            f_star: zero,
+            f: schaffer_f7,
+        },
+        TestFunction {
+            name: "weierstrass",
+            fixed_dim: None,
+            default_dim: 4,
+            bounds: |m| cube(-0.5, 0.5)(m),
+            f_star: zero,
+            f: weierstrass,
+        },
     ]
 }
 
@@ -280,6 +474,38 @@ pub fn by_name(name: &str) -> Option<TestFunction> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_rotated_and_shifted_function_keeps_its_minimum_at_the_moved_point() {
+        for name in
+            ["rastrigin", "griewank", "ackley", "rosenbrock", "ellipsoid", "bent-cigar", "schaffer-f7", "weierstrass"]
+        {
+            for m in [2, 4, 8] {
+                for seed in 0..5 {
+                    let base = by_name(name).unwrap();
+                    let t = Transformed::new(base, m, Some(seed), Some(seed)).unwrap();
+                    let b = t.bounds();
+                    for i in 0..m {
+                        let (c, h) = (0.5 * (b.lower[i] + b.upper[i]), 0.5 * (b.upper[i] - b.lower[i]));
+                        assert!((t.x_opt()[i] - c).abs() <= 0.8 * h, "{name} {m} {seed}");
+                    }
+                    let at = t.eval(t.x_opt());
+                    assert!((at - t.f_star()).abs() <= 1e-9 * (1.0 + t.f_star().abs()), "{name} {m} {seed}: {at}");
+                    // the rotation is orthogonal: distances to the minimum are kept
+                    let r = t.r.as_ref().unwrap();
+                    for (i, a) in r.iter().enumerate() {
+                        for (j, c) in r.iter().enumerate() {
+                            let d: f64 = a.iter().zip(c).map(|(x, y)| x * y).sum();
+                            assert!((d - f64::from(u8::from(i == j))).abs() < 1e-12);
+                        }
+                    }
+                    // and it turns: not a permutation of the axes
+                    assert!(r.iter().flatten().filter(|v| v.abs() > 1e-9).count() > m, "{name} {m} {seed}");
+                }
+            }
+        }
+        assert!(Transformed::new(by_name("shekel5").unwrap(), 4, Some(1), None).is_err());
+    }
 
     #[test]
     fn the_papers_printed_extreme_belongs_to_minus_i_x_i() {
