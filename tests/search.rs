@@ -460,7 +460,17 @@ fn no_converged_extreme_of_a_random_quadratic_with_ripples_has_a_descent_directi
 #[test]
 fn a_rotated_and_shifted_catalogue_function_is_searched_and_benched() {
     let v = json(&[
-        "search", "--function", "rastrigin", "--rotate", "3", "--shift", "3", "--max-evals", "3000", "--seed", "1",
+        "search",
+        "--function",
+        "rastrigin",
+        "--rotate",
+        "3",
+        "--shift",
+        "3",
+        "--max-evals",
+        "3000",
+        "--seed",
+        "1",
         "--json",
     ]);
     let t = imita_search::functions::Transformed::new(
@@ -474,8 +484,17 @@ fn a_rotated_and_shifted_catalogue_function_is_searched_and_benched() {
     let x: Vec<f64> = v["best"]["x"].as_array().unwrap().iter().map(|c| c.as_f64().unwrap()).collect();
     assert_eq!(t.eval(&x), v["best"]["f"].as_f64().unwrap());
     let b = json(&[
-        "bench-search", "--searchers", "globex", "--functions", "ellipsoid", "--transformed", "--seeds", "3",
-        "--max-evals", "2000", "--json",
+        "bench-search",
+        "--searchers",
+        "globex",
+        "--functions",
+        "ellipsoid",
+        "--transformed",
+        "--seeds",
+        "3",
+        "--max-evals",
+        "2000",
+        "--json",
     ]);
     assert_eq!(b["transformed"], true);
     assert_eq!(b["rows"][0]["function"], "ellipsoid");

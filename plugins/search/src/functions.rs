@@ -193,14 +193,15 @@ fn weierstrass(x: &[f64]) -> f64 {
 /// transformed bench: ill-conditioned and non-separable landscapes).
 pub const LANDSCAPES: [&str; 4] = ["ellipsoid", "bent-cigar", "schaffer-f7", "weierstrass"];
 
-/// Where a function of the catalogue attains its minimum in dimension `m`, where known.
+/// Where a function of the catalogue attains its minimum in dimension `m`, where known and
+/// where the function may be moved: Schwefel's is left out, since beyond its box it falls
+/// below its minimum (a moved copy would have no minimum of value f*).
 pub fn x_star(name: &str, m: usize) -> Option<Vec<f64>> {
     match name {
         "rastrigin" | "griewank" | "ackley" | "ellipsoid" | "bent-cigar" | "schaffer-f7" | "weierstrass" => {
             Some(vec![0.0; m])
         }
         "rosenbrock" => Some(vec![1.0; m]),
-        "schwefel" => Some(vec![SCHWEFEL_X; m]),
         "paper" if m == 4 => Some(PAPER_X_STAR_4.to_vec()),
         _ => None,
     }
