@@ -389,7 +389,7 @@ fn off_a_terminal_optimize_writes_a_progress_line_at_the_set_interval() {
     let err = stderr(&o);
     let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("optimize: ")).collect();
     assert!(!lines.is_empty(), "no progress line: {err}");
-    let n: usize = stdout(&o).split(" distinct extremes").next().unwrap().rsplit('(').next().unwrap().parse().unwrap();
+    let n: usize = stdout(&o).split(" distinct, ").next().unwrap().rsplit('(').next().unwrap().parse().unwrap();
     for l in &lines {
         assert!(l.contains("/400 evaluations") && l.contains("distinct extremes"), "{l}");
         let k: usize = l.split(" distinct extremes").next().unwrap().rsplit(' ').next().unwrap().parse().unwrap();

@@ -62,7 +62,8 @@ pub fn print_report(task: &Task, bindings: &std::collections::BTreeMap<String, [
         );
     }
     let extra = if r.best.len() > r.extremes { " and the best stored point" } else { "" };
-    println!("best designs, F ascending ({} distinct extremes{extra}):", r.extremes);
+    let converged = r.best.iter().filter(|b| b.converged).count();
+    println!("best designs, F ascending ({} distinct, {converged} converged extremes{extra}):", r.extremes);
     for (k, b) in r.best.iter().enumerate() {
         println!("{:>3}. F = {:.6e}  (F1 {:.3e}, F2 {:.3e}, F3 {:.6})", k + 1, b.f, b.f1, b.f2, b.f3);
         if !b.converged {
