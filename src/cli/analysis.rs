@@ -537,17 +537,7 @@ pub fn random(engine: &Engine, a: RandomArgs) -> Result<()> {
         let nu = modes.modes.iter().map(|md| md.nu).fold(0.0, f64::max);
         let points = ((20.0 * nu * top / (2.0 * std::f64::consts::PI)).ceil() as usize).clamp(200, 2000);
         let grid: Vec<f64> = (0..=points).map(|i| top * i as f64 / points as f64).collect();
-        let opts = imita::RandomOptions {
-            method: Some(sol.method.clone()),
-            tolerance,
-            tolerance_percent,
-            samples,
-            confidence_percent,
-            terms,
-            seed,
-            tau: grid.clone(),
-            progress: Some(progress_reporter("random", None)),
-        };
+        let opts = imita::RandomOptions { method: Some(sol.method.clone()), tau: grid.clone(), ..opts };
         let (_, curves) = engine.random_opts(&m, &opts).with_context(|| format!("correlation functions of {model}"))?;
         plot::correlations(path, &m, &grid, &curves.correlation).with_context(|| format!("writing {path}"))?;
     }

@@ -417,6 +417,21 @@ mod tests {
     }
 }
 
+/// The `2m` points `x +- h e_i` of the unit cube, those clamped back onto `x` left out.
+fn poll(x: &[f64], h: f64) -> Vec<Vec<f64>> {
+    let mut pts = Vec::with_capacity(2 * x.len());
+    for i in 0..x.len() {
+        for s in [1.0, -1.0] {
+            let mut y = x.to_vec();
+            y[i] = (y[i] + s * h).clamp(0.0, 1.0);
+            if y[i] != x[i] {
+                pts.push(y);
+            }
+        }
+    }
+    pts
+}
+
 /// A compass (coordinate pattern) search in the unit cube: each step polls the
 /// `2m` points `x +- h e_i` at once (one parallel series), moves to the best
 /// if it improves, else halves `h`; it stops when `h < xtol`. Slower than a
@@ -451,16 +466,7 @@ impl Compass {
         if self.h < self.xtol {
             return vec![];
         }
-        let mut pts = Vec::with_capacity(2 * self.x.len());
-        for i in 0..self.x.len() {
-            for s in [1.0, -1.0] {
-                let mut y = self.x.clone();
-                y[i] = (y[i] + s * self.h).clamp(0.0, 1.0);
-                if y[i] != self.x[i] {
-                    pts.push(y);
-                }
-            }
-        }
+        let pts = poll(&self.x, self.h);
         if pts.is_empty() {
             self.h = 0.0;
         }
@@ -543,16 +549,7 @@ impl Probe {
         if self.done.is_some() {
             return vec![];
         }
-        let mut pts = Vec::with_capacity(2 * self.x.len());
-        for i in 0..self.x.len() {
-            for s in [1.0, -1.0] {
-                let mut y = self.x.clone();
-                y[i] = (y[i] + s * self.h).clamp(0.0, 1.0);
-                if y[i] != self.x[i] {
-                    pts.push(y);
-                }
-            }
-        }
+        let pts = poll(&self.x, self.h);
         if pts.is_empty() {
             // a point with no room around it (a degenerate box) cannot descend
             self.done = Some(true);
