@@ -143,7 +143,9 @@ fn a_panicking_simulation_on_a_worker_is_the_points_failure_not_the_jobs() {
 
 #[test]
 fn a_killed_job_resumes_from_the_database_on_three_ranks() {
-    let file = task_dir(&TASK.replace("max_evals = 150", "max_evals = 1000000"));
+    // rounds without end: the search is still going when it is killed (a 2-D search
+    // isolates its extremes in a few thousand evaluations, under the 4 s it is given)
+    let file = task_dir(&TASK.replace("max_evals = 150", "max_evals = 1000000\nsettings = { extra_rounds = 100000 }"));
     let db = fresh_dir("db");
     let mut child = mpirun(3, &db, &["optimize", &file, "--run", "k", "--json"]).spawn().unwrap();
     std::thread::sleep(std::time::Duration::from_millis(4000));
