@@ -812,6 +812,11 @@ impl GlobexState {
                             pts.push(p);
                         }
                     }
+                    if pts.is_empty() && !self.reach.is_empty() {
+                        // the grown boxes leave no room: back to the cubes of half-side `penalty`
+                        self.reach.clear();
+                        continue;
+                    }
                     if pts.is_empty() {
                         self.phase = Phase::Done;
                         return vec![];
