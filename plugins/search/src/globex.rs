@@ -78,6 +78,8 @@ const GROWTH: f64 = 2.0;
 /// Polls of the probes that check an extreme: beyond them a point that still descends
 /// is returned flagged as not converged.
 const PROBE_POLLS: usize = 3;
+/// Why an extreme from an earlier version's checkpoint is not flagged converged.
+const UNCHECKED: &str = "found by an earlier version: not checked by probes";
 /// The first step (unit cube) of the final polish of an extreme.
 const FINAL_STEP: f64 = 1e-3;
 /// Line minima refined per axis in a coordinate sweep.
@@ -451,30 +453,6 @@ impl Hasher for Mix {
     }
 }
 
-/// The penalty box of `found` holding `u` (boxes as [`GlobexState::reach`]; cubes of
-/// half-side `penalty` where there is no entry).
-fn box_in(found: &[(Vec<f64>, f64)], reach: &[Vec<[f64; 2]>], penalty: f64, u: &[f64]) -> Option<usize> {
-    found.iter().enumerate().position(|(i, (c, _))| match reach.get(i) {
-        Some(reach) => c.iter().zip(u).zip(reach).all(|((c, u), [lo, hi])| u - c <= *hi && c - u <= *lo),
-        None => dist(c, u) <= penalty,
-    })
-}
-
-/// [`GlobexState::returned`] over its parts.
-fn returned_in(
-    found: &[(Vec<f64>, f64)],
-    reach: &[Vec<[f64; 2]>],
-    penalty: f64,
-    wanted: usize,
-    u: &[f64],
-    f: f64,
-) -> bool {
-    let own = box_in(found, reach, penalty, u);
-    let discarded = own.is_some_and(|i| !(f < found[i].1)) || !f.is_finite();
-    let better = found.iter().enumerate().filter(|(i, (_, g))| Some(*i) != own && key(*g) < key(f)).count();
-    !discarded && better < wanted.max(1)
-}
-
 fn bits(x: &[f64]) -> Vec<u64> {
     x.iter().map(|v| v.to_bits()).collect()
 }
@@ -491,7 +469,10 @@ impl GlobexState {
 
     /// The penalty box holding `u`, if any.
     fn box_of(&self, u: &[f64]) -> Option<usize> {
-        box_in(&self.found, &self.reach, self.params.penalty, u)
+        self.found.iter().enumerate().position(|(i, (c, _))| match self.reach.get(i) {
+            Some(reach) => c.iter().zip(u).zip(reach).all(|((c, u), [lo, hi])| u - c <= *hi && c - u <= *lo),
+            None => dist(c, u) <= self.params.penalty,
+        })
     }
 
     /// Grow extreme `i`'s box over `start`, a point whose polish slid into it: along each
@@ -591,27 +572,26 @@ impl GlobexState {
         self.polish_next(queue, Purpose::Round);
     }
 
+    /// The polisher the settings choose, from unit point `centre` of value `f` with first
+    /// step `step`, stopping at a value spread of `ftol` (or a step of `polish_xtol`).
+    fn polisher(&self, centre: &[f64], f: f64, step: f64, ftol: f64) -> Box<Polisher> {
+        let xtol = self.params.polish_xtol;
+        Box::new(match self.params.polisher {
+            1 => Polisher::Compass(Compass::new(centre.to_vec(), f, step, xtol)),
+            2 => {
+                let near: Vec<(Vec<f64>, f64)> =
+                    self.archive.iter().filter(|(u, _)| dist(u, centre) <= 2.0 * step).cloned().collect();
+                Polisher::Quad(Quad::new(centre.to_vec(), f, step, xtol, ftol, near))
+            }
+            _ => Polisher::Simplex(Simplex::new(centre.to_vec(), f, SupexParams { ftol, ..self.params.simplex(step) })),
+        })
+    }
+
     fn polish_next(&mut self, mut queue: Vec<Sub>, purpose: Purpose) {
         match queue.pop() {
             Some(best) => {
                 let step = (4.0 * self.params.precision).max(best.side);
-                let params = self.params.simplex(step);
-                let simplex = Box::new(match self.params.polisher {
-                    1 => Polisher::Compass(Compass::new(best.centre.clone(), best.f, step, self.params.polish_xtol)),
-                    2 => {
-                        let near: Vec<(Vec<f64>, f64)> =
-                            self.archive.iter().filter(|(u, _)| dist(u, &best.centre) <= 2.0 * step).cloned().collect();
-                        Polisher::Quad(Quad::new(
-                            best.centre.clone(),
-                            best.f,
-                            step,
-                            self.params.polish_xtol,
-                            self.params.polish_ftol,
-                            near,
-                        ))
-                    }
-                    _ => Polisher::Simplex(Simplex::new(best.centre.clone(), best.f, params)),
-                });
+                let simplex = self.polisher(&best.centre, best.f, step, self.params.polish_ftol);
                 self.phase =
                     Phase::Polish { simplex, evals: 0, queue, purpose, start: best.centre.clone(), then: None };
             }
@@ -643,36 +623,26 @@ impl GlobexState {
         }
     }
 
-    /// A polish has ended at `u`: check it by probes if it would be among the extremes
-    /// returned (the best `wanted` so far; one that is not never becomes one, since
-    /// later extremes only add better ones), else record it as it is.
     /// Whether a polish ending at `u` of value `f` would be among the extremes returned:
     /// recorded (new, or better than the known extreme whose box holds it) and among the
     /// best `wanted` so far.
     fn returned(&self, u: &[f64], f: f64) -> bool {
-        returned_in(&self.found, &self.reach, self.params.penalty, self.wanted, u, f)
+        let own = self.box_of(u);
+        let discarded = own.is_some_and(|i| !(f < self.found[i].1)) || !f.is_finite();
+        let better = self.found.iter().enumerate().filter(|(i, (_, g))| Some(*i) != own && key(*g) < key(f)).count();
+        !discarded && better < self.wanted.max(1)
     }
 
+    /// A polish has ended at `u`: if it would be among the extremes returned (one that is
+    /// not never becomes one, since later extremes only add better ones), polish it once
+    /// more to `ftol` and then check it by probes; else record it as it is.
     fn verify(&mut self, u: Vec<f64>, f: f64, queue: Vec<Sub>, purpose: Purpose, start: Vec<f64>) {
         if !self.returned(&u, f) {
             let note = Some("not among the best extremes when found: not checked by probes".to_string());
             self.record(u, f, note, queue, purpose, &start);
         } else {
             // polished once more, to `ftol`, then probed
-            let step = FINAL_STEP;
-            let simplex = Box::new(match self.params.polisher {
-                1 => Polisher::Compass(Compass::new(u.clone(), f, step, self.params.polish_xtol)),
-                2 => {
-                    let near: Vec<(Vec<f64>, f64)> =
-                        self.archive.iter().filter(|(v, _)| dist(v, &u) <= 2.0 * step).cloned().collect();
-                    Polisher::Quad(Quad::new(u.clone(), f, step, self.params.polish_xtol, self.params.ftol, near))
-                }
-                _ => Polisher::Simplex(Simplex::new(
-                    u.clone(),
-                    f,
-                    SupexParams { ftol: self.params.ftol, ..self.params.simplex(step) },
-                )),
-            });
+            let simplex = self.polisher(&u, f, FINAL_STEP, self.params.ftol);
             self.phase =
                 Phase::Polish { simplex, evals: 0, queue, purpose: Purpose::Refine, start, then: Some(purpose) };
         }
@@ -686,7 +656,7 @@ impl GlobexState {
 
     fn record(&mut self, u: Vec<f64>, f: f64, note: Option<String>, queue: Vec<Sub>, purpose: Purpose, start: &[f64]) {
         if self.notes.len() < self.found.len() {
-            self.notes.resize(self.found.len(), Some("found by an earlier version: not checked by probes".into()));
+            self.notes.resize(self.found.len(), Some(UNCHECKED.into()));
         }
         match self.box_of(&u) {
             // polishing left the round's basin for a known one: keep the better of the two
@@ -752,7 +722,6 @@ impl SearchState for GlobexState {
             // the best trial points so far stand in for extremes not yet found
             cands.extend(self.archive.iter().filter(|(u, _)| !self.in_penalty(u)).map(|(u, f)| (u.as_slice(), *f)));
         }
-        let unchecked = "found by an earlier version: not checked by probes";
         distinct_of(&cands, self.wanted.max(1), self.params.penalty)
             .into_iter()
             .map(|i| {
@@ -766,7 +735,7 @@ impl SearchState for GlobexState {
                     ),
                     Some(None) => Extreme::converged(x, cands[i].1),
                     Some(Some(n)) => Extreme::unconverged(x, cands[i].1, n.clone()),
-                    None => Extreme::unconverged(x, cands[i].1, unchecked),
+                    None => Extreme::unconverged(x, cands[i].1, UNCHECKED),
                 }
             })
             .collect()
