@@ -507,6 +507,12 @@ impl Engine {
 
     /// [`Engine::model_with`] of model text known to the user as `file`.
     pub fn model_text_with(&self, file: &str, text: &str, values: &[(&str, f64)]) -> Result<Model, ModelError> {
+        self.parse_model(file, &Self::text_with(file, text, values)?)
+    }
+
+    /// Model text with numbers replaced at the task format's paths (not yet validated:
+    /// [`Engine::parse_model`] does that).
+    pub fn text_with(file: &str, text: &str, values: &[(&str, f64)]) -> Result<String, ModelError> {
         let template = task::design::Template::new(file, text);
         let paths: Vec<&str> = values.iter().map(|(p, _)| *p).collect();
         let slots = match template.resolve(&paths)? {
@@ -521,7 +527,7 @@ impl Engine {
         };
         let refs: Vec<&task::design::Slot> = slots.iter().collect();
         let numbers: Vec<f64> = values.iter().map(|(_, v)| *v).collect();
-        self.parse_model(file, &template.with(&refs, &numbers))
+        Ok(template.with(&refs, &numbers))
     }
 
     /// Assemble the linear part.

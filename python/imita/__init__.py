@@ -251,7 +251,7 @@ class Model:
 
     def __init__(self, inner: "_imita.Model"):
         self._inner = inner
-        self._coordinates: List[str] = inner.check()["coordinates"]
+        self._coordinates: List[str] = inner.coordinates
 
     @staticmethod
     def load(path: str) -> "Model":

@@ -158,18 +158,17 @@ impl Model {
     fn with_values(&self, py: Python<'_>, values: Vec<(String, f64)>) -> PyResult<Model> {
         let e = engine()?;
         let pairs: Vec<(&str, f64)> = values.iter().map(|(k, v)| (k.as_str(), *v)).collect();
-        let (file, text) = (&self.file, &self.text);
-        let model = released(py, || e.model_text_with(file, text, &pairs).map_err(|x| model_error(&x)))?;
-        // the text of the new model, so that values can be changed again
-        let template = imita::task::design::Template::new(file, text);
-        let paths: Vec<&str> = pairs.iter().map(|(p, _)| *p).collect();
-        let slots = template
-            .resolve(&paths)
-            .map_err(|x| model_error(&x))?
-            .map_err(|(i, _)| AnalysisError::new_err(format!("`{}` resolved once and not again", paths[i])))?;
-        let refs: Vec<_> = slots.iter().collect();
-        let numbers: Vec<f64> = pairs.iter().map(|(_, v)| *v).collect();
-        Ok(Model { file: self.file.clone(), text: template.with(&refs, &numbers), model })
+        let file = &self.file;
+        // the new text is kept, so that values can be changed again
+        let text = Engine::text_with(file, &self.text, &pairs).map_err(|x| model_error(&x))?;
+        let model = released(py, || e.parse_model(file, &text).map_err(|x| model_error(&x)))?;
+        Ok(Model { file: self.file.clone(), text, model })
+    }
+
+    /// The model's coordinates, in the order of every result's columns.
+    #[getter]
+    fn coordinates(&self) -> Vec<String> {
+        self.model.coordinates()
     }
 
     /// The file the model came from (or the name given to its text).
@@ -609,8 +608,7 @@ fn show(py: Python<'_>, run: String) -> PyResult<Bound<'_, PyAny>> {
     let e = engine()?;
     let v = released(py, || {
         let stored = e.stored_run(&run).map_err(task_error)?;
-        let extremes: Vec<imita::core::Extreme> = serde_json::from_str(&stored.meta.extremes).unwrap_or_default();
-        let r = e.report(&stored.task, &stored.meta, &extremes).map_err(task_error)?;
+        let r = e.stored_report(&stored).map_err(task_error)?;
         serde_json::to_value(&r).map_err(analysis_error)
     })?;
     to_py(py, &v)

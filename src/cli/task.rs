@@ -425,8 +425,7 @@ pub fn db(engine: &Engine, what: super::DbCommand) -> Result<()> {
 /// `imita show`.
 pub fn show(engine: &Engine, run: &str, json: bool, plot: Option<&str>) -> Result<()> {
     let stored = engine.stored_run(run)?;
-    let extremes: Vec<imita::core::Extreme> = serde_json::from_str(&stored.meta.extremes).unwrap_or_default();
-    let report = engine.report(&stored.task, &stored.meta, &extremes)?;
+    let report = engine.stored_report(&stored)?;
     if let Some(dir) = plot {
         let rows = engine.points_in_force(&stored)?;
         super::plot::run(dir, &stored.task, &stored.meta, &rows, &report)

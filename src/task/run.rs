@@ -199,6 +199,13 @@ impl Engine {
         Task::read(file, &|f, t| self.parse_model(f, t))
     }
 
+    /// The report of a stored run as it stands: its extremes scored under the binding
+    /// intervals in force (what `imita show` prints).
+    pub fn stored_report(&self, stored: &Stored) -> Result<RunReport, TaskError> {
+        let extremes: Vec<Extreme> = serde_json::from_str(&stored.meta.extremes).unwrap_or_default();
+        self.report(&stored.task, &stored.meta, &extremes)
+    }
+
     /// A stored run and its task.
     pub fn stored_run(&self, id: &str) -> Result<Stored, TaskError> {
         let store = self.results_db()?;
