@@ -516,12 +516,15 @@ pub struct Probe {
     done: Option<bool>,
     /// The largest descent of the last poll that found one (relative to `1 + |f|`).
     last_descent: f64,
+    /// Points in the poll last asked.
+    #[serde(default)]
+    asked: usize,
 }
 
 impl Probe {
     /// A check of unit point `x` of value `f` (finite), at final step `xtol`.
     pub fn new(x: Vec<f64>, f: f64, xtol: f64, max_polls: usize) -> Probe {
-        Probe { x, f, h: xtol, xtol, polls: 0, max_polls: max_polls.max(1), done: None, last_descent: 0.0 }
+        Probe { x, f, h: xtol, xtol, polls: 0, max_polls: max_polls.max(1), done: None, last_descent: 0.0, asked: 0 }
     }
 
     /// The point (moved by descent) and its value.
@@ -554,13 +557,14 @@ impl Probe {
             // a point with no room around it (a degenerate box) cannot descend
             self.done = Some(true);
         }
+        self.asked = pts.len();
         pts
     }
 
-    /// The values of the poll last asked (a prefix if the budget cut it short: then
-    /// undecided, it is asked again).
+    /// The values of the poll last asked. A prefix (the budget cut it short) decides
+    /// nothing: the probes it lacks could descend; the poll is asked again.
     pub fn tell(&mut self, points: &[Vec<f64>], values: &[f64]) {
-        if points.is_empty() || self.done.is_some() {
+        if points.len() < self.asked || self.done.is_some() {
             return;
         }
         self.polls += 1;
@@ -633,6 +637,17 @@ mod probe_tests {
         let mut p = Probe::new(vec![0.5, 0.6], bowl(&[0.5, 0.6]), 1e-6, 3);
         run(&mut p, bowl);
         assert!(p.outcome().is_some_and(|o| o.is_err_and(|e| e.contains("still descended"))), "{:?}", p.outcome());
+    }
+
+    #[test]
+    fn a_poll_cut_short_by_the_budget_decides_nothing() {
+        let bowl = |u: &[f64]| (u[0] - 0.3).powi(2) + 3.0 * (u[1] - 0.6).powi(2);
+        let mut p = Probe::new(vec![0.3, 0.6], 0.0, 1e-6, 3);
+        let pts = p.ask();
+        let v: Vec<f64> = pts[..2].iter().map(|x| bowl(x)).collect();
+        p.tell(&pts[..2], &v);
+        assert_eq!(p.outcome(), None);
+        assert_eq!(p.ask(), pts);
     }
 
     #[test]
