@@ -13,6 +13,18 @@ fn duffing(zeta: f64, w: f64, e: f64, s0: f64) -> String {
     )
 }
 
+/// The Duffing oscillator of these tests, `(zeta, w, S0)`.
+const DUFFING: (f64, f64, f64) = (0.05, 2.0, 0.01);
+
+/// [`DUFFING`] at the strength `e s0^2 = es2`, `s0^2` the linear oscillator's variance:
+/// `(e, s0^2, model)`.
+fn duffing_at(eng: &Engine, es2: f64) -> (f64, f64, imita::Model) {
+    let (zeta, w, s0) = DUFFING;
+    let s2 = std::f64::consts::PI * s0 / (2.0 * zeta * w.powi(3));
+    let e = es2 / s2;
+    (e, s2, eng.parse_model("d.toml", &duffing(zeta, w, e, s0)).unwrap())
+}
+
 /// Exact stationary variance from the Fokker-Planck density p(x) ~ exp(-c G(x) / (pi S0)),
 /// G(x) = w^2 (x^2/2 + e x^4/4), c = 2 zeta w.
 pub fn fokker_planck_variance(zeta: f64, w: f64, e: f64, s0: f64) -> f64 {
@@ -24,11 +36,8 @@ pub fn fokker_planck_variance(zeta: f64, w: f64, e: f64, s0: f64) -> f64 {
 #[test]
 fn statlin_reproduces_the_gaussian_linearization_of_duffing() {
     let eng = Engine::new().unwrap();
-    let (zeta, w, s0) = (0.05_f64, 2.0_f64, 0.01_f64);
-    let s2 = std::f64::consts::PI * s0 / (2.0 * zeta * w.powi(3));
     for es2 in [0.1, 1.0, 10.0] {
-        let e = es2 / s2;
-        let model = eng.parse_model("d.toml", &duffing(zeta, w, e, s0)).unwrap();
+        let (e, s2, model) = duffing_at(&eng, es2);
         let (_, sol) = eng.random_with(&model, Some("statlin"), 1e-11, 1e-7).unwrap();
         let closed = ((1.0 + 12.0 * e * s2).sqrt() - 1.0) / (6.0 * e);
         let got = sol.dispersion[(0, 0)];
@@ -41,10 +50,8 @@ fn statlin_reproduces_the_gaussian_linearization_of_duffing() {
 #[test]
 fn statlin_error_against_the_exact_fokker_planck_variance() {
     let eng = Engine::new().unwrap();
-    let (zeta, w, s0) = (0.05_f64, 2.0_f64, 0.01_f64);
-    let s2 = std::f64::consts::PI * s0 / (2.0 * zeta * w.powi(3));
-    let e = 1.0 / s2;
-    let model = eng.parse_model("d.toml", &duffing(zeta, w, e, s0)).unwrap();
+    let (zeta, w, s0) = DUFFING;
+    let (e, _, model) = duffing_at(&eng, 1.0);
     let (_, sol) = eng.random(&model, Some("statlin"), 1e-11).unwrap();
     let exact = fokker_planck_variance(zeta, w, e, s0);
     let err = (sol.dispersion[(0, 0)] - exact) / exact;
@@ -188,11 +195,9 @@ fn monte_carlo_holds_the_mean_and_variance_beside_a_one_sided_stop() {
 #[test]
 fn monte_carlo_holds_the_exact_duffing_variance_at_every_strength() {
     let eng = Engine::new().unwrap();
-    let (zeta, w, s0) = (0.05_f64, 2.0_f64, 0.01_f64);
-    let s2 = std::f64::consts::PI * s0 / (2.0 * zeta * w.powi(3));
+    let (zeta, w, s0) = DUFFING;
     for es2 in [0.1, 1.0, 10.0] {
-        let e = es2 / s2;
-        let model = eng.parse_model("d.toml", &duffing(zeta, w, e, s0)).unwrap();
+        let (e, _, model) = duffing_at(&eng, es2);
         let mc = monte_carlo(&eng, &model);
         let exact = fokker_planck_variance(zeta, w, e, s0);
         holds(
