@@ -204,15 +204,28 @@ impl LinearSystem {
     /// state $z = (\dot q, q)$), balanced before the decomposition; the vectors
     /// are returned for the unbalanced $W$.
     pub fn state_eigen(&self, linalg: &dyn crate::linalg::DenseLinalg) -> Result<crate::linalg::Eigen, AnalysisError> {
-        let ab = linalg.solve_spd(&self.mass, &self.damping)?;
-        let ac = linalg.solve_spd(&self.mass, &self.stiffness)?;
-        let mut w = Self::state_matrix(&ab, &ac);
-        let d = crate::linalg::balance(&mut w);
+        let (w, d) = self.balanced_state_matrix(linalg)?;
         let mut e = linalg.eigen(&w)?;
         for (i, mut row) in e.vectors.row_iter_mut().enumerate() {
             row *= C64::new(d[i], 0.0);
         }
         Ok(e)
+    }
+
+    /// The state matrix balanced ([`crate::linalg::balance`]) and the balancing diagonal
+    /// `d`: an eigenvector `y` of the balanced matrix is `d .* y` for $W$. The QR
+    /// algorithm's error in an eigenvalue of it is about $\varepsilon \|W_b\|_F$ times
+    /// the eigenvalue's condition, which decides whether a Rayleigh refinement (it needs
+    /// the vectors) would change digits.
+    pub fn balanced_state_matrix(
+        &self,
+        linalg: &dyn crate::linalg::DenseLinalg,
+    ) -> Result<(DMatrix<f64>, nalgebra::DVector<f64>), AnalysisError> {
+        let ab = linalg.solve_spd(&self.mass, &self.damping)?;
+        let ac = linalg.solve_spd(&self.mass, &self.stiffness)?;
+        let mut w = Self::state_matrix(&ab, &ac);
+        let d = crate::linalg::balance(&mut w);
+        Ok((w, d))
     }
 
     /// The state matrix $W = \begin{bmatrix} -A^{-1}B & -A^{-1}C \\ I & 0 \end{bmatrix}$ of order 2n,

@@ -140,6 +140,14 @@ pub fn zero_eigenvalues(sys: &LinearSystem) -> usize {
     let Some(linv) = l.solve_lower_triangular(&nalgebra::DMatrix::identity(n, n)) else { return 0 };
     let k = &linv * &sys.stiffness * linv.transpose();
     let k = (&k + k.transpose()) * 0.5;
+    // the common case first, without an eigendecomposition: if k - floor I has a Cholesky
+    // factor with floor = 64 n eps |k|_F (at least the floor below, as |k|_F >= the largest
+    // |eigenvalue|), every eigenvalue is above the floor and none is null
+    let frob = k.norm();
+    let shifted = &k - nalgebra::DMatrix::identity(n, n) * (64.0 * n as f64 * f64::EPSILON * frob);
+    if frob > 0.0 && nalgebra::Cholesky::new(shifted).is_some() {
+        return 0;
+    }
     let e = nalgebra::SymmetricEigen::new(k);
     let top = e.eigenvalues.iter().map(|x| x.abs()).fold(0.0, f64::max);
     let floor = 64.0 * n as f64 * f64::EPSILON * top;

@@ -30,6 +30,13 @@ pub trait DenseLinalg: Send + Sync {
     fn solve_spd(&self, a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError>;
     /// Eigenvalues and right eigenvectors of a general real matrix (no balancing: see [`balance`]).
     fn eigen(&self, a: &DMatrix<f64>) -> Result<Eigen, AnalysisError>;
+    /// The eigenvalues alone of a general real matrix (no balancing), in the order
+    /// [`DenseLinalg::eigen`] gives them. A backend that can skip the eigenvectors (the
+    /// back-substitution on the Schur form and the product with its basis, about a third
+    /// of the whole at order 1000) overrides this; the default computes the decomposition.
+    fn eigenvalues(&self, a: &DMatrix<f64>) -> Result<Vec<C64>, AnalysisError> {
+        self.eigen(a).map(|e| e.values)
+    }
     /// Eigenvalues (ascending) and orthonormal eigenvectors of a symmetric matrix
     /// (only its lower triangle is read).
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError>;

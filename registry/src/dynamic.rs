@@ -34,7 +34,7 @@ use imita_core::eigen::EigenProblem;
 use imita_core::linalg::Eigen;
 use imita_core::random::RandomProblem;
 use imita_core::transient::TransientProblem;
-use imita_core::{AnalysisError, Context, DenseLinalg, Features, MethodKind, Problem, Solver, Unsupported};
+use imita_core::{AnalysisError, Context, DenseLinalg, Features, MethodKind, Problem, Solver, Unsupported, C64};
 use nalgebra::DMatrix;
 
 use crate::{Entry, Factory, Make, Origin, Registered};
@@ -400,6 +400,9 @@ impl DenseLinalg for HostLinalg<'_> {
     fn eigen(&self, a: &DMatrix<f64>) -> Result<Eigen, AnalysisError> {
         host_guard("linalg.eigen", || self.0.eigen(a))
     }
+    fn eigenvalues(&self, a: &DMatrix<f64>) -> Result<Vec<C64>, AnalysisError> {
+        host_guard("linalg.eigenvalues", || self.0.eigenvalues(a))
+    }
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
         host_guard("linalg.eigen_symmetric", || self.0.eigen_symmetric(a))
     }
@@ -516,6 +519,9 @@ impl DenseLinalg for GuardedLinalg {
     fn eigen(&self, a: &DMatrix<f64>) -> Result<Eigen, AnalysisError> {
         guard(&self.plugin, || self.inner.eigen(a))
     }
+    fn eigenvalues(&self, a: &DMatrix<f64>) -> Result<Vec<C64>, AnalysisError> {
+        guard(&self.plugin, || self.inner.eigenvalues(a))
+    }
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
         guard(&self.plugin, || self.inner.eigen_symmetric(a))
     }
@@ -547,6 +553,9 @@ impl DenseLinalg for Failed {
         Err(self.error())
     }
     fn eigen(&self, _: &DMatrix<f64>) -> Result<Eigen, AnalysisError> {
+        Err(self.error())
+    }
+    fn eigenvalues(&self, _: &DMatrix<f64>) -> Result<Vec<C64>, AnalysisError> {
         Err(self.error())
     }
     fn eigen_symmetric(&self, _: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {

@@ -213,6 +213,9 @@ impl DenseLinalg for Selected {
     fn eigen(&self, a: &DMatrix<f64>) -> Result<Eigen, AnalysisError> {
         self.choice(LINALG_OPS[2], a.nrows()).eigen(a)
     }
+    fn eigenvalues(&self, a: &DMatrix<f64>) -> Result<Vec<imita_core::C64>, AnalysisError> {
+        self.choice(LINALG_OPS[2], a.nrows()).eigenvalues(a)
+    }
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
         self.choice(LINALG_OPS[3], a.nrows()).eigen_symmetric(a)
     }

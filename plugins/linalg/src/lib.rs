@@ -80,6 +80,17 @@ impl DenseLinalg for Nalgebra {
         Ok(Eigen { values, vectors: v })
     }
 
+    fn eigenvalues(&self, a: &DMatrix<f64>) -> Result<Vec<C64>, AnalysisError> {
+        check_finite(a)?;
+        let n = a.nrows();
+        if n == 0 {
+            return Ok(vec![]);
+        }
+        let schur = Schur::try_new(a.clone(), f64::EPSILON, 100 * n.max(10))
+            .ok_or_else(|| AnalysisError::NoConvergence { what: "real Schur form (QR iteration)".into() })?;
+        Ok(schur.complex_eigenvalues().iter().copied().collect())
+    }
+
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
         check_finite(a)?;
         let n = a.nrows();
@@ -192,6 +203,60 @@ fn from_faer(a: faer::MatRef<'_, f64>) -> DMatrix<f64> {
     DMatrix::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)])
 }
 
+/// Shifts per multishift QR sweep: faer's defaults (32 from order 150, 64 from 590)
+/// measured slower here than 16 at every order from 200 to 2000 (order 1000: 0.36 s
+/// against 0.48 s for the eigenvalues of a chain's state matrix, one thread).
+extern "C" fn shift_count(n: usize, _active: usize) -> usize {
+    match n {
+        0..30 => 2,
+        30..60 => 4,
+        60..150 => 12,
+        _ => 16,
+    }
+}
+
+/// The aggressive-early-deflation window to go with [`shift_count`].
+extern "C" fn deflation_window(n: usize, _active: usize) -> usize {
+    match n {
+        0..30 => 2,
+        30..60 => 4,
+        60..150 => 10,
+        _ => 32,
+    }
+}
+
+/// faer's real eigendecomposition with the tuned QR: the eigenvalues (a complex pair
+/// with `Im > 0` first) and, if `vectors`, the right eigenvectors packed as LAPACK packs them.
+fn faer_evd(a: &DMatrix<f64>, vectors: bool) -> Result<(Vec<C64>, Option<faer::Mat<f64>>), AnalysisError> {
+    use faer::linalg::evd::{self, ComputeEigenvectors, EvdParams};
+    let n = a.nrows();
+    if n == 0 {
+        return Ok((vec![], vectors.then(|| faer::Mat::zeros(0, 0))));
+    }
+    let mut params: EvdParams = faer::Auto::<f64>::auto();
+    params.schur.recommended_shift_count = shift_count;
+    params.schur.recommended_deflation_window = deflation_window;
+    let par = faer::Par::Seq;
+    let want = if vectors { ComputeEigenvectors::Yes } else { ComputeEigenvectors::No };
+    let mut mem = dyn_stack::MemBuffer::new(evd::evd_scratch::<f64>(n, ComputeEigenvectors::No, want, par, params.into()));
+    let mut s_re = faer::diag::Diag::<f64>::zeros(n);
+    let mut s_im = faer::diag::Diag::<f64>::zeros(n);
+    let mut u = vectors.then(|| faer::Mat::<f64>::zeros(n, n));
+    evd::evd_real(
+        to_faer(a).as_ref(),
+        s_re.as_mut(),
+        s_im.as_mut(),
+        None,
+        u.as_mut().map(|u| u.as_mut()),
+        par,
+        dyn_stack::MemStack::new(&mut mem),
+        params.into(),
+    )
+    .map_err(|e| AnalysisError::NoConvergence { what: format!("faer eigendecomposition: {e:?}") })?;
+    let values = (0..n).map(|i| C64::new(s_re[i], s_im[i])).collect();
+    Ok((values, u))
+}
+
 impl DenseLinalg for Faer {
     fn name(&self) -> &'static str {
         "faer"
@@ -220,17 +285,32 @@ impl DenseLinalg for Faer {
     fn eigen(&self, a: &DMatrix<f64>) -> Result<Eigen, AnalysisError> {
         check_finite(a)?;
         let n = a.nrows();
-        if n == 0 {
-            return Ok(Eigen { values: vec![], vectors: DMatrix::zeros(0, 0) });
+        let (values, u) = faer_evd(a, true)?;
+        // faer packs a complex pair's vector as LAPACK does: columns j and j + 1 hold
+        // its real and imaginary parts, for the eigenvalue with Im > 0 at j
+        let u = u.expect("vectors were asked for");
+        let mut vectors = DMatrix::<C64>::zeros(n, n);
+        let mut j = 0;
+        while j < n {
+            if values[j].im == 0.0 {
+                for i in 0..n {
+                    vectors[(i, j)] = C64::new(u[(i, j)], 0.0);
+                }
+                j += 1;
+            } else {
+                for i in 0..n {
+                    vectors[(i, j)] = C64::new(u[(i, j)], u[(i, j + 1)]);
+                    vectors[(i, j + 1)] = C64::new(u[(i, j)], -u[(i, j + 1)]);
+                }
+                j += 2;
+            }
         }
-        let e = to_faer(a)
-            .eigen()
-            .map_err(|e| AnalysisError::NoConvergence { what: format!("faer eigendecomposition: {e:?}") })?;
-        let s = e.S();
-        let u = e.U();
-        let values: Vec<C64> = (0..n).map(|i| s[i]).collect();
-        let vectors = DMatrix::from_fn(n, n, |i, j| u[(i, j)]);
         Ok(Eigen { values, vectors })
+    }
+
+    fn eigenvalues(&self, a: &DMatrix<f64>) -> Result<Vec<C64>, AnalysisError> {
+        check_finite(a)?;
+        faer_evd(a, false).map(|(values, _)| values)
     }
 
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {

@@ -77,31 +77,99 @@ impl Solver<EigenProblem> for StateSpace {
     fn solve(&self, problem: &EigenProblem, ctx: &Context<'_>) -> Result<EigenSolution, AnalysisError> {
         let sys = &problem.system;
         let n = sys.n();
-        let e = sys.state_eigen(ctx.linalg)?;
+        let zeros = zero_eigenvalues(sys);
+        let (w, d) = sys.balanced_state_matrix(ctx.linalg)?;
+        let norm = w.norm();
+        if !problem.shapes {
+            // the eigenvalues alone, unless a refinement would change their digits
+            let values = ctx.linalg.eigenvalues(&w)?;
+            if !refinement_pays(&values, norm, zeros) {
+                let modes = values.into_iter().filter(|l| l.im >= 0.0).map(|l| (l, None)).collect();
+                return Ok(EigenSolution { method: self.name().into(), modes: modes_from(modes, zeros) });
+            }
+        }
+        let e = ctx.linalg.eigen(&w)?;
         let mut modes = Vec::new();
         for (j, &lambda) in e.values.iter().enumerate() {
             if lambda.im < 0.0 {
                 continue;
             }
-            let x = DVector::from_fn(n, |i, _| e.vectors[(n + i, j)]);
-            let lambda = refine(sys, lambda, &x);
+            let x = DVector::from_fn(n, |i, _| e.vectors[(n + i, j)] * d[n + i]);
+            let lambda = if pays(lambda, norm) { refine_isolated(sys, &e.values, j, &x) } else { lambda };
             modes.push((lambda, problem.shapes.then_some(x)));
         }
-        Ok(EigenSolution { method: self.name().into(), modes: modes_from(modes, zero_eigenvalues(sys)) })
+        Ok(EigenSolution { method: self.name().into(), modes: modes_from(modes, zeros) })
     }
 }
 
+/// Whether an eigenvalue `lambda` of a balanced state matrix of Frobenius norm `norm`
+/// may carry an error above [`UNREFINED_ERROR`] relative (see [`refinement_pays`]).
+fn pays(lambda: C64, norm: f64) -> bool {
+    f64::EPSILON * norm > UNREFINED_ERROR * lambda.norm()
+}
+
+/// [`refine`] for eigenvalue `j` of `values`, accepted only where the correction is
+/// small against the distance to the nearest other eigenvalue: in a cluster the computed
+/// vector mixes the cluster's vectors, and their Rayleigh functional lands between them.
+fn refine_isolated(sys: &LinearSystem, values: &[C64], j: usize, x: &DVector<C64>) -> C64 {
+    let lambda = values[j];
+    let refined = refine(sys, lambda, x);
+    let gap = values
+        .iter()
+        .enumerate()
+        .filter(|&(k, _)| k != j)
+        .map(|(_, l)| (l - lambda).norm())
+        .fold(f64::INFINITY, f64::min);
+    if (refined - lambda).norm() <= 1e-3 * gap {
+        refined
+    } else {
+        lambda
+    }
+}
+
+/// The relative error below which an eigenvalue of the QR algorithm is kept as it is.
+pub const UNREFINED_ERROR: f64 = 1e-11;
+
+/// Whether the Rayleigh refinement would change digits of eigenvalues `values` of a
+/// balanced state matrix of Frobenius norm `norm`: the QR algorithm's error in
+/// $\lambda$ is about $\varepsilon \|W\|_F$ (times the eigenvalue's condition, moderate
+/// for symmetric $A$, $B$, $C$), so it pays where $\varepsilon \|W\|_F > $
+/// [`UNREFINED_ERROR`] $|\lambda|$ for an eigenvalue that is not one of the `zeros`
+/// rigid-body ones (a contact stiffness of 1e9 beside a mode at 1 rad/s).
+pub fn refinement_pays(values: &[C64], norm: f64, zeros: usize) -> bool {
+    let mut moduli: Vec<f64> = values.iter().map(|l| l.norm()).collect();
+    moduli.sort_by(f64::total_cmp);
+    moduli.get(zeros).is_some_and(|&smallest| pays(C64::new(smallest, 0.0), norm))
+}
+
+/// $\max_v \|B A^{-1} C v - C A^{-1} B v\| / (\|B\|_F \|A^{-1} C v\| + \|C\|_F \|A^{-1} B v\|)$
+/// over four seeded random probe vectors $v$: zero for classical damping, of order one
+/// otherwise (the commutator of two symmetric matrices that do not commute vanishes on
+/// no open set of vectors, so a random probe sees it with probability one). $O(n^2)$ per
+/// probe after the Cholesky factor, where the full commutator costs four $O(n^3)$ products.
 fn commutator_defect(sys: &LinearSystem) -> Option<f64> {
+    let n = sys.n();
     let chol = nalgebra::Cholesky::new(sys.mass.clone())?;
-    let aic = chol.solve(&sys.stiffness);
-    let aib = chol.solve(&sys.damping);
-    let lhs = &sys.damping * &aic;
-    let rhs = &sys.stiffness * &aib;
-    let scale = sys.damping.norm() * aic.norm();
-    if scale == 0.0 {
+    let (nb, nc) = (sys.damping.norm(), sys.stiffness.norm());
+    if nb == 0.0 || nc == 0.0 {
         return Some(0.0);
     }
-    Some((lhs - rhs).norm() / scale)
+    // a fixed quasi-random sequence (the additive golden-ratio recurrence): reproducible, no state
+    let mut t = 0.5f64;
+    let mut worst: f64 = 0.0;
+    for _ in 0..4 {
+        let v = DVector::from_fn(n, |_, _| {
+            t = (t + 0.618_033_988_749_895).fract();
+            2.0 * t - 1.0
+        });
+        let aic = chol.solve(&(&sys.stiffness * &v));
+        let aib = chol.solve(&(&sys.damping * &v));
+        let scale = nb * aic.norm() + nc * aib.norm();
+        if scale > 0.0 {
+            worst = worst.max((&sys.damping * aic - &sys.stiffness * aib).norm() / scale);
+        }
+    }
+    Some(worst)
 }
 
 impl Solver<EigenProblem> for Classical {
@@ -113,7 +181,7 @@ impl Solver<EigenProblem> for Classical {
         match commutator_defect(&problem.system) {
             Some(d) if d <= 1e-10 => Ok(()),
             Some(d) => Err(Unsupported(format!(
-                "damping is not classical (|B A^-1 C - C A^-1 B| / |B||A^-1 C| = {d:.1e} > 1e-10)"
+                "damping is not classical (|(B A^-1 C - C A^-1 B) v| / (|B||A^-1 C v| + |C||A^-1 B v|) = {d:.1e} > 1e-10 for a probe v)"
             ))),
             None => Err(Unsupported("the mass matrix is not positive definite".into())),
         }
