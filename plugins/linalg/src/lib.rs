@@ -238,7 +238,8 @@ fn faer_evd(a: &DMatrix<f64>, vectors: bool) -> Result<(Vec<C64>, Option<faer::M
     params.schur.recommended_deflation_window = deflation_window;
     let par = faer::Par::Seq;
     let want = if vectors { ComputeEigenvectors::Yes } else { ComputeEigenvectors::No };
-    let mut mem = dyn_stack::MemBuffer::new(evd::evd_scratch::<f64>(n, ComputeEigenvectors::No, want, par, params.into()));
+    let mut mem =
+        dyn_stack::MemBuffer::new(evd::evd_scratch::<f64>(n, ComputeEigenvectors::No, want, par, params.into()));
     let mut s_re = faer::diag::Diag::<f64>::zeros(n);
     let mut s_im = faer::diag::Diag::<f64>::zeros(n);
     let mut u = vectors.then(|| faer::Mat::<f64>::zeros(n, n));

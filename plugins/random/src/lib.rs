@@ -6,6 +6,9 @@
 //!
 //! - [`lyapunov::Lyapunov`] (`lyapunov`): shaping filters and the Lyapunov
 //!   equation by Bartels-Stewart; correlation-type and white excitations, no delays.
+//! - [`modal::Modal`] (`modal`): the same Lyapunov equation on the real eigenvector
+//!   basis of the augmented system; about half of Bartels-Stewart's work, refusing
+//!   (so that `lyapunov` takes over) where that basis is ill-conditioned.
 //! - [`spectral::Spectral`] (`spectral`): adaptive quadrature of the response
 //!   spectral density; any density, delays.
 //! - [`correlation::Correlation`] (`correlation`): the seed's time-domain
@@ -20,6 +23,7 @@
 
 pub mod correlation;
 pub mod lyapunov;
+pub mod modal;
 pub mod montecarlo;
 pub mod spectral;
 pub mod statlin;
@@ -107,6 +111,9 @@ pub(crate) fn damping_rate(sys: &LinearSystem) -> f64 {
 fn make_lyapunov() -> Box<dyn Solver<RandomProblem>> {
     Box::new(lyapunov::Lyapunov)
 }
+fn make_modal() -> Box<dyn Solver<RandomProblem>> {
+    Box::new(modal::Modal)
+}
 fn make_correlation() -> Box<dyn Solver<RandomProblem>> {
     Box::new(correlation::Correlation)
 }
@@ -125,6 +132,12 @@ fn make_spectral() -> Box<dyn Solver<RandomProblem>> {
 pub fn lyapunov_cost(f: &Features) -> f64 {
     let m = (2 * f.n + 2 * f.n_h) as f64;
     1.5e-5 + 7e-9 * m * m * m
+}
+/// Prior (seconds): one eigendecomposition with vectors of order m = 2n + 2 n_h, one LU
+/// and two products (0.9 s at m = 1000 on the development machine).
+pub fn modal_cost(f: &Features) -> f64 {
+    let m = (2 * f.n + 2 * f.n_h) as f64;
+    3e-5 + 1e-9 * m * m * m
 }
 /// Prior (seconds): an eigenproblem of order 2n, 2n complex solves of order n,
 /// and the V_P / V_M solves of order 2n per source.
@@ -149,6 +162,9 @@ pub fn spectral_cost(f: &Features) -> f64 {
 submit! { Entry { name: "lyapunov", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
 description: "shaping filters + Lyapunov equation (Bartels-Stewart on the real Schur form)",
 handles: "correlation-type and white excitations, bonded without delay", prior_cost: lyapunov_cost, factory: Factory::Random(make_lyapunov) } }
+submit! { Entry { name: "modal", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
+description: "shaping filters + Lyapunov equation on the real eigenvector basis (refuses an ill-conditioned one)",
+handles: "correlation-type and white excitations, bonded without delay", prior_cost: modal_cost, factory: Factory::Random(make_modal) } }
 submit! { Entry { name: "correlation", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
 description: "the original time-domain correlation method (two correlation equations, stitched at tau = 0)",
 handles: "correlation-type and white excitations, bonded without delay", prior_cost: correlation_cost, factory: Factory::Random(make_correlation) } }

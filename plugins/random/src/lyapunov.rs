@@ -130,6 +130,10 @@ pub struct Augmented {
     pub f: DMatrix<f64>,
     /// The covariance intensity of the driving noise, `G Q G^T`.
     pub r: DMatrix<f64>,
+    /// How the sources drive the states, `G` (one column per source).
+    pub g: DMatrix<f64>,
+    /// The sources' intensities, `Q` (diagonal).
+    pub q: DMatrix<f64>,
 }
 
 impl Augmented {
@@ -196,8 +200,8 @@ impl Augmented {
                 }
             }
         }
-        let r = &g * q * g.transpose();
-        Ok(Augmented { n, f, r })
+        let r = &g * &q * g.transpose();
+        Ok(Augmented { n, f, r, g, q })
     }
 
     /// The solution from the augmented covariance `x`: dispersions, and the

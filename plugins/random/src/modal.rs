@@ -1,0 +1,264 @@
+//! `modal`: the Lyapunov equation of the augmented system (see [`Augmented`]),
+//! $F X + X F^T + G Q G^T = 0$, on the eigenvector basis of $F$ in real arithmetic.
+//!
+//! With $F$ balanced, $F_b = D^{-1} F D$, and its real eigenvector basis $V$ (a real
+//! eigenvalue's vector, or the real and imaginary parts $u, w$ of a complex pair's),
+//! $F_b V = V \Lambda$ with $\Lambda$ block diagonal: $[\lambda]$ or
+//! $\begin{bmatrix} a & b \\ -b & a \end{bmatrix}$ for $\lambda = a + i b$. Then
+//!
+//! $$S = V^{-1} D^{-1} G,\quad \Lambda_I Y_{IJ} + Y_{IJ} \Lambda_J^T = -(S Q S^T)_{IJ},\quad X = D\, V Y V^T D,$$
+//!
+//! one eigendecomposition, one real LU solve with as many right-hand sides as sources,
+//! $O(m^2)$ block solves of order at most four and two real products: about half the
+//! work of Bartels-Stewart on a real Schur form, which needs the Schur form itself and a
+//! sequential quasi-triangular solve.
+//!
+//! It is exact for a diagonalizable $F$ and loses digits in proportion to the condition
+//! number of $V$, so it refuses (and the registry goes on to `lyapunov`) where an estimate
+//! of $\kappa_1(V)$ exceeds [`MAX_CONDITION`], and where the residual of its answer exceeds
+//! [`MAX_RESIDUAL`] (nearly defective eigenvalues: critically damped modes).
+
+use imita_core::random::{RandomProblem, RandomSolution};
+use imita_core::{AnalysisError, Context, Solver, Unsupported, C64};
+use nalgebra::DMatrix;
+
+use crate::lyapunov::{Augmented, Lyapunov};
+
+/// The modal Lyapunov method.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Modal;
+
+/// Above this estimate of the eigenvector basis' 1-norm condition number the method refuses.
+pub const MAX_CONDITION: f64 = 1e7;
+
+/// Above this relative residual $\|F X + X F^T + R\|_F / (2 \|F\|_F \|X\|_F + \|R\|_F)$ the method refuses.
+pub const MAX_RESIDUAL: f64 = 1e-12;
+
+impl Solver<RandomProblem> for Modal {
+    fn name(&self) -> &'static str {
+        "modal"
+    }
+
+    fn supports(&self, p: &RandomProblem) -> Result<(), Unsupported> {
+        // the problems of the Bartels-Stewart method (the augmented system exists)
+        Lyapunov.supports(p)
+    }
+
+    fn accuracy(&self) -> imita_core::Accuracy {
+        imita_core::Accuracy::Exact
+    }
+
+    fn solve(&self, p: &RandomProblem, ctx: &Context<'_>) -> Result<RandomSolution, AnalysisError> {
+        self.supports(p).map_err(|r| AnalysisError::Unsupported { method: self.name().into(), reason: r.0 })?;
+        let aug = Augmented::new(p, ctx)?;
+        let x = modal_lyapunov(&aug.f, &aug.g, &aug.q, ctx)?;
+        Ok(aug.solution(p, self.name(), x))
+    }
+}
+
+/// Solve $F X + X F^T + G Q G^T = 0$ for a stable, diagonalizable `f` on its real
+/// eigenvector basis (see the module's documentation); refuses an ill-conditioned basis.
+pub fn modal_lyapunov(
+    f: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    ctx: &Context<'_>,
+) -> Result<DMatrix<f64>, AnalysisError> {
+    let m = f.nrows();
+    let refuse = |why: String| AnalysisError::Numerical(format!("modal: {why} (use lyapunov)"));
+    let mut fb = f.clone();
+    let d = imita_core::linalg::balance(&mut fb);
+    let e = ctx.linalg.eigen(&fb)?;
+    // the real basis and the blocks of Lambda
+    let mut v = DMatrix::<f64>::zeros(m, m);
+    // Lambda's blocks: (start, size, eigenvalue, the block)
+    let mut blocks: Vec<(usize, usize, C64, [[f64; 2]; 2])> = Vec::with_capacity(m);
+    let mut j = 0;
+    while j < m {
+        let l = e.values[j];
+        let col = e.vectors.column(j);
+        if l.im == 0.0 {
+            let scale = col.norm();
+            if !(scale > 0.0 && scale.is_finite()) {
+                return Err(refuse(format!("eigenvector {j} is zero or not finite")));
+            }
+            for i in 0..m {
+                v[(i, j)] = col[i].re / scale;
+            }
+            blocks.push((j, 1, l, [[l.re, 0.0], [0.0, 0.0]]));
+            j += 1;
+        } else {
+            if j + 1 >= m || (e.values[j + 1] - l.conj()).norm() > 1e-12 * l.norm() {
+                return Err(refuse(format!("eigenvalue {j} ({l}) is not followed by its conjugate")));
+            }
+            // the phase that makes the real and imaginary parts orthogonal (sum v_i^2 real),
+            // then each part of unit length: the best-conditioned real pair for the vector
+            let s2: C64 = col.iter().map(|z| z * z).sum();
+            let phase = if s2.norm() > 0.0 { C64::from_polar(1.0, -0.5 * s2.arg()) } else { C64::new(1.0, 0.0) };
+            let (nu, nw) = {
+                let (mut a, mut b) = (0.0f64, 0.0f64);
+                for z in col.iter() {
+                    let z = z * phase;
+                    a += z.re * z.re;
+                    b += z.im * z.im;
+                }
+                (a.sqrt(), b.sqrt())
+            };
+            if !(nu > 0.0 && nw > 0.0 && nu.is_finite() && nw.is_finite()) {
+                return Err(refuse(format!("eigenvector {j} of the complex eigenvalue {l} has no imaginary part")));
+            }
+            for i in 0..m {
+                let z = col[i] * phase;
+                v[(i, j)] = z.re / nu;
+                v[(i, j + 1)] = z.im / nw;
+            }
+            // F [u w] = [u w] [[a, b], [-b, a]]; with u = nu u', w = nw w' the block is
+            // diag(nu, nw) [[a, b], [-b, a]] diag(nu, nw)^-1
+            blocks.push((j, 2, l, [[l.re, l.im * nu / nw], [-l.im * nw / nu, l.re]]));
+            j += 2;
+        }
+    }
+    if let Some(&(_, _, l, _)) = blocks.iter().find(|b| !(b.2.re < 0.0)) {
+        return Err(refuse(format!("eigenvalue {l} is not stable")));
+    }
+    // S = V^-1 D^-1 G, with three probe columns for the condition estimate
+    let sources = g.ncols();
+    let probes = 3;
+    let mut rhs = DMatrix::<f64>::zeros(m, sources + probes);
+    for c in 0..sources {
+        for i in 0..m {
+            rhs[(i, c)] = g[(i, c)] / d[i];
+        }
+    }
+    let mut t = 0.5f64;
+    for c in sources..sources + probes {
+        for i in 0..m {
+            t = (t + 0.618_033_988_749_895).fract();
+            rhs[(i, c)] = if t < 0.5 { -1.0 } else { 1.0 };
+        }
+    }
+    let sol = ctx.linalg.solve(&v, &rhs).map_err(|e| refuse(format!("the eigenvector basis is singular: {e}")))?;
+    let norm1 = |a: nalgebra::DVectorView<'_, f64>| a.iter().map(|x| x.abs()).sum::<f64>();
+    let v_norm = (0..m).map(|c| norm1(v.column(c))).fold(0.0, f64::max);
+    let inv_norm = (sources..sources + probes).map(|c| norm1(sol.column(c)) / m as f64).fold(0.0, f64::max);
+    let condition = v_norm * inv_norm;
+    if !(condition <= MAX_CONDITION) {
+        return Err(refuse(format!(
+            "the eigenvector basis is ill-conditioned (kappa_1 >= {condition:.1e} > {MAX_CONDITION:.0e})"
+        )));
+    }
+    let s = sol.columns(0, sources).into_owned();
+    let p = &s * q * s.transpose();
+    // Lambda_I Y_IJ + Y_IJ Lambda_J^T = -P_IJ, block by block
+    let mut y = DMatrix::<f64>::zeros(m, m);
+    for &(is, p_size, _, a) in &blocks {
+        for &(js, q_size, _, b) in &blocks {
+            // (I_q (x) A + B (x) I_p) vec(Y) = -vec(P_IJ), column-major vec
+            let k = p_size * q_size;
+            let mut mat = [[0.0f64; 5]; 4];
+            for bb in 0..q_size {
+                for aa in 0..p_size {
+                    let row = bb * p_size + aa;
+                    for a2 in 0..p_size {
+                        mat[row][bb * p_size + a2] += a[aa][a2];
+                    }
+                    for b2 in 0..q_size {
+                        mat[row][b2 * p_size + aa] += b[bb][b2];
+                    }
+                    mat[row][4] = -p[(is + aa, js + bb)];
+                }
+            }
+            let x = small_solve(&mut mat, k).ok_or_else(|| AnalysisError::Singular {
+                what: "Lyapunov equation: eigenvalues lambda_i + lambda_j = 0 (an undamped or unstable mode)".into(),
+            })?;
+            for bb in 0..q_size {
+                for aa in 0..p_size {
+                    y[(is + aa, js + bb)] = x[bb * p_size + aa];
+                }
+            }
+        }
+    }
+    let xb = &v * y * v.transpose();
+    let xb = (&xb + xb.transpose()) * 0.5;
+    // the residual in balanced coordinates, F_b X_b + X_b F_b^T + D^-1 R D^-1 (X_b symmetric)
+    let rb = {
+        let gb = rhs.columns(0, sources);
+        gb * q * gb.transpose()
+    };
+    let fx = &fb * &xb;
+    let res = (&fx + fx.transpose() + &rb).norm() / (2.0 * fb.norm() * xb.norm() + rb.norm());
+    if !(res <= MAX_RESIDUAL) {
+        return Err(refuse(format!("its residual {res:.1e} exceeds {MAX_RESIDUAL:.0e} (a nearly defective F)")));
+    }
+    Ok(DMatrix::from_fn(m, m, |i, j| xb[(i, j)] * d[i] * d[j]))
+}
+
+/// Gaussian elimination with partial pivoting on the `k x k` system held in the first `k`
+/// columns of `a` (right-hand side in column 4); `None` when a pivot vanishes.
+fn small_solve(a: &mut [[f64; 5]; 4], k: usize) -> Option<[f64; 4]> {
+    let scale = (0..k).flat_map(|i| (0..k).map(move |j| (i, j))).map(|(i, j)| a[i][j].abs()).fold(0.0, f64::max);
+    for c in 0..k {
+        let piv = (c..k).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))?;
+        if !(a[piv][c].abs() > 1e-14 * scale) {
+            return None;
+        }
+        a.swap(c, piv);
+        for r in c + 1..k {
+            let f = a[r][c] / a[c][c];
+            for cc in c..k {
+                a[r][cc] -= f * a[c][cc];
+            }
+            a[r][4] -= f * a[c][4];
+        }
+    }
+    let mut x = [0.0; 4];
+    for r in (0..k).rev() {
+        let mut acc = a[r][4];
+        for cc in r + 1..k {
+            acc -= a[r][cc] * x[cc];
+        }
+        x[r] = acc / a[r][r];
+    }
+    Some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// On seeded random stable matrices (real and complex eigenvalues) the modal solution
+    /// has the residual of an exact one and equals Bartels-Stewart's.
+    #[test]
+    fn modal_solution_matches_bartels_stewart_on_seeded_stable_matrices() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let backend = imita_linalg::Faer;
+        let ctx = Context::new(&backend);
+        for &m in &[1usize, 2, 3, 6, 11, 24] {
+            let a = DMatrix::from_fn(m, m, |_, _| rng.random_range(-1.0..1.0));
+            // shift the spectrum left of the imaginary axis
+            let shift = a.clone().complex_eigenvalues().iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
+            let f = a - DMatrix::identity(m, m) * (shift + 0.5);
+            let g = DMatrix::from_fn(m, 2, |_, _| rng.random_range(-1.0..1.0));
+            let q = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1.5, 0.25]));
+            let x = modal_lyapunov(&f, &g, &q, &ctx).unwrap();
+            let r = &g * &q * g.transpose();
+            let res = (&f * &x + &x * f.transpose() + &r).norm() / (2.0 * f.norm() * x.norm() + r.norm());
+            assert!(res < 1e-13, "m = {m}: residual {res:.1e}");
+            let bs = crate::lyapunov::lyapunov(&f, &r).unwrap();
+            assert!((&x - &bs).amax() <= 1e-11 * bs.amax(), "m = {m}: {:.1e}", (&x - &bs).amax() / bs.amax());
+        }
+    }
+
+    /// A Jordan-like (nearly defective) matrix is refused, not solved wrongly.
+    #[test]
+    fn nearly_defective_matrix_is_refused() {
+        let backend = imita_linalg::Faer;
+        let ctx = Context::new(&backend);
+        let f = DMatrix::from_row_slice(3, 3, &[-1.0, 1.0, 0.0, 0.0, -1.0 - 1e-12, 1.0, 0.0, 0.0, -1.0 + 1e-12]);
+        let g = DMatrix::from_column_slice(3, 1, &[0.0, 0.0, 1.0]);
+        let q = DMatrix::identity(1, 1);
+        let err = modal_lyapunov(&f, &g, &q, &ctx).unwrap_err().to_string();
+        assert!(err.contains("use lyapunov"), "{err}");
+    }
+}
