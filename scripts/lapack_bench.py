@@ -122,9 +122,11 @@ def timed(fn):
     return time.perf_counter() - t, out
 
 
-def run_imita(exe, args):
+def run_imita(exe, args, may_refuse=False):
     p = subprocess.run([exe] + args, capture_output=True, text=True)
     if p.returncode != 0:
+        if may_refuse:
+            return RuntimeError(p.stderr.strip().splitlines()[-1])
         raise SystemExit(f"imita {' '.join(args)} failed:\n{p.stderr}")
     return p.stdout
 
@@ -153,7 +155,8 @@ def main():
     ap.add_argument("--orders", type=int, nargs="+", default=[1000, 2000], help="state orders (2 x bodies)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--imita", default=os.path.join(ROOT, "target", "release", "imita"))
-    ap.add_argument("--lyapunov", nargs="+", default=["lyapunov", "modal"], help="imita random methods to time")
+    ap.add_argument("--lyapunov", nargs="+", default=["auto", "lyapunov", "modal"],
+                    help="imita random methods to time (auto: the engine's own choice)")
     ap.add_argument("--ill", action="store_true", help="also the ill-conditioned chain")
     ap.add_argument("--linalg", default="auto", help="imita eigen's --linalg")
     ap.add_argument("--json", help="write the measurements to this file")
@@ -190,7 +193,8 @@ def main():
             ("scipy lyapunov", lambda: sl.solve_continuous_lyapunov(F, -R)),
         ]
         for m in a.lyapunov:
-            jobs.append((f"imita random {m}", lambda m=m: run_imita(a.imita, ["random", "--method", m] + common)))
+            method = [] if m == "auto" else ["--method", m]
+            jobs.append((f"imita random {m}", lambda method=method: run_imita(a.imita, ["random"] + method + common, True)))
         outs = {}
         for _ in range(a.repeats):
             for name, fn in jobs:  # interleaved: one of each per round
@@ -204,20 +208,33 @@ def main():
         X = outs["scipy lyapunov"]
         n = M.shape[0]
         lyap = {}
+        picked = {}
         for m in a.lyapunov:
-            d = np.array(json.loads(outs[f"imita random {m}"])["dispersion"])
+            out = outs[f"imita random {m}"]
+            if isinstance(out, Exception):
+                lyap[m] = f"refused: {out}"
+                continue
+            doc = json.loads(out)
+            picked[m] = doc["method"]
+            d = np.array(doc["dispersion"])
             ref_d = X[:n, :n]
             lyap[m] = float(np.abs(d - ref_d).max() / np.abs(ref_d).max())
         res_scipy = float(np.abs(F @ X + X @ F.T + R).max() / (2 * np.abs(F).max() * np.abs(X).max() * F.shape[0]))
         label = f"{order}{' (ill-conditioned)' if ill else ''}"
         print(f"\nstate order {label}: seconds, median of {a.repeats}")
         for k, v in med.items():
-            print(f"  {k:28s} {v:8.3f}")
-        print(f"  eigen/eigvals {med['imita eigen'] / med['numpy eigvals']:.2f}x, "
-              f"shapes/eig {med['imita eigen --shapes'] / med['numpy eig']:.2f}x, " +
-              ", ".join(f"{m}/scipy {med[f'imita random {m}'] / med['scipy lyapunov']:.2f}x" for m in a.lyapunov))
+            note = ""
+            if k.startswith("imita random "):
+                m = k[len("imita random "):]
+                note = f"  ({lyap[m]})" if isinstance(lyap[m], str) else f"  (ran {picked[m]})"
+            print(f"  {k:28s} {v:8.3f}{note}")
+        ratios = [f"eigen/eigvals {med['imita eigen'] / med['numpy eigvals']:.2f}x",
+                  f"shapes/eig {med['imita eigen --shapes'] / med['numpy eig']:.2f}x"]
+        ratios += [f"{m}/scipy {med[f'imita random {m}'] / med['scipy lyapunov']:.2f}x"
+                   for m in a.lyapunov if not isinstance(lyap[m], str)]
+        print("  " + ", ".join(ratios))
         print(f"  agreement: eigenvalues {err_vals:.1e} (values) {err_vecs:.1e} (shapes) relative to LAPACK; "
-              + ", ".join(f"{m} dispersion {e:.1e}" for m, e in lyap.items())
+              + ", ".join(f"{m} dispersion {e:.1e}" for m, e in lyap.items() if not isinstance(e, str))
               + f" relative to scipy (whose own residual is {res_scipy:.1e})")
         results.append({"order": order, "ill": ill, "median_s": med, "eigen_error": err_vals,
                         "shapes_error": err_vecs, "dispersion_error": lyap})
