@@ -319,3 +319,52 @@ fn badly_scaled_non_classical_damping_matches_lapack() {
         }
     }
 }
+
+/// A 500-body chain whose cells repeat every 60 bodies (masses 1..5, stiffnesses 1e4..3e4,
+/// dampings 2..5 in cycles): its eigenvalues come in clusters of up to eight that agree
+/// to 1e-14. The Rayleigh refinement had moved one eigenvalue of such a cluster by 6e-7
+/// (its vector mixes the cluster's); every computed eigenvalue must lie on LAPACK's.
+#[test]
+fn refinement_leaves_clustered_eigenvalues_on_lapacks() {
+    let bodies = 500;
+    let mut text = String::from("[model]\nname = \"cells\"\nstructure = \"chain\"\n");
+    for i in 0..bodies {
+        text += &format!("[[bodies]]\nname = \"b{i}\"\nmass = {}\n", (i % 5 + 1) as f64);
+    }
+    for i in 0..bodies {
+        let other = if i == 0 { "ground".to_string() } else { format!("b{}", i - 1) };
+        let k = [1e4, 2e4, 3e4][i % 3];
+        let c = [2.0, 3.0, 4.0, 5.0][i % 4];
+        text +=
+            &format!("[[links]]\nname = \"k{i}\"\nbodies = [\"b{i}\", \"{other}\"]\nstiffness = {k}\ndamping = {c}\n");
+    }
+    let e = engine();
+    let model = e.parse_model("cells.toml", &text).unwrap();
+    // numpy.linalg.eigvals (dgeev) of its W: the clusters with 215.9 < Im < 216.1
+    // (33 eigenvalues; within each cluster they agree to 1e-14 relative)
+    let lapack = [
+        (-5.192459627270463, 215.98466750004243, 8),
+        (-4.098571488912228, 216.00670744706545, 1),
+        (-4.098566288607033, 216.00677078760557, 8),
+        (-4.0832095631102465, 216.02486598634195, 8),
+        (-2.9920303705047333, 216.03234309387307, 8),
+    ];
+    for shapes in [false, true] {
+        let o = EigenOptions { method: Some("state-space".into()), linalg: Some("faer".into()), shapes };
+        let sol = e.eigen(&model, &o).unwrap();
+        let window: Vec<_> = sol.modes.iter().filter(|m| m.nu > 215.9 && m.nu < 216.1).collect();
+        assert_eq!(window.len(), 33, "shapes {shapes}");
+        let mut counts = [0usize; 5];
+        for m in window {
+            let (k, err) = lapack
+                .iter()
+                .enumerate()
+                .map(|(k, &(re, im, _))| (k, ((-m.mu - re).hypot(m.nu - im)) / re.hypot(im)))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap();
+            assert!(err < 1e-10, "shapes {shapes}: -{} + {} i is {err:.1e} from LAPACK's nearest", m.mu, m.nu);
+            counts[k] += 1;
+        }
+        assert_eq!(counts.to_vec(), lapack.iter().map(|c| c.2).collect::<Vec<_>>(), "shapes {shapes}");
+    }
+}

@@ -43,6 +43,12 @@ fn check_finite(a: &DMatrix<f64>) -> Result<(), AnalysisError> {
     }
 }
 
+/// nalgebra's real Schur form of `a` (unbalanced, order at least one).
+fn real_schur(a: &DMatrix<f64>) -> Result<Schur<f64, nalgebra::Dyn>, AnalysisError> {
+    Schur::try_new(a.clone(), f64::EPSILON, 100 * a.nrows().max(10))
+        .ok_or_else(|| AnalysisError::NoConvergence { what: "real Schur form (QR iteration)".into() })
+}
+
 impl DenseLinalg for Nalgebra {
     fn name(&self) -> &'static str {
         "nalgebra"
@@ -64,8 +70,7 @@ impl DenseLinalg for Nalgebra {
         if n == 0 {
             return Ok(Eigen { values: vec![], vectors: DMatrix::zeros(0, 0) });
         }
-        let schur = Schur::try_new(a.clone(), f64::EPSILON, 100 * n.max(10))
-            .ok_or_else(|| AnalysisError::NoConvergence { what: "real Schur form (QR iteration)".into() })?;
+        let schur = real_schur(a)?;
         let values: Vec<C64> = schur.complex_eigenvalues().iter().copied().collect();
         let (q, t) = schur.unpack();
         let vectors = quasi_triangular_eigenvectors(&t, &values);
@@ -86,9 +91,7 @@ impl DenseLinalg for Nalgebra {
         if n == 0 {
             return Ok(vec![]);
         }
-        let schur = Schur::try_new(a.clone(), f64::EPSILON, 100 * n.max(10))
-            .ok_or_else(|| AnalysisError::NoConvergence { what: "real Schur form (QR iteration)".into() })?;
-        Ok(schur.complex_eigenvalues().iter().copied().collect())
+        Ok(real_schur(a)?.complex_eigenvalues().iter().copied().collect())
     }
 
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
@@ -390,6 +393,14 @@ mod tests {
             let ef = Faer.eigen(&a).unwrap();
             assert!(residual(&a, &en) < 1e-12, "nalgebra n={n}: {}", residual(&a, &en));
             assert!(residual(&a, &ef) < 1e-12, "faer n={n}: {}", residual(&a, &ef));
+            // the eigenvalues alone are those of the decomposition, in its order
+            for (be, e) in [(&Nalgebra as &dyn DenseLinalg, &en), (&Faer, &ef)] {
+                let alone = be.eigenvalues(&a).unwrap();
+                assert_eq!(alone.len(), n);
+                for (p, q) in alone.iter().zip(&e.values) {
+                    assert!((p - q).norm() <= 1e-12 * q.norm().max(1.0), "{} n={n}: {p} vs {q}", be.name());
+                }
+            }
             let mut x: Vec<C64> = en.values.clone();
             let mut y: Vec<C64> = ef.values.clone();
             let key = |c: &C64| (c.re, c.im);

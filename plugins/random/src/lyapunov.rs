@@ -5,7 +5,7 @@
 
 use imita_core::random::{RandomProblem, RandomSolution};
 use imita_core::{AnalysisError, Context, Shaping, Solver, Unsupported};
-use nalgebra::{DMatrix, DVector, Schur};
+use nalgebra::{DMatrix, Schur};
 
 /// The Lyapunov-equation method.
 #[derive(Debug, Clone, Copy, Default)]
@@ -23,6 +23,72 @@ fn blocks(t: &DMatrix<f64>) -> Vec<(usize, usize)> {
     out
 }
 
+/// The error of a Lyapunov equation whose operator is singular.
+pub(crate) fn singular_sum() -> AnalysisError {
+    AnalysisError::Singular {
+        what: "Lyapunov equation: eigenvalues lambda_i + lambda_j = 0 (an undamped or unstable mode)".into(),
+    }
+}
+
+/// Solve the small Sylvester equation $A Y + Y B^T = C$ for $A$ of order `p` and $B$ of
+/// order `q` (each 1 or 2, held in the leading corner of a 2x2 array), as the linear
+/// system $(I_q \otimes A + B \otimes I_p)\,\mathrm{vec}(Y) = \mathrm{vec}(C)$ of order
+/// $pq \le 4$ by Gaussian elimination with partial pivoting; `None` when a pivot is
+/// below $10^{-14}$ of the system's largest entry. The diagonal blocks of a real Schur
+/// form (Bartels-Stewart) and of a real eigenvalue basis (the modal method) both meet it.
+pub(crate) fn block_sylvester(
+    a: &[[f64; 2]; 2],
+    p: usize,
+    b: &[[f64; 2]; 2],
+    q: usize,
+    c: &[[f64; 2]; 2],
+) -> Option<[[f64; 2]; 2]> {
+    let k = p * q;
+    let mut m = [[0.0f64; 5]; 4];
+    for bb in 0..q {
+        for aa in 0..p {
+            let row = bb * p + aa;
+            for a2 in 0..p {
+                m[row][bb * p + a2] += a[aa][a2];
+            }
+            for b2 in 0..q {
+                m[row][b2 * p + aa] += b[bb][b2];
+            }
+            m[row][4] = c[aa][bb];
+        }
+    }
+    let scale = m.iter().take(k).flat_map(|r| r[..k].iter()).map(|x| x.abs()).fold(0.0, f64::max);
+    for col in 0..k {
+        let piv = (col..k).max_by(|&i, &j| m[i][col].abs().total_cmp(&m[j][col].abs()))?;
+        if !(m[piv][col].abs() > 1e-14 * scale) {
+            return None;
+        }
+        m.swap(col, piv);
+        for r in col + 1..k {
+            let f = m[r][col] / m[col][col];
+            for cc in col..k {
+                m[r][cc] -= f * m[col][cc];
+            }
+            m[r][4] -= f * m[col][4];
+        }
+    }
+    let mut x = [0.0; 4];
+    for r in (0..k).rev() {
+        let mut acc = m[r][4];
+        for cc in r + 1..k {
+            acc -= m[r][cc] * x[cc];
+        }
+        x[r] = acc / m[r][r];
+    }
+    let mut y = [[0.0; 2]; 2];
+    for bb in 0..q {
+        for aa in 0..p {
+            y[aa][bb] = x[bb * p + aa];
+        }
+    }
+    Some(y)
+}
+
 /// Solve `F X + X F^T + R = 0` (Bartels-Stewart on the real Schur form of F).
 pub fn lyapunov(f: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
     let n = f.nrows();
@@ -32,6 +98,16 @@ pub fn lyapunov(f: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<DMatrix<f64>, Anal
     let c = -(u.transpose() * r * &u);
     let bl = blocks(&t);
     let mut y = DMatrix::<f64>::zeros(n, n);
+    // a diagonal block of T as a 2x2 array
+    let block = |s0: usize, size: usize| {
+        let mut b = [[0.0; 2]; 2];
+        for (a, row) in b.iter_mut().enumerate().take(size) {
+            for (c, v) in row.iter_mut().enumerate().take(size) {
+                *v = t[(s0 + a, s0 + c)];
+            }
+        }
+        b
+    };
     for &(js, q) in bl.iter().rev() {
         for &(is, p) in bl.iter().rev() {
             // T_ii Y_ij + Y_ij T_jj^T = C_ij - sum_{l > i} T_il Y_lj - sum_{k > j} Y_ik T_jk^T
@@ -50,27 +126,16 @@ pub fn lyapunov(f: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<DMatrix<f64>, Anal
                     }
                 }
             }
-            // (I_q (x) T_ii + T_jj (x) I_p) vec(Y) = vec(rhs)
-            let m = p * q;
-            let mut k = DMatrix::<f64>::zeros(m, m);
-            for b in 0..q {
-                for a in 0..p {
-                    let row = b * p + a;
-                    for a2 in 0..p {
-                        k[(row, b * p + a2)] += t[(is + a, is + a2)];
-                    }
-                    for b2 in 0..q {
-                        k[(row, b2 * p + a)] += t[(js + b, js + b2)];
-                    }
+            let mut cij = [[0.0; 2]; 2];
+            for (a, row) in cij.iter_mut().enumerate().take(p) {
+                for (b, v) in row.iter_mut().enumerate().take(q) {
+                    *v = rhs[(a, b)];
                 }
             }
-            let v = DVector::from_fn(m, |i, _| rhs[(i % p, i / p)]);
-            let sol = k.lu().solve(&v).ok_or_else(|| AnalysisError::Singular {
-                what: "Lyapunov equation: eigenvalues lambda_i + lambda_j = 0 (an undamped or unstable mode)".into(),
-            })?;
+            let sol = block_sylvester(&block(is, p), p, &block(js, q), q, &cij).ok_or_else(singular_sum)?;
             for b in 0..q {
                 for a in 0..p {
-                    y[(is + a, js + b)] = sol[b * p + a];
+                    y[(is + a, js + b)] = sol[a][b];
                 }
             }
         }

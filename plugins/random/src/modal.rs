@@ -22,7 +22,7 @@ use imita_core::random::{RandomProblem, RandomSolution};
 use imita_core::{AnalysisError, Context, Solver, Unsupported, C64};
 use nalgebra::DMatrix;
 
-use crate::lyapunov::{Augmented, Lyapunov};
+use crate::lyapunov::{block_sylvester, singular_sum, Augmented, Lyapunov};
 
 /// The modal Lyapunov method.
 #[derive(Debug, Clone, Copy, Default)]
@@ -153,27 +153,16 @@ pub fn modal_lyapunov(
     let mut y = DMatrix::<f64>::zeros(m, m);
     for &(is, p_size, _, a) in &blocks {
         for &(js, q_size, _, b) in &blocks {
-            // (I_q (x) A + B (x) I_p) vec(Y) = -vec(P_IJ), column-major vec
-            let k = p_size * q_size;
-            let mut mat = [[0.0f64; 5]; 4];
-            for bb in 0..q_size {
-                for aa in 0..p_size {
-                    let row = bb * p_size + aa;
-                    for a2 in 0..p_size {
-                        mat[row][bb * p_size + a2] += a[aa][a2];
-                    }
-                    for b2 in 0..q_size {
-                        mat[row][b2 * p_size + aa] += b[bb][b2];
-                    }
-                    mat[row][4] = -p[(is + aa, js + bb)];
+            let mut c = [[0.0; 2]; 2];
+            for (aa, row) in c.iter_mut().enumerate().take(p_size) {
+                for (bb, v) in row.iter_mut().enumerate().take(q_size) {
+                    *v = -p[(is + aa, js + bb)];
                 }
             }
-            let x = small_solve(&mut mat, k).ok_or_else(|| AnalysisError::Singular {
-                what: "Lyapunov equation: eigenvalues lambda_i + lambda_j = 0 (an undamped or unstable mode)".into(),
-            })?;
+            let sol = block_sylvester(&a, p_size, &b, q_size, &c).ok_or_else(singular_sum)?;
             for bb in 0..q_size {
                 for aa in 0..p_size {
-                    y[(is + aa, js + bb)] = x[bb * p_size + aa];
+                    y[(is + aa, js + bb)] = sol[aa][bb];
                 }
             }
         }
@@ -191,35 +180,6 @@ pub fn modal_lyapunov(
         return Err(refuse(format!("its residual {res:.1e} exceeds {MAX_RESIDUAL:.0e} (a nearly defective F)")));
     }
     Ok(DMatrix::from_fn(m, m, |i, j| xb[(i, j)] * d[i] * d[j]))
-}
-
-/// Gaussian elimination with partial pivoting on the `k x k` system held in the first `k`
-/// columns of `a` (right-hand side in column 4); `None` when a pivot vanishes.
-fn small_solve(a: &mut [[f64; 5]; 4], k: usize) -> Option<[f64; 4]> {
-    let scale = (0..k).flat_map(|i| (0..k).map(move |j| (i, j))).map(|(i, j)| a[i][j].abs()).fold(0.0, f64::max);
-    for c in 0..k {
-        let piv = (c..k).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))?;
-        if !(a[piv][c].abs() > 1e-14 * scale) {
-            return None;
-        }
-        a.swap(c, piv);
-        for r in c + 1..k {
-            let f = a[r][c] / a[c][c];
-            for cc in c..k {
-                a[r][cc] -= f * a[c][cc];
-            }
-            a[r][4] -= f * a[c][4];
-        }
-    }
-    let mut x = [0.0; 4];
-    for r in (0..k).rev() {
-        let mut acc = a[r][4];
-        for cc in r + 1..k {
-            acc -= a[r][cc] * x[cc];
-        }
-        x[r] = acc / a[r][r];
-    }
-    Some(x)
 }
 
 #[cfg(test)]
