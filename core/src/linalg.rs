@@ -42,6 +42,18 @@ pub trait DenseLinalg: Send + Sync {
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError>;
 }
 
+/// `k` probe vectors of length `n` (the columns), entries in $[-1, 1)$ from the additive
+/// golden-ratio recurrence $t \leftarrow \{t + (\sqrt 5 - 1)/2\}$, $t_0 = 1/2$, as $2t - 1$,
+/// filled column by column: reproducible without a seed, and generic (no structured
+/// matrix annihilates them), for checks that probe an operator instead of forming it.
+pub fn probes(n: usize, k: usize) -> DMatrix<f64> {
+    let mut t = 0.5f64;
+    DMatrix::from_fn(n, k, |_, _| {
+        t = (t + 0.618_033_988_749_895).fract();
+        2.0 * t - 1.0
+    })
+}
+
 /// Balance `a` in place by a diagonal similarity `D^-1 a D` with powers of two
 /// (Parlett and Reinsch), so that each row and its column have comparable norms.
 /// Returns the diagonal of `D`: an eigenvector `y` of the balanced matrix is `D y`

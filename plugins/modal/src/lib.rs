@@ -143,7 +143,7 @@ pub fn refinement_pays(values: &[C64], norm: f64, zeros: usize) -> bool {
 }
 
 /// $\max_v \|B A^{-1} C v - C A^{-1} B v\| / (\|B\|_F \|A^{-1} C v\| + \|C\|_F \|A^{-1} B v\|)$
-/// over four seeded random probe vectors $v$: zero for classical damping, of order one
+/// over four probe vectors $v$ ([`imita_core::linalg::probes`]): zero for classical damping, of order one
 /// otherwise (the commutator of two symmetric matrices that do not commute vanishes on
 /// no open set of vectors, so a random probe sees it with probability one). $O(n^2)$ per
 /// probe after the Cholesky factor, where the full commutator costs four $O(n^3)$ products.
@@ -154,14 +154,8 @@ fn commutator_defect(sys: &LinearSystem) -> Option<f64> {
     if nb == 0.0 || nc == 0.0 {
         return Some(0.0);
     }
-    // a fixed quasi-random sequence (the additive golden-ratio recurrence): reproducible, no state
-    let mut t = 0.5f64;
     let mut worst: f64 = 0.0;
-    for _ in 0..4 {
-        let v = DVector::from_fn(n, |_, _| {
-            t = (t + 0.618_033_988_749_895).fract();
-            2.0 * t - 1.0
-        });
+    for v in imita_core::linalg::probes(n, 4).column_iter() {
         let aic = chol.solve(&(&sys.stiffness * &v));
         let aib = chol.solve(&(&sys.damping * &v));
         let scale = nb * aic.norm() + nc * aib.norm();

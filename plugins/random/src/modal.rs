@@ -130,13 +130,8 @@ pub fn modal_lyapunov(
             rhs[(i, c)] = g[(i, c)] / d[i];
         }
     }
-    let mut t = 0.5f64;
-    for c in sources..sources + probes {
-        for i in 0..m {
-            t = (t + 0.618_033_988_749_895).fract();
-            rhs[(i, c)] = if t < 0.5 { -1.0 } else { 1.0 };
-        }
-    }
+    let signs = imita_core::linalg::probes(m, probes).map(|x| if x < 0.0 { -1.0 } else { 1.0 });
+    rhs.columns_mut(sources, probes).copy_from(&signs);
     let sol = ctx.linalg.solve(&v, &rhs).map_err(|e| refuse(format!("the eigenvector basis is singular: {e}")))?;
     let norm1 = |a: nalgebra::DVectorView<'_, f64>| a.iter().map(|x| x.abs()).sum::<f64>();
     let v_norm = (0..m).map(|c| norm1(v.column(c))).fold(0.0, f64::max);
