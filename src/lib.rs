@@ -77,6 +77,7 @@ pub mod json;
 #[cfg(feature = "mpi")]
 pub mod mpi;
 pub mod search;
+pub mod serve;
 pub mod task;
 pub mod train;
 

@@ -42,7 +42,7 @@ pub mod store;
 use std::fmt;
 use std::sync::Arc;
 
-pub use results::{RawPoint, Results, ResultsError, RunSize};
+pub use results::{RawPoint, Results, ResultsError, RunSize, SectionRow};
 pub use runs::{PointRow, RunMeta};
 pub use selector::{CostSource, Prediction, Selector};
 pub use store::{Opened, Record, Store, StoreError};

@@ -28,7 +28,23 @@ use rusqlite::{params, Connection, OptionalExtension};
 pub use crate::runs::{content_hash, PointRow, RunMeta};
 
 /// The schema this build writes and reads.
-pub const RESULTS_SCHEMA: i64 = 1;
+pub const RESULTS_SCHEMA: i64 = 2;
+
+/// The sections of the criterion through a run's designs (schema 2): the task layer's JSON.
+const SECTIONS_TABLE: &str = "CREATE TABLE IF NOT EXISTS sections (
+    run TEXT NOT NULL REFERENCES runs(id) ON DELETE CASCADE, id INTEGER NOT NULL,
+    created INTEGER NOT NULL, data TEXT NOT NULL, PRIMARY KEY (run, id));";
+
+/// A stored section of the criterion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SectionRow {
+    /// Its number within the run, from 1.
+    pub id: i64,
+    /// Seconds since the Unix epoch when it was stored.
+    pub created: i64,
+    /// The task layer's JSON.
+    pub data: String,
+}
 
 /// How long a writer waits for another process's transaction before giving up.
 pub const BUSY_TIMEOUT: Duration = Duration::from_secs(10);
@@ -216,10 +232,16 @@ impl Results {
             Some(v) if v > RESULTS_SCHEMA => {
                 Err(ResultsError::Newer { path: self.path.clone(), found: v, supported: RESULTS_SCHEMA })
             }
+            Some(1) => {
+                // schema 2 adds the sections of the criterion
+                self.c().execute_batch(&format!("BEGIN IMMEDIATE; {SECTIONS_TABLE} INSERT OR REPLACE INTO meta (key, value) VALUES ('schema', '2'); COMMIT;"))
+                    .map_err(|e| self.sql(e))?;
+                Ok(())
+            }
             Some(_) => Ok(()),
             None => {
                 self.c()
-                    .execute_batch(
+                    .execute_batch(&format!(
                         "BEGIN IMMEDIATE;
                          CREATE TABLE IF NOT EXISTS texts (hash TEXT PRIMARY KEY, text TEXT NOT NULL);
                          CREATE TABLE IF NOT EXISTS runs (
@@ -239,9 +261,10 @@ impl Results {
                              run TEXT PRIMARY KEY REFERENCES runs(id) ON DELETE CASCADE, data TEXT NOT NULL);
                          CREATE TABLE IF NOT EXISTS checkpoints (
                              run TEXT PRIMARY KEY REFERENCES runs(id) ON DELETE CASCADE, data TEXT NOT NULL);
-                         INSERT OR REPLACE INTO meta (key, value) VALUES ('schema', '1');
-                         COMMIT;",
-                    )
+                         {SECTIONS_TABLE}
+                         INSERT OR REPLACE INTO meta (key, value) VALUES ('schema', '2');
+                         COMMIT;"
+                    ))
                     .map_err(|e| self.sql(e))?;
                 Ok(())
             }
@@ -469,6 +492,11 @@ impl Results {
     /// point's values in their order (NaN where a failed point has none). What `export`
     /// reads: no map per point.
     pub fn points_raw(&self, id: &str) -> Result<(Vec<String>, Vec<RawPoint>), ResultsError> {
+        self.points_raw_from(id, 0)
+    }
+
+    /// [`Results::points_raw`] from sequence number `from` on (a live run's new points).
+    pub fn points_raw_from(&self, id: &str, from: u64) -> Result<(Vec<String>, Vec<RawPoint>), ResultsError> {
         let c = self.c();
         let names: Vec<String> = match c
             .query_row("SELECT state_names FROM runs WHERE id = ?1", [id], |r| r.get::<_, String>(0))
@@ -479,9 +507,11 @@ impl Results {
             None => return Ok((vec![], vec![])),
         };
         let mut st = c
-            .prepare_cached("SELECT seq, series, x, state, f1, f2, f3, failure FROM points WHERE run = ?1 ORDER BY seq")
+            .prepare_cached(
+                "SELECT seq, series, x, state, f1, f2, f3, failure FROM points WHERE run = ?1 AND seq >= ?2 ORDER BY seq",
+            )
             .map_err(|e| self.sql(e))?;
-        let mut rows = st.query([id]).map_err(|e| self.sql(e))?;
+        let mut rows = st.query(params![id, from as i64]).map_err(|e| self.sql(e))?;
         let mut out = Vec::new();
         while let Some(r) = rows.next().map_err(|e| self.sql(e))? {
             let get = |e: rusqlite::Error| self.sql(e);
@@ -506,6 +536,34 @@ impl Results {
             });
         }
         Ok((names, out))
+    }
+
+    /// Store a section of the criterion through one of run `id`'s designs; its number.
+    pub fn put_section(&self, id: &str, data: &str) -> Result<i64, ResultsError> {
+        let mut c = self.c();
+        let tx = c.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate).map_err(|e| self.sql(e))?;
+        let k: i64 = tx
+            .query_row("SELECT COALESCE(MAX(id), 0) + 1 FROM sections WHERE run = ?1", [id], |r| r.get(0))
+            .map_err(|e| self.sql(e))?;
+        tx.execute(
+            "INSERT INTO sections (run, id, created, data) VALUES (?1, ?2, ?3, ?4)",
+            params![id, k, now(), data],
+        )
+        .map_err(|e| self.sql(e))?;
+        tx.commit().map_err(|e| self.sql(e))?;
+        Ok(k)
+    }
+
+    /// The sections stored with run `id`, oldest first.
+    pub fn sections(&self, id: &str) -> Result<Vec<SectionRow>, ResultsError> {
+        let c = self.c();
+        let mut st = c
+            .prepare_cached("SELECT id, created, data FROM sections WHERE run = ?1 ORDER BY id")
+            .map_err(|e| self.sql(e))?;
+        let rows = st
+            .query_map([id], |r| Ok(SectionRow { id: r.get(0)?, created: r.get(1)?, data: r.get(2)? }))
+            .map_err(|e| self.sql(e))?;
+        rows.collect::<Result<Vec<_>, _>>().map_err(|e| self.sql(e))
     }
 
     /// Remove a run, its points, checkpoint and extremes; false if there was none.

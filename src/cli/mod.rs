@@ -257,6 +257,35 @@ pub(crate) enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// A section of the criterion through a stored design: one or two design variables
+    /// varied over a range, every grid point simulated, F, F1-F3 and every state variable
+    /// along it; stored with the run.
+    #[command(allow_negative_numbers = true)]
+    Sections {
+        /// The run's name.
+        run: String,
+        /// The design held: its place in the run's best list (`imita show RUN`), from 1.
+        #[arg(long, default_value_t = 1)]
+        design: usize,
+        /// The design variables varied: NAME or NAME,NAME.
+        #[arg(long, value_name = "NAME[,NAME]", required = true)]
+        vary: String,
+        /// Their ranges LO:HI[,LO:HI] (default: the task's bounds).
+        #[arg(long, value_name = "LO:HI[,LO:HI]", allow_hyphen_values = true)]
+        range: Option<String>,
+        /// Grid points per varied variable.
+        #[arg(value_parser = count, long, default_value_t = 21)]
+        points: usize,
+        /// Draw the section into this SVG file.
+        #[arg(long, value_name = "FILE.svg")]
+        plot: Option<String>,
+        /// Worker threads.
+        #[arg(value_parser = count, long)]
+        threads: Option<usize>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// The stored optimization runs.
     Runs {
         /// Print JSON.
@@ -270,6 +299,22 @@ pub(crate) enum Command {
     Db {
         #[command(subcommand)]
         what: DbCommand,
+    },
+    /// The dashboard: every run in the results database, live, with the binding-interval
+    /// dialog and sections, in a browser (http://HOST:PORT/?token=...).
+    Serve {
+        /// The address to bind (another than loopback exposes the runs to the network).
+        #[arg(long, default_value = "127.0.0.1")]
+        host: String,
+        /// The port (0: any free one).
+        #[arg(long, default_value_t = 8765)]
+        port: u16,
+        /// The access token every request must carry (default: a random one, printed).
+        #[arg(long, env = "IMITA_TOKEN", hide_env_values = true)]
+        token: Option<String>,
+        /// Worker threads of the jobs it starts.
+        #[arg(value_parser = count, long)]
+        threads: Option<usize>,
     },
     /// A stored run's best designs.
     Show {
@@ -535,6 +580,8 @@ fn execute(cli: Cli) -> Result<()> {
         Command::Optimize { .. }
             | Command::Resume { .. }
             | Command::Runs { .. }
+            | Command::Sections { .. }
+            | Command::Serve { .. }
             | Command::Show { .. }
             | Command::Export { .. }
             | Command::Db { .. }
@@ -621,6 +668,13 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
                 stop: Some(self::progress::stop_on_signals()),
             };
             self::task::resume(engine, &run, &binding, &o, json, None)
+        }
+        Command::Sections { run, design, vary, range, points, plot, threads, json } => {
+            self::task::sections(engine, &run, design, &vary, range.as_deref(), points, plot.as_deref(), threads, json)
+        }
+        Command::Serve { host, port, token, threads } => {
+            let opts = imita::serve::ServeOptions { host, port, token, threads, ..Default::default() };
+            imita::serve::serve(engine, &opts).map_err(Into::into)
         }
         Command::Runs { json, delete: None } => self::task::runs(engine, json),
         Command::Runs { delete: Some(run), .. } => self::task::delete(engine, &run),

@@ -438,3 +438,79 @@ pub fn identification(
     root.present().map_err(|e| anyhow!("{e}"))?;
     Ok(())
 }
+
+/// A section of the criterion: F along one varied variable (the points where a pure
+/// constraint is violated in red, the held design as a vertical line), or over two as a
+/// heat map of log10 F (violating cells hatched darker, the design as a cross).
+pub fn section(path: &str, task: &imita::task::Task, s: &imita::task::section::Section) -> Result<()> {
+    let e = |e: &dyn std::fmt::Display| anyhow!("{e}");
+    let root = SVGBackend::new(path, (900, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(&x))?;
+    let caption = format!("run {}, design {}: section of F ({})", s.run, s.spec.design, task.name);
+    match s.axes.as_slice() {
+        [a] => {
+            let pts: Vec<(f64, f64)> = s.points.iter().map(|p| (p.at[0], p.f)).collect();
+            let (x0, x1) = range(pts.iter().map(|p| p.0));
+            let (y0, y1) = range(pts.iter().map(|p| p.1));
+            let mut chart = ChartBuilder::on(&root)
+                .caption(caption, ("sans-serif", 20))
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(70)
+                .build_cartesian_2d(x0..x1, y0..y1)
+                .map_err(|x| e(&x))?;
+            mesh(&mut chart, &a.name, "F")?;
+            chart.draw_series(LineSeries::new(pts.iter().copied(), BLUE.stroke_width(2))).map_err(|x| e(&x))?;
+            chart
+                .draw_series(s.points.iter().map(|p| {
+                    let c = if p.step == 1 { RED } else { BLUE };
+                    Circle::new((p.at[0], p.f), 3, c.filled())
+                }))
+                .map_err(|x| e(&x))?;
+            chart
+                .draw_series(LineSeries::new([(a.design, y0), (a.design, y1)], BLACK.stroke_width(1)))
+                .map_err(|x| e(&x))?;
+        }
+        [a, b] => {
+            let n = (a.values.len(), b.values.len());
+            let logs: Vec<f64> = s.points.iter().map(|p| p.f.max(1e-300).log10()).collect();
+            let (lo, hi) = range(logs.iter().copied());
+            let cell = |v: &[f64], k: usize| {
+                let h = if v.len() > 1 { 0.5 * (v[1] - v[0]) } else { 0.5 };
+                (v[k] - h, v[k] + h)
+            };
+            let (ax0, ax1) = (cell(&a.values, 0).0, cell(&a.values, n.0 - 1).1);
+            let (bx0, bx1) = (cell(&b.values, 0).0, cell(&b.values, n.1 - 1).1);
+            let mut chart = ChartBuilder::on(&root)
+                .caption(format!("{caption}: log10 F"), ("sans-serif", 20))
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(70)
+                .build_cartesian_2d(ax0..ax1, bx0..bx1)
+                .map_err(|x| e(&x))?;
+            mesh(&mut chart, &a.name, &b.name)?;
+            chart
+                .draw_series(s.points.iter().enumerate().map(|(k, p)| {
+                    let (i, j) = (k / n.1, k % n.1);
+                    let t = ((logs[k] - lo) / (hi - lo)).clamp(0.0, 1.0);
+                    let c = if p.step == 1 {
+                        RGBColor((80.0 + 60.0 * t) as u8, 0, 0)
+                    } else {
+                        RGBColor(
+                            (255.0 * t) as u8,
+                            (255.0 * (1.0 - (2.0 * t - 1.0).abs())) as u8,
+                            (255.0 * (1.0 - t)) as u8,
+                        )
+                    };
+                    let (u0, u1) = cell(&a.values, i);
+                    let (w0, w1) = cell(&b.values, j);
+                    Rectangle::new([(u0, w0), (u1, w1)], c.filled())
+                }))
+                .map_err(|x| e(&x))?;
+            chart.draw_series([Cross::new((a.design, b.design), 8, BLACK.stroke_width(2))]).map_err(|x| e(&x))?;
+        }
+        _ => return Err(anyhow!("a section has one or two varied variables")),
+    }
+    root.present().map_err(|x| e(&x))?;
+    Ok(())
+}

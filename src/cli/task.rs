@@ -502,3 +502,62 @@ pub fn export(engine: &Engine, run: &str, file: &str) -> Result<()> {
     }
     Ok(())
 }
+
+/// `imita sections`.
+#[allow(clippy::too_many_arguments)]
+pub fn sections(
+    engine: &Engine,
+    run: &str,
+    design: usize,
+    vary: &str,
+    range: Option<&str>,
+    points: usize,
+    plot: Option<&str>,
+    threads: Option<usize>,
+    json: bool,
+) -> Result<()> {
+    let vary: Vec<String> = vary.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect();
+    let ranges = match range {
+        None => vec![],
+        Some(r) => r
+            .split(',')
+            .map(|it| {
+                let bad = || BadArgument(format!("--range `{it}`: expected LO:HI"));
+                let (lo, hi) = it.split_once(':').ok_or_else(bad)?;
+                let num = |s: &str| s.trim().parse::<f64>().map_err(|_| bad());
+                Ok([num(lo)?, num(hi)?])
+            })
+            .collect::<Result<Vec<_>>>()?,
+    };
+    let stored = engine.stored_run(run)?;
+    let spec = imita::task::section::SectionSpec { design, vary, ranges, points };
+    let report = super::progress::progress_reporter("section", None);
+    let tell = |done: usize, total: usize| (report.0)(done as f64 / total.max(1) as f64);
+    let control = imita::task::section::SectionControl { progress: Some(&tell), cancel: None, threads };
+    let section = engine.section(&stored, &spec, &control, None)?;
+    if let Some(file) = plot {
+        super::plot::section(file, &stored.task, &section).with_context(|| format!("writing {file}"))?;
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&section).unwrap_or_default());
+        return Ok(());
+    }
+    let names: Vec<&str> = section.axes.iter().map(|a| a.name.as_str()).collect();
+    println!(
+        "section {} of run {} through design {} ({} points, stored; `imita sections` again adds another):",
+        section.id,
+        section.run,
+        spec.design,
+        section.points.len()
+    );
+    println!("{:>14} {:>14} {:>12} {:>12} {:>14}", names.join(" / "), "F", "F1", "F2", "F3");
+    for p in &section.points {
+        let at: Vec<String> = p.at.iter().map(|v| format!("{v:.6e}")).collect();
+        let fail = p.failure.as_deref().map(|f| format!("  (failed: {f})")).unwrap_or_default();
+        println!("{:>14} {:>14.6e} {:>12.3e} {:>12.3e} {:>14.6}{fail}", at.join(" / "), p.f, p.f1, p.f2, p.f3);
+    }
+    if let Some(file) = plot {
+        println!("wrote {file}");
+    }
+    Ok(())
+}

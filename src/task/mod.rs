@@ -7,13 +7,16 @@
 //! The rooms, in pipeline order: [`spec`] parses and validates the task file,
 //! [`design`] writes a design vector into the model text, [`evaluate`] runs the
 //! analyses of one trial point into state variables, [`objective`] scores them
-//! (F = F1 + F2 + F3), and [`run`] drives the searcher and keeps every series in
-//! the results database.
+//! (F = F1 + F2 + F3), [`run`] drives the searcher and keeps every series in
+//! the results database, [`rebind`] re-scores stored points under new binding
+//! intervals, and [`section`] simulates sections of the criterion through a stored design.
 
 pub mod design;
 pub mod evaluate;
 pub mod objective;
+pub mod rebind;
 pub mod run;
+pub mod section;
 pub mod spec;
 
 pub use objective::{Parts, Scorer};

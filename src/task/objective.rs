@@ -141,24 +141,62 @@ impl Scorer {
         get: Option<&dyn Fn(&str) -> f64>,
         bindings: &BTreeMap<String, [f64; 2]>,
     ) -> Parts {
+        match get {
+            Some(get) => self.score_reads(task, Some(&|i: usize| get(self.read_name(task, i))), bindings),
+            None => self.score_reads(task, None, bindings),
+        }
+    }
+
+    /// The name of the `i`-th state variable F reads: the constraints' in order, then the
+    /// minimized quantities', then the criterion's variables ([`Scorer::reads`]).
+    fn read_name<'t>(&'t self, task: &'t Task, i: usize) -> &'t str {
+        let c = task.constraints.len();
+        let mqs = task.minimized();
+        if i < c {
+            &task.constraints[i].state
+        } else if i < c + mqs.len() {
+            &mqs[i - c].side.state
+        } else {
+            self.criterion.as_ref().map(|(_, v)| v[i - c - mqs.len()].as_str()).unwrap_or("")
+        }
+    }
+
+    /// Every state variable F reads, in the order [`Scorer::score_reads`] asks for them.
+    pub fn reads(&self, task: &Task) -> Vec<String> {
+        let n = task.constraints.len()
+            + task.minimized().len()
+            + self.criterion.as_ref().map(|(_, v)| v.len()).unwrap_or(0);
+        (0..n).map(|i| self.read_name(task, i).to_string()).collect()
+    }
+
+    /// [`Scorer::score`] with the `i`-th of [`Scorer::reads`] given by `get(i)` (NaN where
+    /// absent): resolve the names once, score many points.
+    pub fn score_reads(
+        &self,
+        task: &Task,
+        get: Option<&dyn Fn(usize) -> f64>,
+        bindings: &BTreeMap<String, [f64; 2]>,
+    ) -> Parts {
         let Some(get) = get else {
             return Parts { f1: task.penalties.failed, f2: 0.0, f3: 0.0 };
         };
         let p = &task.penalties;
         let (room1, room2, room3) = p.rooms();
-        let f1 = penalty(p.pure, room1, task.constraints.iter().map(|c| (get(&c.state), c.min, c.max)));
+        let c = task.constraints.len();
+        let f1 = penalty(p.pure, room1, task.constraints.iter().enumerate().map(|(i, b)| (get(i), b.min, b.max)));
         let mqs = task.minimized();
-        let f2 = penalty(p.side, room2, mqs.iter().map(|m| (get(&m.side.state), m.side.min, m.side.max)));
+        let f2 = penalty(p.side, room2, mqs.iter().enumerate().map(|(k, m)| (get(c + k), m.side.min, m.side.max)));
         let f3 = match &self.criterion {
             Some((expr, vars)) => {
-                let vals: Vec<f64> = vars.iter().map(|v| get(v)).collect();
+                let vals: Vec<f64> = (0..vars.len()).map(|j| get(c + mqs.len() + j)).collect();
                 expr.eval(&vals).unwrap_or(f64::NAN)
             }
             None => mqs
                 .iter()
-                .map(|m| {
+                .enumerate()
+                .map(|(k, m)| {
                     let b = bindings.get(&m.name).copied().unwrap_or(m.binding);
-                    m.normalized(get(&m.side.state), b).abs()
+                    m.normalized(get(c + k), b).abs()
                 })
                 .fold(0.0, |a: f64, b: f64| if a.is_nan() || b.is_nan() { f64::NAN } else { a.max(b) }),
         };

@@ -19,6 +19,7 @@ use serde::Serialize;
 use super::design::Template;
 use super::evaluate::state_at;
 use super::objective::{Parts, Scorer};
+use super::rebind::{history, merged_bindings, rebind_seed, report_on, rescore, StoredPoints};
 use super::spec::Task;
 use crate::farm::Farm;
 use crate::Engine;
@@ -176,6 +177,7 @@ impl Task {
 }
 
 /// A stored run with its task, ready to continue or to show.
+#[derive(Clone)]
 pub struct Stored {
     /// The run.
     pub meta: RunMeta,
@@ -184,7 +186,7 @@ pub struct Stored {
 }
 
 impl Engine {
-    fn results_db(&self) -> Result<&Results, TaskError> {
+    pub(crate) fn results_db(&self) -> Result<&Results, TaskError> {
         match self.results() {
             Some(r) => Ok(r?),
             None => Err(TaskError::NoDatabase(
@@ -314,19 +316,7 @@ impl Engine {
         let Stored { mut meta, task } = self.stored_run(id)?;
         let store = self.results_db()?;
         let searcher = self.task_searcher(&task)?;
-        let names: Vec<&str> = task.minimized().iter().map(|m| m.name.as_str()).collect();
-        for (name, [lo, hi]) in bindings {
-            if !names.contains(&name.as_str()) {
-                return Err(TaskError::Argument(format!(
-                    "--binding {name}: no minimized quantity `{name}`; the task's are: {}",
-                    if names.is_empty() { "none (it has a criterion)".to_string() } else { names.join(", ") }
-                )));
-            }
-            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                return Err(TaskError::Argument(format!("--binding {name}={lo}:{hi}: expected finite LO < HI")));
-            }
-            meta.bindings.insert(name.clone(), [*lo, *hi]);
-        }
+        meta.bindings = merged_bindings(&task, &meta, bindings)?;
         let mut replay = HashMap::new();
         let (mut state, progress): (Box<dyn SearchState>, (usize, usize)) = if bindings.is_empty() {
             let cp: Checkpoint = serde_json::from_str(&meta.checkpoint).map_err(|e| ResultsError::Damaged {
@@ -346,17 +336,10 @@ impl Engine {
         } else {
             // re-score every stored point from its state variables: no simulation
             let scorer = Scorer::new(&task).map_err(TaskError::Argument)?;
-            let rows = store.points(id)?;
-            let history: Vec<(Vec<f64>, f64)> = rows
-                .iter()
-                .map(|r| {
-                    let st = if r.failure.is_some() { None } else { Some(&r.state) };
-                    (r.x.clone(), scorer.score(&task, st, &meta.bindings).total())
-                })
-                .collect();
+            let points = StoredPoints::load(self, id)?;
+            let history = history(&points, &rescore(&task, &scorer, &points, &meta.bindings));
             meta.rebinds += 1;
-            let seed =
-                o.seed.unwrap_or(task.seed).wrapping_add(0x9e37_79b9_7f4a_7c15u64.wrapping_mul(meta.rebinds as u64));
+            let seed = rebind_seed(o.seed.unwrap_or(task.seed), meta.rebinds);
             (searcher.start_from(&task.bounds(), task.extremes, seed, &history)?, (meta.evaluations, meta.series))
         };
         meta.status = "running".into();
@@ -364,7 +347,7 @@ impl Engine {
         self.run_loop(&task, meta, state.as_mut(), budget, o, farm, progress, replay)
     }
 
-    fn task_searcher(&self, task: &Task) -> Result<Box<dyn imita_core::Searcher>, TaskError> {
+    pub(crate) fn task_searcher(&self, task: &Task) -> Result<Box<dyn imita_core::Searcher>, TaskError> {
         let mut s = self.registry().searcher(&task.searcher)?;
         for (k, v) in &task.settings {
             s.set(k, *v).map_err(|e| TaskError::Argument(format!("{}: task.settings.{k} = {v}: {e}", task.file)))?;
@@ -537,59 +520,9 @@ impl Engine {
 
     /// The report of a stored run: its extremes with their parts and state variables.
     pub fn report(&self, task: &Task, meta: &RunMeta, extremes: &[Extreme]) -> Result<RunReport, TaskError> {
-        let store = self.results_db()?;
-        let rows = store.points(&meta.id)?;
+        let points = StoredPoints::load(self, &meta.id)?;
         let scorer = Scorer::new(task).map_err(TaskError::Argument)?;
-        let by_x: HashMap<Vec<u64>, &PointRow> = rows.iter().map(|r| (key(&r.x), r)).collect();
-        let mut chosen: Vec<(&PointRow, bool, Option<String>)> =
-            extremes.iter().filter_map(|e| by_x.get(&key(&e.x)).map(|r| (*r, e.converged, e.note.clone()))).collect();
-        let rescored = |r: &PointRow| {
-            let st = if r.failure.is_some() { None } else { Some(&r.state) };
-            scorer.score(task, st, &meta.bindings)
-        };
-        let n_extremes = chosen.len();
-        if let Some(top) = rows.iter().min_by(|a, b| rescored(a).total().total_cmp(&rescored(b).total())) {
-            if !chosen.iter().any(|c| c.0.seq == top.seq) {
-                let note =
-                    "the best stored point under the binding intervals in force, not one of the search's extremes";
-                chosen.push((top, false, Some(note.into())));
-            }
-        }
-        let mut best: Vec<Best> = chosen
-            .into_iter()
-            .map(|(r, converged, note)| {
-                let p = rescored(r);
-                let normalized = task
-                    .minimized()
-                    .iter()
-                    .filter_map(|m| {
-                        let b = meta.bindings.get(&m.name).copied().unwrap_or(m.binding);
-                        r.state.get(&m.side.state).map(|v| (m.name.clone(), m.normalized(*v, b)))
-                    })
-                    .collect();
-                Best {
-                    x: task.variables.iter().zip(&r.x).map(|(v, x)| (v.name.clone(), *x)).collect(),
-                    f: p.total(),
-                    f1: p.f1,
-                    f2: p.f2,
-                    f3: p.f3,
-                    state: r.state.clone(),
-                    normalized,
-                    converged,
-                    note,
-                }
-            })
-            .collect();
-        best.sort_by(|a, b| a.f.total_cmp(&b.f));
-        let step = best.first().map(|b| Parts { f1: b.f1, f2: b.f2, f3: b.f3 }.step()).unwrap_or(1);
-        Ok(RunReport {
-            run: meta.id.clone(),
-            evaluations: meta.evaluations,
-            step,
-            best,
-            extremes: n_extremes,
-            simulations: 0,
-            stop: meta.status.clone(),
-        })
+        let parts = rescore(task, &scorer, &points, &meta.bindings);
+        Ok(report_on(task, meta, &points, &parts, extremes))
     }
 }
