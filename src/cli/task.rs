@@ -472,15 +472,13 @@ pub fn export(engine: &Engine, run: &str, file: &str) -> Result<()> {
     writeln!(out, "{}", head.iter().map(|h| csv_field(h)).collect::<Vec<_>>().join(","))?;
     // each state column's place among the stored values, found once
     let at: Vec<Option<usize>> = task.states.iter().map(|s| names.iter().position(|n| n == s)).collect();
-    let index: std::collections::HashMap<&str, usize> =
-        names.iter().enumerate().map(|(i, n)| (n.as_str(), i)).collect();
-    for r in &rows {
+    let points = imita::task::rebind::StoredPoints::new(names, rows);
+    let parts = imita::task::rebind::rescore(task, &scorer, &points, bindings);
+    for (r, p) in points.raw.iter().zip(&parts) {
         write!(out, "{},{}", r.seq, r.series)?;
         for x in &r.x {
             write!(out, ",{x:e}")?;
         }
-        let get = |s: &str| index.get(s).and_then(|&i| r.state.get(i)).copied().unwrap_or(f64::NAN);
-        let p = scorer.score_by(task, r.failure.is_none().then_some(&get as &dyn Fn(&str) -> f64), bindings);
         for v in [p.total(), p.f1, p.f2, p.f3] {
             write!(out, ",{v:e}")?;
         }
@@ -495,7 +493,7 @@ pub fn export(engine: &Engine, run: &str, file: &str) -> Result<()> {
     }
     out.flush()?;
     if file != "-" {
-        println!("wrote {} points of run {run} to {file}", rows.len());
+        println!("wrote {} points of run {run} to {file}", points.len());
         if !line.is_empty() {
             println!("F scored under the binding intervals {line}");
         }

@@ -110,10 +110,6 @@ pub fn rebind_seed(seed: u64, rebinds: usize) -> u64 {
     seed.wrapping_add(0x9e37_79b9_7f4a_7c15u64.wrapping_mul(rebinds as u64))
 }
 
-fn key(x: &[f64]) -> Vec<u64> {
-    x.iter().map(|v| v.to_bits()).collect()
-}
-
 /// The bindings of `meta` with `changes` applied, each checked against the task.
 pub fn merged_bindings(
     task: &Task,
@@ -169,9 +165,12 @@ pub fn report_on(
     parts: &[Parts],
     extremes: &[Extreme],
 ) -> RunReport {
-    let by_x: HashMap<Vec<u64>, usize> = points.raw.iter().enumerate().map(|(i, r)| (key(&r.x), i)).collect();
-    let mut chosen: Vec<(usize, bool, Option<String>)> =
-        extremes.iter().filter_map(|e| by_x.get(&key(&e.x)).map(|&i| (i, e.converged, e.note.clone()))).collect();
+    // each extreme's stored point (the last stored at its x): a scan per extreme, no index of every point
+    let same = |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(u, v)| u.to_bits() == v.to_bits());
+    let mut chosen: Vec<(usize, bool, Option<String>)> = extremes
+        .iter()
+        .filter_map(|e| points.raw.iter().rposition(|r| same(&r.x, &e.x)).map(|i| (i, e.converged, e.note.clone())))
+        .collect();
     let n_extremes = chosen.len();
     let top = (0..parts.len()).min_by(|&a, &b| parts[a].total().total_cmp(&parts[b].total()));
     if let Some(top) = top {

@@ -79,6 +79,21 @@
       for (let i = 0; i < xs.length; i++) { const f = F[i]; if (f !== null && f > 0) ys[step[i] - 1][i] = f; else if (f !== null) ys[step[i] - 1][i] = 1e-12; }
       return [xs, ...ys];
     }
+    // a scatter of many points: small squares straight onto the canvas (uPlot's own point
+    // markers are arcs, which 100 000 points make slow)
+    function dots(u, si, i0, i1) {
+      const ctx = u.ctx, xs = u.data[0], ys = u.data[si], r = Math.max(1, Math.round(1.5 * devicePixelRatio));
+      const { left, top, width, height } = u.bbox;
+      ctx.save(); ctx.beginPath(); ctx.rect(left, top, width, height); ctx.clip();
+      ctx.fillStyle = COLORS[si];
+      for (let i = i0; i <= i1; i++) {
+        const y = ys[i];
+        if (y === null || y === undefined) continue;
+        ctx.fillRect(u.valToPos(xs[i], "x", true) - r / 2, u.valToPos(y, "y", true) - r / 2, r, r);
+      }
+      ctx.restore();
+      return null;
+    }
     function drawHistory() {
       const F = S.preview ? S.preview.F : S.F, step = S.preview ? S.preview.step : S.step;
       const d = historyData(F, step);
@@ -87,7 +102,7 @@
         S.plots.history = new uPlot({
           width: w, height: 280, scales: { x: { time: false }, y: { distr: 3 } }, legend: { show: true },
           axes: [{ label: "trial point (sequence number)" }, { label: "F" }],
-          series: [{ label: "seq" }, ...[1, 2, 3].map((k) => ({ label: "step " + k, stroke: COLORS[k], fill: COLORS[k], paths: () => null, points: { show: true, size: 3, fill: COLORS[k], stroke: COLORS[k] } }))],
+          series: [{ label: "seq" }, ...[1, 2, 3].map((k) => ({ label: "step " + k, stroke: COLORS[k], fill: COLORS[k], paths: dots, points: { show: false } }))],
         }, d, $("history"));
       } else S.plots.history.setData(d);
     }
@@ -151,7 +166,16 @@
       g.clearRect(0, 0, c.width, c.height);
       const F = S.preview ? S.preview.F : S.F;
       const n = Math.max(2, +$("pc-n").value || 50);
-      const idx = [...F.keys()].filter((i) => F[i] !== null).sort((a, b) => F[a] - F[b]).slice(0, n);
+      // the best n in one pass (a sorted list of at most n)
+      const idx = [];
+      for (let i = 0; i < F.length; i++) {
+        const f = F[i];
+        if (f === null || (idx.length === n && f >= F[idx[n - 1]])) continue;
+        let k = idx.length;
+        while (k > 0 && F[idx[k - 1]] > f) k--;
+        idx.splice(k, 0, i);
+        if (idx.length > n) idx.pop();
+      }
       const vars = data.variables, m = vars.length, pad = 40;
       const X = (k) => pad + (m === 1 ? (c.width - 2 * pad) / 2 : (k * (c.width - 2 * pad)) / (m - 1));
       const Y = (k, v) => { const { min, max } = vars[k]; return c.height - 30 - ((v - min) / (max - min || 1)) * (c.height - 60); };
@@ -220,8 +244,15 @@
         const ch = changes();
         if (!Object.keys(ch).length) { S.preview = null; S.report = data.report; }
         else { const r = await api(base + "/rescore", { bindings: ch }); S.preview = r; S.report = r.report; $("rescore-note").textContent = `re-scored ${r.F.length} stored points in ${r.server_ms.toFixed(1)} ms on the server (preview: not stored)`; }
-        bestTable(S.report); drawHistory(); parallel();
+        const t1 = performance.now();
+        bestTable(S.report);
+        const t2 = performance.now();
+        drawHistory();
+        const t3 = performance.now();
+        parallel();
+        const t4 = performance.now();
         await new Promise((res) => requestAnimationFrame(() => res()));
+        S.timings = { fetch: t1 - performance.getEntriesByName("rebind-start").pop().startTime, best: t2 - t1, history: t3 - t2, parallel: t4 - t3, frame: performance.now() - t4 };
         performance.mark("rebind-end");
         const m = performance.measure("rebind", "rebind-start", "rebind-end");
         S.lastRebindMs = m.duration;
@@ -247,7 +278,13 @@
     }
 
     // --- points, live
-    async function points(all) {
+    // one load at a time: a live update never appends what the first load is still reading
+    let loading = Promise.resolve();
+    function points(all) {
+      loading = loading.then(() => loadPoints(all)).catch((e) => flash(e.message, true));
+      return loading;
+    }
+    async function loadPoints(all) {
       const from = all ? 0 : S.seq.length;
       const p = await api(base + "/points?from=" + from);
       if (all) { S.seq = []; S.F = []; S.step = []; S.x = data.variables.map(() => []); }
