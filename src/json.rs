@@ -329,3 +329,112 @@ pub fn explain(m: &Model, e: &Explained) -> Value {
     }
     json!({"model": m.name, "features": m.features(), "machine": imita_registry::store::machine_fingerprint(), "kinds": out})
 }
+
+/// Non-finite numbers as `null` (JSON has no NaN).
+fn finite_or_null(v: f64) -> Value {
+    if v.is_finite() {
+        json!(v)
+    } else {
+        Value::Null
+    }
+}
+
+/// What the dashboard's run page is built on: the run's state, its task's variables, constraints and
+/// minimized quantities with their intervals in force, and the report `show --json` prints.
+pub fn run_page(
+    stored: &crate::task::run::Stored,
+    points: &crate::task::rebind::StoredPoints,
+    parts: &[crate::task::Parts],
+    report: &crate::task::RunReport,
+) -> Value {
+    let t = &stored.task;
+    let m = &stored.meta;
+    let in_force: BTreeMap<String, ([f64; 2], bool)> =
+        t.bindings_in_force(&m.bindings).into_iter().map(|(n, b, set)| (n, (b, set))).collect();
+    let minimized: Vec<Value> = t
+        .minimized()
+        .iter()
+        .map(|q| {
+            let (b, set) = in_force.get(&q.name).copied().unwrap_or((q.binding, false));
+            json!({ "name": q.name, "state": q.side.state, "side": [finite_or_null(q.side.min), finite_or_null(q.side.max)],
+                "unit": q.side.unit, "task_binding": q.binding, "binding": b, "rebound": set,
+                "normalize": format!("{:?}", q.normalize).to_lowercase() })
+        })
+        .collect();
+    let best = parts.iter().copied().min_by(|a, b| a.total().total_cmp(&b.total()));
+    json!({
+        "run": m.id, "status": m.status, "task_file": m.task_file, "task": t.name, "created": m.created,
+        "evaluations": m.evaluations, "series": m.series, "step": m.step, "rebinds": m.rebinds,
+        "bindings": m.bindings, "max_evals": t.max_evals,
+        "best_parts": best.map(|p| json!({"F": p.total(), "F1": p.f1, "F2": p.f2, "F3": p.f3})),
+        "variables": t.variables.iter().map(|x| json!({"name": x.name, "min": x.min, "max": x.max})).collect::<Vec<_>>(),
+        "constraints": t.constraints.iter().map(|c| json!({"state": c.state, "min": finite_or_null(c.min), "max": finite_or_null(c.max), "unit": c.unit})).collect::<Vec<_>>(),
+        "minimized": minimized,
+        "criterion": matches!(t.goal, crate::task::spec::Goal::Criterion { .. }),
+        "states": points.names,
+        "report": report,
+    })
+}
+
+/// Every stored point from `from` on: sequence number, F and step under the intervals in
+/// force, and the design vector by variable (columns).
+pub fn point_columns(
+    task: &crate::task::Task,
+    points: &crate::task::rebind::StoredPoints,
+    parts: &[crate::task::Parts],
+    from: usize,
+) -> Value {
+    let from = from.min(points.len());
+    let raw = &points.raw[from..];
+    let parts = &parts[from..];
+    let dims = task.variables.len();
+    let x: Vec<Vec<Value>> = (0..dims)
+        .map(|k| raw.iter().map(|p| finite_or_null(p.x.get(k).copied().unwrap_or(f64::NAN))).collect())
+        .collect();
+    json!({
+        "from": from,
+        "seq": raw.iter().map(|p| p.seq).collect::<Vec<_>>(),
+        "F": parts.iter().map(|p| finite_or_null(p.total())).collect::<Vec<_>>(),
+        "step": parts.iter().map(|p| p.step()).collect::<Vec<_>>(),
+        "x": x,
+    })
+}
+
+/// One state variable over every stored point (`null` where a point failed).
+pub fn state_column(points: &crate::task::rebind::StoredPoints, name: &str) -> Option<Value> {
+    if !points.names.iter().any(|n| n == name) {
+        return None;
+    }
+    Some(
+        json!({ "name": name, "values": (0..points.len()).map(|i| finite_or_null(points.get(i, name))).collect::<Vec<_>>() }),
+    )
+}
+
+/// The dashboard's preview of new binding intervals: the report `resume --binding ...
+/// --max-evals 0` gives (`Engine::rebound`), every stored point's F and step under them, and
+/// the server's time in milliseconds.
+/// With `arrays` false, F and step are left out (the dashboard takes them as binary arrays).
+pub fn preview(report: &crate::task::RunReport, parts: &[crate::task::Parts], ms: f64, arrays: bool) -> Value {
+    let mut v = json!({ "report": report, "server_ms": ms, "points": parts.len() });
+    if arrays {
+        v["F"] = parts.iter().map(|p| finite_or_null(p.total())).collect();
+        v["step"] = parts.iter().map(|p| p.step()).collect();
+    }
+    v
+}
+
+/// `YYYY-MM-DD HH:MM` (UTC) of seconds since the Unix epoch, as the fronts show a run's start.
+pub fn utc_minute(secs: u64) -> String {
+    let days = (secs / 86_400) as i64;
+    let (h, m) = ((secs % 86_400) / 3600, (secs % 3600) / 60);
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let mo = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(mo <= 2);
+    format!("{y:04}-{mo:02}-{d:02} {h:02}:{m:02}")
+}

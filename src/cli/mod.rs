@@ -674,7 +674,19 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
         }
         Command::Serve { host, port, token, threads } => {
             let opts = imita::serve::ServeOptions { host, port, token, threads, ..Default::default() };
-            imita::serve::serve(engine, &opts).map_err(Into::into)
+            let ready = |l: &imita::serve::Listening| {
+                if l.exposed {
+                    eprintln!(
+                        "warning: serving beyond the loopback address: anyone who can reach it and knows the \
+                         token can read and change the runs"
+                    );
+                }
+                println!("imita serve: {}", l.url);
+                println!("(the results database {}; Ctrl-C stops)", l.db.display());
+                use std::io::Write as _;
+                let _ = std::io::stdout().flush();
+            };
+            imita::serve::serve(engine, &opts, &ready).map_err(Into::into)
         }
         Command::Runs { json, delete: None } => self::task::runs(engine, json),
         Command::Runs { delete: Some(run), .. } => self::task::delete(engine, &run),

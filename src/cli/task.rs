@@ -302,22 +302,6 @@ fn results(engine: &Engine) -> Result<&imita::registry::Results> {
     }
 }
 
-fn date(secs: u64) -> String {
-    // civil date from days since the epoch (Howard Hinnant's algorithm), UTC
-    let days = (secs / 86_400) as i64;
-    let (h, m) = ((secs % 86_400) / 3600, (secs % 3600) / 60);
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let mo = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(mo <= 2);
-    format!("{y:04}-{mo:02}-{d:02} {h:02}:{m:02}")
-}
-
 /// `imita runs`: every run with its state, start, evaluations and best F.
 pub fn runs(engine: &Engine, json: bool) -> Result<()> {
     let store = results(engine)?;
@@ -342,7 +326,7 @@ pub fn runs(engine: &Engine, json: bool) -> Result<()> {
             "{:<24} {:<12} {:<17} {:>11} {:>4} {:>14} {:>8}  {}",
             m.id,
             m.status,
-            date(m.created),
+            imita::json::utc_minute(m.created),
             m.evaluations,
             m.step,
             b,

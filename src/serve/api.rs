@@ -1,13 +1,13 @@
-//! The dashboard's JSON: the same functions the command line prints through
-//! (`imita::json::runs` for `runs --json`, the task layer's reports for `show
-//! --json` and `resume --max-evals 0 --json`, its sections for `sections
-//! --json`), over a cache of each run's stored points that follows a live run
-//! series by series.
+//! The dashboard's view of the runs: a cache of each run's stored points (and
+//! their parts of F under the intervals in force) that follows a live run series
+//! by series. What the pages show is built from it by `imita::json` (`run_page`,
+//! `point_columns`, `state_column`, `preview`), with the same task-layer reports the
+//! command line prints (`show --json`, `resume --max-evals 0 --json`).
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
-use serde_json::{json, Value};
+use serde_json::Value;
 
 use crate::task::objective::{Parts, Scorer};
 use crate::task::rebind::{report_on, rescore, StoredPoints};
@@ -84,74 +84,6 @@ impl Views {
     }
 }
 
-/// Non-finite numbers as `null` (JSON has no NaN).
-fn num(v: f64) -> Value {
-    if v.is_finite() {
-        json!(v)
-    } else {
-        Value::Null
-    }
-}
-
-/// What the run page is built on: the run's state, its task's variables, constraints and
-/// minimized quantities with their intervals in force, and the report `show --json` prints.
-pub fn run_json(v: &RunView) -> Value {
-    let t = &v.stored.task;
-    let m = &v.stored.meta;
-    let report = v.report();
-    let in_force: BTreeMap<String, ([f64; 2], bool)> =
-        t.bindings_in_force(&m.bindings).into_iter().map(|(n, b, set)| (n, (b, set))).collect();
-    let minimized: Vec<Value> = t
-        .minimized()
-        .iter()
-        .map(|q| {
-            let (b, set) = in_force.get(&q.name).copied().unwrap_or((q.binding, false));
-            json!({ "name": q.name, "state": q.side.state, "side": [num(q.side.min), num(q.side.max)],
-                "unit": q.side.unit, "task_binding": q.binding, "binding": b, "rebound": set,
-                "normalize": format!("{:?}", q.normalize).to_lowercase() })
-        })
-        .collect();
-    let best = v.parts.iter().copied().min_by(|a, b| a.total().total_cmp(&b.total()));
-    json!({
-        "run": m.id, "status": m.status, "task_file": m.task_file, "task": t.name, "created": m.created,
-        "evaluations": m.evaluations, "series": m.series, "step": m.step, "rebinds": m.rebinds,
-        "bindings": m.bindings, "max_evals": t.max_evals,
-        "best_parts": best.map(|p| json!({"F": p.total(), "F1": p.f1, "F2": p.f2, "F3": p.f3})),
-        "variables": t.variables.iter().map(|x| json!({"name": x.name, "min": x.min, "max": x.max})).collect::<Vec<_>>(),
-        "constraints": t.constraints.iter().map(|c| json!({"state": c.state, "min": num(c.min), "max": num(c.max), "unit": c.unit})).collect::<Vec<_>>(),
-        "minimized": minimized,
-        "criterion": matches!(t.goal, crate::task::spec::Goal::Criterion { .. }),
-        "states": v.points.names,
-        "report": report,
-    })
-}
-
-/// Every stored point from `from` on: sequence number, F and step under the intervals in
-/// force, and the design vector by variable (columns).
-pub fn points_json(v: &RunView, from: usize) -> Value {
-    let from = from.min(v.points.len());
-    let raw = &v.points.raw[from..];
-    let parts = &v.parts[from..];
-    let dims = v.stored.task.variables.len();
-    let x: Vec<Vec<Value>> =
-        (0..dims).map(|k| raw.iter().map(|p| num(p.x.get(k).copied().unwrap_or(f64::NAN))).collect()).collect();
-    json!({
-        "from": from,
-        "seq": raw.iter().map(|p| p.seq).collect::<Vec<_>>(),
-        "F": parts.iter().map(|p| num(p.total())).collect::<Vec<_>>(),
-        "step": parts.iter().map(|p| p.step()).collect::<Vec<_>>(),
-        "x": x,
-    })
-}
-
-/// One state variable over every stored point (`null` where a point failed).
-pub fn column_json(v: &RunView, name: &str) -> Option<Value> {
-    if !v.points.names.iter().any(|n| n == name) {
-        return None;
-    }
-    Some(json!({ "name": name, "values": (0..v.points.len()).map(|i| num(v.points.get(i, name))).collect::<Vec<_>>() }))
-}
-
 /// Parse `{"bindings": {"NAME": [LO, HI], ...}}`.
 pub fn bindings_of(body: &Value) -> Result<Vec<(String, [f64; 2])>, String> {
     let Some(b) = body.get("bindings") else { return Ok(vec![]) };
@@ -164,16 +96,36 @@ pub fn bindings_of(body: &Value) -> Result<Vec<(String, [f64; 2])>, String> {
         .collect()
 }
 
-/// The preview of new intervals: the report `resume --max-evals 0` would give, and every
-/// point's F and step under them.
-pub fn rescore_json(engine: &Engine, v: &RunView, changes: &[(String, [f64; 2])]) -> Result<Value, TaskError> {
-    let t0 = std::time::Instant::now();
-    let (report, parts) = engine.rebound(&v.stored, &v.points, changes)?;
-    let ms = t0.elapsed().as_secs_f64() * 1e3;
-    Ok(json!({
-        "report": report,
-        "F": parts.iter().map(|p| num(p.total())).collect::<Vec<_>>(),
-        "step": parts.iter().map(|p| p.step()).collect::<Vec<_>>(),
-        "server_ms": ms,
-    }))
+impl RunView {
+    /// The run page's data (`imita::json::run_page`).
+    pub fn json(&self) -> Value {
+        crate::json::run_page(&self.stored, &self.points, &self.parts, &self.report())
+    }
+
+    /// The preview of `changes` (`imita::json::preview`) as JSON.
+    pub fn preview(&self, engine: &Engine, changes: &[(String, [f64; 2])]) -> Result<Value, TaskError> {
+        let t0 = std::time::Instant::now();
+        let (report, parts) = engine.rebound(&self.stored, &self.points, changes)?;
+        Ok(crate::json::preview(&report, &parts, t0.elapsed().as_secs_f64() * 1e3, true))
+    }
+
+    /// The preview as the page takes it: `u32` length (little-endian) of the JSON head
+    /// (without the arrays), the head, zeros up to a multiple of 8 bytes, every point's F as
+    /// little-endian f64 (NaN where undefined), every point's step as a byte. Exact, and
+    /// read by the browser without parsing 100 000 numbers.
+    pub fn preview_binary(&self, engine: &Engine, changes: &[(String, [f64; 2])]) -> Result<Vec<u8>, TaskError> {
+        let t0 = std::time::Instant::now();
+        let (report, parts) = engine.rebound(&self.stored, &self.points, changes)?;
+        let head = crate::json::preview(&report, &parts, t0.elapsed().as_secs_f64() * 1e3, false).to_string();
+        let mut out = Vec::with_capacity(head.len() + 16 + 9 * parts.len());
+        out.extend_from_slice(&(head.len() as u32).to_le_bytes());
+        out.extend_from_slice(head.as_bytes());
+        out.resize(out.len().next_multiple_of(8), 0);
+        for p in &parts {
+            let f = p.total();
+            out.extend_from_slice(&(if f.is_finite() { f } else { f64::NAN }).to_le_bytes());
+        }
+        out.extend(parts.iter().map(|p| p.step()));
+        Ok(out)
+    }
 }

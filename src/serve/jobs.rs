@@ -64,6 +64,16 @@ impl Job {
         s.total = total;
     }
 
+    /// Do its work (a panic ends it `failed`, not the server) and keep what it produced.
+    pub fn run<T: Serialize, E: std::fmt::Display>(&self, work: impl FnOnce() -> Result<T, E>) {
+        let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(work));
+        self.end(match out {
+            Ok(Ok(r)) => Ok(serde_json::to_value(&r).unwrap_or_default()),
+            Ok(Err(e)) => Err(e.to_string()),
+            Err(p) => Err(format!("the job panicked: {}", crate::farm::panic_text(&p))),
+        });
+    }
+
     /// Its end: a result or an error.
     pub fn end(&self, out: Result<Value, String>) {
         let mut s = self.status.lock().unwrap_or_else(|e| e.into_inner());

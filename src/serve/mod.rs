@@ -98,8 +98,19 @@ struct Server<'e> {
     jobs: Jobs,
 }
 
-/// Serve until the process ends.
-pub fn serve(engine: &Engine, o: &ServeOptions) -> Result<(), ServeError> {
+/// Where the server listens, told once it does.
+#[derive(Debug, Clone)]
+pub struct Listening {
+    /// The address to open, with the token.
+    pub url: String,
+    /// The results database served.
+    pub db: std::path::PathBuf,
+    /// Bound to an address other than loopback: others on the network can reach it.
+    pub exposed: bool,
+}
+
+/// Serve until the process ends; `ready` is told where, once listening.
+pub fn serve(engine: &Engine, o: &ServeOptions, ready: &dyn Fn(&Listening)) -> Result<(), ServeError> {
     let token = o.token.clone().unwrap_or_else(random_token);
     if token.is_empty() || !token.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_') {
         return Err(ServeError::Argument("--token: expected letters, digits, `-` or `_`".into()));
@@ -109,17 +120,12 @@ pub fn serve(engine: &Engine, o: &ServeOptions) -> Result<(), ServeError> {
     let addr = format!("{}:{}", o.host, o.port);
     let listener = TcpListener::bind(&addr).map_err(|source| ServeError::Bind { addr: addr.clone(), source })?;
     let local: SocketAddr = listener.local_addr().map_err(|source| ServeError::Bind { addr: addr.clone(), source })?;
-    if !local.ip().is_loopback() {
-        eprintln!(
-            "warning: serving on {local}, not the loopback address: anyone who can reach it and knows the token \
-             can read and change the runs"
-        );
-    }
     let shown = if local.ip().is_unspecified() { format!("127.0.0.1:{}", local.port()) } else { local.to_string() };
-    println!("imita serve: http://{shown}/?token={token}");
-    println!("(the results database {}; Ctrl-C stops)", engine.results_db()?.path().display());
-    use std::io::Write as _;
-    let _ = std::io::stdout().flush();
+    ready(&Listening {
+        url: format!("http://{shown}/?token={token}"),
+        db: engine.results_db()?.path().to_path_buf(),
+        exposed: !local.ip().is_loopback(),
+    });
     let server = Server { engine, token, threads: o.threads, views: api::Views::default(), jobs: Jobs::default() };
     std::thread::scope(|scope| {
         for stream in listener.incoming() {
@@ -182,15 +188,15 @@ impl<'e> Server<'e> {
                 .store()
                 .and_then(|s| crate::json::runs(s).map_err(|e| err(e.into())))
                 .map(|v| Response::json(200, &v)),
-            ("GET", ["api", "runs", id]) => self.with_view(id, |v| Ok(api::run_json(v))),
+            ("GET", ["api", "runs", id]) => self.with_view(id, |v| Ok(v.json())),
             ("GET", ["api", "runs", id, "points"]) => {
                 let from = req.query.get("from").and_then(|s| s.parse().ok()).unwrap_or(0);
-                self.with_view(id, |v| Ok(api::points_json(v, from)))
+                self.with_view(id, |v| Ok(crate::json::point_columns(&v.stored.task, &v.points, &v.parts, from)))
             }
             ("GET", ["api", "runs", id, "column"]) => {
                 let name = req.query.get("name").cloned().unwrap_or_default();
                 self.with_view(id, |v| {
-                    api::column_json(v, &name)
+                    crate::json::state_column(&v.points, &name)
                         .ok_or_else(|| Response::error(404, format!("no state variable `{name}`")))
                 })
             }
@@ -199,7 +205,15 @@ impl<'e> Server<'e> {
             }
             ("POST", ["api", "runs", id, "rescore"]) => body().and_then(|b| {
                 let changes = api::bindings_of(&b).map_err(|e| Response::error(400, e))?;
-                self.with_view(id, |v| api::rescore_json(self.engine, v, &changes).map_err(err))
+                if req.query.get("format").map(String::as_str) == Some("binary") {
+                    let view = self.views.get(self.engine, id).map_err(err)?;
+                    let v = view.lock().unwrap_or_else(|e| e.into_inner());
+                    v.preview_binary(self.engine, &changes)
+                        .map(|b| Response::new(200, "application/octet-stream", b))
+                        .map_err(err)
+                } else {
+                    self.with_view(id, |v| v.preview(self.engine, &changes).map_err(err))
+                }
             }),
             ("POST", ["api", "runs", id, "apply"]) => body().and_then(|b| self.apply(id, &b)),
             ("POST", ["api", "runs", id, "resume"]) => body().and_then(|b| self.start_resume(id, &b, scope)),
@@ -295,12 +309,7 @@ impl<'e> Server<'e> {
                 stop: Some(j.cancel.clone()),
                 ..Default::default()
             };
-            let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.engine.resume(&id, &changes, &o)));
-            j.end(match out {
-                Ok(Ok(r)) => Ok(serde_json::to_value(&r).unwrap_or_default()),
-                Ok(Err(e)) => Err(e.to_string()),
-                Err(p) => Err(format!("the job panicked: {}", crate::farm::panic_text(&p))),
-            });
+            j.run(|| self.engine.resume(&id, &changes, &o));
         });
         Ok(Response::json(202, &job.json()))
     }
@@ -320,14 +329,7 @@ impl<'e> Server<'e> {
         scope.spawn(move || {
             let tell = |done: usize, total: usize| j.progress(done, total);
             let control = SectionControl { progress: Some(&tell), cancel: Some(&j.cancel), threads: self.threads };
-            let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                self.engine.section(&stored, &spec, &control, None)
-            }));
-            j.end(match out {
-                Ok(Ok(s)) => Ok(serde_json::to_value(&s).unwrap_or_default()),
-                Ok(Err(e)) => Err(e.to_string()),
-                Err(p) => Err(format!("the job panicked: {}", crate::farm::panic_text(&p))),
-            });
+            j.run(|| self.engine.section(&stored, &spec, &control, None));
         });
         Ok(Response::json(202, &job.json()))
     }
@@ -402,7 +404,7 @@ impl<'e> Server<'e> {
     fn run_page(&self, id: &str) -> Result<Response, Response> {
         let view = self.views.get(self.engine, id).map_err(err)?;
         let v = view.lock().unwrap_or_else(|e| e.into_inner());
-        Ok(Response::new(200, "text/html; charset=utf-8", pages::run(&v.stored, &api::run_json(&v))))
+        Ok(Response::new(200, "text/html; charset=utf-8", pages::run(&v.stored, &v.json())))
     }
 }
 

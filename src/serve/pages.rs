@@ -54,21 +54,6 @@ fn page(title: &str, body: &str, script: &str) -> String {
     )
 }
 
-fn date(secs: u64) -> String {
-    let days = (secs / 86_400) as i64;
-    let (h, m) = ((secs % 86_400) / 3600, (secs % 3600) / 60);
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let mo = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(mo <= 2);
-    format!("{y:04}-{mo:02}-{d:02} {h:02}:{m:02}")
-}
-
 /// The runs page, from the JSON `imita runs --json` prints.
 pub fn runs(runs: &Value) -> String {
     let mut rows = String::new();
@@ -82,7 +67,7 @@ pub fn runs(runs: &Value) -> String {
              <td class=\"num step\">{}</td><td class=\"num best\" data-value=\"{}\">{best}</td><td>{}</td>\
              <td><button class=\"danger\" data-delete=\"{ide}\">delete</button></td></tr>",
             esc(r["task"].as_str().unwrap_or_default()),
-            date(r["created"].as_u64().unwrap_or(0)),
+            crate::json::utc_minute(r["created"].as_u64().unwrap_or(0)),
             r["evaluations"],
             r["step"],
             r["best_f"],

@@ -227,6 +227,18 @@ def test_run_page_binding_dialog_and_section_equal_the_cli(tmp_path, browser):
         assert [x["id"] for x in stored_sections] == [1, 2]  # the page's, then the command line's
         d.execute_script("document.getElementById('sections').scrollIntoView()")
         shot(d, "section.png")
+
+        # a 2-D section: a heat map with contours, the same numbers as the command line's
+        d.execute_script("const v = document.getElementById('s-var2'); v.value = 'k_mount'; v.dispatchEvent(new Event('change'));"
+                         "document.getElementById('s-points').value = '7'")
+        d.find_element(By.ID, "s-run").click()
+        wait(d, "return document.querySelector('#section-plot').getAttribute('data-section') === '3'", what="the 2-D section")
+        page = [cells(r) for r in d.find_elements(By.CSS_SELECTOR, "#section-table tbody tr")]
+        cli = imita_json(tmp_path, "sections", "dash", "--vary", "k_iso,k_mount", "--points", "7")
+        assert len(page) == 49
+        assert page == [[*p["at"], p["F"], p["F1"], p["F2"], p["F3"]] for p in cli["points"]]
+        d.execute_script("document.getElementById('sections').scrollIntoView()")
+        shot(d, "section-2d.png")
     finally:
         s.stop()
 

@@ -86,10 +86,15 @@
       const { left, top, width, height } = u.bbox;
       ctx.save(); ctx.beginPath(); ctx.rect(left, top, width, height); ctx.clip();
       ctx.fillStyle = COLORS[si];
+      // one square per device pixel: points that land on a pixel already drawn are skipped
+      const W = Math.ceil(width) + 1, H = Math.ceil(height) + 1, seen = new Uint8Array(W * H);
       for (let i = i0; i <= i1; i++) {
         const y = ys[i];
         if (y === null || y === undefined) continue;
-        ctx.fillRect(u.valToPos(xs[i], "x", true) - r / 2, u.valToPos(y, "y", true) - r / 2, r, r);
+        const px = Math.round(u.valToPos(xs[i], "x", true)), py = Math.round(u.valToPos(y, "y", true));
+        const k = (py - Math.floor(top)) * W + (px - Math.floor(left));
+        if (k >= 0 && k < seen.length) { if (seen[k]) continue; seen[k] = 1; }
+        ctx.fillRect(px - r / 2, py - r / 2, r, r);
       }
       ctx.restore();
       return null;
@@ -235,6 +240,18 @@
       for (const m of data.minimized) { const c = current[m.name]; if (c[0] !== m.binding[0] || c[1] !== m.binding[1]) out[m.name] = c.slice(); }
       return out;
     }
+    // the server's binary preview: a JSON head, then F (f64) and the step (u8) of every point
+    async function preview(ch) {
+      const r = await fetch(base + "/rescore?format=binary", { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify({ bindings: ch }) });
+      if (!r.ok) { const j = await r.json().catch(() => ({})); throw new Error(j.error || "HTTP " + r.status); }
+      const buf = await r.arrayBuffer(), n = new DataView(buf).getUint32(0, true);
+      const head = JSON.parse(new TextDecoder().decode(new Uint8Array(buf, 4, n)));
+      const off = Math.ceil((4 + n) / 8) * 8, m = head.points;
+      const F64 = new Float64Array(buf, off, m), steps = new Uint8Array(buf, off + 8 * m, m);
+      head.F = Array.from(F64, (f) => (Number.isNaN(f) ? null : f));
+      head.step = Array.from(steps);
+      return head;
+    }
     let pending = false, again = false;
     async function rescore() {
       performance.mark("rebind-start");
@@ -243,7 +260,7 @@
       try {
         const ch = changes();
         if (!Object.keys(ch).length) { S.preview = null; S.report = data.report; }
-        else { const r = await api(base + "/rescore", { bindings: ch }); S.preview = r; S.report = r.report; $("rescore-note").textContent = `re-scored ${r.F.length} stored points in ${r.server_ms.toFixed(1)} ms on the server (preview: not stored)`; }
+        else { const r = await preview(ch); S.preview = r; S.report = r.report; $("rescore-note").textContent = `re-scored ${r.F.length} stored points in ${r.server_ms.toFixed(1)} ms on the server (preview: not stored)`; }
         const t1 = performance.now();
         bestTable(S.report);
         const t2 = performance.now();
