@@ -722,6 +722,29 @@ mod tests {
     }
 
     #[test]
+    fn a_schema_1_file_is_upgraded_in_place_keeping_its_runs_and_gains_sections() {
+        let p = fresh("schema1");
+        let db = Results::open(&p).unwrap();
+        db.commit_series(&meta("a", 2), &[row(0), row(1)]).unwrap();
+        drop(db);
+        // as schema 1 left it: no sections table
+        let c = Connection::open(&p).unwrap();
+        c.execute_batch("DROP TABLE sections; UPDATE meta SET value = '1' WHERE key = 'schema';").unwrap();
+        drop(c);
+        let db = Results::open(&p).unwrap();
+        assert_eq!(db.points("a").unwrap().len(), 2);
+        assert_eq!(db.put_section("a", "{}").unwrap(), 1);
+        assert_eq!(db.put_section("a", "{\"k\": 2}").unwrap(), 2);
+        let s = db.sections("a").unwrap();
+        assert_eq!(s.iter().map(|r| (r.id, r.data.as_str())).collect::<Vec<_>>(), vec![(1, "{}"), (2, "{\"k\": 2}")]);
+        let v: String = db.c().query_row("SELECT value FROM meta WHERE key = 'schema'", [], |r| r.get(0)).unwrap();
+        assert_eq!(v, "2");
+        // sections go with their run
+        assert!(db.remove_run("a").unwrap());
+        assert!(db.sections("a").unwrap().is_empty());
+    }
+
+    #[test]
     fn a_reader_in_another_connection_sees_committed_series_while_a_writer_holds_the_file() {
         let p = fresh("readers");
         let w = Results::open(&p).unwrap();

@@ -312,3 +312,67 @@ def test_a_run_started_from_the_page_survives_sigkill_and_resumes_from_the_page(
         assert shown["evaluations"] == len(resumed)
     finally:
         s.stop()
+
+
+def post(s, path, body):
+    req = urllib.request.Request(s.base + path, data=json.dumps(body).encode(), method="POST",
+                                 headers={"X-Imita-Token": s.token, "Content-Type": "application/json"})
+    with urllib.request.urlopen(req, timeout=30) as r:
+        return json.loads(r.read())
+
+
+def test_a_section_job_is_cancelled_on_request_and_not_stored(tmp_path):
+    imita(tmp_path, "optimize", TASK, "--run", "c", "--max-evals", "100")
+    s = Server(tmp_path)
+    try:
+        job = post(s, "/api/runs/c/sections", {"design": 1, "vary": ["k_iso", "k_mount"], "points": 400})
+        post(s, f"/api/jobs/{job['id']}/cancel", {})
+        deadline = time.time() + 60
+        while (j := s.get(f"/api/jobs/{job['id']}"))["state"] == "running":
+            assert time.time() < deadline
+            time.sleep(0.1)
+        assert j["state"] == "cancelled" and j["done"] < 160000, j
+        assert s.get("/api/runs/c/sections")["sections"] == []
+        # bad requests: what was expected, not a panic
+        for body, needle in [({"design": 1, "vary": ["nope"], "points": 5}, "no design variable `nope`"),
+                             ({"design": 1, "points": 5}, "missing field `vary`")]:
+            try:
+                job = post(s, "/api/runs/c/sections", body)
+            except urllib.error.HTTPError as e:
+                assert e.code == 400 and needle in json.loads(e.read())["error"]
+                continue
+            while (j := s.get(f"/api/jobs/{job['id']}"))["state"] == "running":
+                time.sleep(0.1)
+            assert j["state"] == "failed" and needle in j["error"], j
+    finally:
+        s.stop()
+
+
+def test_a_run_another_process_is_writing_shows_live(tmp_path, browser):
+    d = browser
+    imita(tmp_path, "optimize", TASK, "--run", "w", "--max-evals", "50")
+    s = Server(tmp_path)
+    writer = None
+    try:
+        d.get(s.url("/runs/w"))
+        wait(d, "return document.body.getAttribute('data-ready') === '1'")
+        writer = subprocess.Popen([BIN, "--db", str(tmp_path / "timings.sled"), "resume", "w", "--max-evals", "60000",
+                                   "--threads", "1"], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        wait(d, "return document.getElementById('status').textContent === 'running'", what="the running state")
+        first = d.execute_script("return window.imitaView.seq.length")
+        wait(d, f"return window.imitaView.seq.length > {first} + 1000", what="the history growing")
+        assert writer.wait(timeout=300) == 0
+        total = imita_json(tmp_path, "runs")["runs"][0]["evaluations"]
+        wait(d, f"return window.imitaView.seq.length === {total} && "
+                "document.getElementById('status').textContent !== 'running'", what="the finished run")
+        assert d.execute_script("return window.imitaView.seq") == list(range(total))
+        shown = imita_json(tmp_path, "show", "w")
+        data = d.execute_script("return window.imitaView.data")
+        task_vars = [v["name"] for v in data["variables"]]
+        mqs = [m["name"] for m in data["minimized"]]
+        wait(d, "return document.querySelectorAll('#best tbody tr').length > 0")
+        assert best_rows(d) == cli_rows(task_vars, mqs, shown)
+    finally:
+        if writer and writer.poll() is None:
+            writer.kill()
+        s.stop()
