@@ -285,7 +285,22 @@ impl Engine {
                 Some(p) => p.clone(),
                 None => imita_registry::store::default_path()?,
             };
-            match Store::open(&path)? {
+            let opened = match Store::open(&path) {
+                // damaged (a process killed while it created the database, a disk fault): the
+                // records are a cache of measurements, so keep the damaged copy aside and start anew
+                Err(imita_registry::StoreError::Corrupt { detail, .. }) => {
+                    let kept = Store::set_aside(&path)?;
+                    engine.warn(format!(
+                        "warning: timing database {} was damaged ({detail}); kept as {} and started anew \
+                         (methods are chosen on built-in priors until timings are recorded again, as `imita train` does)",
+                        path.display(),
+                        kept.display()
+                    ));
+                    Store::open(&path)?
+                }
+                other => other?,
+            };
+            match opened {
                 Opened::Ready(store) => {
                     engine.registry.set_selector(Selector::fit(&store.records()?, &machine_fingerprint()));
                     engine.store = Some(store);

@@ -114,15 +114,20 @@ fn a_database_held_by_another_process_is_one_warning_and_the_run_goes_on() {
 }
 
 #[test]
-fn a_corrupted_database_is_a_clear_error_naming_the_path_and_the_reset() {
+fn a_corrupted_database_is_kept_aside_with_a_warning_and_the_analysis_runs() {
     let db = db();
     std::fs::create_dir_all(&db).unwrap();
     std::fs::write(std::path::Path::new(&db).join("conf"), b"\x00garbage that is not a sled config").unwrap();
     std::fs::write(std::path::Path::new(&db).join("db"), vec![0xa5u8; 8192]).unwrap();
     let o = imita(&["--db", &db, "eigen", &example("crumbling/model.toml")]);
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(o.status.success(), "{}", stderr(&o));
     let err = stderr(&o);
-    assert!(err.contains(&db) && err.contains("corrupted") && err.contains("removing that directory"), "{err}");
+    assert!(err.contains(&db) && err.contains("was damaged") && err.contains("kept as"), "{err}");
+    // the damaged copy is kept, byte for byte, and the new database records
+    let kept = err.split("kept as ").nth(1).and_then(|r| r.split(" and started").next()).unwrap();
+    assert_eq!(std::fs::read(std::path::Path::new(kept).join("db")).unwrap(), vec![0xa5u8; 8192]);
+    let o = imita(&["--db", &db, "eigen", &example("crumbling/model.toml")]);
+    assert!(o.status.success() && !stderr(&o).contains("damaged"), "{}", stderr(&o));
     // --no-db still works
     let o = imita(&["--db", &db, "--no-db", "eigen", &example("crumbling/model.toml")]);
     assert!(o.status.success(), "{}", stderr(&o));

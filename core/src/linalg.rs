@@ -37,6 +37,13 @@ pub trait DenseLinalg: Send + Sync {
     fn eigenvalues(&self, a: &DMatrix<f64>) -> Result<Vec<C64>, AnalysisError> {
         self.eigen(a).map(|e| e.values)
     }
+    /// The real Schur form $a = Q T Q^T$ ($Q$ orthogonal, $T$ quasi-upper-triangular with
+    /// 1x1 and 2x2 diagonal blocks, no ordering): `(Q, T)`, for Bartels-Stewart. A backend
+    /// without one says [`AnalysisError::Unsupported`] (the default), and the caller uses its own.
+    fn schur(&self, a: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
+        let _ = a;
+        Err(AnalysisError::Unsupported { method: self.name().into(), reason: "no real Schur form".into() })
+    }
     /// Eigenvalues (ascending) and orthonormal eigenvectors of a symmetric matrix
     /// (only its lower triangle is read).
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError>;

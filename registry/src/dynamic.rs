@@ -403,6 +403,9 @@ impl DenseLinalg for HostLinalg<'_> {
     fn eigenvalues(&self, a: &DMatrix<f64>) -> Result<Vec<C64>, AnalysisError> {
         host_guard("linalg.eigenvalues", || self.0.eigenvalues(a))
     }
+    fn schur(&self, a: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
+        host_guard("linalg.schur", || self.0.schur(a))
+    }
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
         host_guard("linalg.eigen_symmetric", || self.0.eigen_symmetric(a))
     }
@@ -522,6 +525,9 @@ impl DenseLinalg for GuardedLinalg {
     fn eigenvalues(&self, a: &DMatrix<f64>) -> Result<Vec<C64>, AnalysisError> {
         guard(&self.plugin, || self.inner.eigenvalues(a))
     }
+    fn schur(&self, a: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
+        guard(&self.plugin, || self.inner.schur(a))
+    }
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
         guard(&self.plugin, || self.inner.eigen_symmetric(a))
     }
@@ -556,6 +562,9 @@ impl DenseLinalg for Failed {
         Err(self.error())
     }
     fn eigenvalues(&self, _: &DMatrix<f64>) -> Result<Vec<C64>, AnalysisError> {
+        Err(self.error())
+    }
+    fn schur(&self, _: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
         Err(self.error())
     }
     fn eigen_symmetric(&self, _: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {

@@ -216,6 +216,26 @@ impl DenseLinalg for Selected {
     fn eigenvalues(&self, a: &DMatrix<f64>) -> Result<Vec<imita_core::C64>, AnalysisError> {
         self.choice(LINALG_OPS[2], a.nrows()).eigenvalues(a)
     }
+    /// The Schur form from the backend chosen for eigen analyses (the same QR iteration),
+    /// else the first that has one.
+    fn schur(&self, a: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
+        match self.choice(LINALG_OPS[2], a.nrows()).schur(a) {
+            Err(AnalysisError::Unsupported { .. }) => {
+                let mut last = None;
+                for (_, b) in &self.backends {
+                    match b.schur(a) {
+                        Err(e @ AnalysisError::Unsupported { .. }) => last = Some(e),
+                        other => return other,
+                    }
+                }
+                Err(last.unwrap_or_else(|| AnalysisError::Unsupported {
+                    method: "linalg".into(),
+                    reason: "no backend has a real Schur form".into(),
+                }))
+            }
+            other => other,
+        }
+    }
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
         self.choice(LINALG_OPS[3], a.nrows()).eigen_symmetric(a)
     }

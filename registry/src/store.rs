@@ -9,7 +9,10 @@
 //!
 //! Reliability: a database held by another process opens as
 //! [`Opened::Busy`] (the caller runs without recording); a corrupted one or
-//! one of a newer schema is a [`StoreError`] naming the path and how to reset it.
+//! one of a newer schema is a [`StoreError`] naming the path and how to reset it,
+//! and [`Store::set_aside`] moves a corrupted one out of the way (the engine does,
+//! and starts a new one: a process killed while it created the database must not
+//! stop the next command).
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
@@ -202,6 +205,26 @@ impl Store {
         }
         let records = db.open_tree("timings").map_err(sled_err)?;
         Ok(Opened::Ready(Store { db, records, path: path.to_path_buf() }))
+    }
+
+    /// Move a damaged database directory aside, to `<path>.damaged-<seconds since the epoch>`,
+    /// so that a new one can be made in its place; the new name. Timing records are
+    /// rebuilt by `imita train` and by every automatic run; the damaged ones are kept for
+    /// inspection, not deleted.
+    pub fn set_aside(path: &Path) -> Result<PathBuf, StoreError> {
+        let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+        let mut k = 0;
+        let to = loop {
+            let mut name = path.as_os_str().to_owned();
+            name.push(if k == 0 { format!(".damaged-{secs}") } else { format!(".damaged-{secs}-{k}") });
+            let to = PathBuf::from(name);
+            if !to.exists() {
+                break to;
+            }
+            k += 1;
+        };
+        std::fs::rename(path, &to).map_err(|source| StoreError::Io { path: path.to_path_buf(), source })?;
+        Ok(to)
     }
 
     /// The database directory.

@@ -198,6 +198,17 @@ def test_run_page_binding_dialog_and_section_equal_the_cli(tmp_path, browser):
         history = d.execute_script("return [window.imitaView.seq, window.imitaView.F]")
         assert history[0] == [int(r["seq"]) for r in exported]
         assert history[1] == [float(r["F"]) for r in exported]
+        # the design variables the parallel coordinates and projections draw, and a projected state variable
+        xs = d.execute_script("return window.imitaView.x")
+        assert xs == [[float(r["x." + v]) for r in exported] for v in task_vars]
+        name = d.execute_script("return document.getElementById('proj-y').value")
+        col = s.get("/api/runs/dash/column?name=" + name)["values"]
+        assert col == [float(r[name]) if r[name] != "" else None for r in exported]
+        # the constraints' margins of design 1: its state values as `show` prints them
+        margins = {r.find_element(By.CSS_SELECTOR, "td").text: cells(r)[0]
+                   for r in d.find_elements(By.CSS_SELECTOR, "#margins tbody tr")}
+        assert margins == {k: shown["best"][0]["state"][k] for k in margins}
+        assert len(margins) == len(data["constraints"]) + len(data["minimized"])
         shot(d, "run.png")
 
         # move a binding interval: the preview equals what storing it gives (on a copy)
@@ -372,6 +383,12 @@ def test_a_run_another_process_is_writing_shows_live(tmp_path, browser):
         mqs = [m["name"] for m in data["minimized"]]
         wait(d, "return document.querySelectorAll('#best tbody tr').length > 0")
         assert best_rows(d) == cli_rows(task_vars, mqs, shown)
+        # delete it from the runs page, confirming
+        d.get(s.url("/"))
+        d.find_element(By.CSS_SELECTOR, 'button[data-delete="w"]').click()
+        d.switch_to.alert.accept()
+        wait(d, "return document.querySelectorAll('#runs tbody tr').length === 0", what="the deleted row")
+        assert imita_json(tmp_path, "runs")["runs"] == []
     finally:
         if writer and writer.poll() is None:
             writer.kill()

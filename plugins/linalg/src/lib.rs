@@ -5,7 +5,9 @@
 //! - `nalgebra`: LU, Cholesky and a real Schur form, with eigenvectors by
 //!   back-substitution on the quasi-triangular factor (as LAPACK's `trevc`);
 //!   little overhead, best for small orders;
-//! - `faer`: faer's blocked LU, Cholesky and eigendecomposition; best for large orders.
+//! - `faer`: faer's blocked LU, Cholesky and eigendecomposition; best for large orders;
+//! - `lapack` (cargo feature `lapack`, the system's OpenBLAS): LAPACK's `dgesv`, `dposv`,
+//!   `dgeev`, `dsyevd` and `dgees`, the routines numpy and scipy call ([`lapack`]).
 //!
 //! Both compute the same quantities; the tests hold them to each other. The
 //! registry chooses between them by the cost priors registered here (and, once
@@ -30,6 +32,11 @@ pub struct Nalgebra;
 /// The faer backend.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Faer;
+
+#[cfg(feature = "lapack")]
+pub mod lapack;
+#[cfg(feature = "lapack")]
+pub use lapack::Lapack;
 
 fn singular(what: &str) -> AnalysisError {
     AnalysisError::Singular { what: what.to_string() }
@@ -92,6 +99,14 @@ impl DenseLinalg for Nalgebra {
             return Ok(vec![]);
         }
         Ok(real_schur(a)?.complex_eigenvalues().iter().copied().collect())
+    }
+
+    fn schur(&self, a: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
+        check_finite(a)?;
+        if a.nrows() == 0 {
+            return Ok((DMatrix::zeros(0, 0), DMatrix::zeros(0, 0)));
+        }
+        Ok(real_schur(a)?.unpack())
     }
 
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
@@ -364,6 +379,25 @@ description: "faer blocked LU / Cholesky / eigendecomposition",
 handles: "dense general and symmetric positive definite; large orders",
 prior_cost: faer_cost, factory: Factory::Linalg(make_faer) } }
 
+/// Prior for the LAPACK backend (OpenBLAS on two threads): a little more to call than
+/// nalgebra, at large orders about numpy's times (eigvals 0.46 s at order 1000).
+#[cfg(feature = "lapack")]
+pub fn lapack_cost(f: &Features) -> f64 {
+    let n = f.n as f64;
+    3e-5 + 1.2e-9 * n * n * n
+}
+
+#[cfg(feature = "lapack")]
+fn make_lapack() -> Box<dyn DenseLinalg> {
+    Box::new(Lapack)
+}
+
+#[cfg(feature = "lapack")]
+submit! { Entry { name: "lapack", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
+description: "LAPACK (the system's OpenBLAS): dgesv / dposv / dgeev / dsyevd / dgees",
+handles: "dense general and symmetric positive definite; large orders",
+prior_cost: lapack_cost, factory: Factory::Linalg(make_lapack) } }
+
 /// Referenced by the binary so the linker keeps this crate's registrations.
 pub fn linked() {}
 
@@ -383,31 +417,67 @@ mod tests {
         worst
     }
 
-    /// Both backends, on seeded random matrices: small residuals, and the same eigenvalues.
+    /// Every backend this build has.
+    fn backends() -> Vec<&'static dyn DenseLinalg> {
+        #[allow(unused_mut)]
+        let mut v: Vec<&'static dyn DenseLinalg> = vec![&Nalgebra, &Faer];
+        #[cfg(feature = "lapack")]
+        v.push(&Lapack);
+        v
+    }
+
+    /// Every backend's real Schur form (where it has one): Q orthogonal, T quasi-upper
+    /// triangular, Q T Q^T = A; the eigen analyses of the same matrices agree across backends.
+    #[test]
+    fn schur_forms_reconstruct_the_matrix_on_seeded_random_matrices() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
+        for &n in &[1usize, 2, 5, 16, 33] {
+            let a = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+            let mut had = 0;
+            for be in backends() {
+                let Ok((q, t)) = be.schur(&a) else { continue };
+                had += 1;
+                assert!((&q * q.transpose() - DMatrix::identity(n, n)).amax() < 1e-13, "{} n={n}", be.name());
+                assert!((&q * &t * q.transpose() - &a).amax() < 1e-12 * a.amax().max(1.0), "{} n={n}", be.name());
+                for j in 0..n {
+                    for i in j + 1..n {
+                        // below the first subdiagonal: zero; on it, only inside a 2x2 block
+                        let sub_ok = i == j + 1 && (j == 0 || t[(j, j - 1)] == 0.0);
+                        assert!(t[(i, j)] == 0.0 || sub_ok, "{} n={n}: T[{i},{j}] = {}", be.name(), t[(i, j)]);
+                    }
+                }
+            }
+            assert!(had >= 1, "nalgebra has a Schur form");
+        }
+    }
+
+    /// Every backend, on seeded random matrices: small residuals, and the same eigenvalues.
     #[test]
     fn backends_agree_on_seeded_random_matrices() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         for &n in &[1usize, 2, 3, 7, 20, 41] {
             let a = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
-            let en = Nalgebra.eigen(&a).unwrap();
-            let ef = Faer.eigen(&a).unwrap();
-            assert!(residual(&a, &en) < 1e-12, "nalgebra n={n}: {}", residual(&a, &en));
-            assert!(residual(&a, &ef) < 1e-12, "faer n={n}: {}", residual(&a, &ef));
-            // the eigenvalues alone are those of the decomposition, in its order
-            for (be, e) in [(&Nalgebra as &dyn DenseLinalg, &en), (&Faer, &ef)] {
+            let key = |c: &C64| (c.re, c.im);
+            let mut reference: Option<Vec<C64>> = None;
+            for be in backends() {
+                let e = be.eigen(&a).unwrap();
+                assert!(residual(&a, &e) < 1e-12, "{} n={n}: {}", be.name(), residual(&a, &e));
+                // the eigenvalues alone are those of the decomposition, in its order
                 let alone = be.eigenvalues(&a).unwrap();
                 assert_eq!(alone.len(), n);
                 for (p, q) in alone.iter().zip(&e.values) {
                     assert!((p - q).norm() <= 1e-12 * q.norm().max(1.0), "{} n={n}: {p} vs {q}", be.name());
                 }
-            }
-            let mut x: Vec<C64> = en.values.clone();
-            let mut y: Vec<C64> = ef.values.clone();
-            let key = |c: &C64| (c.re, c.im);
-            x.sort_by(|a, b| key(a).partial_cmp(&key(b)).unwrap());
-            y.sort_by(|a, b| key(a).partial_cmp(&key(b)).unwrap());
-            for (p, q) in x.iter().zip(&y) {
-                assert!((p - q).norm() < 1e-10, "n={n}: {p} vs {q}");
+                let mut x: Vec<C64> = e.values.clone();
+                x.sort_by(|a, b| key(a).partial_cmp(&key(b)).unwrap());
+                match &reference {
+                    None => reference = Some(x),
+                    Some(y) => {
+                        for (p, q) in x.iter().zip(y) {
+                            assert!((p - q).norm() < 1e-10, "{} n={n}: {p} vs {q}", be.name());
+                        }
+                    }
+                }
             }
         }
     }
@@ -419,11 +489,17 @@ mod tests {
         let m = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
         let spd = &m * m.transpose() + DMatrix::identity(n, n);
         let b = DMatrix::from_fn(n, 2, |_, _| rng.random_range(-1.0..1.0));
-        for be in [&Nalgebra as &dyn DenseLinalg, &Faer] {
+        for be in backends() {
             let x = be.solve(&m, &b).unwrap();
             assert!((&m * &x - &b).amax() < 1e-10);
             let y = be.solve_spd(&spd, &b).unwrap();
             assert!((&spd * &y - &b).amax() < 1e-10);
+            // symmetric eigen: ascending, orthonormal, reconstructing the matrix
+            let (w, v) = be.eigen_symmetric(&spd).unwrap();
+            assert!(w.windows(2).all(|p| p[0] <= p[1]), "{}: {w:?}", be.name());
+            assert!((v.transpose() * &v - DMatrix::identity(n, n)).amax() < 1e-12, "{}", be.name());
+            let back = &v * DMatrix::from_diagonal(&DVector::from_vec(w.clone())) * v.transpose();
+            assert!((back - &spd).amax() < 1e-11 * spd.amax(), "{}", be.name());
             let zero = DMatrix::zeros(3, 3);
             assert!(be.solve(&zero, &DMatrix::identity(3, 3)).is_err(), "{}", be.name());
             assert!(be.solve_spd(&(-DMatrix::<f64>::identity(3, 3)), &DMatrix::identity(3, 3)).is_err());

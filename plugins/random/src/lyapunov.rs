@@ -91,13 +91,38 @@ pub(crate) fn block_sylvester(
 
 /// Solve `F X + X F^T + R = 0` (Bartels-Stewart on the real Schur form of F).
 pub fn lyapunov(f: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+    lyapunov_with(f, r, None)
+}
+
+/// [`lyapunov`] with the Schur form from `linalg` where it has one (LAPACK's `dgees`),
+/// else nalgebra's.
+///
+/// With $F = U T U^T$ and $C = -U^T R U$, $T Y + Y T^T = C$ is solved for $Y$ block
+/// column by block column from the last (1x1 and 2x2 blocks of $T$): the columns to the
+/// right enter at once, $C_{:j} \mathrel{-}= Y_{:,k>j} T_{j,k>j}^T$ (one matrix product per
+/// block column), then the rows from the last, each $T_{ii} Y_{ij} + Y_{ij} T_{jj}^T =
+/// C_{ij}$ solved and taken from the rows above it, $C_{<i,j} \mathrel{-}= T_{<i,i} Y_{ij}$
+/// (contiguous columns of $T$). $X = U Y U^T$.
+pub fn lyapunov_with(
+    f: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    linalg: Option<&dyn imita_core::DenseLinalg>,
+) -> Result<DMatrix<f64>, AnalysisError> {
     let n = f.nrows();
-    let schur = Schur::try_new(f.clone(), f64::EPSILON, 100 * n.max(10))
-        .ok_or_else(|| AnalysisError::NoConvergence { what: "real Schur form of the augmented system".into() })?;
-    let (u, t) = schur.unpack();
-    let c = -(u.transpose() * r * &u);
+    let from_backend = match linalg.map(|l| l.schur(f)) {
+        Some(Ok(ut)) => Some(ut),
+        Some(Err(AnalysisError::Unsupported { .. })) | None => None,
+        Some(Err(e)) => return Err(e),
+    };
+    let (u, t) = match from_backend {
+        Some(ut) => ut,
+        None => Schur::try_new(f.clone(), f64::EPSILON, 100 * n.max(10))
+            .ok_or_else(|| AnalysisError::NoConvergence { what: "real Schur form of the augmented system".into() })?
+            .unpack(),
+    };
     let bl = blocks(&t);
-    let mut y = DMatrix::<f64>::zeros(n, n);
+    // y holds the right-hand side, and the solution where it is final
+    let mut y = -(u.transpose() * r * &u);
     // a diagonal block of T as a 2x2 array
     let block = |s0: usize, size: usize| {
         let mut b = [[0.0; 2]; 2];
@@ -109,33 +134,36 @@ pub fn lyapunov(f: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<DMatrix<f64>, Anal
         b
     };
     for &(js, q) in bl.iter().rev() {
+        let tail = n - js - q;
+        if tail > 0 {
+            let upd = y.columns(js + q, tail) * t.view((js, js + q), (q, tail)).transpose();
+            let mut cj = y.columns_mut(js, q);
+            cj -= upd;
+        }
         for &(is, p) in bl.iter().rev() {
-            // T_ii Y_ij + Y_ij T_jj^T = C_ij - sum_{l > i} T_il Y_lj - sum_{k > j} Y_ik T_jk^T
-            let mut rhs = c.view((is, js), (p, q)).into_owned();
-            for l in is + p..n {
-                for a in 0..p {
-                    for b in 0..q {
-                        rhs[(a, b)] -= t[(is + a, l)] * y[(l, js + b)];
-                    }
-                }
-            }
-            for k in js + q..n {
-                for a in 0..p {
-                    for b in 0..q {
-                        rhs[(a, b)] -= y[(is + a, k)] * t[(js + b, k)];
-                    }
-                }
-            }
             let mut cij = [[0.0; 2]; 2];
             for (a, row) in cij.iter_mut().enumerate().take(p) {
                 for (b, v) in row.iter_mut().enumerate().take(q) {
-                    *v = rhs[(a, b)];
+                    *v = y[(is + a, js + b)];
                 }
             }
             let sol = block_sylvester(&block(is, p), p, &block(js, q), q, &cij).ok_or_else(singular_sum)?;
             for b in 0..q {
                 for a in 0..p {
                     y[(is + a, js + b)] = sol[a][b];
+                }
+            }
+            // the rows above: C_{<i, j} -= T_{<i, i} Y_ij, column by column of T
+            for b in 0..q {
+                for a in 0..p {
+                    let v = sol[a][b];
+                    if v != 0.0 {
+                        let tcol = t.column(is + a);
+                        let (tc, mut yc) = (&tcol.as_slice()[..is], y.column_mut(js + b));
+                        for (yv, tv) in yc.as_mut_slice()[..is].iter_mut().zip(tc) {
+                            *yv -= tv * v;
+                        }
+                    }
                 }
             }
         }
@@ -179,7 +207,7 @@ impl Solver<RandomProblem> for Lyapunov {
     fn solve(&self, p: &RandomProblem, ctx: &Context<'_>) -> Result<RandomSolution, AnalysisError> {
         self.supports(p).map_err(|r| AnalysisError::Unsupported { method: self.name().into(), reason: r.0 })?;
         let aug = Augmented::new(p, ctx)?;
-        let x = lyapunov(&aug.f, &aug.r)?;
+        let x = lyapunov_with(&aug.f, &aug.r, Some(ctx.linalg))?;
         Ok(aug.solution(p, self.name(), x))
     }
 }

@@ -1,0 +1,377 @@
+//! The `lapack` backend (cargo feature `lapack`): the system's LAPACK through
+//! OpenBLAS (Debian's `libopenblas-dev`), the library numpy and scipy call.
+//! `dgesv` (LU), `dposv` (Cholesky), `dgeev` (eigenvalues, and right eigenvectors
+//! by back-substitution on the Schur form: backward stable), `dsyevd`
+//! (symmetric, divide and conquer) and `dgees` (the real Schur form, for
+//! Bartels-Stewart). Matrices are column-major on both sides, so nalgebra's
+//! storage is handed over as it is.
+
+use imita_core::{AnalysisError, DenseLinalg, Eigen, C64};
+use nalgebra::DMatrix;
+use std::os::raw::{c_char, c_int};
+
+type Select = Option<extern "C" fn(*const f64, *const f64) -> c_int>;
+
+#[link(name = "openblas")]
+extern "C" {
+    fn dgesv_(
+        n: *const c_int,
+        nrhs: *const c_int,
+        a: *mut f64,
+        lda: *const c_int,
+        ipiv: *mut c_int,
+        b: *mut f64,
+        ldb: *const c_int,
+        info: *mut c_int,
+    );
+    fn dposv_(
+        uplo: *const c_char,
+        n: *const c_int,
+        nrhs: *const c_int,
+        a: *mut f64,
+        lda: *const c_int,
+        b: *mut f64,
+        ldb: *const c_int,
+        info: *mut c_int,
+    );
+    fn dgeev_(
+        jobvl: *const c_char,
+        jobvr: *const c_char,
+        n: *const c_int,
+        a: *mut f64,
+        lda: *const c_int,
+        wr: *mut f64,
+        wi: *mut f64,
+        vl: *mut f64,
+        ldvl: *const c_int,
+        vr: *mut f64,
+        ldvr: *const c_int,
+        work: *mut f64,
+        lwork: *const c_int,
+        info: *mut c_int,
+    );
+    fn dsyevd_(
+        jobz: *const c_char,
+        uplo: *const c_char,
+        n: *const c_int,
+        a: *mut f64,
+        lda: *const c_int,
+        w: *mut f64,
+        work: *mut f64,
+        lwork: *const c_int,
+        iwork: *mut c_int,
+        liwork: *const c_int,
+        info: *mut c_int,
+    );
+    fn dgees_(
+        jobvs: *const c_char,
+        sort: *const c_char,
+        select: Select,
+        n: *const c_int,
+        a: *mut f64,
+        lda: *const c_int,
+        sdim: *mut c_int,
+        wr: *mut f64,
+        wi: *mut f64,
+        vs: *mut f64,
+        ldvs: *const c_int,
+        work: *mut f64,
+        lwork: *const c_int,
+        bwork: *mut c_int,
+        info: *mut c_int,
+    );
+}
+
+/// The LAPACK backend.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Lapack;
+
+fn dim(n: usize) -> Result<c_int, AnalysisError> {
+    c_int::try_from(n).map_err(|_| AnalysisError::Numerical(format!("order {n} exceeds LAPACK's 32-bit index")))
+}
+
+fn ch(c: u8) -> c_char {
+    c as c_char
+}
+
+fn failed(routine: &str, info: c_int) -> AnalysisError {
+    if info > 0 {
+        AnalysisError::NoConvergence { what: format!("LAPACK {routine} (info = {info})") }
+    } else {
+        AnalysisError::Numerical(format!("LAPACK {routine}: argument {} was illegal", -info))
+    }
+}
+
+/// Values and right eigenvectors (`vectors`) of `a` by `dgeev`.
+fn geev(a: &DMatrix<f64>, vectors: bool) -> Result<(Vec<C64>, Option<DMatrix<C64>>), AnalysisError> {
+    super::check_finite(a)?;
+    let n = a.nrows();
+    if n == 0 {
+        return Ok((vec![], vectors.then(|| DMatrix::zeros(0, 0))));
+    }
+    let ni = dim(n)?;
+    let mut m = a.clone();
+    let (mut wr, mut wi) = (vec![0.0; n], vec![0.0; n]);
+    let mut vr = vec![0.0; if vectors { n * n } else { 1 }];
+    let mut vl = [0.0f64; 1];
+    let (jobvl, jobvr) = (ch(b'N'), ch(if vectors { b'V' } else { b'N' }));
+    let ldvr: c_int = if vectors { ni } else { 1 };
+    let one: c_int = 1;
+    let mut info = 0;
+    let mut query = 0.0;
+    let minus: c_int = -1;
+    // SAFETY: every buffer has the size LAPACK's documentation asks for at this order
+    unsafe {
+        dgeev_(
+            &jobvl,
+            &jobvr,
+            &ni,
+            m.as_mut_ptr(),
+            &ni,
+            wr.as_mut_ptr(),
+            wi.as_mut_ptr(),
+            vl.as_mut_ptr(),
+            &one,
+            vr.as_mut_ptr(),
+            &ldvr,
+            &mut query,
+            &minus,
+            &mut info,
+        );
+    }
+    if info != 0 {
+        return Err(failed("dgeev (workspace query)", info));
+    }
+    let lwork = (query as usize).max(4 * n).max(1);
+    let mut work = vec![0.0; lwork];
+    let lw = dim(lwork)?;
+    // SAFETY: as above, with the workspace the query asked for
+    unsafe {
+        dgeev_(
+            &jobvl,
+            &jobvr,
+            &ni,
+            m.as_mut_ptr(),
+            &ni,
+            wr.as_mut_ptr(),
+            wi.as_mut_ptr(),
+            vl.as_mut_ptr(),
+            &one,
+            vr.as_mut_ptr(),
+            &ldvr,
+            work.as_mut_ptr(),
+            &lw,
+            &mut info,
+        );
+    }
+    if info != 0 {
+        return Err(failed("dgeev", info));
+    }
+    let values: Vec<C64> = wr.iter().zip(&wi).map(|(r, i)| C64::new(*r, *i)).collect();
+    if !vectors {
+        return Ok((values, None));
+    }
+    // a complex pair (wi[j] > 0, then wi[j+1] < 0) keeps re and im in columns j and j+1
+    let mut v = DMatrix::<C64>::zeros(n, n);
+    let mut j = 0;
+    while j < n {
+        if wi[j] != 0.0 && j + 1 < n {
+            for r in 0..n {
+                let (re, im) = (vr[r + j * n], vr[r + (j + 1) * n]);
+                v[(r, j)] = C64::new(re, im);
+                v[(r, j + 1)] = C64::new(re, -im);
+            }
+            j += 2;
+        } else {
+            for r in 0..n {
+                v[(r, j)] = C64::new(vr[r + j * n], 0.0);
+            }
+            j += 1;
+        }
+    }
+    Ok((values, Some(v)))
+}
+
+impl Lapack {
+    /// The real Schur form $a = Q T Q^T$ by `dgees` (no ordering): `(Q, T)`.
+    pub fn schur_form(a: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
+        super::check_finite(a)?;
+        let n = a.nrows();
+        if n == 0 {
+            return Ok((DMatrix::zeros(0, 0), DMatrix::zeros(0, 0)));
+        }
+        let ni = dim(n)?;
+        let mut t = a.clone();
+        let mut q = DMatrix::<f64>::zeros(n, n);
+        let (mut wr, mut wi) = (vec![0.0; n], vec![0.0; n]);
+        let (jobvs, sort) = (ch(b'V'), ch(b'N'));
+        let (mut sdim, mut info) = (0, 0);
+        let mut bwork = [0 as c_int; 1];
+        let mut query = 0.0;
+        let minus: c_int = -1;
+        // SAFETY: buffers of the documented sizes; no selection function with sort = 'N'
+        unsafe {
+            dgees_(
+                &jobvs,
+                &sort,
+                None,
+                &ni,
+                t.as_mut_ptr(),
+                &ni,
+                &mut sdim,
+                wr.as_mut_ptr(),
+                wi.as_mut_ptr(),
+                q.as_mut_ptr(),
+                &ni,
+                &mut query,
+                &minus,
+                bwork.as_mut_ptr(),
+                &mut info,
+            );
+        }
+        if info != 0 {
+            return Err(failed("dgees (workspace query)", info));
+        }
+        let lwork = (query as usize).max(3 * n).max(1);
+        let mut work = vec![0.0; lwork];
+        let lw = dim(lwork)?;
+        // SAFETY: as above
+        unsafe {
+            dgees_(
+                &jobvs,
+                &sort,
+                None,
+                &ni,
+                t.as_mut_ptr(),
+                &ni,
+                &mut sdim,
+                wr.as_mut_ptr(),
+                wi.as_mut_ptr(),
+                q.as_mut_ptr(),
+                &ni,
+                work.as_mut_ptr(),
+                &lw,
+                bwork.as_mut_ptr(),
+                &mut info,
+            );
+        }
+        if info != 0 {
+            return Err(failed("dgees", info));
+        }
+        Ok((q, t))
+    }
+}
+
+impl DenseLinalg for Lapack {
+    fn name(&self) -> &'static str {
+        "lapack"
+    }
+
+    fn solve(&self, a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        super::check_finite(a)?;
+        let n = a.nrows();
+        if n == 0 || b.ncols() == 0 {
+            return Ok(DMatrix::zeros(n, b.ncols()));
+        }
+        let (ni, nrhs) = (dim(n)?, dim(b.ncols())?);
+        let (mut m, mut x) = (a.clone(), b.clone());
+        let mut ipiv = vec![0 as c_int; n];
+        let mut info = 0;
+        // SAFETY: a is n x n, b is n x nrhs, ipiv has n entries
+        unsafe { dgesv_(&ni, &nrhs, m.as_mut_ptr(), &ni, ipiv.as_mut_ptr(), x.as_mut_ptr(), &ni, &mut info) };
+        match info {
+            0 if x.iter().all(|v| v.is_finite()) => Ok(x),
+            0 => Err(super::singular("LU gave a non-finite solution")),
+            i if i > 0 => Err(super::singular("LU found a zero pivot")),
+            i => Err(failed("dgesv", i)),
+        }
+    }
+
+    fn solve_spd(&self, a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        super::check_finite(a)?;
+        let n = a.nrows();
+        if n == 0 || b.ncols() == 0 {
+            return Ok(DMatrix::zeros(n, b.ncols()));
+        }
+        let (ni, nrhs) = (dim(n)?, dim(b.ncols())?);
+        let (mut m, mut x) = (a.clone(), b.clone());
+        let mut info = 0;
+        let uplo = ch(b'L');
+        // SAFETY: a is n x n (its lower triangle read), b is n x nrhs
+        unsafe { dposv_(&uplo, &ni, &nrhs, m.as_mut_ptr(), &ni, x.as_mut_ptr(), &ni, &mut info) };
+        match info {
+            0 => Ok(x),
+            i if i > 0 => Err(super::singular("the matrix is not positive definite (Cholesky)")),
+            i => Err(failed("dposv", i)),
+        }
+    }
+
+    fn eigen(&self, a: &DMatrix<f64>) -> Result<Eigen, AnalysisError> {
+        let (values, vectors) = geev(a, true)?;
+        Ok(Eigen { values, vectors: vectors.unwrap_or_else(|| DMatrix::zeros(0, 0)) })
+    }
+
+    fn eigenvalues(&self, a: &DMatrix<f64>) -> Result<Vec<C64>, AnalysisError> {
+        Ok(geev(a, false)?.0)
+    }
+
+    fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
+        super::check_finite(a)?;
+        let n = a.nrows();
+        if n == 0 {
+            return Ok((vec![], DMatrix::zeros(0, 0)));
+        }
+        let ni = dim(n)?;
+        let mut v = a.clone();
+        let mut w = vec![0.0; n];
+        let (jobz, uplo) = (ch(b'V'), ch(b'L'));
+        let (mut query, mut iquery, mut info) = (0.0, 0 as c_int, 0);
+        let minus: c_int = -1;
+        // SAFETY: the workspace query
+        unsafe {
+            dsyevd_(
+                &jobz,
+                &uplo,
+                &ni,
+                v.as_mut_ptr(),
+                &ni,
+                w.as_mut_ptr(),
+                &mut query,
+                &minus,
+                &mut iquery,
+                &minus,
+                &mut info,
+            )
+        };
+        if info != 0 {
+            return Err(failed("dsyevd (workspace query)", info));
+        }
+        let (lwork, liwork) = ((query as usize).max(1 + 6 * n + 2 * n * n), (iquery as usize).max(3 + 5 * n));
+        let (mut work, mut iwork) = (vec![0.0; lwork], vec![0 as c_int; liwork]);
+        let (lw, liw) = (dim(lwork)?, dim(liwork)?);
+        // SAFETY: workspaces of the sizes asked for
+        unsafe {
+            dsyevd_(
+                &jobz,
+                &uplo,
+                &ni,
+                v.as_mut_ptr(),
+                &ni,
+                w.as_mut_ptr(),
+                work.as_mut_ptr(),
+                &lw,
+                iwork.as_mut_ptr(),
+                &liw,
+                &mut info,
+            )
+        };
+        if info != 0 {
+            return Err(failed("dsyevd", info));
+        }
+        Ok((w, v))
+    }
+
+    fn schur(&self, a: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
+        Lapack::schur_form(a)
+    }
+}
