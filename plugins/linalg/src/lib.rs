@@ -7,7 +7,7 @@
 //!   little overhead, best for small orders;
 //! - `faer`: faer's blocked LU, Cholesky and eigendecomposition; best for large orders;
 //! - `lapack` (cargo feature `lapack`, the system's OpenBLAS): LAPACK's `dgesv`, `dposv`,
-//!   `dgeev`, `dsyevd` and `dgees`, the routines numpy and scipy call ([`lapack`]).
+//!   `dgeev`, `dsyevd` and `dgees`, the routines numpy and scipy call (the `lapack` module).
 //!
 //! Both compute the same quantities; the tests hold them to each other. The
 //! registry chooses between them by the cost priors registered here (and, once
