@@ -18,9 +18,13 @@ fn json(args: &[&str]) -> serde_json::Value {
 #[test]
 fn training_stores_records_that_the_selector_then_fits() {
     let db = db();
-    let o = imita(&["--db", &db, "train", "--kinds", "random,linalg", "--budget", "8"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stdout(&o).contains("timing records in"), "{}", stdout(&o));
+    // each kind its own budget: under the load of a parallel test run a shared 8 s once left
+    // the random methods one record short of a fitted model (MIN_RECORDS = 8)
+    for (kinds, budget) in [("random", "12"), ("linalg", "3")] {
+        let o = imita(&["--db", &db, "train", "--kinds", kinds, "--budget", budget]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(stdout(&o).contains("timing records in"), "{}", stdout(&o));
+    }
     let s = json(&["--db", &db, "selector", "stats", "--json"]);
     assert!(s["records"].as_u64().unwrap() > 16, "{s}");
     // the text table's columns line up (serde values once ignored the widths)
