@@ -296,6 +296,11 @@ pub fn explain_candidates(
             let mut c: Vec<Candidate> = engine
                 .registry()
                 .of_kind(imita::core::MethodKind::Linalg)
+                .filter(|m| {
+                    let has =
+                        |b: Box<dyn imita::core::DenseLinalg>| imita::registry::selector::backend_has(b.as_ref(), op);
+                    engine.registry().linalg(&m.name).map(has).unwrap_or(false)
+                })
                 .map(|m| Candidate {
                     name: m.name.clone(),
                     prediction: Ok(engine.registry().selector().predict(op, m, &f)),
@@ -325,7 +330,7 @@ pub fn explain(m: &Model, e: &Explained) -> Value {
     }
     for (k, c) in &e.linalg {
         let list: Vec<_> = c.iter().map(|c| candidate(c, 1.0)).collect();
-        out.insert(k.clone(), json!({"choice": c[0].name, "candidates": list}));
+        out.insert(k.clone(), json!({"choice": c.first().map(|c| c.name.clone()), "candidates": list}));
     }
     json!({"model": m.name, "features": m.features(), "machine": imita_registry::store::machine_fingerprint(), "kinds": out})
 }

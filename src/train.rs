@@ -284,8 +284,9 @@ impl Engine {
             return Ok(Case::Linalg(vec![
                 (LINALG_OPS[0].into(), general.clone(), b.clone()),
                 (LINALG_OPS[1].into(), spd.clone(), b),
-                (LINALG_OPS[2].into(), general, DMatrix::zeros(0, 0)),
+                (LINALG_OPS[2].into(), general.clone(), DMatrix::zeros(0, 0)),
                 (LINALG_OPS[3].into(), spd, DMatrix::zeros(0, 0)),
+                (LINALG_OPS[4].into(), general, DMatrix::zeros(0, 0)),
             ]));
         }
         let text = synthetic_model(kind, f, seed);
@@ -349,6 +350,7 @@ impl Engine {
                                 "linalg.solve" => l.solve(a, b).map(|_| ()),
                                 "linalg.solve-spd" => l.solve_spd(a, b).map(|_| ()),
                                 "linalg.eigen" => l.eigen(a).map(|_| ()),
+                                "linalg.schur" => l.schur(a).map(|_| ()),
                                 _ => l.eigen_symmetric(a).map(|_| ()),
                             }
                         };

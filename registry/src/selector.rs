@@ -174,7 +174,14 @@ impl Selector {
 }
 
 /// The linear algebra operations timed and chosen separately.
-pub const LINALG_OPS: [&str; 4] = ["linalg.solve", "linalg.solve-spd", "linalg.eigen", "linalg.eigen-symmetric"];
+pub const LINALG_OPS: [&str; 5] =
+    ["linalg.solve", "linalg.solve-spd", "linalg.eigen", "linalg.eigen-symmetric", "linalg.schur"];
+
+/// Whether backend `b` has operation `op` (one of [`LINALG_OPS`]): every backend has the
+/// first four; the real Schur form is optional, probed on a 1x1 matrix.
+pub fn backend_has(b: &dyn DenseLinalg, op: &str) -> bool {
+    op != LINALG_OPS[4] || !matches!(b.schur(&DMatrix::identity(1, 1)), Err(AnalysisError::Unsupported { .. }))
+}
 
 /// Dense linear algebra that sends each call to the backend predicted fastest
 /// for that operation at that order.
@@ -184,19 +191,43 @@ pub struct Selected {
 }
 
 impl Selected {
-    /// The backend chosen for operation `op` (one of [`LINALG_OPS`]) at order `n`.
-    pub fn choice(&self, op: &str, n: usize) -> &dyn DenseLinalg {
+    /// The backends for operation `op` (one of [`LINALG_OPS`]) at order `n`, the one
+    /// predicted fastest first.
+    pub fn ranked(&self, op: &str, n: usize) -> Vec<&dyn DenseLinalg> {
         let f = Features { n, ..Features::default() };
-        let best = self
-            .backends
-            .iter()
-            .min_by(|a, b| {
-                let pa = self.selector.predict(op, &a.0, &f).seconds;
-                let pb = self.selector.predict(op, &b.0, &f).seconds;
-                pa.total_cmp(&pb)
-            })
-            .expect("at least one backend");
-        best.1.as_ref()
+        let mut order: Vec<(f64, &dyn DenseLinalg)> =
+            self.backends.iter().map(|(m, b)| (self.selector.predict(op, m, &f).seconds, b.as_ref())).collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0));
+        order.into_iter().map(|(_, b)| b).collect()
+    }
+
+    /// The backend chosen for operation `op` (one of [`LINALG_OPS`]) at order `n`: the
+    /// one predicted fastest among those that have it ([`backend_has`]).
+    pub fn choice(&self, op: &str, n: usize) -> &dyn DenseLinalg {
+        let ranked = self.ranked(op, n);
+        let first = *ranked.first().expect("at least one backend");
+        ranked.into_iter().find(|b| backend_has(*b, op)).unwrap_or(first)
+    }
+
+    /// Operation `op` on the fastest backend that has it: a backend without it (an
+    /// optional operation answered `Unsupported`) passes it to the next.
+    fn first_supported<T>(
+        &self,
+        op: &str,
+        n: usize,
+        run: impl Fn(&dyn DenseLinalg) -> Result<T, AnalysisError>,
+    ) -> Result<T, AnalysisError> {
+        let mut last = None;
+        for b in self.ranked(op, n) {
+            match run(b) {
+                Err(e @ AnalysisError::Unsupported { .. }) => last = Some(e),
+                other => return other,
+            }
+        }
+        Err(last.unwrap_or_else(|| AnalysisError::Unsupported {
+            method: "linalg".into(),
+            reason: format!("no backend has `{op}`"),
+        }))
     }
 }
 
@@ -216,25 +247,9 @@ impl DenseLinalg for Selected {
     fn eigenvalues(&self, a: &DMatrix<f64>) -> Result<Vec<imita_core::C64>, AnalysisError> {
         self.choice(LINALG_OPS[2], a.nrows()).eigenvalues(a)
     }
-    /// The Schur form from the backend chosen for eigen analyses (the same QR iteration),
-    /// else the first that has one.
+    /// The Schur form from the backend predicted fastest for it among those that have one.
     fn schur(&self, a: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
-        match self.choice(LINALG_OPS[2], a.nrows()).schur(a) {
-            Err(AnalysisError::Unsupported { .. }) => {
-                let mut last = None;
-                for (_, b) in &self.backends {
-                    match b.schur(a) {
-                        Err(e @ AnalysisError::Unsupported { .. }) => last = Some(e),
-                        other => return other,
-                    }
-                }
-                Err(last.unwrap_or_else(|| AnalysisError::Unsupported {
-                    method: "linalg".into(),
-                    reason: "no backend has a real Schur form".into(),
-                }))
-            }
-            other => other,
-        }
+        self.first_supported(LINALG_OPS[4], a.nrows(), |b| b.schur(a))
     }
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
         self.choice(LINALG_OPS[3], a.nrows()).eigen_symmetric(a)
@@ -272,6 +287,68 @@ mod tests {
             let got = fit.ln_cost(&f(n, nh)).exp();
             assert!((got / want(n, nh) - 1.0).abs() < 0.02, "n={n}: {got} vs {}", want(n, nh));
         }
+    }
+
+    /// A fake backend: `schur` answers its tag in `T[0, 0]`, or is missing.
+    struct Fake(&'static str, Option<f64>);
+
+    impl DenseLinalg for Fake {
+        fn name(&self) -> &'static str {
+            self.0
+        }
+        fn solve(&self, _: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+            Ok(b.clone())
+        }
+        fn solve_spd(&self, _: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+            Ok(b.clone())
+        }
+        fn eigen(&self, _: &DMatrix<f64>) -> Result<Eigen, AnalysisError> {
+            Ok(Eigen { values: vec![], vectors: DMatrix::zeros(0, 0) })
+        }
+        fn schur(&self, a: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
+            match self.1 {
+                Some(tag) => Ok((DMatrix::identity(a.nrows(), a.nrows()), DMatrix::from_element(1, 1, tag))),
+                None => Err(AnalysisError::Unsupported { method: self.0.into(), reason: "no real Schur form".into() }),
+            }
+        }
+        fn eigen_symmetric(&self, _: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
+            Ok((vec![], DMatrix::zeros(0, 0)))
+        }
+    }
+
+    fn fake(name: &'static str, seconds: f64, tag: Option<f64>) -> (Registered, Box<dyn DenseLinalg>) {
+        fn never() -> Box<dyn DenseLinalg> {
+            unreachable!("not built in this test")
+        }
+        let m = Registered {
+            name: name.into(),
+            kind: imita_core::MethodKind::Linalg,
+            version: "0".into(),
+            origin: crate::Origin::Builtin("test"),
+            description: String::new(),
+            handles: String::new(),
+            prior_cost: std::sync::Arc::new(move |_: &Features| seconds),
+            make: crate::Factory::Linalg(never).into(),
+        };
+        (m, Box::new(Fake(name, tag)))
+    }
+
+    #[test]
+    fn schur_goes_to_the_fastest_backend_that_has_one() {
+        // the fastest backend has no Schur form; of the two that have one the later
+        // listed is predicted faster (the eigen choice's fallback took the first listed)
+        let backends = vec![fake("quick", 1.0, None), fake("slow", 3.0, Some(3.0)), fake("fast", 2.0, Some(2.0))];
+        let sel = Selector::default().selected(backends);
+        let (_, t) = sel.schur(&DMatrix::identity(4, 4)).unwrap();
+        assert_eq!(t[(0, 0)], 2.0);
+        assert_eq!(sel.choice(LINALG_OPS[2], 4).name(), "quick");
+        assert_eq!(sel.choice(LINALG_OPS[4], 4).name(), "fast");
+        assert!(
+            !backend_has(&Fake("quick", None), LINALG_OPS[4]) && backend_has(&Fake("fast", Some(2.0)), LINALG_OPS[4])
+        );
+        // none has one: the backends' own refusal
+        let none = Selector::default().selected(vec![fake("quick", 1.0, None)]);
+        assert!(matches!(none.schur(&DMatrix::identity(2, 2)), Err(AnalysisError::Unsupported { .. })));
     }
 
     #[test]
