@@ -168,8 +168,13 @@ pub fn machine_fingerprint() -> String {
     format!("{}-{} {cpu} x{threads}", std::env::consts::ARCH, std::env::consts::OS)
 }
 
+/// How long [`Store::open`] retries a database whose file lock is held before it says
+/// [`Opened::Busy`].
+pub const LOCK_WAIT: std::time::Duration = std::time::Duration::from_millis(1000);
+
 impl Store {
-    /// Open (creating if absent) the database at `path`.
+    /// Open (creating if absent) the database at `path`; a lock held by another handle is
+    /// retried for [`LOCK_WAIT`], then the answer is [`Opened::Busy`].
     pub fn open(path: &Path) -> Result<Opened, StoreError> {
         let io = |source| StoreError::Io { path: path.to_path_buf(), source };
         let corrupt = |detail: String| StoreError::Corrupt { path: path.to_path_buf(), detail };
@@ -178,7 +183,15 @@ impl Store {
         }
         let had_data = std::fs::metadata(path.join("db")).map(|m| m.len() > 0).unwrap_or(false);
         std::fs::create_dir_all(path).map_err(io)?;
-        let opened = catch_unwind(AssertUnwindSafe(|| sled::Config::new().path(path).open()));
+        // a handle dropped a moment ago (in this process or one that just ended) may hold
+        // the file lock a little longer: retried for up to LOCK_WAIT before "busy"
+        let attempt = || catch_unwind(AssertUnwindSafe(|| sled::Config::new().path(path).open()));
+        let mut opened = attempt();
+        let since = std::time::Instant::now();
+        while matches!(&opened, Ok(Err(sled::Error::Io(e))) if is_lock_error(e)) && since.elapsed() < LOCK_WAIT {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+            opened = attempt();
+        }
         let db = match opened {
             Err(_) => return Err(corrupt("the storage engine failed while opening it".into())),
             Ok(Err(sled::Error::Io(e))) if is_lock_error(&e) => return Ok(Opened::Busy { path: path.to_path_buf() }),
