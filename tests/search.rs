@@ -358,11 +358,12 @@ const CAMEL_MINIMA: [([f64; 2], f64); 6] = [
 ];
 
 #[test]
-fn every_converged_extreme_of_the_camel_is_one_of_its_six_minima_and_the_rest_say_why_not() {
+fn every_converged_extreme_of_the_camel_is_one_of_its_six_minima_all_six_in_most_seeds() {
     let engine = imita::Engine::new().unwrap();
     let f = imita::search::test_function(&imita_search::functions::by_name("camel").unwrap());
     let mut converged = Vec::new();
-    for seed in 0..20 {
+    let mut all_six = 0;
+    for seed in 0..50 {
         let spec = imita::search::SearchSpec {
             bounds: Bounds { lower: vec![-3.0, -2.0], upper: vec![3.0, 2.0] },
             extremes: 6,
@@ -374,10 +375,14 @@ fn every_converged_extreme_of_the_camel_is_one_of_its_six_minima_and_the_rest_sa
         let out = engine.search(&spec, &f, &mut |_| ControlFlow::Continue(())).unwrap();
         assert_eq!(out.extremes.len(), 6, "seed {seed}");
         let mut n = 0;
+        let mut which = std::collections::BTreeSet::new();
         for e in &out.extremes {
             if e.converged {
                 let far = |x: &[f64; 2]| (e.x[0] - x[0]).abs().max((e.x[1] - x[1]).abs());
-                let (x, fm) = CAMEL_MINIMA.iter().min_by(|a, b| far(&a.0).total_cmp(&far(&b.0))).expect("six minima");
+                let k =
+                    (0..6).min_by(|&a, &b| far(&CAMEL_MINIMA[a].0).total_cmp(&far(&CAMEL_MINIMA[b].0))).expect("six");
+                let (x, fm) = &CAMEL_MINIMA[k];
+                which.insert(k);
                 assert!((e.f - fm).abs() <= 1e-6, "seed {seed}: {e:?} is no minimum (nearest f {fm})");
                 assert!((e.x[0] - x[0]).abs() < 1e-3 && (e.x[1] - x[1]).abs() < 1e-3, "seed {seed}: {e:?} vs {x:?}");
                 assert!(e.note.is_none());
@@ -387,10 +392,12 @@ fn every_converged_extreme_of_the_camel_is_one_of_its_six_minima_and_the_rest_sa
             }
         }
         converged.push(n);
+        all_six += usize::from(which.len() == 6);
     }
-    // the two global and the two -0.2155 minima in every run (the two at f = 2.1043 lie
-    // beyond the basins the rounds keep descending into: not yet found)
+    // the two at f = 2.1043 lie above the slopes of the global basins the rounds descend
+    // into; the single-linkage starts of the restarts find them (49 of 50 when measured)
     assert!(converged.iter().all(|&n| n >= 4), "converged extremes per seed: {converged:?}");
+    assert!(all_six >= 45, "all six minima converged in {all_six} of 50 runs: {converged:?}");
 }
 
 #[test]

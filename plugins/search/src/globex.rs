@@ -46,6 +46,18 @@
 //! 6. A round whose polish slides into a known extreme's penalty box started in that
 //!    extreme's basin: the box grows along each axis to twice the start's distance, so
 //!    the next round's subregions do not converge on the same slope again.
+//! 7. Once a round has slid so (the rounds have stopped finding new basins), each
+//!    restart's plan points are screened by multi-level single linkage (Rinnooy Kan and
+//!    Timmer): every plan point outside the penalty boxes with no better plan point or
+//!    extreme within
+//!    $$r = \tfrac12 \left(\sigma \frac{\ln k}{k}\right)^{1/m}$$
+//!    ($k$ plan points so far, max-norm in the unit cube: a cube of side $2r$ holds
+//!    $\sigma \ln k$ of them on average; $\sigma$ = `mlsl`, default 1) is polished
+//!    directly from a step of $r/8$, best first, before the round's subregions compete,
+//!    while fewer extremes than wanted are known or the point lies below the worst of
+//!    them. The rounds rank supports by value, so a basin that lies above the slopes of
+//!    larger ones (the six-hump camel's two minima at 2.104) is never their support; a plan
+//!    point that falls into it is. Extremes found so come on top of the rounds' quota.
 //!
 //! Spare budget buys safety: the search goes on for `extra_rounds` more
 //! extremes than wanted and returns the best of all it isolated. No point is
@@ -154,6 +166,16 @@ pub struct GlobexParams {
     /// `polish_ftol`, looser: they only need to tell basins apart).
     #[serde(default = "final_ftol")]
     pub ftol: f64,
+    /// Multi-level single linkage (Rinnooy Kan and Timmer) from the planned experiments'
+    /// points at each restart: every plan point outside the penalty boxes with no better
+    /// plan point or extreme within the critical distance
+    /// $r = \tfrac12 (\sigma \ln k / k)^{1/m}$ ($k$ plan points; max-norm in the unit cube,
+    /// so that a cube of side $2r$ holds $\sigma \ln k$ of them on average) is polished
+    /// directly (first step $r/8$), best first, before the round's subregions; this setting
+    /// is $\sigma$ (0: none). A basin too small or too high for the rounds' value-ranked
+    /// supports is found once a plan point falls into it.
+    #[serde(default)]
+    pub mlsl: f64,
 }
 
 fn final_ftol() -> f64 {
@@ -235,6 +257,7 @@ impl crate::space::Settings for GlobexParams {
         whole("surface_polish_per_dim", self.surface_polish_per_dim, 0, 1_000_000)?;
         whole("sweep", self.sweep, 0, 100_000)?;
         in_range("ftol", self.ftol, 0.0, false, 1.0)?;
+        in_range("mlsl", self.mlsl, 0.0, false, 10.0)?;
         if self.sweep == 1 {
             return Err("setting `sweep` must be 0 (no sweeps) or at least 2 points per axis".into());
         }
@@ -267,6 +290,7 @@ impl Default for GlobexParams {
             surface_polish_per_dim: 25,
             sweep: 24,
             ftol: 1e-13,
+            mlsl: 1.0,
         }
     }
 }
@@ -339,6 +363,8 @@ enum Purpose {
     Sweep,
     /// The final polish of an extreme that would be returned (to `ftol`).
     Refine,
+    /// A plan point isolated by the single-linkage rule ([`GlobexParams::mlsl`]).
+    Start,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -392,6 +418,19 @@ struct GlobexState {
     /// The extremes swept through.
     #[serde(default)]
     swept: Vec<Vec<f64>>,
+    /// The plan points polished from by the single-linkage rule.
+    #[serde(default)]
+    started: Vec<Vec<f64>>,
+    /// A restart's plan has been evaluated and its single-linkage start not taken yet.
+    #[serde(default)]
+    linkage_due: bool,
+    /// Extremes of `found` isolated from single-linkage starts.
+    #[serde(default)]
+    linked: usize,
+    /// The last round's polish slid into a known extreme's box: the rounds are not finding
+    /// new basins, and the single-linkage starts are due.
+    #[serde(default)]
+    stalled: bool,
     found: Vec<(Vec<f64>, f64)>,
     /// Why each extreme of `found` is not a converged minimum (`None`: it is; an extreme
     /// without an entry, from an earlier version's checkpoint, was not checked).
@@ -550,12 +589,65 @@ impl GlobexState {
     }
 
     fn after_plan(&mut self) -> Phase {
+        let due = std::mem::take(&mut self.linkage_due);
+        if let Some(start) = self.single_linkage_start().filter(|_| due) {
+            self.started.push(start.centre.clone());
+            // every isolated plan point is polished from before the round's subregions
+            self.linkage_due = true;
+            self.series_after_polish = true;
+            self.polish_next(vec![start], Purpose::Start);
+            return std::mem::replace(&mut self.phase, Phase::Done);
+        }
         let subs = self.seed_subregions();
         if subs.is_empty() {
             Phase::Plan
         } else {
             Phase::Series { subs, count: 0 }
         }
+    }
+
+    /// The single-linkage start of a restart ([`GlobexParams::mlsl`]): the best plan point
+    /// outside the penalty boxes, not started from yet, with no better plan point within
+    /// the critical distance, and, once `wanted` extremes are known, better than the worst
+    /// of them; none while the rounds find new extremes (until one slides into a known
+    /// extreme's box), or with `mlsl = 0`.
+    fn single_linkage_start(&self) -> Option<Sub> {
+        let k = self.plan.len();
+        if self.params.mlsl <= 0.0 || !self.stalled || k < 2 || self.isolated() >= self.rounds() {
+            return None;
+        }
+        let m = self.space.dim() as f64;
+        let kf = k as f64;
+        let r = 0.5 * (self.params.mlsl * kf.ln() / kf).powf(1.0 / m);
+        // once as many extremes as wanted are known, only a start below the worst of them
+        // could change the answer
+        let mut known: Vec<f64> = self.found.iter().map(|(_, f)| key(*f)).collect();
+        known.sort_by(f64::total_cmp);
+        let bar = known.get(self.wanted - 1).copied().unwrap_or(f64::INFINITY);
+        let mut order: Vec<usize> = (0..k).filter(|&i| self.plan[i].1.is_finite()).collect();
+        order.sort_by(|&a, &b| self.plan[a].1.total_cmp(&self.plan[b].1));
+        for (rank, &i) in order.iter().enumerate() {
+            let (u, f) = &self.plan[i];
+            if !(key(*f) < bar) {
+                break;
+            }
+            if self.in_penalty(u) || self.started.iter().any(|s| s == u) {
+                continue;
+            }
+            if order[..rank].iter().any(|&j| dist(&self.plan[j].0, u) < r)
+                || self.found.iter().any(|(c, g)| *g < *f && dist(c, u) < r)
+            {
+                continue;
+            }
+            return Some(Sub { centre: u.clone(), f: *f, side: 0.125 * r });
+        }
+        None
+    }
+
+    /// The extremes isolated by the rounds, the response surface and the sweeps (those
+    /// of the single-linkage starts come on top: the quota of [`Self::rounds`] is theirs).
+    fn isolated(&self) -> usize {
+        self.found.len().saturating_sub(self.linked)
     }
 
     /// Every subregion has converged: polish the best supports, as many as extremes are still wanted.
@@ -566,7 +658,7 @@ impl GlobexState {
     fn converge(&mut self, subs: &[Sub]) {
         let mut queue: Vec<Sub> = subs.iter().filter(|s| s.f.is_finite()).cloned().collect();
         queue.sort_by(|a, b| b.f.total_cmp(&a.f)); // best last, popped first
-        let keep = self.params.polish_per_round.min(self.rounds().saturating_sub(self.found.len())).max(1);
+        let keep = self.params.polish_per_round.min(self.rounds().saturating_sub(self.isolated())).max(1);
         let skip = queue.len().saturating_sub(keep);
         queue.drain(..skip);
         self.polish_next(queue, Purpose::Round);
@@ -590,7 +682,8 @@ impl GlobexState {
     fn polish_next(&mut self, mut queue: Vec<Sub>, purpose: Purpose) {
         match queue.pop() {
             Some(best) => {
-                let step = (4.0 * self.params.precision).max(best.side);
+                let step =
+                    if purpose == Purpose::Start { best.side } else { (4.0 * self.params.precision).max(best.side) };
                 let simplex = self.polisher(&best.centre, best.f, step, self.params.polish_ftol);
                 self.phase =
                     Phase::Polish { simplex, evals: 0, queue, purpose, start: best.centre.clone(), then: None };
@@ -619,7 +712,7 @@ impl GlobexState {
                 self.series_after_polish = false;
                 self.phase = self.after_plan();
             }
-            _ => self.phase = if self.found.len() >= self.rounds() { Phase::Done } else { Phase::Plan },
+            _ => self.phase = if self.isolated() >= self.rounds() { Phase::Done } else { Phase::Plan },
         }
     }
 
@@ -667,11 +760,18 @@ impl GlobexState {
                 }
                 if purpose == Purpose::Round && start.len() == self.space.dim() {
                     self.grow(i, start);
+                    self.stalled = true;
                 }
             }
-            None if f.is_finite() && self.found.len() < self.rounds() => {
+            None if f.is_finite() && (purpose == Purpose::Start || self.isolated() < self.rounds()) => {
                 self.found.push((u, f));
                 self.notes.push(note);
+                if purpose == Purpose::Start {
+                    self.linked += 1;
+                }
+                if purpose == Purpose::Round {
+                    self.stalled = false;
+                }
             }
             None => {}
         }
@@ -889,6 +989,7 @@ impl GlobexState {
         self.phase = match phase {
             Phase::Plan => match {
                 self.plan.extend(got.iter().cloned());
+                self.linkage_due = true;
                 (self.params.surface == 1).then(|| crate::quad::surface_minimizer(&self.plan)).flatten()
             } {
                 Some(u) if !self.in_penalty(&u) => Phase::Surface(u),
@@ -1003,6 +1104,10 @@ impl Globex {
             plan: vec![],
             series_after_polish: false,
             swept: vec![],
+            started: vec![],
+            linkage_due: false,
+            linked: 0,
+            stalled: false,
             found: vec![],
             notes: vec![],
             reach: vec![],
