@@ -102,6 +102,29 @@ fn failed(routine: &str, info: c_int) -> AnalysisError {
     }
 }
 
+/// A LAPACK routine that takes workspaces, called the documented way: first with
+/// `lwork = liwork = -1` (the size query), then with workspaces of the sizes it asked for,
+/// at least `min` doubles and `imin` integers. `call(work, lwork, iwork, liwork)` makes the
+/// call and returns its `info`.
+fn with_workspace(
+    routine: &str,
+    (min, imin): (usize, usize),
+    mut call: impl FnMut(*mut f64, c_int, *mut c_int, c_int) -> c_int,
+) -> Result<(), AnalysisError> {
+    let (mut query, mut iquery) = (0.0, 0 as c_int);
+    let info = call(&mut query, -1, &mut iquery, -1);
+    if info != 0 {
+        return Err(failed(&format!("{routine} (workspace query)"), info));
+    }
+    let (lwork, liwork) = ((query as usize).max(min).max(1), (iquery.max(0) as usize).max(imin).max(1));
+    let (mut work, mut iwork) = (vec![0.0; lwork], vec![0 as c_int; liwork]);
+    let info = call(work.as_mut_ptr(), dim(lwork)?, iwork.as_mut_ptr(), dim(liwork)?);
+    if info != 0 {
+        return Err(failed(routine, info));
+    }
+    Ok(())
+}
+
 /// Values and right eigenvectors (`vectors`) of `a` by `dgeev`.
 fn geev(a: &DMatrix<f64>, vectors: bool) -> Result<(Vec<C64>, Option<DMatrix<C64>>), AnalysisError> {
     super::check_finite(a)?;
@@ -117,56 +140,29 @@ fn geev(a: &DMatrix<f64>, vectors: bool) -> Result<(Vec<C64>, Option<DMatrix<C64
     let (jobvl, jobvr) = (ch(b'N'), ch(if vectors { b'V' } else { b'N' }));
     let ldvr: c_int = if vectors { ni } else { 1 };
     let one: c_int = 1;
-    let mut info = 0;
-    let mut query = 0.0;
-    let minus: c_int = -1;
-    // SAFETY: every buffer has the size LAPACK's documentation asks for at this order
-    unsafe {
-        dgeev_(
-            &jobvl,
-            &jobvr,
-            &ni,
-            m.as_mut_ptr(),
-            &ni,
-            wr.as_mut_ptr(),
-            wi.as_mut_ptr(),
-            vl.as_mut_ptr(),
-            &one,
-            vr.as_mut_ptr(),
-            &ldvr,
-            &mut query,
-            &minus,
-            &mut info,
-        );
-    }
-    if info != 0 {
-        return Err(failed("dgeev (workspace query)", info));
-    }
-    let lwork = (query as usize).max(4 * n).max(1);
-    let mut work = vec![0.0; lwork];
-    let lw = dim(lwork)?;
-    // SAFETY: as above, with the workspace the query asked for
-    unsafe {
-        dgeev_(
-            &jobvl,
-            &jobvr,
-            &ni,
-            m.as_mut_ptr(),
-            &ni,
-            wr.as_mut_ptr(),
-            wi.as_mut_ptr(),
-            vl.as_mut_ptr(),
-            &one,
-            vr.as_mut_ptr(),
-            &ldvr,
-            work.as_mut_ptr(),
-            &lw,
-            &mut info,
-        );
-    }
-    if info != 0 {
-        return Err(failed("dgeev", info));
-    }
+    with_workspace("dgeev", (4 * n, 0), |work, lwork, _, _| {
+        let mut info = 0;
+        // SAFETY: every buffer has the size LAPACK's documentation asks for at this order
+        unsafe {
+            dgeev_(
+                &jobvl,
+                &jobvr,
+                &ni,
+                m.as_mut_ptr(),
+                &ni,
+                wr.as_mut_ptr(),
+                wi.as_mut_ptr(),
+                vl.as_mut_ptr(),
+                &one,
+                vr.as_mut_ptr(),
+                &ldvr,
+                work,
+                &lwork,
+                &mut info,
+            )
+        };
+        info
+    })?;
     let values: Vec<C64> = wr.iter().zip(&wi).map(|(r, i)| C64::new(*r, *i)).collect();
     if !vectors {
         return Ok((values, None));
@@ -205,59 +201,32 @@ impl Lapack {
         let mut q = DMatrix::<f64>::zeros(n, n);
         let (mut wr, mut wi) = (vec![0.0; n], vec![0.0; n]);
         let (jobvs, sort) = (ch(b'V'), ch(b'N'));
-        let (mut sdim, mut info) = (0, 0);
+        let mut sdim = 0;
         let mut bwork = [0 as c_int; 1];
-        let mut query = 0.0;
-        let minus: c_int = -1;
-        // SAFETY: buffers of the documented sizes; no selection function with sort = 'N'
-        unsafe {
-            dgees_(
-                &jobvs,
-                &sort,
-                None,
-                &ni,
-                t.as_mut_ptr(),
-                &ni,
-                &mut sdim,
-                wr.as_mut_ptr(),
-                wi.as_mut_ptr(),
-                q.as_mut_ptr(),
-                &ni,
-                &mut query,
-                &minus,
-                bwork.as_mut_ptr(),
-                &mut info,
-            );
-        }
-        if info != 0 {
-            return Err(failed("dgees (workspace query)", info));
-        }
-        let lwork = (query as usize).max(3 * n).max(1);
-        let mut work = vec![0.0; lwork];
-        let lw = dim(lwork)?;
-        // SAFETY: as above
-        unsafe {
-            dgees_(
-                &jobvs,
-                &sort,
-                None,
-                &ni,
-                t.as_mut_ptr(),
-                &ni,
-                &mut sdim,
-                wr.as_mut_ptr(),
-                wi.as_mut_ptr(),
-                q.as_mut_ptr(),
-                &ni,
-                work.as_mut_ptr(),
-                &lw,
-                bwork.as_mut_ptr(),
-                &mut info,
-            );
-        }
-        if info != 0 {
-            return Err(failed("dgees", info));
-        }
+        with_workspace("dgees", (3 * n, 0), |work, lwork, _, _| {
+            let mut info = 0;
+            // SAFETY: buffers of the documented sizes; no selection function with sort = 'N'
+            unsafe {
+                dgees_(
+                    &jobvs,
+                    &sort,
+                    None,
+                    &ni,
+                    t.as_mut_ptr(),
+                    &ni,
+                    &mut sdim,
+                    wr.as_mut_ptr(),
+                    wi.as_mut_ptr(),
+                    q.as_mut_ptr(),
+                    &ni,
+                    work,
+                    &lwork,
+                    bwork.as_mut_ptr(),
+                    &mut info,
+                )
+            };
+            info
+        })?;
         Ok((q, t))
     }
 }
@@ -325,49 +294,14 @@ impl DenseLinalg for Lapack {
         let mut v = a.clone();
         let mut w = vec![0.0; n];
         let (jobz, uplo) = (ch(b'V'), ch(b'L'));
-        let (mut query, mut iquery, mut info) = (0.0, 0 as c_int, 0);
-        let minus: c_int = -1;
-        // SAFETY: the workspace query
-        unsafe {
-            dsyevd_(
-                &jobz,
-                &uplo,
-                &ni,
-                v.as_mut_ptr(),
-                &ni,
-                w.as_mut_ptr(),
-                &mut query,
-                &minus,
-                &mut iquery,
-                &minus,
-                &mut info,
-            )
-        };
-        if info != 0 {
-            return Err(failed("dsyevd (workspace query)", info));
-        }
-        let (lwork, liwork) = ((query as usize).max(1 + 6 * n + 2 * n * n), (iquery as usize).max(3 + 5 * n));
-        let (mut work, mut iwork) = (vec![0.0; lwork], vec![0 as c_int; liwork]);
-        let (lw, liw) = (dim(lwork)?, dim(liwork)?);
-        // SAFETY: workspaces of the sizes asked for
-        unsafe {
-            dsyevd_(
-                &jobz,
-                &uplo,
-                &ni,
-                v.as_mut_ptr(),
-                &ni,
-                w.as_mut_ptr(),
-                work.as_mut_ptr(),
-                &lw,
-                iwork.as_mut_ptr(),
-                &liw,
-                &mut info,
-            )
-        };
-        if info != 0 {
-            return Err(failed("dsyevd", info));
-        }
+        with_workspace("dsyevd", (1 + 6 * n + 2 * n * n, 3 + 5 * n), |work, lwork, iwork, liwork| {
+            let mut info = 0;
+            // SAFETY: workspaces of the sizes asked for (or the size query)
+            unsafe {
+                dsyevd_(&jobz, &uplo, &ni, v.as_mut_ptr(), &ni, w.as_mut_ptr(), work, &lwork, iwork, &liwork, &mut info)
+            };
+            info
+        })?;
         Ok((w, v))
     }
 
