@@ -208,27 +208,6 @@ impl Selected {
         let first = *ranked.first().expect("at least one backend");
         ranked.into_iter().find(|b| backend_has(*b, op)).unwrap_or(first)
     }
-
-    /// Operation `op` on the fastest backend that has it: a backend without it (an
-    /// optional operation answered `Unsupported`) passes it to the next.
-    fn first_supported<T>(
-        &self,
-        op: &str,
-        n: usize,
-        run: impl Fn(&dyn DenseLinalg) -> Result<T, AnalysisError>,
-    ) -> Result<T, AnalysisError> {
-        let mut last = None;
-        for b in self.ranked(op, n) {
-            match run(b) {
-                Err(e @ AnalysisError::Unsupported { .. }) => last = Some(e),
-                other => return other,
-            }
-        }
-        Err(last.unwrap_or_else(|| AnalysisError::Unsupported {
-            method: "linalg".into(),
-            reason: format!("no backend has `{op}`"),
-        }))
-    }
 }
 
 impl DenseLinalg for Selected {
@@ -249,7 +228,7 @@ impl DenseLinalg for Selected {
     }
     /// The Schur form from the backend predicted fastest for it among those that have one.
     fn schur(&self, a: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
-        self.first_supported(LINALG_OPS[4], a.nrows(), |b| b.schur(a))
+        self.choice(LINALG_OPS[4], a.nrows()).schur(a)
     }
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
         self.choice(LINALG_OPS[3], a.nrows()).eigen_symmetric(a)
