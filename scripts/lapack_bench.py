@@ -46,8 +46,8 @@ def ensure_numpy():
     os.execv(py, [py] + sys.argv)
 
 
-def chain_model(bodies, ill=False):
-    """A chain of `bodies` masses; returns the TOML text."""
+def chain_model(bodies, ill=False, forces=1):
+    """A chain of `bodies` masses with `forces` correlation-type random forces; the TOML text."""
     out = ['[model]', f'name = "chain{bodies}"', 'structure = "chain"']
     for i in range(bodies):
         out += ['[[bodies]]', f'name = "b{i}"', f'mass = {float(i % 5 + 1)}']
@@ -61,8 +61,11 @@ def chain_model(bodies, ill=False):
         out += ['[[links]]', f'name = "k{i}"', f'bodies = ["b{i}", "{other}"]', f'stiffness = {k}', f'damping = {c}']
         if i >= 25 and i % 25 == 0:
             out += ['[[links]]', f'name = "x{i}"', f'bodies = ["b{i}", "b{i - 25}"]', 'stiffness = 5000.0', 'damping = 1.0']
-    out += ['[[excitations]]', 'name = "f"', 'kind = "random"', 'body = "b3"',
-            'correlation = { variance = 1.0, alpha = 1.0, beta = 5.0 }']
+    for j in range(forces):
+        name = "f" if forces == 1 else f"f{j}"
+        body = (3 + j * max(1, bodies // forces)) % bodies
+        out += ['[[excitations]]', f'name = "{name}"', 'kind = "random"', f'body = "b{body}"',
+                f'correlation = {{ variance = {1.0 + j}, alpha = {1.0 + 0.5 * j}, beta = {5.0 + j} }}']
     return "\n".join(out) + "\n"
 
 

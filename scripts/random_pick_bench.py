@@ -22,25 +22,9 @@ import tempfile
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
+from lapack_bench import chain_model  # noqa: E402  (the same chains, with more forces)
 METHODS = ["lyapunov", "modal", "correlation", "spectral"]
-
-
-def chain_model(bodies, forces):
-    out = ['[model]', f'name = "chain{bodies}-{forces}"', 'structure = "chain"']
-    for i in range(bodies):
-        out += ['[[bodies]]', f'name = "b{i}"', f'mass = {float(i % 5 + 1)}']
-    for i in range(bodies):
-        other = "ground" if i == 0 else f"b{i - 1}"
-        k = [1e4, 2e4, 3e4][i % 3]
-        c = [2.0, 3.0, 4.0, 5.0][i % 4]
-        out += ['[[links]]', f'name = "k{i}"', f'bodies = ["b{i}", "{other}"]', f'stiffness = {k}', f'damping = {c}']
-        if i >= 25 and i % 25 == 0:
-            out += ['[[links]]', f'name = "x{i}"', f'bodies = ["b{i}", "b{i - 25}"]', 'stiffness = 5000.0', 'damping = 1.0']
-    for j in range(forces):
-        body = (3 + j * max(1, bodies // forces)) % bodies
-        out += ['[[excitations]]', f'name = "f{j}"', 'kind = "random"', f'body = "b{body}"',
-                f'correlation = {{ variance = {1.0 + j}, alpha = {1.0 + 0.5 * j}, beta = {5.0 + j} }}']
-    return "\n".join(out) + "\n"
 
 
 def run(exe, args):
@@ -76,7 +60,7 @@ def main():
         for k in a.forces:
             path = os.path.join(work, f"chain{n}-{k}.toml")
             with open(path, "w") as f:
-                f.write(chain_model(n, k))
+                f.write(chain_model(n, forces=k))
             times = {m: [] for m in METHODS + ["auto"]}
             refused = {}
             pick = None
