@@ -81,14 +81,14 @@ pub mod serve;
 pub mod task;
 pub mod train;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
 
 use imita_core::assemble::{assemble, LinearSystem};
 use imita_core::{Context, Features};
 use imita_registry::store::{machine_fingerprint, Opened, Record, Store};
-use imita_registry::{Buildable, Selector};
+use imita_registry::Buildable;
 
 /// Force the linker to keep every built-in plugin crate (and so its registrations).
 fn link_builtin_plugins() {
@@ -229,7 +229,10 @@ pub enum EngineError {
 /// selector, and the pipeline that uses them.
 pub struct Engine {
     registry: Registry,
-    store: Option<Store>,
+    /// The timing database's directory (`None`: `--no-db`), and the database once opened
+    /// ([`Engine::store`]); runs record into its journal without opening it.
+    timings: Option<PathBuf>,
+    store: std::sync::OnceLock<Store>,
     /// Where the results database is (`None`: runs are not kept), and the database once opened.
     results_path: Option<PathBuf>,
     results: std::sync::OnceLock<imita_registry::Results>,
@@ -247,7 +250,8 @@ impl Engine {
         link_builtin_plugins();
         Ok(Engine {
             registry: Registry::builtin()?,
-            store: None,
+            timings: None,
+            store: std::sync::OnceLock::new(),
             results_path: None,
             results: std::sync::OnceLock::new(),
             timing_path: None,
@@ -285,30 +289,33 @@ impl Engine {
                 Some(p) => p.clone(),
                 None => imita_registry::store::default_path()?,
             };
-            let opened = match Store::open(&path) {
-                // damaged (a process killed while it created the database, a disk fault): the
-                // records are a cache of measurements, so keep the damaged copy aside and start anew
-                Err(imita_registry::StoreError::Corrupt { detail, .. }) => {
-                    let kept = Store::set_aside(&path)?;
-                    engine.warn(format!(
-                        "warning: timing database {} was damaged ({detail}); kept as {} and started anew \
-                         (methods are chosen on built-in priors until timings are recorded again, as `imita train` does)",
-                        path.display(),
-                        kept.display()
-                    ));
-                    Store::open(&path)?
-                }
-                other => other?,
-            };
-            match opened {
-                Opened::Ready(store) => {
-                    engine.registry.set_selector(Selector::fit(&store.records()?, &machine_fingerprint()));
-                    engine.store = Some(store);
-                }
-                Opened::Busy { path } => engine.warn(format!(
-                    "warning: timing database {} is in use by another process; running on built-in priors, not recording",
-                    path.display()
-                )),
+            // the selector fitted when the database last changed, kept beside it: a run
+            // opens the database only when enough records wait in the journal to refit
+            let machine = machine_fingerprint();
+            let cached = imita_registry::journal::cached(&path, &machine);
+            engine.timings = Some(path.clone());
+            match cached {
+                Some((selector, true)) => engine.registry.set_selector(selector),
+                stale => match engine.open_store(&path)? {
+                    Opened::Ready(store) => {
+                        engine.registry.set_selector(imita_registry::journal::refit(&store, &machine)?);
+                        engine.note_skipped(&store);
+                    }
+                    Opened::Busy { path } => {
+                        let on = match stale {
+                            Some((selector, _)) => {
+                                engine.registry.set_selector(selector);
+                                "on the models fitted when it was last opened"
+                            }
+                            None => "on built-in priors",
+                        };
+                        engine.warn(format!(
+                            "warning: timing database {} is in use by another process; running {on} \
+                             (this run's timing waits in its journal)",
+                            path.display()
+                        ))
+                    }
+                },
             }
         }
         Ok(engine)
@@ -319,9 +326,50 @@ impl Engine {
         &self.registry
     }
 
-    /// The timing database, if one is open.
-    pub fn store(&self) -> Option<&Store> {
-        self.store.as_ref()
+    /// The timing database, opened on first use (merging the records runs left in its
+    /// journal); `None` with `--no-db` or while another process holds it.
+    pub fn store(&self) -> Result<Option<&Store>, StoreError> {
+        if let Some(s) = self.store.get() {
+            return Ok(Some(s));
+        }
+        let Some(path) = &self.timings else { return Ok(None) };
+        match self.open_store(path)? {
+            Opened::Ready(s) => {
+                self.note_skipped(&s);
+                Ok(Some(self.store.get_or_init(|| s)))
+            }
+            Opened::Busy { .. } => Ok(None),
+        }
+    }
+
+    /// Open the timing database at `path`; a damaged one is kept aside with a warning and
+    /// started anew.
+    fn open_store(&self, path: &Path) -> Result<Opened, StoreError> {
+        match Store::open(path) {
+            // damaged (a process killed while it created the database, a disk fault): the
+            // records are a cache of measurements, so keep the damaged copy aside and start anew
+            Err(imita_registry::StoreError::Corrupt { detail, .. }) => {
+                let kept = Store::set_aside(path)?;
+                self.warn(format!(
+                    "warning: timing database {} was damaged ({detail}); kept as {} and started anew \
+                     (methods are chosen on built-in priors until timings are recorded again, as `imita train` does)",
+                    path.display(),
+                    kept.display()
+                ));
+                Store::open(path)
+            }
+            other => other,
+        }
+    }
+
+    fn note_skipped(&self, store: &Store) {
+        let k = store.skipped_journal_lines();
+        if k > 0 {
+            self.warn(format!(
+                "warning: {k} unreadable line(s) of the timing journal in {} skipped (a run killed while it wrote)",
+                store.path().display()
+            ));
+        }
     }
 
     /// The results database (optimization runs), opened on first use; `None` when
@@ -350,7 +398,7 @@ impl Engine {
         }
         let Some(tpath) = &self.timing_path else { return Ok(()) };
         let opened;
-        let store = match &self.store {
+        let store = match self.store.get() {
             Some(s) => s,
             None if tpath.exists() => match Store::open(tpath).map_err(|e| e.to_string())? {
                 Opened::Ready(s) => {
@@ -412,10 +460,16 @@ impl Engine {
             let mut d = self.deferred.lock().unwrap_or_else(|e| e.into_inner());
             d.as_mut().map(std::mem::take).unwrap_or_default()
         };
-        if let (false, Some(store)) = (records.is_empty(), &self.store) {
-            if let Err(e) = store.record_unflushed(&records) {
-                self.warn(format!("warning: timing not recorded: {e}"));
-            }
+        if records.is_empty() {
+            return;
+        }
+        let written = match (self.store.get(), &self.timings) {
+            (Some(store), _) => store.record_unflushed(&records),
+            (None, Some(path)) => imita_registry::journal::append(path, &records),
+            (None, None) => Ok(()),
+        };
+        if let Err(e) = written {
+            self.warn(format!("warning: timing not recorded: {e}"));
         }
     }
 
@@ -431,11 +485,15 @@ impl Engine {
         self.write_records(records);
     }
 
+    /// Into the database when this process has it open (`train`), else into its journal.
     fn write_records(&self, records: &[Record]) {
-        if let Some(store) = &self.store {
-            if let Err(e) = store.record(records) {
-                self.warn(format!("warning: timing not recorded: {e}"));
-            }
+        let written = match (self.store.get(), &self.timings) {
+            (Some(store), _) => store.record(records),
+            (None, Some(path)) => imita_registry::journal::append(path, records),
+            (None, None) => Ok(()),
+        };
+        if let Err(e) = written {
+            self.warn(format!("warning: timing not recorded: {e}"));
         }
     }
 

@@ -118,6 +118,41 @@ fn a_database_held_by_another_process_is_one_warning_and_the_run_goes_on() {
 }
 
 #[test]
+fn a_run_chooses_from_the_cached_fit_without_opening_the_database() {
+    use imita::registry::{journal, Opened, Store};
+    let db = db();
+    let model = example("random/two-mass.toml");
+    let path = std::path::Path::new(&db);
+    // the database held by this process, with a current fit cache beside it
+    let held = match Store::open(path).unwrap() {
+        Opened::Ready(s) => s,
+        Opened::Busy { .. } => panic!("fresh database busy"),
+    };
+    let machine = imita::registry::store::machine_fingerprint();
+    journal::refit(&held, &machine).unwrap();
+    let o = imita(&["--db", &db, "random", &model, "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(stderr(&o), "", "the run opened the database");
+    // its timing (random, and the stability check's eigen) waits in the journal
+    assert_eq!(journal::pending(path), 2);
+    // with a full journal a run would refit; the database is busy, so it runs on the
+    // cached models and says so
+    let filler: Vec<_> = (0..journal::REFIT_AFTER)
+        .map(|i| imita::registry::Record::now("eigen", "x", Default::default(), 1e-3 + i as f64, 1.0, "run"))
+        .collect();
+    journal::append(path, &filler).unwrap();
+    let o = imita(&["--db", &db, "random", &model, "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("in use by another process") && err.contains("fitted when it was last opened"), "{err}");
+    drop(held);
+    // the next opening merges every journal record into the database
+    let s = json(&["--db", &db, "selector", "stats", "--json"]);
+    assert_eq!(s["records"].as_u64().unwrap(), 4 + journal::REFIT_AFTER as u64, "{s}");
+    assert_eq!(journal::pending(path), 0);
+}
+
+#[test]
 fn a_corrupted_database_is_kept_aside_with_a_warning_and_the_analysis_runs() {
     let db = db();
     std::fs::create_dir_all(&db).unwrap();

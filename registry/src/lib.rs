@@ -34,6 +34,7 @@
 //! and only this crate reads the timing database.
 
 pub mod dynamic;
+pub mod journal;
 pub mod results;
 pub mod runs;
 pub mod selector;

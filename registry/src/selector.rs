@@ -51,7 +51,7 @@ pub struct Prediction {
     pub source: CostSource,
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 struct Fit {
     mean: [f64; P],
     beta: [f64; P],
@@ -120,9 +120,29 @@ impl Fit {
 }
 
 /// Cost models of every recorded `(kind, method)`; empty means priors only.
-#[derive(Debug, Clone, Default)]
+/// Serializable, so that [`crate::journal`] can keep the fitted models and a run need not refit.
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
+#[serde(from = "FitRows", into = "FitRows")]
 pub struct Selector {
     fits: HashMap<(String, String), Fit>,
+}
+
+/// The serialized form of a [`Selector`]: `(kind, method, model)` rows in order.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct FitRows(Vec<(String, String, Fit)>);
+
+impl From<FitRows> for Selector {
+    fn from(rows: FitRows) -> Selector {
+        Selector { fits: rows.0.into_iter().map(|(k, m, f)| ((k, m), f)).collect() }
+    }
+}
+
+impl From<Selector> for FitRows {
+    fn from(s: Selector) -> FitRows {
+        let mut rows: Vec<_> = s.fits.into_iter().map(|((k, m), f)| (k, m, f)).collect();
+        rows.sort_by(|a, b| (&a.0, &a.1).cmp(&(&b.0, &b.1)));
+        FitRows(rows)
+    }
 }
 
 impl Selector {

@@ -141,6 +141,8 @@ pub struct Store {
     pub(crate) db: sled::Db,
     records: sled::Tree,
     path: PathBuf,
+    /// Journal lines that could not be read when this opening merged the journal.
+    skipped: usize,
 }
 
 /// The default database directory.
@@ -217,7 +219,28 @@ impl Store {
             }
         }
         let records = db.open_tree("timings").map_err(sled_err)?;
-        Ok(Opened::Ready(Store { db, records, path: path.to_path_buf() }))
+        let mut store = Store { db, records, path: path.to_path_buf(), skipped: 0 };
+        store.merge_journal()?;
+        Ok(Opened::Ready(store))
+    }
+
+    /// Write the records runs appended to the journal (see [`crate::journal`]) into the
+    /// database, and remove them from the journal.
+    fn merge_journal(&mut self) -> Result<(), StoreError> {
+        let (records, bad, file) = crate::journal::take(&self.path)?;
+        if !records.is_empty() {
+            self.record(&records)?;
+        }
+        if let Some(f) = file {
+            std::fs::remove_file(&f).map_err(|source| StoreError::Io { path: self.path.clone(), source })?;
+        }
+        self.skipped = bad;
+        Ok(())
+    }
+
+    /// How many journal lines the merge at opening could not read (a writer killed mid-line).
+    pub fn skipped_journal_lines(&self) -> usize {
+        self.skipped
     }
 
     /// Move a damaged database directory aside, to `<path>.damaged-<seconds since the epoch>`,
@@ -258,6 +281,7 @@ impl Store {
 
     /// Store records without flushing: the next flush (a run's series commit) persists them.
     pub fn record_unflushed(&self, records: &[Record]) -> Result<(), StoreError> {
+        crate::journal::invalidate(&self.path);
         for r in records {
             let id = self.db.generate_id().map_err(|e| self.corrupt(e.to_string()))?;
             let bytes = serde_json::to_vec(&Stored::V1(r.clone())).map_err(|e| self.corrupt(e.to_string()))?;
@@ -282,6 +306,8 @@ impl Store {
 
     /// Remove every record (the schema marker stays).
     pub fn clear(&self) -> Result<(), StoreError> {
+        crate::journal::invalidate(&self.path);
+        let _ = std::fs::remove_file(crate::journal::journal_path(&self.path));
         self.records.clear().map_err(|e| self.corrupt(e.to_string()))?;
         self.db.flush().map_err(|e| self.corrupt(e.to_string()))?;
         Ok(())

@@ -748,7 +748,7 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
             SelectorCommand::Evaluate { cases, kinds, budget, seed, json } => {
                 self::selector::evaluate(engine, &self::selector::options(&kinds, budget, seed)?, cases, json)
             }
-            SelectorCommand::Reset => match engine.store() {
+            SelectorCommand::Reset => match engine.store()? {
                 Some(s) => {
                     s.clear()?;
                     println!("removed every timing record from {}", s.path().display());

@@ -38,7 +38,7 @@ pub fn options(kinds_arg: &[String], budget: f64, seed: u64) -> Result<TrainOpti
 }
 
 fn need_store(engine: &Engine) -> Result<()> {
-    if engine.store().is_none() {
+    if engine.store()?.is_none() {
         bail!(BadArgument("this command needs the timing database (remove --no-db, or free the database)".into()));
     }
     Ok(())
@@ -58,7 +58,7 @@ pub fn train(engine: &Engine, o: &TrainOptions) -> Result<()> {
         bar.set_message(format!("{} points, {} records; {}", p.points, p.records, p.last));
     })?;
     bar.finish_and_clear();
-    let path = engine.store().map(|s| s.path().display().to_string()).unwrap_or_default();
+    let path = engine.store()?.map(|s| s.path().display().to_string()).unwrap_or_default();
     println!("stored {stored} timing records in {path}");
     Ok(())
 }
@@ -125,7 +125,7 @@ pub fn explain(engine: &Engine, m: &Model, settings: TransientSettings, json_out
 /// `imita selector stats`.
 pub fn stats(engine: &Engine, json_out: bool) -> Result<()> {
     need_store(engine)?;
-    let store = engine.store().expect("checked");
+    let store = engine.store()?.expect("checked");
     let records = store.records()?;
     let here = machine_fingerprint();
     let mut groups: BTreeMap<(String, String), Vec<&imita::registry::Record>> = BTreeMap::new();
