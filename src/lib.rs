@@ -198,6 +198,10 @@ impl RandomOptions {
     }
 }
 
+/// A linear model has a stationary random response when every mode decays with
+/// $\mu / |\lambda|$ above this (a smaller decay is "undamped").
+pub const STATIONARY_RATIO: f64 = 1e-12;
+
 /// How an [`Engine`] is set up.
 #[derive(Debug, Clone, Default)]
 pub struct EngineOptions {
@@ -674,10 +678,13 @@ impl Engine {
         // each iterate, the simulated response for monte-carlo), as the slope at zero of a
         // clearance or an impact says nothing about it
         let nonlinear = model.links.iter().any(|l| l.is_nonlinear());
-        let modes = if nonlinear { vec![] } else { self.eigen(model, &EigenOptions::default())?.modes };
+        // a positive definite damping matrix damps every mode (the energy argument of
+        // `damped_by_energy`, three Cholesky factors); otherwise the eigenvalues decide
+        let certain = nonlinear || system.damped_by_energy(STATIONARY_RATIO);
+        let modes = if certain { vec![] } else { self.eigen(model, &EigenOptions::default())?.modes };
         for (k, m) in modes.iter().enumerate() {
             let modulus = m.mu.hypot(m.nu);
-            if !(m.mu > 1e-12 * modulus) || modulus == 0.0 {
+            if !(m.mu > STATIONARY_RATIO * modulus) || modulus == 0.0 {
                 return Err(AnalysisError::Numerical(format!(
                     "no stationary response: mode {} (lambda = {:.6e} +- {:.6e} i) is {}",
                     k + 1,
@@ -685,7 +692,7 @@ impl Engine {
                     m.nu,
                     if modulus == 0.0 {
                         "a free rigid-body mode"
-                    } else if m.mu.abs() <= 1e-12 * modulus {
+                    } else if m.mu.abs() <= STATIONARY_RATIO * modulus {
                         "undamped"
                     } else {
                         "unstable"

@@ -301,3 +301,57 @@ fn correlation_functions_match_the_closed_form_and_each_other() {
         assert!((&s.correlation[k] - &a.correlation[k]).amax() <= 1e-6 * scale, "spectral at {}", tau[k]);
     }
 }
+
+/// The stationarity certificate without an eigen analysis (`damped_by_energy`): on seeded
+/// random systems it never says "damped" where a mode decays slower than the ratio
+/// (checked on the state matrix's eigenvalues), and says it for plainly damped ones.
+#[test]
+fn damped_by_energy_never_certifies_a_mode_below_the_ratio() {
+    use nalgebra::DMatrix;
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let mut spd = |n: usize, floor: f64, rng: &mut rand_chacha::ChaCha8Rng| {
+        let q = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+        let scale = 10f64.powf(rng.random_range(-2.0..3.0));
+        (&q * q.transpose() + DMatrix::identity(n, n) * floor) * scale
+    };
+    let (mut certified, mut refused) = (0, 0);
+    for case in 0..200 {
+        let n = 1 + case % 7;
+        let a = spd(n, 0.1, &mut rng);
+        let c = spd(n, 0.1, &mut rng);
+        // damping from plainly definite down to singular and to tiny
+        let b = match case % 4 {
+            0 => spd(n, 0.5, &mut rng),
+            1 => spd(n, 0.0, &mut rng) * 1e-13,
+            2 => {
+                let v = DMatrix::from_fn(n, 1, |_, _| rng.random_range(-1.0..1.0));
+                &v * v.transpose()
+            }
+            _ => spd(n, 1e-3, &mut rng) * 10f64.powf(rng.random_range(-14.0..0.0)),
+        };
+        let s = imita::core::assemble::LinearSystem {
+            coordinates: (0..n).map(|i| format!("b{i}.x")).collect(),
+            mass: a.clone(),
+            damping: b.clone(),
+            stiffness: c.clone(),
+            elements: vec![],
+        };
+        let ai = a.clone().try_inverse().unwrap();
+        let mut f = DMatrix::<f64>::zeros(2 * n, 2 * n);
+        f.view_mut((0, n), (n, n)).copy_from(&DMatrix::identity(n, n));
+        f.view_mut((n, 0), (n, n)).copy_from(&(-&ai * &c));
+        f.view_mut((n, n), (n, n)).copy_from(&(-&ai * &b));
+        let worst = f.complex_eigenvalues().iter().map(|l| -l.re / l.norm()).fold(f64::INFINITY, f64::min);
+        if s.damped_by_energy(1e-12) {
+            certified += 1;
+            assert!(worst > 1e-12, "case {case}: certified, but a mode has mu/|lambda| = {worst:e}");
+        } else {
+            refused += 1;
+        }
+        if n > 1 && case % 4 == 2 {
+            assert!(!s.damped_by_energy(1e-12), "case {case}: rank-one damping certified");
+        }
+    }
+    assert!(certified >= 50 && refused >= 50, "certified {certified}, refused {refused}");
+}

@@ -76,8 +76,8 @@ fn every_automatic_run_records_its_own_timing() {
             .sum()
     };
     assert_eq!(runs("random"), 2, "{s}");
-    // every random run, the named one too, checks stability with an automatic eigen analysis
-    assert_eq!(runs("eigen"), 3, "{s}");
+    // the example's damping matrix is positive definite: stationarity needs no eigen analysis
+    assert_eq!(runs("eigen"), 0, "{s}");
     assert!(s["methods"].as_array().unwrap().iter().all(|m| m["method"] != "spectral"), "{s}");
 }
 
@@ -133,8 +133,8 @@ fn a_run_chooses_from_the_cached_fit_without_opening_the_database() {
     let o = imita(&["--db", &db, "random", &model, "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(stderr(&o), "", "the run opened the database");
-    // its timing (random, and the stability check's eigen) waits in the journal
-    assert_eq!(journal::pending(path), 2);
+    // its timing waits in the journal
+    assert_eq!(journal::pending(path), 1);
     // with a full journal a run would refit; the database is busy, so it runs on the
     // cached models and says so
     let filler: Vec<_> = (0..journal::REFIT_AFTER)
@@ -148,7 +148,7 @@ fn a_run_chooses_from_the_cached_fit_without_opening_the_database() {
     drop(held);
     // the next opening merges every journal record into the database
     let s = json(&["--db", &db, "selector", "stats", "--json"]);
-    assert_eq!(s["records"].as_u64().unwrap(), 4 + journal::REFIT_AFTER as u64, "{s}");
+    assert_eq!(s["records"].as_u64().unwrap(), 2 + journal::REFIT_AFTER as u64, "{s}");
     assert_eq!(journal::pending(path), 0);
 }
 

@@ -168,6 +168,53 @@ impl LinearSystem {
         self.coordinates.len()
     }
 
+    /// Whether every mode of $A \ddot q + B \dot q + C q = 0$ is certainly damped, decay
+    /// rate over modulus $\mu / |\lambda| >$ `ratio`, shown without an eigen analysis; `false`
+    /// means "not shown" (an undamped coordinate, a rigid-body mode, or simply a case the
+    /// argument does not reach), not "unstable".
+    ///
+    /// For an eigenpair $(\lambda, \varphi)$, $|\varphi| = 1$, the Rayleigh quotients
+    /// $a = \varphi^* A \varphi$, $b = \varphi^* B \varphi$, $c = \varphi^* C \varphi$ are real and
+    /// $a \lambda^2 + b \lambda + c = 0$. With $a, b, c > 0$ both roots have a negative real
+    /// part: real ones ($\mu / |\lambda| = 1$), or a pair with $\mu = b / 2a$,
+    /// $|\lambda| = \sqrt{c / a}$, so
+    ///
+    /// $$\frac{\mu}{|\lambda|} \ge \min\Big(1, \frac{\lambda_{\min}(B)}{2 \sqrt{\lambda_{\max}(A)\, \lambda_{\max}(C)}}\Big).$$
+    ///
+    /// The maxima are bounded by the matrices' infinity norms, and $\lambda_{\min}(B) > \sigma$ is
+    /// shown by a Cholesky factor of $B - \sigma I$; $A$ and $C$ by their own, each shifted by
+    /// $4 (n + 1) \varepsilon \|\cdot\|_\infty$ against rounding. Three Cholesky factors of order
+    /// $n$: at $n = 500$ a few milliseconds, where the eigenvalues of the state matrix of
+    /// order $2n$ take a third of a second.
+    pub fn damped_by_energy(&self, ratio: f64) -> bool {
+        let n = self.n();
+        let (a, b, c) = (&self.mass, &self.damping, &self.stiffness);
+        let square = |m: &DMatrix<f64>| m.nrows() == n && m.ncols() == n;
+        if n == 0 || !(square(a) && square(b) && square(c)) {
+            return false;
+        }
+        let inf_norm =
+            |m: &DMatrix<f64>| m.row_iter().map(|r| r.iter().map(|x| x.abs()).sum::<f64>()).fold(0.0, f64::max);
+        let symmetric = |m: &DMatrix<f64>| {
+            let tol = 8.0 * f64::EPSILON * inf_norm(m);
+            (0..n).all(|i| (0..i).all(|j| (m[(i, j)] - m[(j, i)]).abs() <= tol))
+        };
+        if !(symmetric(a) && symmetric(b) && symmetric(c)) {
+            return false;
+        }
+        let rounding = |norm: f64| 4.0 * (n as f64 + 1.0) * f64::EPSILON * norm;
+        let definite_beyond = |m: &DMatrix<f64>, sigma: f64| {
+            let shifted = m - DMatrix::<f64>::identity(n, n) * sigma;
+            shifted.iter().all(|x| x.is_finite()) && Cholesky::new(shifted).is_some()
+        };
+        let (na, nb, nc) = (inf_norm(a), inf_norm(b), inf_norm(c));
+        if !(na.is_finite() && nb.is_finite() && nc.is_finite() && na > 0.0 && nc > 0.0) {
+            return false;
+        }
+        let sigma = 2.0 * ratio * (na * nc).sqrt() + rounding(nb);
+        definite_beyond(a, rounding(na)) && definite_beyond(c, rounding(nc)) && definite_beyond(b, sigma)
+    }
+
     /// $x^T C x$ (no conjugation) summed link by link.
     pub fn stiffness_form(&self, x: &DVector<C64>) -> C64 {
         self.elements

@@ -162,19 +162,47 @@ pub fn modal_lyapunov(
             }
         }
     }
-    let xb = &v * y * v.transpose();
-    let xb = (&xb + xb.transpose()) * 0.5;
-    // the residual in balanced coordinates, F_b X_b + X_b F_b^T + D^-1 R D^-1 (X_b symmetric)
-    let rb = {
-        let gb = rhs.columns(0, sources);
-        gb * q * gb.transpose()
+    let xb = congruence(&v, &y);
+    // the residual in balanced coordinates, F_b X_b + X_b F_b^T + D^-1 R D^-1 (X_b symmetric),
+    // estimated from four sign probes z (E |A z|^2 = |A|_F^2): O(m^2), where forming it
+    // was a third of the method's products
+    let gb = rhs.columns(0, sources);
+    let z = imita_core::linalg::probes(m, 4).map(|x| if x < 0.0 { -1.0 } else { 1.0 });
+    let fz = fb.transpose() * &z;
+    let r = &fb * (&xb * &z) + &xb * fz + gb * (q * (gb.transpose() * &z));
+    let res_norm = (r.norm_squared() / z.ncols() as f64).sqrt();
+    let rb_norm = {
+        // |G Q G^T|_F^2 = tr((G^T G Q)^2) for symmetric Q
+        let gtg = gb.transpose() * gb;
+        let a = &gtg * q;
+        (&a * &a).trace().max(0.0).sqrt()
     };
-    let fx = &fb * &xb;
-    let res = (&fx + fx.transpose() + &rb).norm() / (2.0 * fb.norm() * xb.norm() + rb.norm());
+    let res = res_norm / (2.0 * fb.norm() * xb.norm() + rb_norm);
     if !(res <= MAX_RESIDUAL) {
         return Err(refuse(format!("its residual {res:.1e} exceeds {MAX_RESIDUAL:.0e} (a nearly defective F)")));
     }
     Ok(DMatrix::from_fn(m, m, |i, j| xb[(i, j)] * d[i] * d[j]))
+}
+
+/// $V Y V^T$ for a symmetric $Y$: $W = V Y$, then only the lower triangle of $W V^T$, in
+/// column panels, mirrored (three products' work instead of four).
+fn congruence(v: &DMatrix<f64>, y: &DMatrix<f64>) -> DMatrix<f64> {
+    let m = v.nrows();
+    let w = v * y;
+    let mut x = DMatrix::<f64>::zeros(m, m);
+    const PANEL: usize = 96;
+    let mut j = 0;
+    while j < m {
+        let b = PANEL.min(m - j);
+        x.view_mut((j, j), (m - j, b)).gemm(1.0, &w.rows(j, m - j), &v.rows(j, b).transpose(), 0.0);
+        j += b;
+    }
+    for c in 0..m {
+        for r in 0..c {
+            x[(r, c)] = x[(c, r)];
+        }
+    }
+    x
 }
 
 #[cfg(test)]
