@@ -71,6 +71,8 @@ pub use imita_registry::{Registry, RegistryError, StoreError};
 extern crate self as imita;
 
 pub mod cli;
+#[cfg(feature = "coco")]
+pub mod coco;
 pub mod farm;
 pub mod identify;
 pub mod json;

@@ -188,6 +188,37 @@ pub(crate) enum Command {
         #[arg(long, default_value_t = 0.0)]
         busy_ms: f64,
     },
+    /// A searcher on COCO's bbob suite (24 functions, rotated and shifted instances), COCO's
+    /// observer writing the standard data folder for cocopp (needs the `coco` feature).
+    BenchCoco {
+        /// The searcher.
+        #[arg(long, default_value = "globex")]
+        searcher: String,
+        /// Dimensions, comma-separated (bbob: 2, 3, 5, 10, 20, 40).
+        #[arg(long, value_delimiter = ',', default_value = "2,5")]
+        dims: Vec<usize>,
+        /// Function indices in COCO's syntax.
+        #[arg(long, default_value = "1-24")]
+        functions: String,
+        /// Instances in COCO's syntax.
+        #[arg(long, default_value = "1-15")]
+        instances: String,
+        /// Evaluations per problem, times the dimension.
+        #[arg(long, default_value_t = 1e4)]
+        budget: f64,
+        /// Seed of the first start (restart k: seed + k).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// The data folder under exdata/.
+        #[arg(long, default_value = "imita-globex")]
+        folder: String,
+        /// A searcher setting KEY=VALUE (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Each problem's run as JSON lines on stdout.
+        #[arg(long)]
+        json: bool,
+    },
     /// Success rate and evaluations of searchers on the catalogue of test functions over many seeds.
     #[command(allow_negative_numbers = true)]
     BenchSearch {
@@ -731,6 +762,48 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
             self::selector::train(engine, &self::selector::options(&kinds, budget, seed)?)
         }
         cmd @ Command::Search { .. } => self::search::run(engine, search_args(cmd)?, None),
+        Command::BenchCoco { searcher, dims, functions, instances, budget, seed, folder, set, json } => {
+            let settings = self::search::settings(&set)?;
+            #[cfg(feature = "coco")]
+            {
+                let o = imita::coco::CocoOptions {
+                    searcher,
+                    settings,
+                    dimensions: dims,
+                    functions,
+                    instances,
+                    budget,
+                    seed,
+                    folder,
+                };
+                let (out, runs) = imita::coco::bench_coco(engine, &o, &mut |r| {
+                    if json {
+                        println!("{}", serde_json::to_string(r).unwrap_or_default());
+                    } else {
+                        println!(
+                            "{}: {} evaluations, {} starts, final target {}",
+                            r.id,
+                            r.evaluations,
+                            r.starts,
+                            if r.hit { "hit" } else { "not hit" }
+                        );
+                    }
+                })?;
+                let hit = runs.iter().filter(|r| r.hit).count();
+                eprintln!("{} problems, final target hit in {hit}; COCO's data in {out}", runs.len());
+                Ok(())
+            }
+            #[cfg(not(feature = "coco"))]
+            {
+                let _ = (searcher, dims, functions, instances, budget, seed, folder, settings, json);
+                Err(BadArgument(
+                    "bench-coco: this imita was built without COCO; build it with `cargo build --release --features coco` \
+                     (needs libclang: Debian libclang-dev)"
+                        .into(),
+                )
+                .into())
+            }
+        }
         Command::BenchSearch { searchers, functions, dim, seeds, transformed, max_evals, set, json } => {
             if seeds == 0 || max_evals == 0 || dim == Some(0) {
                 return Err(BadArgument("--seeds, --max-evals and --dim must be at least 1".into()).into());
