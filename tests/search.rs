@@ -514,3 +514,13 @@ fn a_rotated_and_shifted_catalogue_function_is_searched_and_benched() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("move a catalogue --function"), "{}", stderr(&o));
 }
+
+/// Without the `coco` feature, `bench-coco` says how to build it (exit 2), never a panic.
+#[cfg(not(feature = "coco"))]
+#[test]
+fn bench_coco_without_the_feature_says_how_to_build_it() {
+    let o = common::imita(&["--no-db", "bench-coco", "--dims", "2", "--functions", "1"]);
+    assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
+    let err = common::stderr(&o);
+    assert!(err.contains("--features coco") && err.contains("libclang"), "{err}");
+}
