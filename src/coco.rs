@@ -69,6 +69,8 @@ pub struct CocoRun {
     pub starts: u64,
     /// Whether the final target was hit.
     pub hit: bool,
+    /// The best value found above the problem's optimum, $f_{best} - f_{opt}$.
+    pub precision: f64,
 }
 
 /// Run the searcher on every selected problem of `bbob`; `progress` hears each problem's
@@ -147,7 +149,8 @@ pub fn bench_coco(
             }
         }
         let p = lock();
-        let run = CocoRun { id, evaluations: p.evaluations(), starts, hit: p.final_target_hit() };
+        let precision = p.best_observed_value() - p.best_value();
+        let run = CocoRun { id, evaluations: p.evaluations(), starts, hit: p.final_target_hit(), precision };
         drop(p);
         progress(&run);
         runs.push(run);

@@ -780,13 +780,9 @@ fn command(engine: &Engine, command: Command) -> Result<()> {
                     if json {
                         println!("{}", serde_json::to_string(r).unwrap_or_default());
                     } else {
-                        println!(
-                            "{}: {} evaluations, {} starts, final target {}",
-                            r.id,
-                            r.evaluations,
-                            r.starts,
-                            if r.hit { "hit" } else { "not hit" }
-                        );
+                        let hit = if r.hit { "hit" } else { "not hit" };
+                        let (id, e, s, p) = (&r.id, r.evaluations, r.starts, r.precision);
+                        println!("{id}: {e} evaluations, {s} starts, f - f_opt = {p:.3e}, final target {hit}");
                     }
                 })?;
                 let hit = runs.iter().filter(|r| r.hit).count();

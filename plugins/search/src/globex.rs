@@ -36,8 +36,9 @@
 //!    Schwefel's and Rastrigin's functions.
 //!
 //! 5. An extreme that would be returned (among the best wanted so far) is polished
-//!    once more from a small step to the value spread `ftol` (default $10^{-13}$; the
-//!    search's own polishes stop at `polish_ftol`, enough to tell basins apart) and
+//!    once more from a small step to the value spread `ftol` (default $10^{-13}$, down to
+//!    a step of `final_xtol`, $10^{-12}$; the search's own polishes stop at `polish_ftol`
+//!    and a step of `polish_xtol`, enough to tell basins apart) and
 //!    checked by [`crate::supex::Probe`]: polls of the $2m$ points $x \pm h e_i$ from
 //!    the final step $h$ = `polish_xtol`, following any descent, until a poll finds
 //!    none (a converged minimum) or three polls have passed (returned with
@@ -166,6 +167,11 @@ pub struct GlobexParams {
     /// `polish_ftol`, looser: they only need to tell basins apart).
     #[serde(default = "final_ftol")]
     pub ftol: f64,
+    /// The step (unit cube) at which that final polish stops, far below `polish_xtol`, so
+    /// that its value spread `ftol` decides: in a valley of condition $10^6$ a step of
+    /// $10^{-6}$ leaves the value $10^{-4}$ above the minimum (COCO's targets go to $10^{-8}$).
+    #[serde(default = "final_xtol")]
+    pub final_xtol: f64,
     /// Multi-level single linkage (Rinnooy Kan and Timmer) from the planned experiments'
     /// points at each restart: every plan point outside the penalty boxes with no better
     /// plan point or extreme within the critical distance
@@ -180,6 +186,10 @@ pub struct GlobexParams {
 
 fn final_ftol() -> f64 {
     1e-13
+}
+
+fn final_xtol() -> f64 {
+    1e-12
 }
 
 fn sweep_points() -> usize {
@@ -257,6 +267,7 @@ impl crate::space::Settings for GlobexParams {
         whole("surface_polish_per_dim", self.surface_polish_per_dim, 0, 1_000_000)?;
         whole("sweep", self.sweep, 0, 100_000)?;
         in_range("ftol", self.ftol, 0.0, false, 1.0)?;
+        in_range("final_xtol", self.final_xtol, 0.0, false, 1.0)?;
         in_range("mlsl", self.mlsl, 0.0, false, 10.0)?;
         if self.sweep == 1 {
             return Err("setting `sweep` must be 0 (no sweeps) or at least 2 points per axis".into());
@@ -290,6 +301,7 @@ impl Default for GlobexParams {
             surface_polish_per_dim: 25,
             sweep: 24,
             ftol: 1e-13,
+            final_xtol: 1e-12,
             mlsl: 1.0,
         }
     }
@@ -415,6 +427,9 @@ struct GlobexState {
     /// The competing subregions start once the polishing under way ends.
     #[serde(default)]
     series_after_polish: bool,
+    /// The extremes polished deeply (see [`GlobexState::chain_end`]).
+    #[serde(default)]
+    deepened: Vec<Vec<f64>>,
     /// The extremes swept through.
     #[serde(default)]
     swept: Vec<Vec<f64>>,
@@ -667,7 +682,11 @@ impl GlobexState {
     /// The polisher the settings choose, from unit point `centre` of value `f` with first
     /// step `step`, stopping at a value spread of `ftol` (or a step of `polish_xtol`).
     fn polisher(&self, centre: &[f64], f: f64, step: f64, ftol: f64) -> Box<Polisher> {
-        let xtol = self.params.polish_xtol;
+        self.polisher_to(centre, f, step, ftol, self.params.polish_xtol)
+    }
+
+    /// [`Self::polisher`] stopping at a step of `xtol`.
+    fn polisher_to(&self, centre: &[f64], f: f64, step: f64, ftol: f64, xtol: f64) -> Box<Polisher> {
         Box::new(match self.params.polisher {
             1 => Polisher::Compass(Compass::new(centre.to_vec(), f, step, xtol)),
             2 => {
@@ -675,7 +694,11 @@ impl GlobexState {
                     self.archive.iter().filter(|(u, _)| dist(u, centre) <= 2.0 * step).cloned().collect();
                 Polisher::Quad(Quad::new(centre.to_vec(), f, step, xtol, ftol, near))
             }
-            _ => Polisher::Simplex(Simplex::new(centre.to_vec(), f, SupexParams { ftol, ..self.params.simplex(step) })),
+            _ => Polisher::Simplex(Simplex::new(
+                centre.to_vec(),
+                f,
+                SupexParams { ftol, xtol, ..self.params.simplex(step) },
+            )),
         })
     }
 
@@ -696,6 +719,28 @@ impl GlobexState {
     /// extreme, else go on with the round's subregions or the next round.
     fn chain_end(&mut self) {
         let best = self.found.iter().min_by(|a, b| key(a.1).total_cmp(&key(b.1))).cloned();
+        // once the rounds stop finding new basins, the best extreme is polished once more,
+        // deeply: by the simplex down to a step of `final_xtol` (the quadratic model's fit
+        // loses its digits at such steps, where values differ by their rounding; on COCO's
+        // conditioned valleys it stalled 1e-6 above the minimum), then probed
+        if let Some((u, f)) = best.as_ref().filter(|_| self.stalled && self.params.final_xtol < self.params.polish_xtol)
+        {
+            if self.deepened.iter().all(|s| dist(s, u) > self.params.penalty) {
+                self.deepened.push(u.clone());
+                let (ftol, xtol) = (self.params.ftol, self.params.final_xtol);
+                let params = SupexParams { ftol, xtol, ..self.params.simplex(FINAL_STEP) };
+                let simplex = Box::new(Polisher::Simplex(Simplex::new(u.clone(), *f, params)));
+                self.phase = Phase::Polish {
+                    simplex,
+                    evals: 0,
+                    queue: vec![],
+                    purpose: Purpose::Refine,
+                    start: vec![],
+                    then: Some(Purpose::Sweep),
+                };
+                return;
+            }
+        }
         match best {
             // once per extreme: a re-polished extreme has moved within its box
             Some((u, f)) if self.params.sweep > 0 && self.swept.iter().all(|s| dist(s, &u) > self.params.penalty) => {
@@ -1104,6 +1149,7 @@ impl Globex {
             plan: vec![],
             series_after_polish: false,
             swept: vec![],
+            deepened: vec![],
             started: vec![],
             linkage_due: false,
             linked: 0,
