@@ -172,6 +172,10 @@ pub struct GlobexParams {
     /// $10^{-6}$ leaves the value $10^{-4}$ above the minimum (COCO's targets go to $10^{-8}$).
     #[serde(default = "final_xtol")]
     pub final_xtol: f64,
+    /// The budget of that deep polish, per dimension (it only refines an extreme already
+    /// found, so it must not eat the budget the rounds need to find the others).
+    #[serde(default = "deep_polish_per_dim")]
+    pub deep_polish_per_dim: usize,
     /// Multi-level single linkage (Rinnooy Kan and Timmer) from the planned experiments'
     /// points at each restart: every plan point outside the penalty boxes with no better
     /// plan point or extreme within the critical distance
@@ -190,6 +194,10 @@ fn final_ftol() -> f64 {
 
 fn final_xtol() -> f64 {
     1e-12
+}
+
+fn deep_polish_per_dim() -> usize {
+    100
 }
 
 fn sweep_points() -> usize {
@@ -268,6 +276,7 @@ impl crate::space::Settings for GlobexParams {
         whole("sweep", self.sweep, 0, 100_000)?;
         in_range("ftol", self.ftol, 0.0, false, 1.0)?;
         in_range("final_xtol", self.final_xtol, 0.0, false, 1.0)?;
+        whole("deep_polish_per_dim", self.deep_polish_per_dim, 0, 1_000_000)?;
         in_range("mlsl", self.mlsl, 0.0, false, 10.0)?;
         if self.sweep == 1 {
             return Err("setting `sweep` must be 0 (no sweeps) or at least 2 points per axis".into());
@@ -302,6 +311,7 @@ impl Default for GlobexParams {
             sweep: 24,
             ftol: 1e-13,
             final_xtol: 1e-12,
+            deep_polish_per_dim: 100,
             mlsl: 1.0,
         }
     }
@@ -375,6 +385,9 @@ enum Purpose {
     Sweep,
     /// The final polish of an extreme that would be returned (to `ftol`).
     Refine,
+    /// The deep polish of the best extreme once the rounds stall (to `final_xtol`,
+    /// at most `deep_polish_per_dim` evaluations per dimension).
+    Deep,
     /// A plan point isolated by the single-linkage rule ([`GlobexParams::mlsl`]).
     Start,
 }
@@ -427,9 +440,13 @@ struct GlobexState {
     /// The competing subregions start once the polishing under way ends.
     #[serde(default)]
     series_after_polish: bool,
-    /// The extremes polished deeply (see [`GlobexState::chain_end`]).
+    /// A round has just slid into a known box: the best extreme's deep polish is due
+    /// (see [`GlobexState::chain_end`]).
     #[serde(default)]
-    deepened: Vec<Vec<f64>>,
+    deep_due: bool,
+    /// Rounds slid into known boxes since the last new basin.
+    #[serde(default)]
+    stalls: usize,
     /// The extremes swept through.
     #[serde(default)]
     swept: Vec<Vec<f64>>,
@@ -719,27 +736,27 @@ impl GlobexState {
     /// extreme, else go on with the round's subregions or the next round.
     fn chain_end(&mut self) {
         let best = self.found.iter().min_by(|a, b| key(a.1).total_cmp(&key(b.1))).cloned();
-        // once the rounds stop finding new basins, the best extreme is polished once more,
-        // deeply: by the simplex down to a step of `final_xtol` (the quadratic model's fit
-        // loses its digits at such steps, where values differ by their rounding; on COCO's
-        // conditioned valleys it stalled 1e-6 above the minimum), then probed
-        if let Some((u, f)) = best.as_ref().filter(|_| self.stalled && self.params.final_xtol < self.params.polish_xtol)
+        // each time a round slides into a known box (the rounds are not finding new basins),
+        // the best extreme is polished once more, deeply: by the simplex down to a step of
+        // `final_xtol`, at most `deep_polish_per_dim` evaluations each time (the quadratic
+        // model's fit loses its digits at such steps, where values differ by their rounding;
+        // on COCO's conditioned valleys it stalled 1e-6 above the minimum), then probed
+        if let Some((u, f)) =
+            best.as_ref().filter(|_| self.deep_due && self.params.final_xtol < self.params.polish_xtol)
         {
-            if self.deepened.iter().all(|s| dist(s, u) > self.params.penalty) {
-                self.deepened.push(u.clone());
-                let (ftol, xtol) = (self.params.ftol, self.params.final_xtol);
-                let params = SupexParams { ftol, xtol, ..self.params.simplex(FINAL_STEP) };
-                let simplex = Box::new(Polisher::Simplex(Simplex::new(u.clone(), *f, params)));
-                self.phase = Phase::Polish {
-                    simplex,
-                    evals: 0,
-                    queue: vec![],
-                    purpose: Purpose::Refine,
-                    start: vec![],
-                    then: Some(Purpose::Sweep),
-                };
-                return;
-            }
+            self.deep_due = false;
+            let (ftol, xtol) = (self.params.ftol, self.params.final_xtol);
+            let params = SupexParams { ftol, xtol, ..self.params.simplex(FINAL_STEP) };
+            let simplex = Box::new(Polisher::Simplex(Simplex::new(u.clone(), *f, params)));
+            self.phase = Phase::Polish {
+                simplex,
+                evals: 0,
+                queue: vec![],
+                purpose: Purpose::Deep,
+                start: vec![],
+                then: Some(Purpose::Sweep),
+            };
+            return;
         }
         match best {
             // once per extreme: a re-polished extreme has moved within its box
@@ -806,6 +823,9 @@ impl GlobexState {
                 if purpose == Purpose::Round && start.len() == self.space.dim() {
                     self.grow(i, start);
                     self.stalled = true;
+                    self.stalls += 1;
+                    // from the second stall on: a first one is common while basins remain
+                    self.deep_due = self.stalls >= 2;
                 }
             }
             None if f.is_finite() && (purpose == Purpose::Start || self.isolated() < self.rounds()) => {
@@ -816,6 +836,7 @@ impl GlobexState {
                 }
                 if purpose == Purpose::Round {
                     self.stalled = false;
+                    self.stalls = 0;
                 }
             }
             None => {}
@@ -965,7 +986,11 @@ impl GlobexState {
                 Phase::Polish { simplex, evals, queue, purpose, start, then } => {
                     let m = self.space.dim();
                     let surface = *purpose == Purpose::Surface;
-                    let per = if surface { self.params.surface_polish_per_dim } else { self.params.polish_per_dim };
+                    let per = match purpose {
+                        Purpose::Surface => self.params.surface_polish_per_dim,
+                        Purpose::Deep => self.params.deep_polish_per_dim,
+                        _ => self.params.polish_per_dim,
+                    };
                     let cap = per * m;
                     let behind = || {
                         let plan_best = self.plan.iter().map(|p| key(p.1)).fold(f64::INFINITY, f64::min);
@@ -1149,7 +1174,8 @@ impl Globex {
             plan: vec![],
             series_after_polish: false,
             swept: vec![],
-            deepened: vec![],
+            deep_due: false,
+            stalls: 0,
             started: vec![],
             linkage_due: false,
             linked: 0,
