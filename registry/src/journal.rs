@@ -13,8 +13,8 @@
 //!   ([`Stored`]), appended under an exclusive file lock. A run appends to it
 //!   instead of writing the database.
 //!
-//! Whoever opens the database merges the journal into it first ([`Store::merge_journal`],
-//! called by [`Store::open`]); every write to the database removes the fit cache, and
+//! Whoever opens the database merges the journal into it first (a step of
+//! [`Store::open`]); every write to the database removes the fit cache, and
 //! [`refit`] writes a new one. A run uses the cache while fewer than
 //! [`REFIT_AFTER`] records wait in the journal; then it opens the database, which
 //! merges them, and refits. So runs teach the selector within [`REFIT_AFTER`]

@@ -59,6 +59,13 @@
 //!    them. The rounds rank supports by value, so a basin that lies above the slopes of
 //!    larger ones (the six-hump camel's two minima at 2.104) is never their support; a plan
 //!    point that falls into it is. Extremes found so come on top of the rounds' quota.
+//! 8. From the second round on that slides into a known box (and again at each later
+//!    one), the best extreme is polished once more by the simplex, from a step of
+//!    $10^{-3}$ down to `final_xtol` ($10^{-12}$), at most `deep_polish_per_dim`
+//!    evaluations per dimension each time, then probed: the search's own polishes stop
+//!    at `polish_xtol`, which in a valley of condition $10^6$ leaves the value $10^{-4}$
+//!    above the minimum, and the quadratic model cannot go much further (its fit loses
+//!    its digits where values differ by their rounding).
 //!
 //! Spare budget buys safety: the search goes on for `extra_rounds` more
 //! extremes than wanted and returns the best of all it isolated. No point is
