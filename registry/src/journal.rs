@@ -163,13 +163,10 @@ pub(crate) fn invalidate(db: &Path) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::store::Opened;
     use imita_core::Features;
 
     fn temp(name: &str) -> PathBuf {
-        let p = std::env::temp_dir().join(format!("imita-journal-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        p
+        crate::store::tests::temp_in("journal", name)
     }
 
     fn rec(n: usize, secs: f64) -> Record {
@@ -177,10 +174,7 @@ mod tests {
     }
 
     fn open(p: &Path) -> Store {
-        match Store::open(p).unwrap() {
-            Opened::Ready(s) => s,
-            Opened::Busy { .. } => panic!("busy"),
-        }
+        crate::store::tests::ready(p)
     }
 
     #[test]

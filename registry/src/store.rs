@@ -323,16 +323,22 @@ fn is_lock_error(e: &std::io::Error) -> bool {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn temp(name: &str) -> PathBuf {
-        let p = std::env::temp_dir().join(format!("imita-store-{}-{name}", std::process::id()));
+    /// A fresh directory for the test `name` of the module `module`.
+    pub(crate) fn temp_in(module: &str, name: &str) -> PathBuf {
+        let p = std::env::temp_dir().join(format!("imita-{module}-{}-{name}", std::process::id()));
         let _ = std::fs::remove_dir_all(&p);
         p
     }
 
-    fn ready(p: &Path) -> Store {
+    fn temp(name: &str) -> PathBuf {
+        temp_in("store", name)
+    }
+
+    /// The database at `p`, opened (a busy one fails the test).
+    pub(crate) fn ready(p: &Path) -> Store {
         match Store::open(p).unwrap() {
             Opened::Ready(s) => s,
             Opened::Busy { .. } => panic!("busy"),
