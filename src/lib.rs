@@ -466,16 +466,8 @@ impl Engine {
             let mut d = self.deferred.lock().unwrap_or_else(|e| e.into_inner());
             d.as_mut().map(std::mem::take).unwrap_or_default()
         };
-        if records.is_empty() {
-            return;
-        }
-        let written = match (self.store.get(), &self.timings) {
-            (Some(store), _) => store.record_unflushed(&records),
-            (None, Some(path)) => imita_registry::journal::append(path, &records),
-            (None, None) => Ok(()),
-        };
-        if let Err(e) = written {
-            self.warn(format!("warning: timing not recorded: {e}"));
+        if !records.is_empty() {
+            self.write(&records, false);
         }
     }
 
@@ -488,13 +480,15 @@ impl Engine {
                 return;
             }
         }
-        self.write_records(records);
+        self.write(records, true);
     }
 
-    /// Into the database when this process has it open (`train`), else into its journal.
-    fn write_records(&self, records: &[Record]) {
+    /// Into the database when this process has it open (`train`; flushed if `flush`),
+    /// else into its journal; a failure is a warning.
+    fn write(&self, records: &[Record], flush: bool) {
         let written = match (self.store.get(), &self.timings) {
-            (Some(store), _) => store.record(records),
+            (Some(store), _) if flush => store.record(records),
+            (Some(store), _) => store.record_unflushed(records),
             (None, Some(path)) => imita_registry::journal::append(path, records),
             (None, None) => Ok(()),
         };

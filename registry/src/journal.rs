@@ -125,8 +125,6 @@ pub(crate) fn take(db: &Path) -> Result<(Vec<Record>, usize, Option<PathBuf>), S
 struct Cache {
     schema: u32,
     machine: String,
-    /// How many records the models were fitted to.
-    records: usize,
     selector: Selector,
 }
 
@@ -145,7 +143,7 @@ pub fn cached(db: &Path, machine: &str) -> Option<(Selector, bool)> {
 pub fn refit(store: &Store, machine: &str) -> Result<Selector, StoreError> {
     let records = store.records()?;
     let selector = Selector::fit(&records, machine);
-    let cache = Cache { schema: SCHEMA, machine: machine.into(), records: records.len(), selector };
+    let cache = Cache { schema: SCHEMA, machine: machine.into(), selector };
     if let Ok(bytes) = serde_json::to_vec(&cache) {
         let tmp = store.path().join(format!("{CACHE}.{}", std::process::id()));
         if std::fs::write(&tmp, bytes).is_ok() && std::fs::rename(&tmp, cache_path(store.path())).is_err() {

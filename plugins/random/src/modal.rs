@@ -130,7 +130,7 @@ pub fn modal_lyapunov(
             rhs[(i, c)] = g[(i, c)] / d[i];
         }
     }
-    let signs = imita_core::linalg::probes(m, probes).map(|x| if x < 0.0 { -1.0 } else { 1.0 });
+    let signs = sign_probes(m, probes);
     rhs.columns_mut(sources, probes).copy_from(&signs);
     let sol = ctx.linalg.solve(&v, &rhs).map_err(|e| refuse(format!("the eigenvector basis is singular: {e}")))?;
     let norm1 = |a: nalgebra::DVectorView<'_, f64>| a.iter().map(|x| x.abs()).sum::<f64>();
@@ -167,7 +167,7 @@ pub fn modal_lyapunov(
     // estimated from four sign probes z (E |A z|^2 = |A|_F^2): O(m^2), where forming it
     // was a third of the method's products
     let gb = rhs.columns(0, sources);
-    let z = imita_core::linalg::probes(m, 4).map(|x| if x < 0.0 { -1.0 } else { 1.0 });
+    let z = sign_probes(m, 4);
     let fz = fb.transpose() * &z;
     let r = &fb * (&xb * &z) + &xb * fz + gb * (q * (gb.transpose() * &z));
     let res_norm = (r.norm_squared() / z.ncols() as f64).sqrt();
@@ -182,6 +182,11 @@ pub fn modal_lyapunov(
         return Err(refuse(format!("its residual {res:.1e} exceeds {MAX_RESIDUAL:.0e} (a nearly defective F)")));
     }
     Ok(DMatrix::from_fn(m, m, |i, j| xb[(i, j)] * d[i] * d[j]))
+}
+
+/// `k` columns of signs from [`imita_core::linalg::probes`] (deterministic Rademacher-like probes).
+fn sign_probes(m: usize, k: usize) -> DMatrix<f64> {
+    imita_core::linalg::probes(m, k).map(|x| if x < 0.0 { -1.0 } else { 1.0 })
 }
 
 /// $V Y V^T$ for a symmetric $Y$: $W = V Y$, then only the lower triangle of $W V^T$, in

@@ -36,9 +36,8 @@
 //!    Schwefel's and Rastrigin's functions.
 //!
 //! 5. An extreme that would be returned (among the best wanted so far) is polished
-//!    once more from a small step to the value spread `ftol` (default $10^{-13}$, down to
-//!    a step of `final_xtol`, $10^{-12}$; the search's own polishes stop at `polish_ftol`
-//!    and a step of `polish_xtol`, enough to tell basins apart) and
+//!    once more from a small step to the value spread `ftol` (default $10^{-13}$; the
+//!    search's own polishes stop at `polish_ftol`, enough to tell basins apart) and
 //!    checked by [`crate::supex::Probe`]: polls of the $2m$ points $x \pm h e_i$ from
 //!    the final step $h$ = `polish_xtol`, following any descent, until a poll finds
 //!    none (a converged minimum) or three polls have passed (returned with
@@ -174,9 +173,10 @@ pub struct GlobexParams {
     /// `polish_ftol`, looser: they only need to tell basins apart).
     #[serde(default = "final_ftol")]
     pub ftol: f64,
-    /// The step (unit cube) at which that final polish stops, far below `polish_xtol`, so
-    /// that its value spread `ftol` decides: in a valley of condition $10^6$ a step of
-    /// $10^{-6}$ leaves the value $10^{-4}$ above the minimum (COCO's targets go to $10^{-8}$).
+    /// The step (unit cube) at which the deep polish of the best extreme stops (step 8 of
+    /// the module's documentation), far below `polish_xtol`, so that the value spread
+    /// `ftol` decides: in a valley of condition $10^6$ a step of $10^{-6}$ leaves the value
+    /// $10^{-4}$ above the minimum (COCO's targets go to $10^{-8}$).
     #[serde(default = "final_xtol")]
     pub final_xtol: f64,
     /// The budget of that deep polish, per dimension (it only refines an extreme already
@@ -706,11 +706,7 @@ impl GlobexState {
     /// The polisher the settings choose, from unit point `centre` of value `f` with first
     /// step `step`, stopping at a value spread of `ftol` (or a step of `polish_xtol`).
     fn polisher(&self, centre: &[f64], f: f64, step: f64, ftol: f64) -> Box<Polisher> {
-        self.polisher_to(centre, f, step, ftol, self.params.polish_xtol)
-    }
-
-    /// [`Self::polisher`] stopping at a step of `xtol`.
-    fn polisher_to(&self, centre: &[f64], f: f64, step: f64, ftol: f64, xtol: f64) -> Box<Polisher> {
+        let xtol = self.params.polish_xtol;
         Box::new(match self.params.polisher {
             1 => Polisher::Compass(Compass::new(centre.to_vec(), f, step, xtol)),
             2 => {
@@ -718,11 +714,7 @@ impl GlobexState {
                     self.archive.iter().filter(|(u, _)| dist(u, centre) <= 2.0 * step).cloned().collect();
                 Polisher::Quad(Quad::new(centre.to_vec(), f, step, xtol, ftol, near))
             }
-            _ => Polisher::Simplex(Simplex::new(
-                centre.to_vec(),
-                f,
-                SupexParams { ftol, xtol, ..self.params.simplex(step) },
-            )),
+            _ => Polisher::Simplex(Simplex::new(centre.to_vec(), f, SupexParams { ftol, ..self.params.simplex(step) })),
         })
     }
 
@@ -761,7 +753,7 @@ impl GlobexState {
                 queue: vec![],
                 purpose: Purpose::Deep,
                 start: vec![],
-                then: Some(Purpose::Sweep),
+                then: Some(Purpose::Deep),
             };
             return;
         }
