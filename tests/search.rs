@@ -524,3 +524,37 @@ fn bench_coco_without_the_feature_says_how_to_build_it() {
     let err = common::stderr(&o);
     assert!(err.contains("--features coco") && err.contains("libclang"), "{err}");
 }
+
+/// The evolution strategy's restarts (globex step 9) solve Schaffer's F7 turned off the
+/// axes, where the rounds alone isolate one shell of ripples after another: over 10 moved
+/// instances at m = 4 and 10 000 evaluations, the default settings succeed in at least 8,
+/// the same searcher without restarts (`evolve = 0`) in at most 2 (measured: 10 and 0 of 10;
+/// over 50 seeds 100% and 6%).
+#[test]
+fn globex_restarts_solve_a_rotated_shifted_schaffer_f7_the_rounds_alone_do_not() {
+    let rate = |extra: &[&str]| -> f64 {
+        let mut args = vec![
+            "--no-db",
+            "bench-search",
+            "--searchers",
+            "globex",
+            "--functions",
+            "schaffer-f7",
+            "--dim",
+            "4",
+            "--transformed",
+            "--seeds",
+            "10",
+            "--max-evals",
+            "10000",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let b = json(&args);
+        b["rows"][0]["success"].as_f64().unwrap()
+    };
+    let with = rate(&[]);
+    let without = rate(&["--set", "evolve=0"]);
+    assert!(with >= 0.8, "with restarts: {with}");
+    assert!(without <= 0.2, "without restarts: {without}");
+}

@@ -66,6 +66,19 @@
 //!    above the minimum, and the quadratic model cannot go much further (its fit loses
 //!    its digits where values differ by their rounding).
 //!
+//! 9. The rounds' subregions and polishes work near the axes and at the scale of one
+//!    basin; on a rotated field of ripples (Rastrigin's, Schaffer's F7 turned off the
+//!    axes) each round isolates one more local minimum. So the search also restarts an
+//!    evolution strategy ([`crate::cma`], IPOP-CMA-ES's restarts: from a uniform point of
+//!    the cube with step `evolve_sigma`, the population $4 + \lfloor 3 \ln m \rfloor$ doubled
+//!    at each restart, at most `evolve` restarts), whose metric is learned from its points
+//!    and whose population averages the ripples away. The mechanism that paid goes on:
+//!    with one extreme wanted, after a round whose extreme is not the best, a restart; after
+//!    a restart whose extreme is the best (new, or better than its box's), another. With several
+//!    wanted the rounds and single-linkage starts isolate them (a restart converges into
+//!    the best basin), so the restarts wait for the rounds to end. A restart's extreme is
+//!    polished, checked and recorded like a round's, on top of the rounds' quota.
+//!
 //! Spare budget buys safety: the search goes on for `extra_rounds` more
 //! extremes than wanted and returns the best of all it isolated. No point is
 //! evaluated twice: one asked again (a simplex vertex clamped onto a bound, a
@@ -86,6 +99,7 @@ use std::hash::{BuildHasherDefault, Hasher};
 
 use serde::{Deserialize, Serialize};
 
+use crate::cma::{default_population, Cma};
 use crate::quad::Quad;
 use crate::space::{dist, distinct_of, from_json, key, to_json, ShiftedSobol, Space, Stream};
 use crate::supex::{Compass, Probe, Simplex, SupexParams};
@@ -193,6 +207,26 @@ pub struct GlobexParams {
     /// supports is found once a plan point falls into it.
     #[serde(default)]
     pub mlsl: f64,
+    /// Restarts of an evolution strategy ([`crate::cma`], step 9 of the module's
+    /// documentation) once the rounds stop paying: after a round whose extreme is not
+    /// among the best wanted, and when the rounds have ended; each restart doubles the
+    /// population, as IPOP-CMA-ES does (0: none, the search ends with its rounds).
+    #[serde(default = "evolve")]
+    pub evolve: usize,
+    /// The first restart's population (0: $4 + \lfloor 3 \ln m \rfloor$).
+    #[serde(default)]
+    pub evolve_population: usize,
+    /// The restarts' initial step (unit cube).
+    #[serde(default = "evolve_sigma")]
+    pub evolve_sigma: f64,
+}
+
+fn evolve() -> usize {
+    9
+}
+
+fn evolve_sigma() -> f64 {
+    0.25
 }
 
 fn final_ftol() -> f64 {
@@ -285,6 +319,9 @@ impl crate::space::Settings for GlobexParams {
         in_range("final_xtol", self.final_xtol, 0.0, false, 1.0)?;
         whole("deep_polish_per_dim", self.deep_polish_per_dim, 0, 1_000_000)?;
         in_range("mlsl", self.mlsl, 0.0, false, 10.0)?;
+        whole("evolve", self.evolve, 0, 30)?;
+        whole("evolve_population", self.evolve_population, 0, 1_000_000)?;
+        in_range("evolve_sigma", self.evolve_sigma, 0.0, true, 1.0)?;
         if self.sweep == 1 {
             return Err("setting `sweep` must be 0 (no sweeps) or at least 2 points per axis".into());
         }
@@ -320,6 +357,9 @@ impl Default for GlobexParams {
             final_xtol: 1e-12,
             deep_polish_per_dim: 100,
             mlsl: 1.0,
+            evolve: evolve(),
+            evolve_population: 0,
+            evolve_sigma: evolve_sigma(),
         }
     }
 }
@@ -340,6 +380,8 @@ enum Polisher {
     Compass(Compass),
     /// Quadratic-model trust region (two points per series, design batches between).
     Quad(Quad),
+    /// An evolution strategy (one generation per series): the restarts of step 9.
+    Cma(Cma),
 }
 
 impl Polisher {
@@ -363,6 +405,7 @@ impl Polisher {
             Polisher::Simplex(s) => s.ask(),
             Polisher::Compass(c) => c.ask(),
             Polisher::Quad(q) => q.ask(),
+            Polisher::Cma(c) => c.ask(),
         }
     }
     fn tell(&mut self, points: &[Vec<f64>], values: &[f64]) {
@@ -370,6 +413,7 @@ impl Polisher {
             Polisher::Simplex(s) => s.tell(points, values),
             Polisher::Compass(c) => c.tell(points, values),
             Polisher::Quad(q) => q.tell(points, values),
+            Polisher::Cma(c) => c.tell(points, values),
         }
     }
     fn best(&self) -> Option<(&[f64], f64)> {
@@ -377,6 +421,7 @@ impl Polisher {
             Polisher::Simplex(s) => s.best(),
             Polisher::Compass(c) => c.best(),
             Polisher::Quad(q) => q.best(),
+            Polisher::Cma(c) => c.best(),
         }
     }
 }
@@ -397,6 +442,8 @@ enum Purpose {
     Deep,
     /// A plan point isolated by the single-linkage rule ([`GlobexParams::mlsl`]).
     Start,
+    /// A restart of the evolution strategy ([`GlobexParams::evolve`]).
+    Evolve,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -466,6 +513,16 @@ struct GlobexState {
     /// Extremes of `found` isolated from single-linkage starts.
     #[serde(default)]
     linked: usize,
+    /// Extremes of `found` isolated by the evolution strategy's restarts.
+    #[serde(default)]
+    evolved: usize,
+    /// The evolution strategy's restarts so far.
+    #[serde(default)]
+    evolutions: usize,
+    /// A round has not paid (its extreme is not among the best wanted): a restart of the
+    /// evolution strategy is due.
+    #[serde(default)]
+    evolve_due: bool,
     /// The last round's polish slid into a known extreme's box: the rounds are not finding
     /// new basins, and the single-linkage starts are due.
     #[serde(default)]
@@ -531,6 +588,15 @@ impl Hasher for Mix {
     }
 }
 
+/// The penalty box holding `u` among those of extremes `found` (their `reach`, or cubes of
+/// half-side `penalty`).
+fn box_of(found: &[(Vec<f64>, f64)], reach: &[Vec<[f64; 2]>], penalty: f64, u: &[f64]) -> Option<usize> {
+    found.iter().enumerate().position(|(i, (c, _))| match reach.get(i) {
+        Some(reach) => c.iter().zip(u).zip(reach).all(|((c, u), [lo, hi])| u - c <= *hi && c - u <= *lo),
+        None => dist(c, u) <= penalty,
+    })
+}
+
 fn bits(x: &[f64]) -> Vec<u64> {
     x.iter().map(|v| v.to_bits()).collect()
 }
@@ -547,10 +613,7 @@ impl GlobexState {
 
     /// The penalty box holding `u`, if any.
     fn box_of(&self, u: &[f64]) -> Option<usize> {
-        self.found.iter().enumerate().position(|(i, (c, _))| match self.reach.get(i) {
-            Some(reach) => c.iter().zip(u).zip(reach).all(|((c, u), [lo, hi])| u - c <= *hi && c - u <= *lo),
-            None => dist(c, u) <= self.params.penalty,
-        })
+        box_of(&self.found, &self.reach, self.params.penalty, u)
     }
 
     /// Grow extreme `i`'s box over `start`, a point whose polish slid into it: along each
@@ -686,7 +749,7 @@ impl GlobexState {
     /// The extremes isolated by the rounds, the response surface and the sweeps (those
     /// of the single-linkage starts come on top: the quota of [`Self::rounds`] is theirs).
     fn isolated(&self) -> usize {
-        self.found.len().saturating_sub(self.linked)
+        self.found.len().saturating_sub(self.linked + self.evolved)
     }
 
     /// Every subregion has converged: polish the best supports, as many as extremes are still wanted.
@@ -773,8 +836,41 @@ impl GlobexState {
                 self.series_after_polish = false;
                 self.phase = self.after_plan();
             }
+            _ if (self.evolve_due || self.isolated() >= self.rounds()) && self.evolutions < self.params.evolve => {
+                self.evolve_due = false;
+                self.evolve();
+            }
             _ => self.phase = if self.isolated() >= self.rounds() { Phase::Done } else { Phase::Plan },
         }
+    }
+
+    /// A restart of the evolution strategy (step 9): from a uniform point of the cube,
+    /// with the population doubled at each restart.
+    fn evolve(&mut self) {
+        let m = self.space.dim();
+        let base =
+            if self.params.evolve_population == 0 { default_population(m) } else { self.params.evolve_population };
+        let lambda = base << self.evolutions.min(20);
+        self.evolutions += 1;
+        let x0: Vec<f64> = (0..m).map(|_| self.rng.uniform()).collect();
+        let seed = (self.rng.uniform() * 2f64.powi(53)) as u64;
+        let cma = Cma::new(
+            x0.clone(),
+            f64::NAN,
+            self.params.evolve_sigma,
+            lambda,
+            0.1 * self.params.polish_xtol,
+            self.params.polish_ftol * 1e-3,
+            seed,
+        );
+        self.phase = Phase::Polish {
+            simplex: Box::new(Polisher::Cma(cma)),
+            evals: 0,
+            queue: vec![],
+            purpose: Purpose::Evolve,
+            start: x0,
+            then: None,
+        };
     }
 
     /// Whether a polish ending at `u` of value `f` would be among the extremes returned:
@@ -812,6 +908,17 @@ impl GlobexState {
         if self.notes.len() < self.found.len() {
             self.notes.resize(self.found.len(), Some(UNCHECKED.into()));
         }
+        // the mechanism that paid goes on: a round whose extreme is not the best has not, a
+        // restart of the evolution strategy whose extreme is the best (new, or better than
+        // the known one of its box) has
+        match purpose {
+            // with several wanted, the rounds and the single-linkage starts isolate them; a
+            // restart converges into the best basin, and comes once the rounds have ended
+            Purpose::Round if self.wanted > 1 => self.evolve_due = false,
+            Purpose::Round => self.evolve_due = !self.returned(&u, f),
+            Purpose::Evolve => self.evolve_due = self.returned(&u, f),
+            _ => {}
+        }
         match self.box_of(&u) {
             // polishing left the round's basin for a known one: keep the better of the two
             Some(i) => {
@@ -827,7 +934,9 @@ impl GlobexState {
                     self.deep_due = self.stalls >= 2;
                 }
             }
-            None if f.is_finite() && (purpose == Purpose::Start || self.isolated() < self.rounds()) => {
+            None if f.is_finite()
+                && (matches!(purpose, Purpose::Start | Purpose::Evolve) || self.isolated() < self.rounds()) =>
+            {
                 self.found.push((u, f));
                 self.notes.push(note);
                 if purpose == Purpose::Start {
@@ -836,6 +945,9 @@ impl GlobexState {
                 if purpose == Purpose::Round {
                     self.stalled = false;
                     self.stalls = 0;
+                }
+                if purpose == Purpose::Evolve {
+                    self.evolved += 1;
                 }
             }
             None => {}
@@ -990,7 +1102,8 @@ impl GlobexState {
                         Purpose::Deep => self.params.deep_polish_per_dim,
                         _ => self.params.polish_per_dim,
                     };
-                    let cap = per * m;
+                    // the evolution strategy stops by its own criteria
+                    let cap = if *purpose == Purpose::Evolve { usize::MAX } else { per * m };
                     let behind = || {
                         let plan_best = self.plan.iter().map(|p| key(p.1)).fold(f64::INFINITY, f64::min);
                         *evals >= 10 * m && simplex.best().is_some_and(|(_, f)| key(f) > plan_best)
@@ -1178,6 +1291,9 @@ impl Globex {
             started: vec![],
             linkage_due: false,
             linked: 0,
+            evolved: 0,
+            evolutions: 0,
+            evolve_due: false,
             stalled: false,
             found: vec![],
             notes: vec![],

@@ -25,6 +25,7 @@
 //! ```
 
 pub mod baseline;
+pub mod cma;
 pub mod functions;
 pub mod globex;
 pub mod quad;
