@@ -171,7 +171,6 @@ impl Cma {
             return vec![];
         }
         if self.pending.is_empty() {
-            let n = self.mean.len();
             let mut pts = Vec::with_capacity(self.k.lambda);
             while pts.len() < self.k.lambda {
                 // a point moved onto a corner the generation already holds is drawn again
