@@ -45,7 +45,10 @@
 //!    for extremes not yet isolated are returned flagged too, never as extremes.
 //! 6. A round whose polish slides into a known extreme's penalty box started in that
 //!    extreme's basin: the box grows along each axis to twice the start's distance, so
-//!    the next round's subregions do not converge on the same slope again.
+//!    the next round's subregions do not converge on the same slope again. So does a
+//!    response surface's minimizer whose polish slid into a known box: the next restart's
+//!    surface, fitted to nearly the same plan, would lead there again (on the seed's
+//!    function it did at every restart, about 65 evaluations each).
 //! 7. Once a round has slid so (the rounds have stopped finding new basins), each
 //!    restart's plan points are screened by multi-level single linkage (Rinnooy Kan and
 //!    Timmer): every plan point outside the penalty boxes with no better plan point or
@@ -72,8 +75,9 @@
 //!    evolution strategy ([`crate::cma`], IPOP-CMA-ES's restarts: from a uniform point of
 //!    the cube with step `evolve_sigma`, the population $4 + \lfloor 3 \ln m \rfloor$ doubled
 //!    at each restart, at most `evolve` restarts), whose metric is learned from its points
-//!    and whose population averages the ripples away. The mechanism that paid goes on:
-//!    with one extreme wanted, after a round whose extreme is not the best, a restart; after
+//!    and whose population averages the ripples away. Each mechanism is tried once (with
+//!    one extreme wanted the first restart follows the first round), then the one that paid
+//!    goes on: after a round whose extreme is not the best, a restart; after
 //!    a restart whose extreme is the best (new, or better than its box's), another. With several
 //!    wanted the rounds and single-linkage starts isolate them (a restart converges into
 //!    the best basin), so the restarts wait for the rounds to end. A restart's extreme is
@@ -908,14 +912,15 @@ impl GlobexState {
         if self.notes.len() < self.found.len() {
             self.notes.resize(self.found.len(), Some(UNCHECKED.into()));
         }
-        // the mechanism that paid goes on: a round whose extreme is not the best has not, a
-        // restart of the evolution strategy whose extreme is the best (new, or better than
-        // the known one of its box) has
+        // each mechanism is tried once (the first restart follows the first round), then the
+        // one that paid goes on: a round whose extreme is not the best has not, a restart of
+        // the evolution strategy whose extreme is the best (new, or better than the known one
+        // of its box) has
         match purpose {
             // with several wanted, the rounds and the single-linkage starts isolate them; a
             // restart converges into the best basin, and comes once the rounds have ended
             Purpose::Round if self.wanted > 1 => self.evolve_due = false,
-            Purpose::Round => self.evolve_due = !self.returned(&u, f),
+            Purpose::Round => self.evolve_due = self.evolutions == 0 || !self.returned(&u, f),
             Purpose::Evolve => self.evolve_due = self.returned(&u, f),
             _ => {}
         }
@@ -925,6 +930,11 @@ impl GlobexState {
                 if f < self.found[i].1 {
                     self.found[i] = (u, f);
                     self.notes[i] = note;
+                }
+                if purpose == Purpose::Surface && start.len() == self.space.dim() {
+                    // the response surface's minimizer lay in this basin: the next restart's
+                    // surface (fitted to nearly the same plan) would slide into it again
+                    self.grow(i, start);
                 }
                 if purpose == Purpose::Round && start.len() == self.space.dim() {
                     self.grow(i, start);
