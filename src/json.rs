@@ -46,24 +46,53 @@ pub fn check(m: &Model) -> Value {
 /// `[re, im]` when it was asked for.
 pub fn eigen(m: &Model, sol: &EigenSolution, omega: Option<f64>) -> Value {
     let coords = m.coordinates();
-    let modes: Vec<_> = sol
-        .modes
-        .iter()
-        .map(|md| {
-            let mut v = json!({"mu": md.mu, "nu": md.nu, "frequency_hz": md.frequency_hz,
-                "natural_frequency_hz": md.natural_frequency_hz, "damping_ratio": md.damping_ratio});
-            if let Some(w) = omega {
-                v["nu_over_omega"] = json!(md.nu / w);
-            }
-            if let Some(s) = &md.shape {
-                let shape: Map<String, Value> =
-                    coords.iter().zip(s).map(|(c, z)| (c.clone(), json!([z.re, z.im]))).collect();
-                v["shape"] = Value::Object(shape);
-            }
-            v
-        })
-        .collect();
-    json!({"method": sol.method, "modes": modes})
+    serde_json::to_value(EigenJson::new(&coords, sol, omega)).expect("an eigen analysis serializes")
+}
+
+/// The eigen analysis of [`eigen`] as it serializes, borrowing the solution: the command
+/// line writes it straight to its output (an order-1000 model's shapes are half a million
+/// numbers, which as a [`Value`] tree cost a sixth of `imita eigen --shapes`). Its fields are
+/// in the order of [`eigen`]'s keys, so both print the same text.
+#[derive(serde::Serialize)]
+pub struct EigenJson<'a> {
+    method: &'a str,
+    modes: Vec<ModeJson<'a>>,
+}
+
+#[derive(serde::Serialize)]
+struct ModeJson<'a> {
+    damping_ratio: Option<f64>,
+    frequency_hz: f64,
+    mu: f64,
+    natural_frequency_hz: f64,
+    nu: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    nu_over_omega: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    shape: Option<BTreeMap<&'a str, [f64; 2]>>,
+}
+
+impl<'a> EigenJson<'a> {
+    /// The analysis `sol` of a model with coordinates `coords`, at excitation frequency `omega`.
+    pub fn new(coords: &'a [String], sol: &'a EigenSolution, omega: Option<f64>) -> EigenJson<'a> {
+        let modes = sol
+            .modes
+            .iter()
+            .map(|md| ModeJson {
+                damping_ratio: md.damping_ratio,
+                frequency_hz: md.frequency_hz,
+                mu: md.mu,
+                natural_frequency_hz: md.natural_frequency_hz,
+                nu: md.nu,
+                nu_over_omega: omega.map(|w| md.nu / w),
+                shape: md
+                    .shape
+                    .as_ref()
+                    .map(|s| coords.iter().zip(s).map(|(c, z)| (c.as_str(), [z.re, z.im])).collect()),
+            })
+            .collect();
+        EigenJson { method: &sol.method, modes }
+    }
 }
 
 /// A stationary random response (`imita random --json`): means, the dispersion matrix

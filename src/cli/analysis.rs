@@ -158,10 +158,16 @@ pub fn check(m: &Model, json: bool) -> Result<()> {
     Ok(())
 }
 
-fn print_eigen(m: &Model, sol: &imita::EigenSolution, omega: Option<f64>, json: bool) {
+fn print_eigen(m: &Model, sol: &imita::EigenSolution, omega: Option<f64>, json: bool) -> Result<()> {
     if json {
-        println!("{}", serde_json::to_string_pretty(&imita::json::eigen(m, sol, omega)).unwrap());
-        return;
+        use std::io::Write;
+        let coords = m.coordinates();
+        // written as it serializes: the shapes of a large model are half a million numbers
+        let mut out = std::io::BufWriter::with_capacity(1 << 16, std::io::stdout().lock());
+        serde_json::to_writer_pretty(&mut out, &imita::json::EigenJson::new(&coords, sol, omega))
+            .context("writing the eigen analysis")?;
+        writeln!(out).and_then(|()| out.flush()).context("writing the eigen analysis")?;
+        return Ok(());
     }
     let coords = m.coordinates();
     println!("eigenvalues lambda = -mu +- i nu of \"{}\" (method {})", m.name, sol.method);
@@ -179,6 +185,7 @@ fn print_eigen(m: &Model, sol: &imita::EigenSolution, omega: Option<f64>, json: 
             println!("shape {}: {}", i + 1, parts.join(", "));
         }
     }
+    Ok(())
 }
 
 fn deviation(a: &imita::TransientSolution, b: &imita::TransientSolution) -> f64 {
@@ -402,7 +409,7 @@ pub fn eigen(
     dense_size_guard("eigen", m.n(), large)?;
     let opts = EigenOptions { method: auto(method), linalg: auto(linalg), shapes };
     let sol = engine.eigen(&m, &opts).with_context(|| format!("eigen analysis of {model}"))?;
-    print_eigen(&m, &sol, omega, json);
+    print_eigen(&m, &sol, omega, json)?;
     Ok(())
 }
 

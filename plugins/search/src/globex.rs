@@ -854,7 +854,8 @@ impl GlobexState {
         let m = self.space.dim();
         let base =
             if self.params.evolve_population == 0 { default_population(m) } else { self.params.evolve_population };
-        let lambda = base << self.evolutions.min(20);
+        // a population of at most 2^16 (a generation is one batch, held in memory)
+        let lambda = (base << self.evolutions.min(16)).min(1 << 16);
         self.evolutions += 1;
         let x0: Vec<f64> = (0..m).map(|_| self.rng.uniform()).collect();
         let seed = (self.rng.uniform() * 2f64.powi(53)) as u64;
