@@ -320,24 +320,20 @@ impl Cma {
     }
 }
 
+impl crate::space::AskTell for Cma {
+    fn ask(&mut self) -> Vec<Vec<f64>> {
+        Cma::ask(self)
+    }
+    fn tell(&mut self, points: &[Vec<f64>], values: &[f64]) {
+        Cma::tell(self, points, values)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::space::drive as run;
     use nalgebra::DVector;
-
-    fn run(cma: &mut Cma, f: impl Fn(&[f64]) -> f64, budget: usize) -> usize {
-        let mut evals = 0;
-        while evals < budget {
-            let pts = cma.ask();
-            if pts.is_empty() {
-                break;
-            }
-            let vals: Vec<f64> = pts.iter().map(|x| f(x)).collect();
-            evals += pts.len();
-            cma.tell(&pts, &vals);
-        }
-        evals
-    }
 
     /// A rotated ellipsoid of condition 1e6 centred off the middle of the cube: the
     /// strategy learns its axes and reaches 1e-10 in value.

@@ -59,6 +59,30 @@ impl Space {
     }
 }
 
+/// A local method asked for points and told their values, a batch at a time (unit cube).
+pub trait AskTell {
+    /// The next points to evaluate; empty when done.
+    fn ask(&mut self) -> Vec<Vec<f64>>;
+    /// The values of the points last asked, in order.
+    fn tell(&mut self, points: &[Vec<f64>], values: &[f64]);
+}
+
+/// Drive `local` on `f` until it is done or `budget` evaluations have passed; the evaluations.
+#[cfg(test)]
+pub(crate) fn drive(local: &mut impl AskTell, f: impl Fn(&[f64]) -> f64, budget: usize) -> usize {
+    let mut evals = 0;
+    while evals < budget {
+        let pts = local.ask();
+        if pts.is_empty() {
+            break;
+        }
+        let vals: Vec<f64> = pts.iter().map(|x| f(x)).collect();
+        evals += pts.len();
+        local.tell(&pts, &vals);
+    }
+    evals
+}
+
 /// A seeded random stream whose checkpoint is its seed and position.
 #[derive(Debug, Clone)]
 pub struct Stream(pub ChaCha8Rng);

@@ -362,23 +362,20 @@ impl Searcher for Supex {
     }
 }
 
+impl crate::space::AskTell for Simplex {
+    fn ask(&mut self) -> Vec<Vec<f64>> {
+        Simplex::ask(self)
+    }
+    fn tell(&mut self, points: &[Vec<f64>], values: &[f64]) {
+        Simplex::tell(self, points, values)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn run(s: &mut Simplex, f: impl Fn(&[f64]) -> f64, budget: usize) -> usize {
-        let mut evals = 0;
-        while evals < budget {
-            let pts = s.ask();
-            if pts.is_empty() {
-                break;
-            }
-            let vals: Vec<f64> = pts.iter().map(|x| f(x)).collect();
-            evals += pts.len();
-            s.tell(&pts, &vals);
-        }
-        evals
-    }
+    use crate::space::drive as run;
 
     #[test]
     fn finds_the_minimum_of_a_rotated_quadratic_to_high_accuracy() {
