@@ -90,7 +90,8 @@
 //!
 //! Defaults ($K = \mathrm{clamp}(3m, 6, 24)$, $P = 5$ for $m \le 2$ else 4, $a = 0.9$, $b = 1.5$, $s_0 = 0.45$,
 //! $\varepsilon = 3 \cdot 10^{-2}$, $r_p = 0.07$, 24 initial points and 8 per restart
-//! per dimension, 16 extra rounds, $L = 24$ sweep points per axis; polishing stops when the simplex is below
+//! per dimension, 16 extra rounds, $L = 24$ sweep points per axis, 9 restarts of the evolution strategy from a
+//! step of 0.25 (IPOP-CMA-ES's usual settings, not tuned here); polishing stops when the simplex is below
 //! $10^{-6}$ of the box or its values spread less than $10^{-7} (1 + |f|)$,
 //! at most 250 evaluations per dimension, 25 for the response surface's
 //! minimizer) were chosen by `imita bench-search` over the whole catalogue
@@ -212,9 +213,10 @@ pub struct GlobexParams {
     #[serde(default)]
     pub mlsl: f64,
     /// Restarts of an evolution strategy ([`crate::cma`], step 9 of the module's
-    /// documentation) once the rounds stop paying: after a round whose extreme is not
-    /// among the best wanted, and when the rounds have ended; each restart doubles the
-    /// population, as IPOP-CMA-ES does (0: none, the search ends with its rounds).
+    /// documentation): with one extreme wanted, after the first round, after a round whose
+    /// extreme is not the best and after a restart whose extreme is; with several, once the
+    /// rounds have ended. Each restart doubles the population, as IPOP-CMA-ES does (0: none,
+    /// the search ends with its rounds).
     #[serde(default = "evolve")]
     pub evolve: usize,
     /// The first restart's population (0: $4 + \lfloor 3 \ln m \rfloor$).
@@ -523,8 +525,8 @@ struct GlobexState {
     /// The evolution strategy's restarts so far.
     #[serde(default)]
     evolutions: usize,
-    /// A round has not paid (its extreme is not among the best wanted): a restart of the
-    /// evolution strategy is due.
+    /// A restart of the evolution strategy is due (step 9: the first round has ended, a
+    /// round has not paid, or a restart has).
     #[serde(default)]
     evolve_due: bool,
     /// The last round's polish slid into a known extreme's box: the rounds are not finding
