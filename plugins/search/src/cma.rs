@@ -92,8 +92,8 @@ pub struct Cma {
 impl Cma {
     /// A strategy from mean `x0` with step `sigma` and population `lambda` (0: the
     /// default), stopping at steps below `xtol` or a value spread below `ftol`; its
-    /// random choices come from `seed`. `f0` is the value at `x0` if known (NaN if not).
-    pub fn new(x0: Vec<f64>, f0: f64, sigma: f64, lambda: usize, xtol: f64, ftol: f64, seed: u64) -> Cma {
+    /// random choices come from `seed`.
+    pub fn new(x0: Vec<f64>, sigma: f64, lambda: usize, xtol: f64, ftol: f64, seed: u64) -> Cma {
         let n = x0.len();
         let lambda = if lambda == 0 { default_population(n) } else { lambda.max(2) };
         let mut eye = vec![0.0; n * n];
@@ -102,7 +102,7 @@ impl Cma {
         }
         Cma {
             k: Constants::new(n, lambda),
-            best: f0.is_finite().then(|| (x0.clone(), f0)),
+            best: None,
             mean: x0,
             sigma,
             c: eye.clone(),
@@ -120,28 +120,13 @@ impl Cma {
         }
     }
 
-    /// The population.
-    pub fn population(&self) -> usize {
-        self.k.lambda
-    }
-
     /// The best point evaluated.
     pub fn best(&self) -> Option<(&[f64], f64)> {
         self.best.as_ref().map(|(x, f)| (x.as_slice(), *f))
     }
 
-    /// Whether it has stopped.
-    pub fn done(&self) -> bool {
-        self.done
-    }
-
-    /// The mean of the sampling distribution.
-    pub fn mean(&self) -> &[f64] {
-        &self.mean
-    }
-
     /// The largest standard deviation of the sampling distribution along an axis.
-    pub fn spread(&self) -> f64 {
+    fn spread(&self) -> f64 {
         let n = self.mean.len();
         self.sigma * (0..n).map(|i| self.c[i * n + i].sqrt()).fold(0.0, f64::max)
     }
@@ -282,9 +267,8 @@ impl Cma {
         let lambda = self.k.lambda as f64;
         let g = self.generation;
         // the steps: every coordinate's standard deviation and the path below xtol
-        let sd_max = (0..n).map(|i| self.c[i * n + i].sqrt()).fold(0.0, f64::max);
         let pc_max = self.p_c.iter().map(|v| v.abs()).fold(0.0, f64::max);
-        if self.sigma * sd_max < self.xtol && self.sigma * pc_max < self.xtol {
+        if self.spread() < self.xtol && self.sigma * pc_max < self.xtol {
             return true;
         }
         // the values: the recent generations' best and the current spread
@@ -350,7 +334,7 @@ mod tests {
             let y = &q * d;
             (0..n).map(|i| 1e6f64.powf(i as f64 / (n - 1) as f64) * y[i] * y[i]).sum::<f64>()
         };
-        let mut cma = Cma::new(vec![0.5; n], f64::NAN, 0.2, 0, 1e-12, 1e-14, 3);
+        let mut cma = Cma::new(vec![0.5; n], 0.2, 0, 1e-12, 1e-14, 3);
         let evals = run(&mut cma, f, 40_000);
         let (_, fb) = cma.best().unwrap();
         assert!(fb < 1e-10, "best {fb} after {evals} evaluations");
@@ -361,7 +345,7 @@ mod tests {
     fn runs_are_reproducible_by_seed() {
         let f = |x: &[f64]| x.iter().map(|v| (v - 0.7).powi(2)).sum::<f64>();
         let go = |seed| {
-            let mut c = Cma::new(vec![0.2; 3], f64::NAN, 0.3, 0, 1e-9, 1e-14, seed);
+            let mut c = Cma::new(vec![0.2; 3], 0.3, 0, 1e-9, 1e-14, seed);
             run(&mut c, f, 3000);
             c.best().map(|(x, f)| (x.to_vec(), f)).unwrap()
         };
@@ -372,7 +356,7 @@ mod tests {
     /// Every point asked lies in the cube, even from a mean on its corner with a large step.
     #[test]
     fn points_stay_in_the_unit_cube() {
-        let mut c = Cma::new(vec![1.0, 0.0], f64::NAN, 0.9, 12, 1e-9, 1e-14, 5);
+        let mut c = Cma::new(vec![1.0, 0.0], 0.9, 12, 1e-9, 1e-14, 5);
         for _ in 0..30 {
             let pts = c.ask();
             assert!(pts.iter().flatten().all(|v| (0.0..=1.0).contains(v)));

@@ -594,15 +594,6 @@ impl Hasher for Mix {
     }
 }
 
-/// The penalty box holding `u` among those of extremes `found` (their `reach`, or cubes of
-/// half-side `penalty`).
-fn box_of(found: &[(Vec<f64>, f64)], reach: &[Vec<[f64; 2]>], penalty: f64, u: &[f64]) -> Option<usize> {
-    found.iter().enumerate().position(|(i, (c, _))| match reach.get(i) {
-        Some(reach) => c.iter().zip(u).zip(reach).all(|((c, u), [lo, hi])| u - c <= *hi && c - u <= *lo),
-        None => dist(c, u) <= penalty,
-    })
-}
-
 fn bits(x: &[f64]) -> Vec<u64> {
     x.iter().map(|v| v.to_bits()).collect()
 }
@@ -619,7 +610,10 @@ impl GlobexState {
 
     /// The penalty box holding `u`, if any.
     fn box_of(&self, u: &[f64]) -> Option<usize> {
-        box_of(&self.found, &self.reach, self.params.penalty, u)
+        self.found.iter().enumerate().position(|(i, (c, _))| match self.reach.get(i) {
+            Some(reach) => c.iter().zip(u).zip(reach).all(|((c, u), [lo, hi])| u - c <= *hi && c - u <= *lo),
+            None => dist(c, u) <= self.params.penalty,
+        })
     }
 
     /// Grow extreme `i`'s box over `start`, a point whose polish slid into it: along each
@@ -863,7 +857,6 @@ impl GlobexState {
         let seed = (self.rng.uniform() * 2f64.powi(53)) as u64;
         let cma = Cma::new(
             x0.clone(),
-            f64::NAN,
             self.params.evolve_sigma,
             lambda,
             0.1 * self.params.polish_xtol,
