@@ -88,3 +88,79 @@ fn methods_and_backends_agree_on_random_chains() {
         assert_eq!(total, 2 * n, "trial {trial}");
     }
 }
+
+/// A chain of `n` bodies with cross links every `every` bodies; `period` > 0 repeats the
+/// parameters with that period, so that far-apart identical cells give eigenvalues
+/// equal to the QR algorithm's accuracy (eigenspaces of dimension above one).
+fn cross_linked_chain(rng: &mut ChaCha8Rng, n: usize, every: usize, period: usize) -> String {
+    let mut s = String::from("[model]\nname = \"cross-linked chain\"\nstructure = \"chain\"\n");
+    let draw: Vec<(f64, f64, f64)> =
+        (0..n).map(|_| (rng.random_range(1.0..5.0), rng.random_range(1e4..3e4), rng.random_range(1.0..5.0))).collect();
+    let at = |i: usize| if period > 0 { draw[i % period] } else { draw[i] };
+    for i in 0..n {
+        s += &format!("[[bodies]]\nname = \"b{i}\"\nmass = {}\n", at(i).0);
+    }
+    for i in 0..n {
+        let other = if i == 0 { "ground".to_string() } else { format!("b{}", i - 1) };
+        let (_, k, c) = at(i);
+        s += &format!("[[links]]\nname = \"k{i}\"\nbodies = [\"b{i}\", \"{other}\"]\nstiffness = {k}\ndamping = {c}\n");
+        if i >= every && i % every == 0 {
+            s += &format!(
+                "[[links]]\nname = \"x{i}\"\nbodies = [\"b{i}\", \"b{}\"]\nstiffness = 5000.0\ndamping = 1.0\n",
+                i - every
+            );
+        }
+    }
+    s
+}
+
+#[test]
+fn shapes_of_large_sparse_chains_are_eigenvectors_with_every_backend() {
+    // n >= 64 and sparse: the shapes come from inverse iteration on the pencil, after
+    // the eigenvalues alone; the periodic chains have eigenspaces of dimension above one
+    let e = Engine::new().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    for (trial, (n, every, period)) in [(80, 10, 0), (150, 25, 0), (150, 25, 30), (240, 20, 12)].into_iter().enumerate()
+    {
+        let text = cross_linked_chain(&mut rng, n, every, period);
+        let model = e.parse_model("chain.toml", &text).unwrap();
+        let sys = e.assemble(&model).unwrap();
+        let to_c = |m: &DMatrix<f64>| m.map(|x| C64::new(x, 0.0));
+        let (a, b, c) = (to_c(&sys.mass), to_c(&sys.damping), to_c(&sys.stiffness));
+        let values = lambdas(
+            &e.eigen(
+                &model,
+                &EigenOptions { method: Some("state-space".into()), linalg: Some("faer".into()), shapes: false },
+            )
+            .unwrap(),
+        );
+        for linalg in ["faer", "nalgebra"] {
+            let opts = EigenOptions { method: Some("state-space".into()), linalg: Some(linalg.into()), shapes: true };
+            let sol = e.eigen(&model, &opts).unwrap();
+            assert_eq!(sol.modes.len(), values.len(), "trial {trial} {linalg}");
+            let mut shapes: Vec<nalgebra::DVector<C64>> = Vec::new();
+            for (mode, v) in sol.modes.iter().zip(&values) {
+                let l = C64::new(-mode.mu, mode.nu);
+                assert!((l - v).norm() <= 1e-9 * v.norm(), "trial {trial} {linalg}: {l} vs {v} without shapes");
+                let x = nalgebra::DVector::from_vec(mode.shape.clone().expect("a shape"));
+                let r = (&a * (l * l) + &b * l + &c) * &x;
+                let size = l.norm_sqr() * sys.mass.norm() + l.norm() * sys.damping.norm() + sys.stiffness.norm();
+                let eta = r.norm() / (size * x.norm());
+                assert!(eta <= 1e-10, "trial {trial} {linalg}: shape of {l} has backward error {eta:.2e}");
+                shapes.push(x);
+            }
+            // equal eigenvalues get independent shapes: no two shapes of (nearly) one
+            // eigenvalue are parallel
+            for i in 0..shapes.len() {
+                for j in i + 1..shapes.len() {
+                    let (li, lj) = (values[i], values[j]);
+                    if (li - lj).norm() <= 1e-8 * li.norm() {
+                        let (u, w) = (&shapes[i], &shapes[j]);
+                        let cos = u.dotc(w).norm() / (u.norm() * w.norm());
+                        assert!(cos < 1.0 - 1e-6, "trial {trial} {linalg}: modes {i}, {j} at {li} share one shape");
+                    }
+                }
+            }
+        }
+    }
+}

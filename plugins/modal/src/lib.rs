@@ -26,6 +26,8 @@ use imita_core::{AnalysisError, Context, Features, Solver, Unsupported, C64};
 use imita_registry::{submit, Entry, Factory};
 use nalgebra::{DMatrix, DVector};
 
+pub mod pencil;
+
 /// The general state-space eigen solver.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct StateSpace;
@@ -80,12 +82,35 @@ impl Solver<EigenProblem> for StateSpace {
         let zeros = zero_eigenvalues(sys);
         let (w, d) = sys.balanced_state_matrix(ctx.linalg)?;
         let norm = w.norm();
-        if !problem.shapes {
-            // the eigenvalues alone, unless a refinement would change their digits
+        // a banded pencil gives its shapes by inverse iteration on top of the eigenvalues
+        // alone (rigid-body modes are a multiple eigenvalue: the dense path takes them)
+        let pencil = if zeros == 0 { pencil::SparsePencil::of(sys) } else { None };
+        if !problem.shapes || pencil.is_some() {
             let values = ctx.linalg.eigenvalues(&w)?;
-            if !refinement_pays(&values, norm, zeros) {
+            let refining = refinement_pays(&values, norm, zeros);
+            if !problem.shapes && !refining {
                 let modes = values.into_iter().filter(|l| l.im >= 0.0).map(|l| (l, None)).collect();
                 return Ok(EigenSolution { method: self.name().into(), modes: modes_from(modes, zeros) });
+            }
+            if let Some(pencil) = &pencil {
+                // the shapes wanted: all of them, or those of the eigenvalues to refine
+                let upper: Vec<usize> = (0..values.len()).filter(|&j| values[j].im >= 0.0).collect();
+                let wanted: Vec<usize> =
+                    upper.iter().copied().filter(|&j| problem.shapes || pays(values[j], norm)).collect();
+                let lambdas: Vec<C64> = wanted.iter().map(|&j| values[j]).collect();
+                if let Some(shapes) = pencil.shapes(&lambdas) {
+                    let mut shapes = wanted.iter().copied().zip(shapes).peekable();
+                    let mut modes = Vec::with_capacity(upper.len());
+                    for j in upper {
+                        let shape = shapes.next_if(|(k, _)| *k == j).map(|(_, x)| x);
+                        let lambda = match &shape {
+                            Some(x) if pays(values[j], norm) => refine_isolated(sys, &values, j, x),
+                            _ => values[j],
+                        };
+                        modes.push((lambda, shape.filter(|_| problem.shapes)));
+                    }
+                    return Ok(EigenSolution { method: self.name().into(), modes: modes_from(modes, zeros) });
+                }
             }
         }
         let e = ctx.linalg.eigen(&w)?;
