@@ -82,7 +82,7 @@ impl Solver<EigenProblem> for StateSpace {
         let zeros = zero_eigenvalues(sys);
         let (w, d) = sys.balanced_state_matrix(ctx.linalg)?;
         let norm = w.norm();
-        // a banded pencil gives its shapes by inverse iteration on top of the eigenvalues
+        // a sparse pencil gives its shapes by inverse iteration on top of the eigenvalues
         // alone (rigid-body modes are a multiple eigenvalue: the dense path takes them)
         let pencil = if zeros == 0 { pencil::SparsePencil::of(sys) } else { None };
         if !problem.shapes || pencil.is_some() {

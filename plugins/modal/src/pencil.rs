@@ -38,6 +38,14 @@ pub const RAYLEIGH_MOVE: f64 = 1e-6;
 /// of its eigenspace.
 pub const EQUAL: f64 = 1e-12;
 
+/// Eigenvalues this close (relative) whose shapes come out parallel to within
+/// [`PARALLEL`] are one eigenspace found twice (equal eigenvalues the backend computed
+/// less accurately than [`EQUAL`]) and are solved again as one group.
+pub const NEAR: f64 = 1e-8;
+
+/// $|u^H v|$ of two unit shapes at or above which they count as parallel.
+pub const PARALLEL: f64 = 1.0 - 1e-6;
+
 /// Inverse iteration steps tried before giving up.
 const STEPS: usize = 4;
 
@@ -107,14 +115,7 @@ impl SparsePencil {
 
     /// $\|Q x\|$ for the entries `q` of $Q$.
     fn residual(&self, q: &[C64], x: &[C64]) -> f64 {
-        let mut y = vec![C64::new(0.0, 0.0); self.n];
-        let (ptr, rows) = (self.pattern.col_ptr(), self.pattern.row_idx());
-        for j in 0..self.n {
-            for k in ptr[j]..ptr[j + 1] {
-                y[rows[k]] += q[k] * x[j];
-            }
-        }
-        y.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt()
+        norm(&self.times(q, x))
     }
 
     /// The relative backward error of `x` (unit length) as a shape of `lambda`: of the
@@ -123,7 +124,7 @@ impl SparsePencil {
     /// the QR algorithm's eigenvalue carries the cluster's sensitivity, the shape need not).
     fn backward_error(&self, lambda: C64, x: &[C64]) -> f64 {
         let eta = |s: C64| self.residual(&self.at(s), x) / self.scale(s);
-        let form = |m: &[f64]| self.product(m, x).iter().zip(x).map(|(y, v)| y * v).sum::<C64>();
+        let form = |m: &[f64]| self.times(m, x).iter().zip(x).map(|(y, v)| y * v).sum::<C64>();
         let (a, b, c) = (form(&self.values[0]), form(&self.values[1]), form(&self.values[2]));
         let rho = imita_core::eigen::nearest_root(a, b, c, lambda);
         let at_lambda = eta(lambda);
@@ -134,8 +135,11 @@ impl SparsePencil {
         }
     }
 
-    /// $Y = M X$ for the entries `m` of one of $A$, $B$, $C$.
-    fn product(&self, m: &[f64], x: &[C64]) -> Vec<C64> {
+    /// $M x$ for the entries `m` (in the pattern's order) of one of $A$, $B$, $C$ or of $Q$.
+    fn times<T: Copy>(&self, m: &[T], x: &[C64]) -> Vec<C64>
+    where
+        C64: std::ops::Mul<T, Output = C64>,
+    {
         let mut y = vec![C64::new(0.0, 0.0); self.n];
         let (ptr, rows) = (self.pattern.col_ptr(), self.pattern.row_idx());
         for j in 0..self.n {
@@ -180,7 +184,9 @@ impl SparsePencil {
     /// $X^H Q(\theta) X\, y = 0$ (linearized, order $2k$), each member taking the nearest
     /// one, and $y$ the right singular vector of the $(d+1)$-th smallest singular value of
     /// $X^H Q(\theta) X$ where $d$ earlier members took a Ritz value equal to $\theta$
-    /// (an eigenspace of dimension above one gets a basis, not one vector twice).
+    /// (an eigenspace of dimension above one gets a basis, not one vector twice). Near
+    /// eigenvalues ([`NEAR`]) whose shapes still come out parallel (a backend that computes
+    /// a double eigenvalue less accurately than [`EQUAL`]) are solved again as one group.
     pub fn shapes(&self, values: &[C64]) -> Option<Vec<DVector<C64>>> {
         let mut ws = Workspace {
             mem: MemBuffer::try_new(
@@ -191,41 +197,73 @@ impl SparsePencil {
             .ok()?,
             numeric: NumericLu::new(),
         };
-        let mut shapes: Vec<Option<DVector<C64>>> = vec![None; values.len()];
-        for members in groups(values) {
-            let k = members.len();
-            if k > self.n / 4 {
-                return None;
+        let mut links = near_pairs(values, EQUAL);
+        let near = near_pairs(values, NEAR);
+        let mut shapes: Vec<Option<Vec<C64>>> = vec![None; values.len()];
+        let mut group = vec![0; values.len()];
+        for _ in 0..2 {
+            for (g, members) in groups(values.len(), &links).into_iter().enumerate() {
+                members.iter().for_each(|&j| group[j] = g);
+                if members.iter().all(|&j| shapes[j].is_some()) {
+                    continue;
+                }
+                for (&j, x) in members.iter().zip(self.group_shapes(values, &members, &mut ws)?) {
+                    shapes[j] = Some(x);
+                }
             }
-            // an isolated eigenvalue is its own shift; a cluster's shift sits off its
-            // centre by its diameter, so that the solves amplify all its members alike
-            let sigma = if k == 1 {
-                values[members[0]]
-            } else {
-                let centre = members.iter().map(|&j| values[j]).sum::<C64>() / k as f64;
-                let diameter = members.iter().map(|&j| (values[j] - centre).norm()).fold(0.0, f64::max) * 2.0;
-                centre + C64::new(0.6, 0.8) * diameter.max(EQUAL * centre.norm())
-            };
-            self.factor(sigma, &mut ws)?;
-            let mut basis: Vec<Vec<C64>> = (0..k).map(|c| start(self.n, c)).collect();
+            // near eigenvalues of different groups whose shapes came out parallel: one
+            // eigenspace found twice; they are solved again as one group (within a group
+            // Rayleigh-Ritz separates the shapes, and parallel ones are the pencil's own:
+            // a nearly defective eigenvalue)
+            let twice: Vec<(usize, usize)> = near
+                .iter()
+                .copied()
+                .filter(|&(i, j)| group[i] != group[j])
+                .filter(|&(i, j)| match (&shapes[i], &shapes[j]) {
+                    (Some(u), Some(v)) => u.iter().zip(v).map(|(a, b)| a.conj() * b).sum::<C64>().norm() >= PARALLEL,
+                    _ => false,
+                })
+                .collect();
+            if twice.is_empty() {
+                return shapes.into_iter().map(|x| x.map(DVector::from_vec)).collect();
+            }
+            for &(i, j) in &twice {
+                shapes[i] = None;
+                shapes[j] = None;
+            }
+            links.extend(twice);
+        }
+        None
+    }
+
+    /// The shapes of the group `members` of `values` (see [`SparsePencil::shapes`]).
+    fn group_shapes(&self, values: &[C64], members: &[usize], ws: &mut Workspace) -> Option<Vec<Vec<C64>>> {
+        let k = members.len();
+        if k > self.n / 4 {
+            return None;
+        }
+        // a lone eigenvalue is its own shift; a group's shift sits off its centre by its
+        // diameter, so that the solves amplify all its members alike
+        let sigma = if k == 1 {
+            values[members[0]]
+        } else {
+            let centre = members.iter().map(|&j| values[j]).sum::<C64>() / k as f64;
+            let diameter = members.iter().map(|&j| (values[j] - centre).norm()).fold(0.0, f64::max) * 2.0;
+            centre + C64::new(0.6, 0.8) * diameter.max(EQUAL * centre.norm())
+        };
+        self.factor(sigma, ws)?;
+        let mut basis: Vec<Vec<C64>> = (0..k).map(|c| start(self.n, c)).collect();
+        orthonormal(&mut basis)?;
+        for _ in 0..STEPS {
+            for x in basis.iter_mut() {
+                self.solve(x, ws);
+            }
             orthonormal(&mut basis)?;
-            let mut found = None;
-            for _ in 0..STEPS {
-                for x in basis.iter_mut() {
-                    self.solve(x, &mut ws);
-                }
-                orthonormal(&mut basis)?;
-                found = self.ritz(values, &members, &basis);
-                if found.is_some() {
-                    break;
-                }
-            }
-            let found = found?;
-            for (&j, x) in members.iter().zip(found) {
-                shapes[j] = Some(DVector::from_vec(x));
+            if let Some(found) = self.ritz(values, members, &basis) {
+                return Some(found);
             }
         }
-        shapes.into_iter().collect()
+        None
     }
 
     /// The shapes of the cluster `members` of `values` in the orthonormal `basis` of its
@@ -233,7 +271,7 @@ impl SparsePencil {
     fn ritz(&self, values: &[C64], members: &[usize], basis: &[Vec<C64>]) -> Option<Vec<Vec<C64>>> {
         let k = basis.len();
         let project = |m: &[f64]| {
-            let images: Vec<Vec<C64>> = basis.iter().map(|x| self.product(m, x)).collect();
+            let images: Vec<Vec<C64>> = basis.iter().map(|x| self.times(m, x)).collect();
             nalgebra::DMatrix::from_fn(k, k, |r, c| {
                 basis[r].iter().zip(&images[c]).map(|(u, v)| u.conj() * v).sum::<C64>()
             })
@@ -271,11 +309,7 @@ impl SparsePencil {
             for (col, w) in basis.iter().zip(&y) {
                 x.iter_mut().zip(col).for_each(|(xi, ci)| *xi += ci * w);
             }
-            let norm = x.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
-            if !(norm.is_finite() && norm > 0.0) {
-                return None;
-            }
-            x.iter_mut().for_each(|z| *z /= norm);
+            normalize(&mut x)?;
             if self.backward_error(lambda, &x) > BACKWARD_ERROR {
                 return None;
             }
@@ -298,6 +332,21 @@ fn start(n: usize, c: usize) -> Vec<C64> {
     (0..n).map(|i| C64::new(1.0 + 0.5 * (i as f64 * 0.754877 * f).sin(), (i as f64 * 1.32472 * f + f).cos())).collect()
 }
 
+/// The Euclidean norm of `x`.
+fn norm(x: &[C64]) -> f64 {
+    x.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt()
+}
+
+/// Scales `x` to unit length; `None` if it is zero or not finite.
+fn normalize(x: &mut [C64]) -> Option<()> {
+    let size = norm(x);
+    if !(size.is_finite() && size > 0.0) {
+        return None;
+    }
+    x.iter_mut().for_each(|z| *z /= size);
+    Some(())
+}
+
 /// Orthonormalizes `basis` in place (modified Gram-Schmidt, twice, for the
 /// orthogonality to hold to rounding); `None` if a vector has nothing left.
 fn orthonormal(basis: &mut [Vec<C64>]) -> Option<()> {
@@ -305,29 +354,38 @@ fn orthonormal(basis: &mut [Vec<C64>]) -> Option<()> {
         let (done, rest) = basis.split_at_mut(i);
         let x = &mut rest[0];
         for _ in 0..2 {
-            let norm = x.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
-            if !(norm.is_finite() && norm > 0.0) {
-                return None;
-            }
-            x.iter_mut().for_each(|z| *z /= norm);
+            normalize(x)?;
             for phi in done.iter() {
                 let dot: C64 = phi.iter().zip(x.iter()).map(|(p, v)| p.conj() * v).sum();
                 x.iter_mut().zip(phi).for_each(|(v, p)| *v -= p * dot);
             }
         }
-        let norm = x.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
-        if !(norm.is_finite() && norm > 0.0) {
-            return None;
-        }
-        x.iter_mut().for_each(|z| *z /= norm);
+        normalize(x)?;
     }
     Some(())
 }
 
-/// The groups of `values`: the connected sets under "within [`EQUAL`] of each other,
-/// relative to the larger modulus", each in increasing index order.
-fn groups(values: &[C64]) -> Vec<Vec<usize>> {
-    let n = values.len();
+/// The pairs `(i, j)` of `values` within `tol` of each other, relative to the larger modulus.
+fn near_pairs(values: &[C64], tol: f64) -> Vec<(usize, usize)> {
+    let mut by_re: Vec<usize> = (0..values.len()).collect();
+    by_re.sort_by(|&a, &b| values[a].re.total_cmp(&values[b].re));
+    let mut pairs = Vec::new();
+    for (i, &a) in by_re.iter().enumerate() {
+        for &b in &by_re[i + 1..] {
+            let limit = tol * values[a].norm().max(values[b].norm());
+            if values[b].re - values[a].re > limit {
+                break;
+            }
+            if (values[a] - values[b]).norm() <= limit {
+                pairs.push((a.min(b), a.max(b)));
+            }
+        }
+    }
+    pairs
+}
+
+/// The connected sets of `0..n` under `pairs`, each in increasing order.
+fn groups(n: usize, pairs: &[(usize, usize)]) -> Vec<Vec<usize>> {
     let mut root: Vec<usize> = (0..n).collect();
     fn find(root: &mut [usize], mut i: usize) -> usize {
         while root[i] != i {
@@ -336,19 +394,9 @@ fn groups(values: &[C64]) -> Vec<Vec<usize>> {
         }
         i
     }
-    let mut by_re: Vec<usize> = (0..n).collect();
-    by_re.sort_by(|&a, &b| values[a].re.total_cmp(&values[b].re));
-    for (i, &a) in by_re.iter().enumerate() {
-        for &b in &by_re[i + 1..] {
-            let tol = EQUAL * values[a].norm().max(values[b].norm());
-            if values[b].re - values[a].re > tol {
-                break;
-            }
-            if (values[a] - values[b]).norm() <= tol {
-                let (ra, rb) = (find(&mut root, a), find(&mut root, b));
-                root[ra.max(rb)] = ra.min(rb);
-            }
-        }
+    for &(a, b) in pairs {
+        let (ra, rb) = (find(&mut root, a), find(&mut root, b));
+        root[ra.max(rb)] = ra.min(rb);
     }
     let mut groups: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
     for i in 0..n {
@@ -356,4 +404,94 @@ fn groups(values: &[C64]) -> Vec<Vec<usize>> {
         groups.entry(r).or_default().push(i);
     }
     groups.into_values().collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DMatrix;
+
+    /// A chain of `n` masses with cross links every `every` bodies, its parameters
+    /// repeating with period `period`: far-apart identical cells give groups of equal
+    /// eigenvalues.
+    fn periodic_chain(n: usize, every: usize, period: usize) -> LinearSystem {
+        let (mut a, mut b, mut c) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+        let mut link = |i: usize, j: Option<usize>, k: f64, d: f64| {
+            c[(i, i)] += k;
+            b[(i, i)] += d;
+            if let Some(j) = j {
+                c[(j, j)] += k;
+                b[(j, j)] += d;
+                c[(i, j)] -= k;
+                c[(j, i)] -= k;
+                b[(i, j)] -= d;
+                b[(j, i)] -= d;
+            }
+        };
+        for i in 0..n {
+            let p = i % period;
+            link(i, i.checked_sub(1), 1e4 * (1.0 + (p % 3) as f64), 1.0 + (p % 4) as f64);
+            if i >= every && i % every == 0 {
+                link(i, Some(i - every), 5e3, 1.0);
+            }
+        }
+        for i in 0..n {
+            a[(i, i)] = 1.0 + (i % period % 5) as f64;
+        }
+        let coordinates = (0..n).map(|i| format!("b{i}.x")).collect();
+        LinearSystem { coordinates, mass: a, damping: b, stiffness: c, elements: Vec::new() }
+    }
+
+    /// Two uncoupled copies of `sys`: every eigenvalue double, its eigenspace a plane.
+    fn twice(sys: &LinearSystem) -> LinearSystem {
+        let n = sys.n();
+        let double = |m: &DMatrix<f64>| {
+            let mut out = DMatrix::zeros(2 * n, 2 * n);
+            out.view_mut((0, 0), (n, n)).copy_from(m);
+            out.view_mut((n, n), (n, n)).copy_from(m);
+            out
+        };
+        let coordinates = (0..2 * n).map(|i| format!("b{i}.x")).collect();
+        let (mass, damping, stiffness) = (double(&sys.mass), double(&sys.damping), double(&sys.stiffness));
+        LinearSystem { coordinates, mass, damping, stiffness, elements: Vec::new() }
+    }
+
+    #[test]
+    fn equal_eigenvalues_get_independent_shapes_by_the_sparse_path() {
+        // a periodic chain has eigenvalues equal to 1e-10 (far-apart identical cells);
+        // two uncoupled copies of it have every eigenvalue double
+        for sys in [periodic_chain(240, 20, 12), twice(&periodic_chain(120, 20, 12))] {
+            check_shapes(&sys);
+        }
+    }
+
+    fn check_shapes(sys: &LinearSystem) {
+        let n = sys.n();
+        let inv = sys.mass.clone().try_inverse().unwrap();
+        let w = LinearSystem::state_matrix(&(&inv * &sys.damping), &(&inv * &sys.stiffness));
+        let values: Vec<C64> = w.complex_eigenvalues().iter().copied().filter(|l| l.im >= 0.0).collect();
+        let pencil = SparsePencil::of(&sys).expect("a sparse pencil at n = 240");
+        let shapes = pencil.shapes(&values).expect("every shape within its bound");
+        let to_c = |m: &DMatrix<f64>| m.map(|x| C64::new(x, 0.0));
+        let (a, b, c) = (to_c(&sys.mass), to_c(&sys.damping), to_c(&sys.stiffness));
+        for (l, x) in values.iter().zip(&shapes) {
+            let size = l.norm_sqr() * sys.mass.norm() + l.norm() * sys.damping.norm() + sys.stiffness.norm();
+            let eta = ((&a * (l * l) + &b * *l + &c) * x).norm() / (size * x.norm());
+            assert!(eta <= 1e-10, "shape of {l}: dense backward error {eta:.2e}");
+        }
+        // eigenvalues equal to 1e-10 (found here, not by the code under test) have
+        // independent shapes
+        let mut pairs = 0;
+        for i in 0..values.len() {
+            for j in i + 1..values.len() {
+                if (values[i] - values[j]).norm() <= 1e-10 * values[i].norm() {
+                    pairs += 1;
+                    let (u, v) = (&shapes[i], &shapes[j]);
+                    let cos = u.dotc(v).norm() / (u.norm() * v.norm());
+                    assert!(cos < 1.0 - 1e-6, "{} and {}: one shape twice (cos {cos})", values[i], values[j]);
+                }
+            }
+        }
+        assert!(pairs > 0, "the chain has equal eigenvalues");
+    }
 }
