@@ -465,12 +465,13 @@ mod tests {
         }
     }
 
+    /// Every shape of `sys` from the sparse path, each held to a dense backward error,
+    /// and independent shapes for eigenvalues equal to 1e-10.
     fn check_shapes(sys: &LinearSystem) {
-        let n = sys.n();
         let inv = sys.mass.clone().try_inverse().unwrap();
         let w = LinearSystem::state_matrix(&(&inv * &sys.damping), &(&inv * &sys.stiffness));
         let values: Vec<C64> = w.complex_eigenvalues().iter().copied().filter(|l| l.im >= 0.0).collect();
-        let pencil = SparsePencil::of(&sys).expect("a sparse pencil at n = 240");
+        let pencil = SparsePencil::of(sys).expect("a sparse pencil at n = 240");
         let shapes = pencil.shapes(&values).expect("every shape within its bound");
         let to_c = |m: &DMatrix<f64>| m.map(|x| C64::new(x, 0.0));
         let (a, b, c) = (to_c(&sys.mass), to_c(&sys.damping), to_c(&sys.stiffness));
