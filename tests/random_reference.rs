@@ -355,3 +355,22 @@ fn damped_by_energy_never_certifies_a_mode_below_the_ratio() {
     }
     assert!(certified >= 50 && refused >= 50, "certified {certified}, refused {refused}");
 }
+
+/// On chains large and sparse enough (n >= 64) `modal` takes its eigenvector basis from
+/// the mechanical pencil's shapes and the shaping filters' sparse solves (no dense
+/// eigenvectors); it must still agree with Bartels-Stewart.
+#[test]
+fn modal_on_its_sparse_basis_agrees_with_lyapunov_on_large_chains() {
+    let e = Engine::new().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(77);
+    for (n, nh) in [(80usize, 1usize), (120, 3), (200, 2)] {
+        let text = random_chain(&mut rng, n, nh);
+        let model = e.parse_model("chain.toml", &text).unwrap_or_else(|err| panic!("{err}\n{text}"));
+        let a = solve(&e, &model, "lyapunov");
+        let b = solve(&e, &model, "modal");
+        let r = rel(&b.dispersion, &a.dispersion);
+        assert!(r <= 1e-8, "n = {n}: modal vs lyapunov {r:e}");
+        let rv = rel(b.velocity_dispersion.as_ref().unwrap(), a.velocity_dispersion.as_ref().unwrap());
+        assert!(rv <= 1e-8, "n = {n}: velocities {rv:e}");
+    }
+}

@@ -167,6 +167,27 @@ impl SparsePencil {
         }
     }
 
+    /// A workspace for this pencil's factorizations and solves.
+    fn workspace(&self) -> Option<Workspace> {
+        let scratch = self
+            .symbolic
+            .factorize_numeric_lu_scratch::<C64>(Par::Seq, Default::default())
+            .or(self.symbolic.solve_in_place_scratch::<C64>(1, Par::Seq));
+        Some(Workspace { mem: MemBuffer::try_new(scratch).ok()?, numeric: NumericLu::new() })
+    }
+
+    /// $Q(\sigma)^{-1} r$, or `None` where $Q(\sigma)$ is singular.
+    pub fn solve_at(&self, sigma: C64, r: &[C64]) -> Option<Vec<C64>> {
+        let mut ws = self.workspace()?;
+        let entries = self.at(sigma);
+        let mat = SparseColMatRef::new(self.pattern.as_ref(), &entries);
+        let stack = MemStack::new(&mut ws.mem);
+        self.symbolic.factorize_numeric_lu(&mut ws.numeric, mat, Par::Seq, stack, Default::default()).ok()?;
+        let mut x = r.to_vec();
+        self.solve(&mut x, &mut ws);
+        x.iter().all(|z| z.re.is_finite() && z.im.is_finite()).then_some(x)
+    }
+
     /// Overwrites `x` with $Q(\sigma)^{-1} x$ for the factor in `ws`.
     fn solve(&self, x: &mut [C64], ws: &mut Workspace) {
         let lu = LuRef::new_unchecked(&self.symbolic, &ws.numeric);
@@ -188,15 +209,7 @@ impl SparsePencil {
     /// eigenvalues ([`NEAR`]) whose shapes still come out parallel (a backend that computes
     /// a double eigenvalue less accurately than [`EQUAL`]) are solved again as one group.
     pub fn shapes(&self, values: &[C64]) -> Option<Vec<DVector<C64>>> {
-        let mut ws = Workspace {
-            mem: MemBuffer::try_new(
-                self.symbolic
-                    .factorize_numeric_lu_scratch::<C64>(Par::Seq, Default::default())
-                    .or(self.symbolic.solve_in_place_scratch::<C64>(1, Par::Seq)),
-            )
-            .ok()?,
-            numeric: NumericLu::new(),
-        };
+        let mut ws = self.workspace()?;
         let mut links = near_pairs(values, EQUAL);
         let near = near_pairs(values, NEAR);
         let mut shapes: Vec<Option<Vec<C64>>> = vec![None; values.len()];

@@ -13,13 +13,24 @@
 //! work of Bartels-Stewart on a real Schur form, which needs the Schur form itself and a
 //! sequential quasi-triangular solve.
 //!
+//! Where the mechanical pencil is sparse ([`SparsePencil`]: n >= 64, a sparse factor) the
+//! eigendecomposition is not the dense one of $F$: its eigenvalues are the state matrix's
+//! (values alone) and the filters', its vectors come from the shapes found by inverse
+//! iteration and one sparse solve per filter eigenvalue (`structured_eigen`). Those vectors
+//! are backward stable one by one, so the basis is as well conditioned as $F$ allows
+//! (on a chain of 500 bodies with cross links, faer's dense vectors had made it look
+//! ill-conditioned, kappa >= 2.3e7, and the method refused).
+//!
 //! It is exact for a diagonalizable $F$ and loses digits in proportion to the condition
 //! number of $V$, so it refuses (and the registry goes on to `lyapunov`) where an estimate
 //! of $\kappa_1(V)$ exceeds [`MAX_CONDITION`], and where the residual of its answer exceeds
 //! [`MAX_RESIDUAL`] (nearly defective eigenvalues: critically damped modes).
 
+use imita_core::eigen::{quadratic_roots, zero_eigenvalues};
+use imita_core::linalg::Eigen;
 use imita_core::random::{RandomProblem, RandomSolution};
 use imita_core::{AnalysisError, Context, Solver, Unsupported, C64};
+use imita_modal::pencil::SparsePencil;
 use nalgebra::DMatrix;
 
 use crate::lyapunov::{block_sylvester, singular_sum, Augmented, Lyapunov};
@@ -51,7 +62,10 @@ impl Solver<RandomProblem> for Modal {
     fn solve(&self, p: &RandomProblem, ctx: &Context<'_>) -> Result<RandomSolution, AnalysisError> {
         self.supports(p).map_err(|r| AnalysisError::Unsupported { method: self.name().into(), reason: r.0 })?;
         let aug = Augmented::new(p, ctx)?;
-        let x = modal_lyapunov(&aug.f, &aug.g, &aug.q, ctx)?;
+        let x = match structured_eigen(p, &aug, ctx)? {
+            Some(e) => modal_lyapunov_with(&aug.f, e, &aug.g, &aug.q, ctx)?,
+            None => modal_lyapunov(&aug.f, &aug.g, &aug.q, ctx)?,
+        };
         Ok(aug.solution(p, self.name(), x))
     }
 }
@@ -64,11 +78,114 @@ pub fn modal_lyapunov(
     q: &DMatrix<f64>,
     ctx: &Context<'_>,
 ) -> Result<DMatrix<f64>, AnalysisError> {
-    let m = f.nrows();
-    let refuse = |why: String| AnalysisError::Numerical(format!("modal: {why} (use lyapunov)"));
     let mut fb = f.clone();
     let d = imita_core::linalg::balance(&mut fb);
     let e = ctx.linalg.eigen(&fb)?;
+    modal_on(&fb, &d, &e, g, q, ctx)
+}
+
+/// [`modal_lyapunov`] with the eigendecomposition `e` of `f` itself given (values with
+/// each complex one followed by its conjugate, unbalanced vectors).
+pub fn modal_lyapunov_with(
+    f: &DMatrix<f64>,
+    e: Eigen,
+    g: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    ctx: &Context<'_>,
+) -> Result<DMatrix<f64>, AnalysisError> {
+    let mut fb = f.clone();
+    let d = imita_core::linalg::balance(&mut fb);
+    let m = f.nrows();
+    let vectors = DMatrix::from_fn(m, m, |i, j| e.vectors[(i, j)] / d[i]);
+    modal_on(&fb, &d, &Eigen { values: e.values, vectors }, g, q, ctx)
+}
+
+/// The eigendecomposition of the augmented matrix $F$ from the mechanical pencil, where
+/// [`SparsePencil`] applies (`None` elsewhere): the eigenvalues of the state matrix alone,
+/// each mechanical mode's vector $(\varphi, \lambda\varphi, 0)$ from its shape, and each
+/// shaping filter's eigenvalue $\mu$ (a root of $\mu^2 + a_1 \mu + a_0$) with the vector
+/// $(a, \mu a, w)$, $w = (1, \mu)$ on the filter's states and
+/// $Q(\mu)\, a = A (c_0 + \mu c_1)$ for the filter's columns $c_0, c_1$ of $F$'s
+/// acceleration rows: one sparse solve each. No $O(m^3)$ eigenvector work.
+fn structured_eigen(p: &RandomProblem, aug: &Augmented, ctx: &Context<'_>) -> Result<Option<Eigen>, AnalysisError> {
+    let sys = &p.system;
+    let (n, m) = (sys.n(), aug.f.nrows());
+    let f = &aug.f;
+    if zero_eigenvalues(sys) > 0 {
+        return Ok(None);
+    }
+    let Some(pencil) = SparsePencil::of(sys) else { return Ok(None) };
+    let (w, _) = sys.balanced_state_matrix(ctx.linalg)?;
+    let upper: Vec<C64> = ctx.linalg.eigenvalues(&w)?.into_iter().filter(|l| l.im >= 0.0).collect();
+    let Some(shapes) = pencil.shapes(&upper) else { return Ok(None) };
+    let mut values = Vec::with_capacity(m);
+    let mut vectors = DMatrix::<C64>::zeros(m, m);
+    let mut push = |l: C64, v: &[C64]| {
+        let size = v.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+        // the phase of the largest entry removed: a real eigenvalue's vector is real
+        let big = v.iter().copied().max_by(|a, b| a.norm().total_cmp(&b.norm())).unwrap_or(C64::new(1.0, 0.0));
+        let scale = big.conj() / (big.norm() * size);
+        for (copy, value) in [(false, l), (true, l.conj())] {
+            if copy && l.im == 0.0 {
+                break;
+            }
+            let c = values.len();
+            if c >= m {
+                return;
+            }
+            values.push(value);
+            for (i, z) in v.iter().enumerate() {
+                let z = z * scale;
+                vectors[(i, c)] = if copy { z.conj() } else { z };
+            }
+        }
+    };
+    for (&l, phi) in upper.iter().zip(&shapes) {
+        let mut v = vec![C64::new(0.0, 0.0); m];
+        for i in 0..n {
+            v[i] = phi[i];
+            v[n + i] = phi[i] * l;
+        }
+        push(l, &v);
+    }
+    let mut y = 2 * n;
+    while y + 1 < m {
+        let (a0, a1) = (-f[(y + 1, y)], -f[(y + 1, y + 1)]);
+        let roots = quadratic_roots(C64::new(1.0, 0.0), C64::new(a1, 0.0), C64::new(a0, 0.0));
+        let roots: Vec<C64> =
+            if roots[0].im != 0.0 { vec![if roots[0].im > 0.0 { roots[0] } else { roots[1] }] } else { roots.to_vec() };
+        for mu in roots {
+            let drive: Vec<f64> = (0..n).map(|k| f[(n + k, y)]).collect();
+            let rate: Vec<f64> = (0..n).map(|k| f[(n + k, y + 1)]).collect();
+            let r: Vec<C64> = (0..n)
+                .map(|i| (0..n).map(|k| sys.mass[(i, k)] * (C64::new(drive[k], 0.0) + mu * rate[k])).sum())
+                .collect();
+            let Some(a) = pencil.solve_at(mu, &r) else { return Ok(None) };
+            let mut v = vec![C64::new(0.0, 0.0); m];
+            for i in 0..n {
+                v[i] = a[i];
+                v[n + i] = a[i] * mu;
+            }
+            v[y] = C64::new(1.0, 0.0);
+            v[y + 1] = mu;
+            push(mu, &v);
+        }
+        y += 2;
+    }
+    Ok((values.len() == m).then_some(Eigen { values, vectors }))
+}
+
+/// The modal solution on the eigendecomposition `e` of the balanced `fb` (`d` its balancing).
+fn modal_on(
+    fb: &DMatrix<f64>,
+    d: &nalgebra::DVector<f64>,
+    e: &Eigen,
+    g: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    ctx: &Context<'_>,
+) -> Result<DMatrix<f64>, AnalysisError> {
+    let m = fb.nrows();
+    let refuse = |why: String| AnalysisError::Numerical(format!("modal: {why} (use lyapunov)"));
     // the real basis and the blocks of Lambda
     let mut v = DMatrix::<f64>::zeros(m, m);
     // Lambda's blocks: (start, size, eigenvalue, the block)
@@ -169,7 +286,7 @@ pub fn modal_lyapunov(
     let gb = rhs.columns(0, sources);
     let z = sign_probes(m, 4);
     let fz = fb.transpose() * &z;
-    let r = &fb * (&xb * &z) + &xb * fz + gb * (q * (gb.transpose() * &z));
+    let r = fb * (&xb * &z) + &xb * fz + gb * (q * (gb.transpose() * &z));
     let res_norm = (r.norm_squared() / z.ncols() as f64).sqrt();
     let rb_norm = {
         // |G Q G^T|_F^2 = tr((G^T G Q)^2) for symmetric Q
