@@ -154,9 +154,9 @@ fn structured_eigen(p: &RandomProblem, aug: &Augmented, ctx: &Context<'_>) -> Re
         let roots = quadratic_roots(C64::new(1.0, 0.0), C64::new(a1, 0.0), C64::new(a0, 0.0));
         let roots: Vec<C64> =
             if roots[0].im != 0.0 { vec![if roots[0].im > 0.0 { roots[0] } else { roots[1] }] } else { roots.to_vec() };
+        let drive: Vec<f64> = (0..n).map(|k| f[(n + k, y)]).collect();
+        let rate: Vec<f64> = (0..n).map(|k| f[(n + k, y + 1)]).collect();
         for mu in roots {
-            let drive: Vec<f64> = (0..n).map(|k| f[(n + k, y)]).collect();
-            let rate: Vec<f64> = (0..n).map(|k| f[(n + k, y + 1)]).collect();
             let r: Vec<C64> = (0..n)
                 .map(|i| (0..n).map(|k| sys.mass[(i, k)] * (C64::new(drive[k], 0.0) + mu * rate[k])).sum())
                 .collect();
