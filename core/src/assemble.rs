@@ -14,7 +14,8 @@
 //! cancellation that the assembled matrix suffers when a stiffness of 1e9 sits
 //! beside one of 1.
 
-use nalgebra::{Cholesky, DMatrix, DVector, Matrix3, Vector3};
+use crate::envelope::EnvelopeCholesky;
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use crate::error::AnalysisError;
 use crate::linalg::C64;
@@ -156,7 +157,7 @@ pub fn assemble(model: &Model) -> Result<LinearSystem, AnalysisError> {
             }
         }
     }
-    if Cholesky::new(mass.clone()).is_none() {
+    if EnvelopeCholesky::new(&mass).is_none() {
         return Err(AnalysisError::Singular { what: "the mass matrix is not positive definite".into() });
     }
     Ok(LinearSystem { coordinates: model.coordinates(), mass, damping, stiffness, elements })
@@ -205,7 +206,7 @@ impl LinearSystem {
         let rounding = |norm: f64| 4.0 * (n as f64 + 1.0) * f64::EPSILON * norm;
         let definite_beyond = |m: &DMatrix<f64>, sigma: f64| {
             let shifted = m - DMatrix::<f64>::identity(n, n) * sigma;
-            shifted.iter().all(|x| x.is_finite()) && Cholesky::new(shifted).is_some()
+            EnvelopeCholesky::new(&shifted).is_some()
         };
         let (na, nb, nc) = (inf_norm(a), inf_norm(b), inf_norm(c));
         if !(na.is_finite() && nb.is_finite() && nc.is_finite() && na > 0.0 && nc > 0.0) {
@@ -268,11 +269,27 @@ impl LinearSystem {
         &self,
         linalg: &dyn crate::linalg::DenseLinalg,
     ) -> Result<(DMatrix<f64>, nalgebra::DVector<f64>), AnalysisError> {
-        let ab = linalg.solve_spd(&self.mass, &self.damping)?;
-        let ac = linalg.solve_spd(&self.mass, &self.stiffness)?;
+        let ab = self.mass_solve(&self.damping, linalg)?;
+        let ac = self.mass_solve(&self.stiffness, linalg)?;
         let mut w = Self::state_matrix(&ab, &ac);
         let d = crate::linalg::balance(&mut w);
         Ok((w, d))
+    }
+
+    /// $A^{-1} B$ for the mass matrix $A$: by its [`EnvelopeCholesky`] factor where the
+    /// envelope is narrow (a lumped or banded mass: $O(n |E|)$ for $n$ columns), else by
+    /// the dense backend's Cholesky solve.
+    pub fn mass_solve(
+        &self,
+        b: &DMatrix<f64>,
+        linalg: &dyn crate::linalg::DenseLinalg,
+    ) -> Result<DMatrix<f64>, AnalysisError> {
+        if EnvelopeCholesky::narrow(&self.mass) {
+            if let Some(f) = EnvelopeCholesky::new(&self.mass) {
+                return Ok(f.solve(b));
+            }
+        }
+        linalg.solve_spd(&self.mass, b)
     }
 
     /// The state matrix $W = \begin{bmatrix} -A^{-1}B & -A^{-1}C \\ I & 0 \end{bmatrix}$ of order 2n,

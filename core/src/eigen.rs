@@ -5,6 +5,7 @@
 use nalgebra::DVector;
 
 use crate::assemble::LinearSystem;
+use crate::envelope::EnvelopeCholesky;
 use crate::linalg::C64;
 use crate::traits::{Features, MethodKind, Problem};
 
@@ -135,19 +136,24 @@ pub const RIGID_FRACTION: f64 = 1e-6;
 /// then not mistaken for a rigid mode, and a stiffness ratio of 1e12 is not either.
 pub fn zero_eigenvalues(sys: &LinearSystem) -> usize {
     let n = sys.n();
+    let Some(mass) = EnvelopeCholesky::new(&sys.mass) else { return 0 };
+    let stiffness = (&sys.stiffness + sys.stiffness.transpose()) * 0.5;
+    // the common case first, without an eigendecomposition or the dense L^-1: with
+    // k = L^-1 C L^-T, k - floor I is positive definite exactly where C - floor A is (a
+    // congruence), and |k|_F^2 = tr k^2 = tr (A^-1 C)^2 (similar matrices); if C - floor A
+    // has a Cholesky factor with floor = 64 n eps |k|_F (at least the floor below, as
+    // |k|_F >= the largest |eigenvalue|), every eigenvalue is above the floor and none is null
+    let x = mass.solve(&stiffness);
+    let frob = (0..n).map(|j| (0..n).map(|i| x[(i, j)] * x[(j, i)]).sum::<f64>()).sum::<f64>().max(0.0).sqrt();
+    let shifted = &stiffness - &sys.mass * (64.0 * n as f64 * f64::EPSILON * frob);
+    if frob > 0.0 && EnvelopeCholesky::new(&shifted).is_some() {
+        return 0;
+    }
     let Some(chol) = nalgebra::Cholesky::new(sys.mass.clone()) else { return 0 };
     let l = chol.l();
     let Some(linv) = l.solve_lower_triangular(&nalgebra::DMatrix::identity(n, n)) else { return 0 };
-    let k = &linv * &sys.stiffness * linv.transpose();
+    let k = &linv * &stiffness * linv.transpose();
     let k = (&k + k.transpose()) * 0.5;
-    // the common case first, without an eigendecomposition: if k - floor I has a Cholesky
-    // factor with floor = 64 n eps |k|_F (at least the floor below, as |k|_F >= the largest
-    // |eigenvalue|), every eigenvalue is above the floor and none is null
-    let frob = k.norm();
-    let shifted = &k - nalgebra::DMatrix::identity(n, n) * (64.0 * n as f64 * f64::EPSILON * frob);
-    if frob > 0.0 && nalgebra::Cholesky::new(shifted).is_some() {
-        return 0;
-    }
     let e = nalgebra::SymmetricEigen::new(k);
     let top = e.eigenvalues.iter().map(|x| x.abs()).fold(0.0, f64::max);
     let floor = 64.0 * n as f64 * f64::EPSILON * top;

@@ -17,6 +17,8 @@
 //!   [`Searcher`] (and the [`Catalog`] the parser uses to find laws);
 //! - [`linalg`]: the small dense linear algebra interface [`DenseLinalg`] that
 //!   methods call, so one method runs on nalgebra or faer;
+//! - [`envelope`]: the Cholesky factor of a sparse symmetric positive definite matrix
+//!   within its envelope, for definiteness checks and mass-matrix solves;
 //! - [`eigen`]: the eigen analysis problem and its modes;
 //! - [`dynamics`]: the equations of motion with nonlinear laws and excitations;
 //! - [`transient`]: the transient problem, its solution and output statistics;
@@ -40,6 +42,7 @@
 pub mod assemble;
 pub mod dynamics;
 pub mod eigen;
+pub mod envelope;
 pub mod error;
 pub mod linalg;
 pub mod model;

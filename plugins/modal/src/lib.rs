@@ -174,15 +174,15 @@ pub fn refinement_pays(values: &[C64], norm: f64, zeros: usize) -> bool {
 /// probe after the Cholesky factor, where the full commutator costs four $O(n^3)$ products.
 fn commutator_defect(sys: &LinearSystem) -> Option<f64> {
     let n = sys.n();
-    let chol = nalgebra::Cholesky::new(sys.mass.clone())?;
+    let chol = imita_core::envelope::EnvelopeCholesky::new(&sys.mass)?;
     let (nb, nc) = (sys.damping.norm(), sys.stiffness.norm());
     if nb == 0.0 || nc == 0.0 {
         return Some(0.0);
     }
     let mut worst: f64 = 0.0;
     for v in imita_core::linalg::probes(n, 4).column_iter() {
-        let aic = chol.solve(&(&sys.stiffness * &v));
-        let aib = chol.solve(&(&sys.damping * &v));
+        let aic = chol.solve_vector(&(&sys.stiffness * &v));
+        let aib = chol.solve_vector(&(&sys.damping * &v));
         let scale = nb * aic.norm() + nc * aib.norm();
         if scale > 0.0 {
             worst = worst.max((&sys.damping * aic - &sys.stiffness * aib).norm() / scale);

@@ -248,8 +248,8 @@ impl Augmented {
                 dim += 2;
             }
         }
-        let aib = ctx.linalg.solve_spd(&sys.mass, &sys.damping)?;
-        let aic = ctx.linalg.solve_spd(&sys.mass, &sys.stiffness)?;
+        let aib = sys.mass_solve(&sys.damping, ctx.linalg)?;
+        let aic = sys.mass_solve(&sys.stiffness, ctx.linalg)?;
         let mut f = DMatrix::zeros(dim, dim);
         for i in 0..n {
             f[(i, n + i)] = 1.0;
@@ -258,12 +258,12 @@ impl Augmented {
         f.view_mut((n, n), (n, n)).copy_from(&(-aib));
         let mut g = DMatrix::zeros(dim, p.sources);
         for inp in &p.inputs {
-            let ap = ctx
-                .linalg
-                .solve_spd(&sys.mass, &DMatrix::from_column_slice(n, 1, (&inp.pattern * inp.scale).as_slice()))?;
-            let ar = ctx
-                .linalg
-                .solve_spd(&sys.mass, &DMatrix::from_column_slice(n, 1, (&inp.rate_pattern * inp.scale).as_slice()))?;
+            let ap =
+                sys.mass_solve(&DMatrix::from_column_slice(n, 1, (&inp.pattern * inp.scale).as_slice()), ctx.linalg)?;
+            let ar = sys.mass_solve(
+                &DMatrix::from_column_slice(n, 1, (&inp.rate_pattern * inp.scale).as_slice()),
+                ctx.linalg,
+            )?;
             match shapes[inp.source] {
                 Shaping::White { .. } => {
                     for i in 0..n {

@@ -76,7 +76,7 @@ impl Modal {
             return Ok(None);
         }
         let lift = |v: &DVector<f64>| -> Result<DVector<C64>, AnalysisError> {
-            let a = ctx.linalg.solve_spd(&sys.mass, &DMatrix::from_column_slice(n, 1, v.as_slice()))?;
+            let a = sys.mass_solve(&DMatrix::from_column_slice(n, 1, v.as_slice()), ctx.linalg)?;
             let mut z = DVector::<C64>::zeros(2 * n);
             for i in 0..n {
                 z[i] = C64::new(a[(i, 0)], 0.0);
@@ -108,13 +108,13 @@ impl Hess {
     fn new(p: &RandomProblem, ctx: &Context<'_>) -> Result<Hess, AnalysisError> {
         let sys = &p.system;
         let n = sys.n();
-        let aib = ctx.linalg.solve_spd(&sys.mass, &sys.damping)?;
-        let aic = ctx.linalg.solve_spd(&sys.mass, &sys.stiffness)?;
+        let aib = sys.mass_solve(&sys.damping, ctx.linalg)?;
+        let aic = sys.mass_solve(&sys.stiffness, ctx.linalg)?;
         // on z = (q', q): forces enter the first n rows, q is the last n
         let w = imita_core::assemble::LinearSystem::state_matrix(&aib, &aic);
         let (q, h) = nalgebra::linalg::Hessenberg::new(w).unpack();
         let lift = |v: &DVector<f64>| -> Result<DVector<f64>, AnalysisError> {
-            let a = ctx.linalg.solve_spd(&sys.mass, &DMatrix::from_column_slice(n, 1, v.as_slice()))?;
+            let a = sys.mass_solve(&DMatrix::from_column_slice(n, 1, v.as_slice()), ctx.linalg)?;
             let mut z = DVector::<f64>::zeros(2 * n);
             for i in 0..n {
                 z[i] = a[(i, 0)];
