@@ -558,3 +558,24 @@ fn globex_restarts_solve_a_rotated_shifted_schaffer_f7_the_rounds_alone_do_not()
     assert!(with >= 0.8, "with restarts: {with}");
     assert!(without <= 0.2, "without restarts: {without}");
 }
+
+#[test]
+fn single_linkage_starts_find_hartmann6s_global_basin_when_every_search_falls_into_one_local_basin() {
+    // seed 6: the first round and a restart of the evolution strategy both end in the basin
+    // of -3.2032; only the single-linkage starts of plan points above it (taken since half
+    // of the searches have ended in known basins) reach the global minimum, -3.32237
+    let v = json(&[
+        "--no-db",
+        "bench-search",
+        "--functions",
+        "hartmann6",
+        "--searchers",
+        "globex",
+        "--seeds",
+        "50",
+        "--json",
+    ]);
+    let row = &v["rows"][0];
+    assert_eq!(row["success"].as_f64(), Some(1.0), "{v}");
+    assert!(row["median_evals_to_success"].as_f64().unwrap() <= 400.0, "{v}");
+}

@@ -58,7 +58,14 @@
 //!    $\sigma \ln k$ of them on average; $\sigma$ = `mlsl`, default 1) is polished
 //!    directly from a step of $r/8$, best first, before the round's subregions compete,
 //!    while fewer extremes than wanted are known or the point lies below the worst of
-//!    them. The rounds rank supports by value, so a basin that lies above the slopes of
+//!    them; where basins prove large (at least half of the rounds, starts and restarts so
+//!    far ended in a known extreme's box, and a restart that does counts as a stall too),
+//!    while fewer than wanted plus `extra_rounds` are known or the point lies below the
+//!    worst of those (on Hartmann's 6-D function a round and a restart can both end in the
+//!    basin of -3.20, and a plan point above it leads to -3.32), as long as such starts have
+//!    taken no more evaluations than every other mechanism together (on a unimodal function
+//!    every search ends in the one basin too, and the deep polishes need the budget; BIPOP
+//!    balances its two regimes so). The rounds rank supports by value, so a basin that lies above the slopes of
 //!    larger ones (the six-hump camel's two minima at 2.104) is never their support; a plan
 //!    point that falls into it is. Extremes found so come on top of the rounds' quota.
 //! 8. From the second round on that slides into a known box (and again at each later
@@ -533,6 +540,16 @@ struct GlobexState {
     /// new basins, and the single-linkage starts are due.
     #[serde(default)]
     stalled: bool,
+    /// Local searches recorded (rounds, single-linkage starts, restarts of the evolution
+    /// strategy), and how many of them ended in a known extreme's box: the evidence of
+    /// large basins that lets single-linkage starts above the best extreme go on.
+    #[serde(default)]
+    searches: (usize, usize),
+    /// Evaluations spent by single-linkage starts above the best extremes wanted (which
+    /// may take at most as many as every other mechanism together), and where the
+    /// evaluation count stood when the one under way began.
+    #[serde(default)]
+    beyond: (usize, Option<usize>),
     found: Vec<(Vec<f64>, f64)>,
     /// Why each extreme of `found` is not a converged minimum (`None`: it is; an extreme
     /// without an entry, from an earlier version's checkpoint, was not checked).
@@ -692,8 +709,9 @@ impl GlobexState {
 
     fn after_plan(&mut self) -> Phase {
         let due = std::mem::take(&mut self.linkage_due);
-        if let Some(start) = self.single_linkage_start().filter(|_| due) {
+        if let Some((start, beyond)) = self.single_linkage_start().filter(|_| due) {
             self.started.push(start.centre.clone());
+            self.beyond.1 = beyond.then(|| self.evaluated());
             // every isolated plan point is polished from before the round's subregions
             self.linkage_due = true;
             self.series_after_polish = true;
@@ -713,7 +731,7 @@ impl GlobexState {
     /// the critical distance, and, once `wanted` extremes are known, better than the worst
     /// of them; none while the rounds find new extremes (until one slides into a known
     /// extreme's box), or with `mlsl = 0`.
-    fn single_linkage_start(&self) -> Option<Sub> {
+    fn single_linkage_start(&self) -> Option<(Sub, bool)> {
         let k = self.plan.len();
         if self.params.mlsl <= 0.0 || !self.stalled || k < 2 || self.isolated() >= self.rounds() {
             return None;
@@ -721,11 +739,21 @@ impl GlobexState {
         let m = self.space.dim() as f64;
         let kf = k as f64;
         let r = 0.5 * (self.params.mlsl * kf.ln() / kf).powf(1.0 / m);
-        // once as many extremes as wanted are known, only a start below the worst of them
-        // could change the answer
+        // once as many extremes as wanted are known, a start from a plan point above the
+        // worst of them changes the answer only if its basin reaches below them: worth its
+        // polish where basins are large, as where at least half of the local searches so far
+        // ended in a basin already known (on a field of small ripples nearly every search
+        // finds a new, worse one, and the evolution strategy's restarts pay instead); else
+        // only a start below the worst of them is taken
+        // (at most as many evaluations as every other mechanism together, as BIPOP balances
+        // its two regimes: on a unimodal function every search ends in the one basin too)
+        let (searches, repeats) = self.searches;
+        let large = searches >= 2 && 2 * repeats >= searches && 2 * self.beyond.0 <= self.evaluated();
         let mut known: Vec<f64> = self.found.iter().map(|(_, f)| key(*f)).collect();
         known.sort_by(f64::total_cmp);
-        let bar = known.get(self.wanted - 1).copied().unwrap_or(f64::INFINITY);
+        let strict = known.get(self.wanted - 1).copied().unwrap_or(f64::INFINITY);
+        let quota = if large { self.rounds() } else { self.wanted };
+        let bar = known.get(quota - 1).copied().unwrap_or(f64::INFINITY);
         let mut order: Vec<usize> = (0..k).filter(|&i| self.plan[i].1.is_finite()).collect();
         order.sort_by(|&a, &b| self.plan[a].1.total_cmp(&self.plan[b].1));
         for (rank, &i) in order.iter().enumerate() {
@@ -741,9 +769,14 @@ impl GlobexState {
             {
                 continue;
             }
-            return Some(Sub { centre: u.clone(), f: *f, side: 0.125 * r });
+            return Some((Sub { centre: u.clone(), f: *f, side: 0.125 * r }, !(key(*f) < strict)));
         }
         None
+    }
+
+    /// Points evaluated so far (the archive and the sweeps' lines).
+    fn evaluated(&self) -> usize {
+        self.archive.len() + self.lines.len()
     }
 
     /// The extremes isolated by the rounds, the response surface and the sweeps (those
@@ -920,9 +953,20 @@ impl GlobexState {
             Purpose::Evolve => self.evolve_due = self.returned(&u, f),
             _ => {}
         }
+        if let Some(began) = self.beyond.1.take().filter(|_| purpose == Purpose::Start) {
+            self.beyond.0 += self.evaluated().saturating_sub(began);
+        }
+        if matches!(purpose, Purpose::Round | Purpose::Start | Purpose::Evolve) {
+            self.searches.0 += 1;
+            self.searches.1 += usize::from(self.box_of(&u).is_some());
+        }
         match self.box_of(&u) {
             // polishing left the round's basin for a known one: keep the better of the two
             Some(i) => {
+                if purpose == Purpose::Evolve {
+                    // a restart converged into a known basin: as telling a stall as a round's
+                    self.stalled = true;
+                }
                 if f < self.found[i].1 {
                     self.found[i] = (u, f);
                     self.notes[i] = note;
@@ -1301,6 +1345,8 @@ impl Globex {
             evolutions: 0,
             evolve_due: false,
             stalled: false,
+            searches: (0, 0),
+            beyond: (0, None),
             found: vec![],
             notes: vec![],
             reach: vec![],
