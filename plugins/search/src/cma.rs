@@ -87,6 +87,12 @@ pub struct Cma {
     /// The best value of each generation.
     history: Vec<f64>,
     done: bool,
+    /// The covariance lost its definiteness: the strategy cannot go on.
+    #[serde(default)]
+    broken: bool,
+    /// The worst value of the last generation.
+    #[serde(default)]
+    last_worst: f64,
 }
 
 impl Cma {
@@ -117,6 +123,8 @@ impl Cma {
             pending: vec![],
             history: vec![],
             done: n == 0,
+            broken: false,
+            last_worst: f64::NAN,
         }
     }
 
@@ -235,8 +243,22 @@ impl Cma {
         let fmin = order.first().map(|&i| values[i]).unwrap_or(f64::NAN);
         let fmax = order.last().map(|&i| values[i]).unwrap_or(f64::NAN);
         self.history.push(fmin);
+        self.last_worst = fmax;
         self.decompose();
         self.done = self.stop(fmax);
+    }
+
+    /// Tighten the stopping tolerances to `xtol` and `ftol` (never looser than they are):
+    /// a strategy that stopped by its step or its value spread goes on, one stopped by
+    /// stagnation, conditioning or a broken covariance does not. Whether it runs.
+    pub fn tighten(&mut self, xtol: f64, ftol: f64) -> bool {
+        self.xtol = self.xtol.min(xtol);
+        self.ftol = self.ftol.min(ftol);
+        if self.done && !self.broken && self.generation > 0 {
+            self.done = false;
+            self.done = self.stop(self.last_worst);
+        }
+        !self.done
     }
 
     /// B and D from C (symmetric eigendecomposition); a covariance that lost its
@@ -248,6 +270,7 @@ impl Cma {
         let lo = e.eigenvalues.iter().copied().fold(f64::INFINITY, f64::min);
         if !(lo > 0.0) || !e.eigenvalues.iter().all(|v| v.is_finite()) {
             self.done = true;
+            self.broken = true;
             return;
         }
         for i in 0..n {

@@ -88,7 +88,11 @@
 //!    a restart whose extreme is the best (new, or better than its box's), another. With several
 //!    wanted the rounds and single-linkage starts isolate them (a restart converges into
 //!    the best basin), so the restarts wait for the rounds to end. A restart's extreme is
-//!    polished, checked and recorded like a round's, on top of the rounds' quota.
+//!    checked and recorded like a round's, on top of the rounds' quota; one that would be
+//!    returned is its own final polish: the strategy, stopped at a tenth of `polish_xtol`,
+//!    goes on to `evolve_xtol` and `evolve_ftol` before the probes (the simplex stalls on a
+//!    cusp such as Schaffer's F7, whose value grows as the distance to the minimum, where
+//!    the population does not).
 //!
 //! Spare budget buys safety: the search goes on for `extra_rounds` more
 //! extremes than wanted and returns the best of all it isolated. No point is
@@ -232,6 +236,25 @@ pub struct GlobexParams {
     /// The restarts' initial step (unit cube).
     #[serde(default = "evolve_sigma")]
     pub evolve_sigma: f64,
+    /// The step (unit cube) and the relative value spread down to which a restart whose
+    /// extreme would be returned goes on, as its own final polish (the restarts stop at a
+    /// tenth of `polish_xtol` otherwise). Measured (COCO's bbob at d = 2-10 against the
+    /// moved catalogue at a budget of 2500 m): at $10^{-12}$ / $10^{-13}$ the restarts'
+    /// extra generations cost Schaffer's F7 at m = 4 five runs of 50, at $10^{-8}$ /
+    /// $10^{-10}$ COCO's multimodal functions miss their $10^{-8}$ targets again.
+    #[serde(default = "evolve_xtol")]
+    pub evolve_xtol: f64,
+    /// See `evolve_xtol`.
+    #[serde(default = "evolve_ftol")]
+    pub evolve_ftol: f64,
+}
+
+fn evolve_xtol() -> f64 {
+    1e-9
+}
+
+fn evolve_ftol() -> f64 {
+    1e-11
 }
 
 fn evolve() -> usize {
@@ -335,6 +358,8 @@ impl crate::space::Settings for GlobexParams {
         whole("evolve", self.evolve, 0, 30)?;
         whole("evolve_population", self.evolve_population, 0, 1_000_000)?;
         in_range("evolve_sigma", self.evolve_sigma, 0.0, true, 1.0)?;
+        in_range("evolve_xtol", self.evolve_xtol, 0.0, false, 1.0)?;
+        in_range("evolve_ftol", self.evolve_ftol, 0.0, false, 1.0)?;
         if self.sweep == 1 {
             return Err("setting `sweep` must be 0 (no sweeps) or at least 2 points per axis".into());
         }
@@ -373,6 +398,8 @@ impl Default for GlobexParams {
             evolve: evolve(),
             evolve_population: 0,
             evolve_sigma: evolve_sigma(),
+            evolve_xtol: evolve_xtol(),
+            evolve_ftol: evolve_ftol(),
         }
     }
 }
@@ -401,6 +428,15 @@ impl Polisher {
     /// Whether a quadratic model finds the function rough ([`Quad::rough`]).
     fn rough(&self) -> bool {
         matches!(self, Polisher::Quad(q) if q.rough())
+    }
+
+    /// An evolution strategy's stopping tolerances tightened ([`Cma::tighten`]): whether it
+    /// goes on; a local polisher never does.
+    fn tighten(&mut self, xtol: f64, ftol: f64) -> bool {
+        match self {
+            Polisher::Cma(c) => c.tighten(xtol, ftol),
+            _ => false,
+        }
     }
 
     /// A quadratic model on a function rough at its scale hands over to the simplex.
@@ -615,6 +651,30 @@ fn bits(x: &[f64]) -> Vec<u64> {
     x.iter().map(|v| v.to_bits()).collect()
 }
 
+/// The penalty box holding `u` among the extremes `found` (boxes `reach`, else cubes of
+/// half-side `penalty`), if any.
+fn box_of(found: &[(Vec<f64>, f64)], reach: &[Vec<[f64; 2]>], penalty: f64, u: &[f64]) -> Option<usize> {
+    found.iter().enumerate().position(|(i, (c, _))| match reach.get(i) {
+        Some(reach) => c.iter().zip(u).zip(reach).all(|((c, u), [lo, hi])| u - c <= *hi && c - u <= *lo),
+        None => dist(c, u) <= penalty,
+    })
+}
+
+/// [`GlobexState::returned`] on the state's parts.
+fn returned(
+    found: &[(Vec<f64>, f64)],
+    reach: &[Vec<[f64; 2]>],
+    penalty: f64,
+    wanted: usize,
+    u: &[f64],
+    f: f64,
+) -> bool {
+    let own = box_of(found, reach, penalty, u);
+    let discarded = own.is_some_and(|i| !(f < found[i].1)) || !f.is_finite();
+    let better = found.iter().enumerate().filter(|(i, (_, g))| Some(*i) != own && key(*g) < key(f)).count();
+    !discarded && better < wanted.max(1)
+}
+
 impl GlobexState {
     /// Index the archive's and the lines' entries added since the last look.
     fn refresh_index(&mut self) {
@@ -627,10 +687,7 @@ impl GlobexState {
 
     /// The penalty box holding `u`, if any.
     fn box_of(&self, u: &[f64]) -> Option<usize> {
-        self.found.iter().enumerate().position(|(i, (c, _))| match self.reach.get(i) {
-            Some(reach) => c.iter().zip(u).zip(reach).all(|((c, u), [lo, hi])| u - c <= *hi && c - u <= *lo),
-            None => dist(c, u) <= self.params.penalty,
-        })
+        box_of(&self.found, &self.reach, self.params.penalty, u)
     }
 
     /// Grow extreme `i`'s box over `start`, a point whose polish slid into it: along each
@@ -910,10 +967,7 @@ impl GlobexState {
     /// recorded (new, or better than the known extreme whose box holds it) and among the
     /// best `wanted` so far.
     fn returned(&self, u: &[f64], f: f64) -> bool {
-        let own = self.box_of(u);
-        let discarded = own.is_some_and(|i| !(f < self.found[i].1)) || !f.is_finite();
-        let better = self.found.iter().enumerate().filter(|(i, (_, g))| Some(*i) != own && key(*g) < key(f)).count();
-        !discarded && better < self.wanted.max(1)
+        returned(&self.found, &self.reach, self.params.penalty, self.wanted, u, f)
     }
 
     /// A polish has ended at `u`: if it would be among the extremes returned (one that is
@@ -1172,6 +1226,19 @@ impl GlobexState {
                     let pts = if *evals >= cap { vec![] } else { simplex.ask() };
                     if pts.is_empty() {
                         let (x, f) = simplex.best().map(|(x, f)| (x.to_vec(), f)).expect("a vertex");
+                        if *purpose == Purpose::Evolve
+                            && then.is_none()
+                            && returned(&self.found, &self.reach, self.params.penalty, self.wanted, &x, f)
+                            && simplex.tighten(self.params.evolve_xtol, self.params.evolve_ftol)
+                        {
+                            // a restart whose extreme would be returned is its own final
+                            // polish: the strategy goes on down to `evolve_xtol` and
+                            // `evolve_ftol` (on a cusp such as Schaffer's F7 the simplex
+                            // stalls where the population does not), then its best point is
+                            // probed
+                            *then = Some(Purpose::Evolve);
+                            continue;
+                        }
                         if let Some(p) = *then {
                             let (queue, start) = (std::mem::take(queue), std::mem::take(start));
                             self.probe(x, f, queue, p, start);
