@@ -65,9 +65,9 @@
 //!    basin of -3.20, and a plan point above it leads to -3.32), as long as such starts have
 //!    taken no more evaluations than every other mechanism together (on a unimodal function
 //!    every search ends in the one basin too, and the deep polishes need the budget; BIPOP
-//!    balances its two regimes so). The rounds rank supports by value, so a basin that lies above the slopes of
-//!    larger ones (the six-hump camel's two minima at 2.104) is never their support; a plan
-//!    point that falls into it is. Extremes found so come on top of the rounds' quota.
+//!    balances its two regimes so). The rounds rank supports by value, so a basin that
+//!    lies above the slopes of larger ones (the six-hump camel's two minima at 2.104) is
+//!    never their support; a plan point that falls into it is. Extremes found so come on top of the rounds' quota.
 //! 8. From the second round on that slides into a known box (and again at each later
 //!    one), the best extreme is polished once more by the simplex, from a step of
 //!    $10^{-3}$ down to `final_xtol` ($10^{-12}$), at most `deep_polish_per_dim`
