@@ -231,81 +231,120 @@ impl Lapack {
     }
 }
 
+/// The stack of the thread every LAPACK call runs on. OpenBLAS's threaded LU
+/// (`dgetrf_parallel`) keeps its job tables for every thread it may start on the stack, once
+/// per level of its recursion: more than the 2 MiB that Rust gives a spawned thread (cargo
+/// test's, rayon's workers) holds. `modal`'s basis solve of order 400 crashed so
+/// (a segmentation fault in `dgetrf_parallel`, reproducible with one test thread). The
+/// stack is reserved, not touched: only the pages used are committed.
+const STACK: usize = 256 << 20;
+
+/// `f` on a thread of its own with a [`STACK`]-sized stack (on the caller's thread if
+/// no thread can be started).
+fn with_stack<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    let mut slot = Some(f);
+    let outcome = std::thread::scope(|s| {
+        let slot = &mut slot;
+        std::thread::Builder::new().stack_size(STACK).spawn_scoped(s, move || slot.take().map(|f| f())).ok().map(|h| {
+            match h.join() {
+                Ok(v) => v,
+                Err(panic) => std::panic::resume_unwind(panic),
+            }
+        })
+    });
+    match outcome.flatten() {
+        Some(v) => v,
+        None => (slot.take().expect("not run"))(),
+    }
+}
+
 impl DenseLinalg for Lapack {
     fn name(&self) -> &'static str {
         "lapack"
     }
 
     fn solve(&self, a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
-        super::check_finite(a)?;
-        let n = a.nrows();
-        if n == 0 || b.ncols() == 0 {
-            return Ok(DMatrix::zeros(n, b.ncols()));
-        }
-        let (ni, nrhs) = (dim(n)?, dim(b.ncols())?);
-        let (mut m, mut x) = (a.clone(), b.clone());
-        let mut ipiv = vec![0 as c_int; n];
-        let mut info = 0;
-        // SAFETY: a is n x n, b is n x nrhs, ipiv has n entries
-        unsafe { dgesv_(&ni, &nrhs, m.as_mut_ptr(), &ni, ipiv.as_mut_ptr(), x.as_mut_ptr(), &ni, &mut info) };
-        match info {
-            0 if x.iter().all(|v| v.is_finite()) => Ok(x),
-            0 => Err(super::singular("LU gave a non-finite solution")),
-            i if i > 0 => Err(super::singular("LU found a zero pivot")),
-            i => Err(failed("dgesv", i)),
-        }
+        with_stack(|| solve(a, b))
     }
 
     fn solve_spd(&self, a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
-        super::check_finite(a)?;
-        let n = a.nrows();
-        if n == 0 || b.ncols() == 0 {
-            return Ok(DMatrix::zeros(n, b.ncols()));
-        }
-        let (ni, nrhs) = (dim(n)?, dim(b.ncols())?);
-        let (mut m, mut x) = (a.clone(), b.clone());
-        let mut info = 0;
-        let uplo = ch(b'L');
-        // SAFETY: a is n x n (its lower triangle read), b is n x nrhs
-        unsafe { dposv_(&uplo, &ni, &nrhs, m.as_mut_ptr(), &ni, x.as_mut_ptr(), &ni, &mut info) };
-        match info {
-            0 => Ok(x),
-            i if i > 0 => Err(super::singular("the matrix is not positive definite (Cholesky)")),
-            i => Err(failed("dposv", i)),
-        }
+        with_stack(|| solve_spd(a, b))
     }
 
     fn eigen(&self, a: &DMatrix<f64>) -> Result<Eigen, AnalysisError> {
-        let (values, vectors) = geev(a, true)?;
+        let (values, vectors) = with_stack(|| geev(a, true))?;
         Ok(Eigen { values, vectors: vectors.unwrap_or_else(|| DMatrix::zeros(0, 0)) })
     }
 
     fn eigenvalues(&self, a: &DMatrix<f64>) -> Result<Vec<C64>, AnalysisError> {
-        Ok(geev(a, false)?.0)
+        Ok(with_stack(|| geev(a, false))?.0)
     }
 
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
-        super::check_finite(a)?;
-        let n = a.nrows();
-        if n == 0 {
-            return Ok((vec![], DMatrix::zeros(0, 0)));
-        }
-        let ni = dim(n)?;
-        let mut v = a.clone();
-        let mut w = vec![0.0; n];
-        let (jobz, uplo) = (ch(b'V'), ch(b'L'));
-        with_workspace("dsyevd", (1 + 6 * n + 2 * n * n, 3 + 5 * n), |work, lwork, iwork, liwork| {
-            let mut info = 0;
-            // SAFETY: workspaces of the sizes asked for (or the size query)
-            unsafe {
-                dsyevd_(&jobz, &uplo, &ni, v.as_mut_ptr(), &ni, w.as_mut_ptr(), work, &lwork, iwork, &liwork, &mut info)
-            };
-            info
-        })?;
-        Ok((w, v))
+        with_stack(|| eigen_symmetric(a))
     }
 
     fn schur(&self, a: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
-        Lapack::schur_form(a)
+        with_stack(|| Lapack::schur_form(a))
     }
+}
+
+fn solve(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+    super::check_finite(a)?;
+    let n = a.nrows();
+    if n == 0 || b.ncols() == 0 {
+        return Ok(DMatrix::zeros(n, b.ncols()));
+    }
+    let (ni, nrhs) = (dim(n)?, dim(b.ncols())?);
+    let (mut m, mut x) = (a.clone(), b.clone());
+    let mut ipiv = vec![0 as c_int; n];
+    let mut info = 0;
+    // SAFETY: a is n x n, b is n x nrhs, ipiv has n entries
+    unsafe { dgesv_(&ni, &nrhs, m.as_mut_ptr(), &ni, ipiv.as_mut_ptr(), x.as_mut_ptr(), &ni, &mut info) };
+    match info {
+        0 if x.iter().all(|v| v.is_finite()) => Ok(x),
+        0 => Err(super::singular("LU gave a non-finite solution")),
+        i if i > 0 => Err(super::singular("LU found a zero pivot")),
+        i => Err(failed("dgesv", i)),
+    }
+}
+
+fn solve_spd(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+    super::check_finite(a)?;
+    let n = a.nrows();
+    if n == 0 || b.ncols() == 0 {
+        return Ok(DMatrix::zeros(n, b.ncols()));
+    }
+    let (ni, nrhs) = (dim(n)?, dim(b.ncols())?);
+    let (mut m, mut x) = (a.clone(), b.clone());
+    let mut info = 0;
+    let uplo = ch(b'L');
+    // SAFETY: a is n x n (its lower triangle read), b is n x nrhs
+    unsafe { dposv_(&uplo, &ni, &nrhs, m.as_mut_ptr(), &ni, x.as_mut_ptr(), &ni, &mut info) };
+    match info {
+        0 => Ok(x),
+        i if i > 0 => Err(super::singular("the matrix is not positive definite (Cholesky)")),
+        i => Err(failed("dposv", i)),
+    }
+}
+
+fn eigen_symmetric(a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
+    super::check_finite(a)?;
+    let n = a.nrows();
+    if n == 0 {
+        return Ok((vec![], DMatrix::zeros(0, 0)));
+    }
+    let ni = dim(n)?;
+    let mut v = a.clone();
+    let mut w = vec![0.0; n];
+    let (jobz, uplo) = (ch(b'V'), ch(b'L'));
+    with_workspace("dsyevd", (1 + 6 * n + 2 * n * n, 3 + 5 * n), |work, lwork, iwork, liwork| {
+        let mut info = 0;
+        // SAFETY: workspaces of the sizes asked for (or the size query)
+        unsafe {
+            dsyevd_(&jobz, &uplo, &ni, v.as_mut_ptr(), &ni, w.as_mut_ptr(), work, &lwork, iwork, &liwork, &mut info)
+        };
+        info
+    })?;
+    Ok((w, v))
 }
