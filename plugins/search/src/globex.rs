@@ -786,8 +786,10 @@ impl GlobexState {
     /// The single-linkage start of a restart ([`GlobexParams::mlsl`]): the best plan point
     /// outside the penalty boxes, not started from yet, with no better plan point within
     /// the critical distance, and, once `wanted` extremes are known, better than the worst
-    /// of them; none while the rounds find new extremes (until one slides into a known
-    /// extreme's box), or with `mlsl = 0`.
+    /// of them (of the best `wanted + extra_rounds` where basins prove large); none while
+    /// the rounds find new extremes (until one slides into a known extreme's box), or with
+    /// `mlsl = 0`. With it, whether it lies above the best `wanted` (its evaluations count
+    /// against the budget balance).
     fn single_linkage_start(&self) -> Option<(Sub, bool)> {
         let k = self.plan.len();
         if self.params.mlsl <= 0.0 || !self.stalled || k < 2 || self.isolated() >= self.rounds() {
@@ -801,9 +803,9 @@ impl GlobexState {
         // polish where basins are large, as where at least half of the local searches so far
         // ended in a basin already known (on a field of small ripples nearly every search
         // finds a new, worse one, and the evolution strategy's restarts pay instead); else
-        // only a start below the worst of them is taken
-        // (at most as many evaluations as every other mechanism together, as BIPOP balances
-        // its two regimes: on a unimodal function every search ends in the one basin too)
+        // only a start below the worst of them is taken. Such starts take at most as many
+        // evaluations as every other mechanism together, as BIPOP balances its two regimes:
+        // on a unimodal function every search ends in the one basin too
         let (searches, repeats) = self.searches;
         let large = searches >= 2 && 2 * repeats >= searches && 2 * self.beyond.0 <= self.evaluated();
         let mut known: Vec<f64> = self.found.iter().map(|(_, f)| key(*f)).collect();
@@ -1010,11 +1012,12 @@ impl GlobexState {
         if let Some(began) = self.beyond.1.take().filter(|_| purpose == Purpose::Start) {
             self.beyond.0 += self.evaluated().saturating_sub(began);
         }
+        let own = self.box_of(&u);
         if matches!(purpose, Purpose::Round | Purpose::Start | Purpose::Evolve) {
             self.searches.0 += 1;
-            self.searches.1 += usize::from(self.box_of(&u).is_some());
+            self.searches.1 += usize::from(own.is_some());
         }
-        match self.box_of(&u) {
+        match own {
             // polishing left the round's basin for a known one: keep the better of the two
             Some(i) => {
                 if purpose == Purpose::Evolve {
