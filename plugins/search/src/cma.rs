@@ -376,6 +376,23 @@ mod tests {
         assert_ne!(go(1), go(2));
     }
 
+    /// A cusp, f = |x - c|_2 (minimum 0 at c): stopped at a step of 1e-4, the strategy is
+    /// near c only to about that step; tightened, it goes on and reaches 1e-8 of the minimum.
+    #[test]
+    fn a_strategy_stopped_by_its_step_goes_on_when_tightened() {
+        let c0 = [0.31, 0.64, 0.47];
+        let f = |x: &[f64]| x.iter().zip(&c0).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        let mut c = Cma::new(vec![0.8; 3], 0.3, 0, 1e-4, 1e-14, 3);
+        run(&mut c, f, 100_000);
+        let loose = c.best().unwrap().1;
+        assert!(c.ask().is_empty() && loose > 1e-7, "stopped at {loose:e}");
+        assert!(c.tighten(1e-11, 1e-14), "stopped by its step, it goes on");
+        run(&mut c, f, 100_000);
+        let tight = c.best().unwrap().1;
+        assert!(tight < 1e-8, "tightened: {tight:e} (loose {loose:e})");
+        assert!(!c.tighten(1e-3, 1e-3), "a looser tolerance does not restart it");
+    }
+
     /// Every point asked lies in the cube, even from a mean on its corner with a large step.
     #[test]
     fn points_stay_in_the_unit_cube() {
