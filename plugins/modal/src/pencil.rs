@@ -25,6 +25,7 @@ use faer::{Conj, MatMut, Par};
 use imita_core::assemble::LinearSystem;
 use imita_core::C64;
 use nalgebra::DVector;
+use rayon::prelude::*;
 
 /// The largest relative backward error of an accepted shape.
 pub const BACKWARD_ERROR: f64 = 1e-11;
@@ -208,19 +209,28 @@ impl SparsePencil {
     /// (an eigenspace of dimension above one gets a basis, not one vector twice). Near
     /// eigenvalues ([`NEAR`]) whose shapes still come out parallel (a backend that computes
     /// a double eigenvalue less accurately than [`EQUAL`]) are solved again as one group.
+    /// The groups are independent and solved in parallel (a workspace per thread); each
+    /// group's arithmetic is the same on any number of threads, and so are the shapes.
     pub fn shapes(&self, values: &[C64]) -> Option<Vec<DVector<C64>>> {
-        let mut ws = self.workspace()?;
         let mut links = near_pairs(values, EQUAL);
         let near = near_pairs(values, NEAR);
         let mut shapes: Vec<Option<Vec<C64>>> = vec![None; values.len()];
         let mut group = vec![0; values.len()];
         for _ in 0..2 {
+            let mut todo = Vec::new();
             for (g, members) in groups(values.len(), &links).into_iter().enumerate() {
                 members.iter().for_each(|&j| group[j] = g);
-                if members.iter().all(|&j| shapes[j].is_some()) {
-                    continue;
+                if !members.iter().all(|&j| shapes[j].is_some()) {
+                    todo.push(members);
                 }
-                for (&j, x) in members.iter().zip(self.group_shapes(values, &members, &mut ws)?) {
+            }
+            // the groups are independent: solved in parallel, a workspace per thread
+            let solved: Vec<Option<Vec<Vec<C64>>>> = todo
+                .par_iter()
+                .map_init(|| self.workspace(), |ws, members| self.group_shapes(values, members, ws.as_mut()?))
+                .collect();
+            for (members, found) in todo.iter().zip(solved) {
+                for (&j, x) in members.iter().zip(found?) {
                     shapes[j] = Some(x);
                 }
             }
