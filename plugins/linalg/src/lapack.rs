@@ -289,14 +289,25 @@ impl DenseLinalg for Lapack {
     }
 }
 
-fn solve(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+/// `(n, nrhs, A, B)` as [`operands`] gives them.
+type Operands = (c_int, c_int, DMatrix<f64>, DMatrix<f64>);
+
+/// What `A X = B` hands LAPACK: the order and the count of right-hand sides as `c_int`,
+/// and copies of `a` and `b` to be overwritten; `None` where there is nothing to solve
+/// (no rows or no right-hand sides), an error for an entry that is not finite.
+fn operands(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<Option<Operands>, AnalysisError> {
     super::check_finite(a)?;
-    let n = a.nrows();
-    if n == 0 || b.ncols() == 0 {
-        return Ok(DMatrix::zeros(n, b.ncols()));
+    if a.nrows() == 0 || b.ncols() == 0 {
+        return Ok(None);
     }
-    let (ni, nrhs) = (dim(n)?, dim(b.ncols())?);
-    let (mut m, mut x) = (a.clone(), b.clone());
+    Ok(Some((dim(a.nrows())?, dim(b.ncols())?, a.clone(), b.clone())))
+}
+
+fn solve(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+    let Some((ni, nrhs, mut m, mut x)) = operands(a, b)? else {
+        return Ok(DMatrix::zeros(a.nrows(), b.ncols()));
+    };
+    let n = a.nrows();
     let mut ipiv = vec![0 as c_int; n];
     let mut info = 0;
     // SAFETY: a is n x n, b is n x nrhs, ipiv has n entries
@@ -310,13 +321,9 @@ fn solve(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisErr
 }
 
 fn solve_spd(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
-    super::check_finite(a)?;
-    let n = a.nrows();
-    if n == 0 || b.ncols() == 0 {
-        return Ok(DMatrix::zeros(n, b.ncols()));
-    }
-    let (ni, nrhs) = (dim(n)?, dim(b.ncols())?);
-    let (mut m, mut x) = (a.clone(), b.clone());
+    let Some((ni, nrhs, mut m, mut x)) = operands(a, b)? else {
+        return Ok(DMatrix::zeros(a.nrows(), b.ncols()));
+    };
     let mut info = 0;
     let uplo = ch(b'L');
     // SAFETY: a is n x n (its lower triangle read), b is n x nrhs
