@@ -67,7 +67,8 @@
 //!    every search ends in the one basin too, and the deep polishes need the budget; BIPOP
 //!    balances its two regimes so). The rounds rank supports by value, so a basin that
 //!    lies above the slopes of larger ones (the six-hump camel's two minima at 2.104) is
-//!    never their support; a plan point that falls into it is. Extremes found so come on top of the rounds' quota.
+//!    never their support; a plan point that falls into it is. Extremes found so come on
+//!    top of the rounds' quota.
 //! 8. From the second round on that slides into a known box (and again at each later
 //!    one), the best extreme is polished once more by the simplex, from a step of
 //!    $10^{-3}$ down to `final_xtol` ($10^{-12}$), at most `deep_polish_per_dim`
