@@ -308,7 +308,7 @@ impl SparsePencil {
         }
         linear.view_mut((k, 0), (k, k)).copy_from(&(-&inv * &c));
         linear.view_mut((k, k), (k, k)).copy_from(&(-&inv * &b));
-        let mut ritz: Vec<Option<C64>> = linear.eigenvalues()?.iter().map(|&t| Some(t)).collect();
+        let mut ritz: Vec<Option<C64>> = small_eigenvalues(&linear)?.into_iter().map(Some).collect();
         let mut chosen: Vec<C64> = Vec::with_capacity(k);
         let mut out = Vec::with_capacity(k);
         for &j in members {
@@ -323,7 +323,7 @@ impl SparsePencil {
             let equal = chosen.iter().filter(|&&e| (e - lambda).norm() <= EQUAL * lambda.norm()).count();
             chosen.push(lambda);
             let small = &a * (lambda * lambda) + &b * lambda + &c;
-            let svd = nalgebra::SVD::new(small, false, true);
+            let svd = nalgebra::SVD::try_new(small, false, true, f64::EPSILON, SMALL_ITERATIONS)?;
             let v_t = svd.v_t?;
             let mut order: Vec<usize> = (0..k).collect();
             order.sort_by(|&p, &q| svd.singular_values[p].total_cmp(&svd.singular_values[q]));
@@ -386,6 +386,30 @@ fn orthonormal(basis: &mut [Vec<C64>]) -> Option<()> {
         normalize(x)?;
     }
     Some(())
+}
+
+/// Sweeps allowed to nalgebra's SVD of a projected pencil (a few dozen suffice; its
+/// default is no limit).
+const SMALL_ITERATIONS: usize = 10_000;
+
+/// The eigenvalues of a small complex matrix, by faer's QR algorithm: nalgebra's complex
+/// Schur form has no exceptional shifts and stalled for 11.6 s on one 14 x 14 projected
+/// pencil of a 1000-body chain, where faer takes microseconds.
+fn small_eigenvalues(m: &nalgebra::DMatrix<C64>) -> Option<Vec<C64>> {
+    use faer::linalg::evd::{self, ComputeEigenvectors};
+    let n = m.nrows();
+    let a = faer::Mat::<C64>::from_fn(n, n, |i, j| m[(i, j)]);
+    let mut s = faer::diag::Diag::<C64>::zeros(n);
+    let mut mem = MemBuffer::new(evd::evd_scratch::<C64>(
+        n,
+        ComputeEigenvectors::No,
+        ComputeEigenvectors::No,
+        Par::Seq,
+        Default::default(),
+    ));
+    evd::evd_cplx(a.as_ref(), s.as_mut(), None, None, Par::Seq, MemStack::new(&mut mem), Default::default()).ok()?;
+    let values: Vec<C64> = (0..n).map(|i| s[i]).collect();
+    values.iter().all(|z| z.is_finite()).then_some(values)
 }
 
 /// The pairs `(i, j)` of `values` within `tol` of each other, relative to the larger modulus.
@@ -477,6 +501,63 @@ mod tests {
         let coordinates = (0..2 * n).map(|i| format!("b{i}.x")).collect();
         let (mass, damping, stiffness) = (double(&sys.mass), double(&sys.damping), double(&sys.stiffness));
         LinearSystem { coordinates, mass, damping, stiffness, elements: Vec::new() }
+    }
+
+    /// The projected pencil of one cluster of a 1000-body chain (a triple eigenvalue,
+    /// $\lambda^2 + 4.78\,\lambda + 22487 \approx 0$ three times, linearized; column-major):
+    /// nalgebra's complex Schur form took seconds on such matrices (11.6 s on a 14 x 14
+    /// one); the eigenvalues must come out as the closed form's, three each.
+    #[test]
+    fn small_eigenvalues_of_a_triple_cluster_do_not_stall() {
+        let entries: [(f64, f64); 36] = [
+            (0.0, 0.0),
+            (0.0, 0.0),
+            (0.0, 0.0),
+            (-22486.552802125425, -2.0941076891099815e-14),
+            (1.6910338046808137e-09, -7.219509138870736e-09),
+            (9.575467119954825e-09, -2.4698305349679813e-08),
+            (0.0, 0.0),
+            (0.0, 0.0),
+            (0.0, 0.0),
+            (1.694724354411913e-09, 7.2319244490842976e-09),
+            (-22486.552802124694, -2.1594160210588163e-13),
+            (-3.967575510894083e-09, -1.5060306592426995e-08),
+            (0.0, 0.0),
+            (0.0, 0.0),
+            (0.0, 0.0),
+            (9.567714038080025e-09, 2.4689542970035602e-08),
+            (-3.9614228124518614e-09, 1.5049886208495323e-08),
+            (-22486.552802116126, 2.5713965830884124e-13),
+            (1.0, 0.0),
+            (0.0, 0.0),
+            (0.0, 0.0),
+            (-4.783926434556676, 6.168578389644843e-17),
+            (3.074239546077979e-11, -6.429603540371538e-13),
+            (1.8164143394709215e-10, 1.0267341277584948e-10),
+            (0.0, 0.0),
+            (1.0, 0.0),
+            (0.0, 0.0),
+            (3.0741551571086056e-11, 6.425113793215593e-13),
+            (-4.783926434518523, -6.757783522525159e-17),
+            (7.749825650321797e-11, 1.6356801743812436e-11),
+            (0.0, 0.0),
+            (0.0, 0.0),
+            (1.0, 0.0),
+            (1.8163987577378328e-10, -1.0267279532604854e-10),
+            (7.750096008806982e-11, -1.635700047561267e-11),
+            (-4.783926434717516, -1.2754778801548749e-17),
+        ];
+        let m = nalgebra::DMatrix::from_iterator(6, 6, entries.iter().map(|&(re, im)| C64::new(re, im)));
+        let values = small_eigenvalues(&m).expect("faer's QR converges");
+        assert_eq!(values.len(), 6);
+        let (k, c) = (2.2486552802e4, 4.7839264346);
+        let root = |sign: f64| C64::new(-c / 2.0, sign * (k - c * c / 4.0).sqrt());
+        for sign in [1.0, -1.0] {
+            let near = values.iter().filter(|&&z| (z - root(sign)).norm() < 1e-6 * root(sign).norm()).count();
+            assert_eq!(near, 3, "three eigenvalues at {}: {values:?}", root(sign));
+        }
+        let trace: C64 = (0..6).map(|i| m[(i, i)]).sum();
+        assert!((values.iter().sum::<C64>() - trace).norm() < 1e-10 * trace.norm());
     }
 
     #[test]
