@@ -161,9 +161,13 @@ def main():
     ap.add_argument("--lyapunov", nargs="+", default=["auto", "lyapunov", "modal"],
                     help="imita random methods to time (auto: the engine's own choice)")
     ap.add_argument("--ill", action="store_true", help="also the ill-conditioned chain")
+    ap.add_argument("--eigen-only", action="store_true",
+                    help="time the eigen analyses alone (no Lyapunov equations)")
     ap.add_argument("--linalg", default="auto", help="imita eigen's --linalg")
     ap.add_argument("--json", help="write the measurements to this file")
     a = ap.parse_args()
+    if a.eigen_only:
+        a.lyapunov = []
     ensure_numpy()
     import numpy as np
     import scipy.linalg as sl
@@ -193,8 +197,9 @@ def main():
             ("numpy eigvals", lambda: np.linalg.eigvals(W)),
             ("imita eigen --shapes", lambda: run_imita(a.imita, ["eigen", "--shapes"] + common + linalg)),
             ("numpy eig", lambda: np.linalg.eig(W)),
-            ("scipy lyapunov", lambda: sl.solve_continuous_lyapunov(F, -R)),
         ]
+        if not a.eigen_only:
+            jobs.append(("scipy lyapunov", lambda: sl.solve_continuous_lyapunov(F, -R)))
         for m in a.lyapunov:
             method = [] if m == "auto" else ["--method", m]
             jobs.append((f"imita random {m}", lambda method=method: run_imita(a.imita, ["random"] + method + common, True)))
@@ -208,7 +213,7 @@ def main():
         ref = outs["numpy eigvals"]
         err_vals = match_error(lambdas(outs["imita eigen"]), ref)
         err_vecs = match_error(lambdas(outs["imita eigen --shapes"]), ref)
-        X = outs["scipy lyapunov"]
+        X = outs.get("scipy lyapunov")
         n = M.shape[0]
         lyap = {}
         picked = {}
@@ -222,7 +227,8 @@ def main():
             d = np.array(doc["dispersion"])
             ref_d = X[:n, :n]
             lyap[m] = float(np.abs(d - ref_d).max() / np.abs(ref_d).max())
-        res_scipy = float(np.abs(F @ X + X @ F.T + R).max() / (2 * np.abs(F).max() * np.abs(X).max() * F.shape[0]))
+        res_scipy = (float(np.abs(F @ X + X @ F.T + R).max() / (2 * np.abs(F).max() * np.abs(X).max() * F.shape[0]))
+                     if X is not None else float("nan"))
         label = f"{order}{' (ill-conditioned)' if ill else ''}"
         print(f"\nstate order {label}: seconds, median of {a.repeats}")
         for k, v in med.items():

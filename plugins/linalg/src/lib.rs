@@ -221,15 +221,25 @@ fn from_faer(a: faer::MatRef<'_, f64>) -> DMatrix<f64> {
     DMatrix::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)])
 }
 
+/// The order from which faer's eigensolver runs on all of rayon's threads. Measured on
+/// two cores (a chain's balanced state matrix, values only, 3 to 5 interleaved runs):
+/// at order 1000 two threads were no faster (0.37-0.44 s against 0.36-0.39 s on one), at
+/// order 2000 they were (2.34-2.79 s with 32 shifts against 3.15-3.62 s on one thread
+/// with 16), the Hessenberg reduction alone 1.25 s against 2.23 s.
+const PARALLEL_ORDER: usize = 1500;
+
 /// Shifts per multishift QR sweep: faer's defaults (32 from order 150, 64 from 590)
-/// measured slower here than 16 at every order from 200 to 2000 (order 1000: 0.36 s
-/// against 0.48 s for the eigenvalues of a chain's state matrix, one thread).
+/// measured slower here than 16 at every order from 200 to 2000 on one thread (order
+/// 1000: 0.36 s against 0.48 s for the eigenvalues of a chain's state matrix); from
+/// [`PARALLEL_ORDER`], on two threads, 32 (the sweeps' matrix products are then large
+/// enough to share).
 extern "C" fn shift_count(n: usize, _active: usize) -> usize {
     match n {
         0..30 => 2,
         30..60 => 4,
         60..150 => 12,
-        _ => 16,
+        150..PARALLEL_ORDER => 16,
+        _ => 32,
     }
 }
 
@@ -239,7 +249,20 @@ extern "C" fn deflation_window(n: usize, _active: usize) -> usize {
         0..30 => 2,
         30..60 => 4,
         60..150 => 10,
-        _ => 32,
+        150..PARALLEL_ORDER => 32,
+        _ => 64,
+    }
+}
+
+/// One thread below [`PARALLEL_ORDER`], all of rayon's threads from it: every faer call
+/// here names its parallelism (faer's global default, with its `rayon` feature, is all
+/// threads at every size).
+fn parallelism(n: usize) -> faer::Par {
+    let threads = rayon::current_num_threads();
+    if n >= PARALLEL_ORDER && threads > 1 {
+        faer::Par::rayon(threads)
+    } else {
+        faer::Par::Seq
     }
 }
 
@@ -254,7 +277,7 @@ fn faer_evd(a: &DMatrix<f64>, vectors: bool) -> Result<(Vec<C64>, Option<faer::M
     let mut params: EvdParams = faer::Auto::<f64>::auto();
     params.schur.recommended_shift_count = shift_count;
     params.schur.recommended_deflation_window = deflation_window;
-    let par = faer::Par::Seq;
+    let par = parallelism(n);
     let want = if vectors { ComputeEigenvectors::Yes } else { ComputeEigenvectors::No };
     let mut mem =
         dyn_stack::MemBuffer::new(evd::evd_scratch::<f64>(n, ComputeEigenvectors::No, want, par, params.into()));
@@ -282,10 +305,19 @@ impl DenseLinalg for Faer {
     }
 
     fn solve(&self, a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
-        use faer::linalg::solvers::Solve;
+        use faer::linalg::lu::partial_pivoting::{factor, solve};
         check_finite(a)?;
-        let lu = to_faer(a).partial_piv_lu();
-        let x = lu.solve(to_faer(b));
+        let n = a.nrows();
+        let par = parallelism(n);
+        let (mut lu, mut x) = (to_faer(a), to_faer(b));
+        let (mut perm, mut perm_inv) = (vec![0usize; n], vec![0usize; n]);
+        let mut mem = dyn_stack::MemBuffer::new(dyn_stack::StackReq::any_of(&[
+            factor::lu_in_place_scratch::<usize, f64>(n, n, par, Default::default()),
+            solve::solve_in_place_scratch::<usize, f64>(n, x.ncols(), par),
+        ]));
+        let stack = dyn_stack::MemStack::new(&mut mem);
+        let (_, p) = factor::lu_in_place(lu.as_mut(), &mut perm, &mut perm_inv, par, stack, Default::default());
+        solve::solve_in_place_with_conj(lu.as_ref(), lu.as_ref(), p, faer::Conj::No, x.as_mut(), par, stack);
         let out = from_faer(x.as_ref());
         if out.iter().all(|v| v.is_finite()) {
             Ok(out)
@@ -295,10 +327,21 @@ impl DenseLinalg for Faer {
     }
 
     fn solve_spd(&self, a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
-        use faer::linalg::solvers::Solve;
+        use faer::linalg::cholesky::llt::{factor, solve};
         check_finite(a)?;
-        let llt = to_faer(a).llt(faer::Side::Lower).map_err(|_| singular("matrix is not positive definite"))?;
-        Ok(from_faer(llt.solve(to_faer(b)).as_ref()))
+        let n = a.nrows();
+        let par = parallelism(n);
+        let (mut l, mut x) = (to_faer(a), to_faer(b));
+        let mut mem = dyn_stack::MemBuffer::new(dyn_stack::StackReq::any_of(&[
+            factor::cholesky_in_place_scratch::<f64>(n, par, Default::default()),
+            solve::solve_in_place_scratch::<f64>(n, x.ncols(), par),
+        ]));
+        let stack = dyn_stack::MemStack::new(&mut mem);
+        let none = factor::LltRegularization { dynamic_regularization_delta: 0.0, dynamic_regularization_epsilon: 0.0 };
+        factor::cholesky_in_place(l.as_mut(), none, par, stack, Default::default())
+            .map_err(|_| singular("matrix is not positive definite"))?;
+        solve::solve_in_place_with_conj(l.as_ref(), faer::Conj::No, x.as_mut(), par, stack);
+        Ok(from_faer(x.as_ref()))
     }
 
     fn eigen(&self, a: &DMatrix<f64>) -> Result<Eigen, AnalysisError> {
@@ -335,11 +378,26 @@ impl DenseLinalg for Faer {
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
         check_finite(a)?;
         let n = a.nrows();
-        let e = to_faer(a)
-            .self_adjoint_eigen(faer::Side::Lower)
-            .map_err(|e| AnalysisError::NoConvergence { what: format!("faer symmetric eigendecomposition: {e:?}") })?;
-        let s = e.S();
-        let u = e.U();
+        use faer::linalg::evd::{self, ComputeEigenvectors};
+        let par = parallelism(n);
+        let mut s = faer::diag::Diag::<f64>::zeros(n);
+        let mut u = faer::Mat::<f64>::zeros(n, n);
+        let mut mem = dyn_stack::MemBuffer::new(evd::self_adjoint_evd_scratch::<f64>(
+            n,
+            ComputeEigenvectors::Yes,
+            par,
+            Default::default(),
+        ));
+        // faer reads the lower triangle
+        evd::self_adjoint_evd(
+            to_faer(a).as_ref(),
+            s.as_mut(),
+            Some(u.as_mut()),
+            par,
+            dyn_stack::MemStack::new(&mut mem),
+            Default::default(),
+        )
+        .map_err(|e| AnalysisError::NoConvergence { what: format!("faer symmetric eigendecomposition: {e:?}") })?;
         let mut order: Vec<usize> = (0..n).collect();
         order.sort_by(|&i, &j| s[i].total_cmp(&s[j]));
         let values = order.iter().map(|&i| s[i]).collect();
@@ -480,6 +538,30 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// From [`PARALLEL_ORDER`] faer runs on all threads: on a seeded random matrix of that
+    /// order its eigenvalues keep the trace identities $\sum \lambda_i = \operatorname{tr} A$
+    /// and $\sum \lambda_i^2 = \operatorname{tr} A^2$, and its solves their residuals.
+    #[test]
+    fn faer_on_all_threads_keeps_trace_identities_and_residuals() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+        let n = PARALLEL_ORDER + 8;
+        let a = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+        let values = Faer.eigenvalues(&a).unwrap();
+        assert_eq!(values.len(), n);
+        let scale = a.norm_squared();
+        let sum: C64 = values.iter().sum();
+        assert!((sum - C64::new(a.trace(), 0.0)).norm() < 1e-10 * scale.sqrt(), "{sum}");
+        let squares: C64 = values.iter().map(|l| l * l).sum();
+        let want = a.component_mul(&a.transpose()).sum();
+        assert!((squares - C64::new(want, 0.0)).norm() < 1e-10 * scale, "{squares} vs {want}");
+        let b = DMatrix::from_fn(n, 2, |_, _| rng.random_range(-1.0..1.0));
+        let x = Faer.solve(&a, &b).unwrap();
+        assert!((&a * &x - &b).amax() < 1e-9);
+        let spd = a.tr_mul(&a) + DMatrix::identity(n, n);
+        let y = Faer.solve_spd(&spd, &b).unwrap();
+        assert!((&spd * &y - &b).amax() < 1e-9);
     }
 
     #[test]
