@@ -3,6 +3,9 @@
 //! number reaches a user the same, bit for bit, whichever way they asked.
 
 use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use imita_core::C64;
 
 use imita_core::model::{End, Model};
 use serde_json::{json, Map, Value};
@@ -69,12 +72,39 @@ struct ModeJson<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     nu_over_omega: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
-    shape: Option<BTreeMap<&'a str, [f64; 2]>>,
+    shape: Option<ShapeJson<'a>>,
+}
+
+/// A mode's shape as a JSON object from coordinate name to `[re, im]`, its keys in sorted
+/// order (as a `BTreeMap` gives them; the order is sorted once for all modes).
+struct ShapeJson<'a> {
+    coords: &'a [String],
+    order: Arc<[usize]>,
+    shape: &'a [C64],
+}
+
+impl ShapeJson<'_> {
+    fn entries(&self) -> impl Iterator<Item = (usize, [f64; 2])> + '_ {
+        self.order.iter().enumerate().filter(|&(_, &i)| i < self.shape.len()).map(|(k, &i)| {
+            let z = self.shape[i];
+            (k, [z.re, z.im])
+        })
+    }
+}
+
+impl serde::Serialize for ShapeJson<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_map(self.entries().map(|(k, z)| (self.coords[self.order[k]].as_str(), z)))
+    }
 }
 
 impl<'a> EigenJson<'a> {
     /// The analysis `sol` of a model with coordinates `coords`, at excitation frequency `omega`.
     pub fn new(coords: &'a [String], sol: &'a EigenSolution, omega: Option<f64>) -> EigenJson<'a> {
+        let mut order: Vec<usize> = (0..coords.len()).collect();
+        order.sort_by(|&i, &j| coords[i].cmp(&coords[j]));
+        order.dedup_by(|i, j| coords[*i] == coords[*j]);
+        let order: Arc<[usize]> = order.into();
         let modes = sol
             .modes
             .iter()
@@ -85,13 +115,86 @@ impl<'a> EigenJson<'a> {
                 natural_frequency_hz: md.natural_frequency_hz,
                 nu: md.nu,
                 nu_over_omega: omega.map(|w| md.nu / w),
-                shape: md
-                    .shape
-                    .as_ref()
-                    .map(|s| coords.iter().zip(s).map(|(c, z)| (c.as_str(), [z.re, z.im])).collect()),
+                shape: md.shape.as_ref().map(|shape| ShapeJson { coords, order: order.clone(), shape }),
             })
             .collect();
         EigenJson { method: &sol.method, modes }
+    }
+
+    /// Writes the analysis as `serde_json::to_writer_pretty` would, byte for byte, with the
+    /// modes rendered in parallel and each shape's keys escaped once for all modes (an
+    /// order-1000 model's shapes are 32 MB of text: 0.1 s through serde_json on one thread).
+    pub fn write_pretty<W: std::io::Write>(&self, out: &mut W) -> std::io::Result<()> {
+        use rayon::prelude::*;
+        let keys: Vec<Vec<u8>> = match self.modes.iter().find_map(|m| m.shape.as_ref()) {
+            Some(shape) => {
+                shape.order.iter().map(|&i| serde_json::to_vec(&shape.coords[i])).collect::<Result<_, _>>()?
+            }
+            None => Vec::new(),
+        };
+        let rendered: Vec<Vec<u8>> = self.modes.par_iter().map(|mode| mode.render(&keys)).collect();
+        out.write_all(b"{\n  \"method\": ")?;
+        serde_json::to_writer(&mut *out, self.method)?;
+        out.write_all(b",\n  \"modes\": ")?;
+        if rendered.is_empty() {
+            return out.write_all(b"[]\n}");
+        }
+        out.write_all(b"[\n")?;
+        for (i, mode) in rendered.iter().enumerate() {
+            if i > 0 {
+                out.write_all(b",\n")?;
+            }
+            out.write_all(mode)?;
+        }
+        out.write_all(b"\n  ]\n}")
+    }
+}
+
+impl ModeJson<'_> {
+    /// The mode as serde_json's pretty printer writes it at depth 2 of the document,
+    /// `keys` the shape's escaped keys in order.
+    fn render(&self, keys: &[Vec<u8>]) -> Vec<u8> {
+        // serde_json's own number text (and `null` for a missing or non-finite value)
+        fn number(buf: &mut Vec<u8>, x: Option<f64>) {
+            serde_json::to_writer(&mut *buf, &x).expect("a number serializes into memory");
+        }
+        let entries = self.shape.as_ref().map_or(0, |s| s.shape.len().min(keys.len()));
+        let mut buf = Vec::with_capacity(256 + entries * 72);
+        buf.extend_from_slice(b"    {");
+        let scalars = [
+            ("damping_ratio", Some(self.damping_ratio)),
+            ("frequency_hz", Some(Some(self.frequency_hz))),
+            ("mu", Some(Some(self.mu))),
+            ("natural_frequency_hz", Some(Some(self.natural_frequency_hz))),
+            ("nu", Some(Some(self.nu))),
+            ("nu_over_omega", self.nu_over_omega.map(Some)),
+        ];
+        let mut first = true;
+        for (name, value) in scalars {
+            let Some(value) = value else { continue };
+            buf.extend_from_slice(if first { b"\n      \"" } else { b",\n      \"" });
+            first = false;
+            buf.extend_from_slice(name.as_bytes());
+            buf.extend_from_slice(b"\": ");
+            number(&mut buf, value);
+        }
+        if let Some(shape) = &self.shape {
+            buf.extend_from_slice(b",\n      \"shape\": {");
+            let mut any = false;
+            for (k, [re, im]) in shape.entries() {
+                buf.extend_from_slice(if any { b",\n        " } else { b"\n        " });
+                any = true;
+                buf.extend_from_slice(&keys[k]);
+                buf.extend_from_slice(b": [\n          ");
+                number(&mut buf, Some(re));
+                buf.extend_from_slice(b",\n          ");
+                number(&mut buf, Some(im));
+                buf.extend_from_slice(b"\n        ]");
+            }
+            buf.extend_from_slice(if any { b"\n      }" } else { b"}" });
+        }
+        buf.extend_from_slice(b"\n    }");
+        buf
     }
 }
 
@@ -471,4 +574,33 @@ pub fn utc_minute(secs: u64) -> String {
     let mo = if mp < 10 { mp + 3 } else { mp - 9 };
     let y = yoe + era * 400 + i64::from(mo <= 2);
     format!("{y:04}-{mo:02}-{d:02} {h:02}:{m:02}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use imita_core::eigen::Mode;
+    use imita_core::C64;
+    use nalgebra::DVector;
+
+    /// The parallel writer prints what serde_json's pretty printer prints for the whole
+    /// document: with shapes, without them, with `nu / omega`, and with no modes at all.
+    #[test]
+    fn parallel_eigen_json_is_serde_jsons_pretty_text() {
+        let coords: Vec<String> = ["b0.x", "b1.x", "b\"2\".x"].iter().map(|s| s.to_string()).collect();
+        let shape = DVector::from_vec(vec![C64::new(1.0, 0.0), C64::new(-0.25, 1e-17), C64::new(3.5e-9, -2.0)]);
+        let modes = vec![
+            Mode::from_eigenvalue(C64::new(-0.5, 12.0), Some(&shape)),
+            Mode::from_eigenvalue(C64::new(0.0, 0.0), Some(&shape)),
+            Mode::from_eigenvalue(C64::new(-3.0, 0.0), None),
+        ];
+        for (modes, omega) in [(modes.clone(), None), (modes, Some(7.0)), (vec![], None)] {
+            let sol = EigenSolution { method: "state-space".into(), modes };
+            let doc = EigenJson::new(&coords, &sol, omega);
+            let mut ours = Vec::new();
+            doc.write_pretty(&mut ours).unwrap();
+            let theirs = serde_json::to_vec_pretty(&doc).unwrap();
+            assert_eq!(String::from_utf8(ours).unwrap(), String::from_utf8(theirs).unwrap());
+        }
+    }
 }

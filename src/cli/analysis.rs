@@ -164,7 +164,8 @@ fn print_eigen(m: &Model, sol: &imita::EigenSolution, omega: Option<f64>, json: 
         let coords = m.coordinates();
         // written as it serializes: the shapes of a large model are half a million numbers
         let mut out = std::io::BufWriter::with_capacity(1 << 16, std::io::stdout().lock());
-        serde_json::to_writer_pretty(&mut out, &imita::json::EigenJson::new(&coords, sol, omega))
+        imita::json::EigenJson::new(&coords, sol, omega)
+            .write_pretty(&mut out)
             .context("writing the eigen analysis")?;
         writeln!(out).and_then(|()| out.flush()).context("writing the eigen analysis")?;
         return Ok(());
