@@ -217,6 +217,11 @@ fn to_faer(a: &DMatrix<f64>) -> faer::Mat<f64> {
     faer::Mat::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)])
 }
 
+/// `a` as faer sees it, without a copy (nalgebra stores a matrix column by column).
+fn view(a: &DMatrix<f64>) -> faer::MatRef<'_, f64> {
+    faer::MatRef::from_column_major_slice(a.as_slice(), a.nrows(), a.ncols())
+}
+
 fn from_faer(a: faer::MatRef<'_, f64>) -> DMatrix<f64> {
     DMatrix::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)])
 }
@@ -285,7 +290,7 @@ fn faer_evd(a: &DMatrix<f64>, vectors: bool) -> Result<(Vec<C64>, Option<faer::M
     let mut s_im = faer::diag::Diag::<f64>::zeros(n);
     let mut u = vectors.then(|| faer::Mat::<f64>::zeros(n, n));
     evd::evd_real(
-        to_faer(a).as_ref(),
+        view(a),
         s_re.as_mut(),
         s_im.as_mut(),
         None,
@@ -390,7 +395,7 @@ impl DenseLinalg for Faer {
         ));
         // faer reads the lower triangle
         evd::self_adjoint_evd(
-            to_faer(a).as_ref(),
+            view(a),
             s.as_mut(),
             Some(u.as_mut()),
             par,
