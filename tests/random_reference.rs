@@ -310,7 +310,7 @@ fn damped_by_energy_never_certifies_a_mode_below_the_ratio() {
     use nalgebra::DMatrix;
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-    let mut spd = |n: usize, floor: f64, rng: &mut rand_chacha::ChaCha8Rng| {
+    let spd = |n: usize, floor: f64, rng: &mut rand_chacha::ChaCha8Rng| {
         let q = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
         let scale = 10f64.powf(rng.random_range(-2.0..3.0));
         (&q * q.transpose() + DMatrix::identity(n, n) * floor) * scale

@@ -76,8 +76,15 @@ fn target_dir() -> PathBuf {
     Path::new(env!("CARGO_BIN_EXE_imita")).parent().and_then(Path::parent).expect("target dir").to_path_buf()
 }
 
-/// Build the shared-library plugins (the example and the two test fixtures)
-/// with the same cargo and profile as the binary, once; returns the directory holding them.
+/// Build the shared-library plugins (the example and the test fixtures) with the same
+/// cargo and profile as the binary, once; returns the directory holding them.
+///
+/// They are built as the workspace's libraries and tests together (`--workspace --lib
+/// --tests`): cargo unifies the dependencies' features over the packages a command selects,
+/// so this resolves them as `cargo test --workspace` did and finds every dependency built,
+/// where `-p` per fixture resolved a second feature set and compiled the dependency tree
+/// again (about 100 s on two cores). The panic-abort fixture, rebuilt by its own test with
+/// other flags, is left out.
 pub fn plugin_dir() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
@@ -85,24 +92,10 @@ pub fn plugin_dir() -> &'static Path {
         let release = exe_dir.file_name().is_some_and(|n| n == "release");
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let mut c = Command::new(cargo);
-        c.args([
-            "build",
-            "-p",
-            "imita-example-dylib",
-            "-p",
-            "imita-plugin-wrong-version",
-            "-p",
-            "imita-plugin-panicking",
-            "-p",
-            "imita-plugin-wrong-origin",
-            "-p",
-            "imita-plugin-other-layout",
-            "-p",
-            "imita-plugin-empty",
-        ])
-        .arg("--target-dir")
-        .arg(target_dir())
-        .current_dir(env!("CARGO_MANIFEST_DIR"));
+        c.args(["build", "--workspace", "--exclude", "imita-plugin-panic-abort", "--lib", "--tests"])
+            .arg("--target-dir")
+            .arg(target_dir())
+            .current_dir(env!("CARGO_MANIFEST_DIR"));
         if release {
             c.arg("--release");
         }
