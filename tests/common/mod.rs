@@ -79,12 +79,14 @@ fn target_dir() -> PathBuf {
 /// Build the shared-library plugins (the example and the test fixtures) with the same
 /// cargo and profile as the binary, once; returns the directory holding them.
 ///
-/// They are built as the workspace's libraries and tests together (`--workspace --lib
-/// --tests`): cargo unifies the dependencies' features over the packages a command selects,
-/// so this resolves them as `cargo test --workspace` did and finds every dependency built,
-/// where `-p` per fixture resolved a second feature set and compiled the dependency tree
-/// again (about 100 s on two cores). The panic-abort fixture, rebuilt by its own test with
-/// other flags, is left out.
+/// They are built as the workspace's libraries (`--workspace --lib`): cargo unifies the
+/// dependencies' features over the packages a command selects, so this resolves them as
+/// `cargo test --workspace` did and finds every dependency built, where `-p` per fixture
+/// resolved a second feature set and compiled the dependency tree again (about 100 s on two
+/// cores). `--examples` (there are none) makes cargo count the dev-dependencies, as a test
+/// run does, without building the binary: `--tests` would rebuild it with the default
+/// features under a test built with others (`mpi`). The panic-abort fixture, rebuilt by
+/// its own test with other flags, is left out.
 pub fn plugin_dir() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
@@ -92,7 +94,7 @@ pub fn plugin_dir() -> &'static Path {
         let release = exe_dir.file_name().is_some_and(|n| n == "release");
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let mut c = Command::new(cargo);
-        c.args(["build", "--workspace", "--exclude", "imita-plugin-panic-abort", "--lib", "--tests"])
+        c.args(["build", "--workspace", "--exclude", "imita-plugin-panic-abort", "--lib", "--examples"])
             .arg("--target-dir")
             .arg(target_dir())
             .current_dir(env!("CARGO_MANIFEST_DIR"));
