@@ -296,11 +296,13 @@ impl LinearSystem {
     /// acting on $z = (\dot q, q)$, given $A^{-1}B$ and $A^{-1}C$.
     pub fn state_matrix(a_inv_b: &DMatrix<f64>, a_inv_c: &DMatrix<f64>) -> DMatrix<f64> {
         let n = a_inv_b.nrows();
+        // column by column, negated as copied (no temporaries)
         let mut w = DMatrix::zeros(2 * n, 2 * n);
-        w.view_mut((0, 0), (n, n)).copy_from(&(-a_inv_b));
-        w.view_mut((0, n), (n, n)).copy_from(&(-a_inv_c));
-        for i in 0..n {
-            w[(n + i, i)] = 1.0;
+        for j in 0..n {
+            let (b, c) = (a_inv_b.column(j), a_inv_c.column(j));
+            w.column_mut(j).rows_mut(0, n).zip_apply(&b, |x, y| *x = -y);
+            w.column_mut(n + j).rows_mut(0, n).zip_apply(&c, |x, y| *x = -y);
+            w[(n + j, j)] = 1.0;
         }
         w
     }
