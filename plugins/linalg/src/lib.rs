@@ -271,6 +271,21 @@ fn parallelism(n: usize) -> faer::Par {
     }
 }
 
+/// Runs `f`, a faer call on parallelism `par`, on one of rayon's worker threads when
+/// `par` uses them. Called from outside the pool, faer's sequential stretches (the QR's
+/// small bulge chases, the panel factorizations) run on the calling thread while the
+/// pool's workers, just idle, spin beside it: three busy threads on two cores. On a
+/// worker the caller sleeps instead. Measured on two cores, values of a chain's
+/// balanced state matrix of order 2000, five interleaved runs: median 2.95 s from the
+/// caller against 2.40 s on a worker (the ill-conditioned chain: 2.44 s against 2.12 s).
+fn on_workers<R: Send>(par: faer::Par, f: impl FnOnce() -> R + Send) -> R {
+    if matches!(par, faer::Par::Seq) || rayon::current_thread_index().is_some() {
+        f()
+    } else {
+        rayon::scope(|_| f())
+    }
+}
+
 /// faer's real eigendecomposition with the tuned QR: the eigenvalues (a complex pair
 /// with `Im > 0` first) and, if `vectors`, the right eigenvectors packed as LAPACK packs them.
 fn faer_evd(a: &DMatrix<f64>, vectors: bool) -> Result<(Vec<C64>, Option<faer::Mat<f64>>), AnalysisError> {
@@ -289,16 +304,18 @@ fn faer_evd(a: &DMatrix<f64>, vectors: bool) -> Result<(Vec<C64>, Option<faer::M
     let mut s_re = faer::diag::Diag::<f64>::zeros(n);
     let mut s_im = faer::diag::Diag::<f64>::zeros(n);
     let mut u = vectors.then(|| faer::Mat::<f64>::zeros(n, n));
-    evd::evd_real(
-        view(a),
-        s_re.as_mut(),
-        s_im.as_mut(),
-        None,
-        u.as_mut().map(|u| u.as_mut()),
-        par,
-        dyn_stack::MemStack::new(&mut mem),
-        params.into(),
-    )
+    on_workers(par, || {
+        evd::evd_real(
+            view(a),
+            s_re.as_mut(),
+            s_im.as_mut(),
+            None,
+            u.as_mut().map(|u| u.as_mut()),
+            par,
+            dyn_stack::MemStack::new(&mut mem),
+            params.into(),
+        )
+    })
     .map_err(|e| AnalysisError::NoConvergence { what: format!("faer eigendecomposition: {e:?}") })?;
     let values = (0..n).map(|i| C64::new(s_re[i], s_im[i])).collect();
     Ok((values, u))
@@ -320,9 +337,11 @@ impl DenseLinalg for Faer {
             factor::lu_in_place_scratch::<usize, f64>(n, n, par, Default::default()),
             solve::solve_in_place_scratch::<usize, f64>(n, x.ncols(), par),
         ]));
-        let stack = dyn_stack::MemStack::new(&mut mem);
-        let (_, p) = factor::lu_in_place(lu.as_mut(), &mut perm, &mut perm_inv, par, stack, Default::default());
-        solve::solve_in_place_with_conj(lu.as_ref(), lu.as_ref(), p, faer::Conj::No, x.as_mut(), par, stack);
+        on_workers(par, || {
+            let stack = dyn_stack::MemStack::new(&mut mem);
+            let (_, p) = factor::lu_in_place(lu.as_mut(), &mut perm, &mut perm_inv, par, stack, Default::default());
+            solve::solve_in_place_with_conj(lu.as_ref(), lu.as_ref(), p, faer::Conj::No, x.as_mut(), par, stack);
+        });
         let out = from_faer(x.as_ref());
         if out.iter().all(|v| v.is_finite()) {
             Ok(out)
@@ -341,11 +360,15 @@ impl DenseLinalg for Faer {
             factor::cholesky_in_place_scratch::<f64>(n, par, Default::default()),
             solve::solve_in_place_scratch::<f64>(n, x.ncols(), par),
         ]));
-        let stack = dyn_stack::MemStack::new(&mut mem);
-        let none = factor::LltRegularization { dynamic_regularization_delta: 0.0, dynamic_regularization_epsilon: 0.0 };
-        factor::cholesky_in_place(l.as_mut(), none, par, stack, Default::default())
-            .map_err(|_| singular("matrix is not positive definite"))?;
-        solve::solve_in_place_with_conj(l.as_ref(), faer::Conj::No, x.as_mut(), par, stack);
+        on_workers(par, || {
+            let stack = dyn_stack::MemStack::new(&mut mem);
+            let none =
+                factor::LltRegularization { dynamic_regularization_delta: 0.0, dynamic_regularization_epsilon: 0.0 };
+            factor::cholesky_in_place(l.as_mut(), none, par, stack, Default::default())
+                .map_err(|_| singular("matrix is not positive definite"))?;
+            solve::solve_in_place_with_conj(l.as_ref(), faer::Conj::No, x.as_mut(), par, stack);
+            Ok(())
+        })?;
         Ok(from_faer(x.as_ref()))
     }
 
@@ -394,14 +417,16 @@ impl DenseLinalg for Faer {
             Default::default(),
         ));
         // faer reads the lower triangle
-        evd::self_adjoint_evd(
-            view(a),
-            s.as_mut(),
-            Some(u.as_mut()),
-            par,
-            dyn_stack::MemStack::new(&mut mem),
-            Default::default(),
-        )
+        on_workers(par, || {
+            evd::self_adjoint_evd(
+                view(a),
+                s.as_mut(),
+                Some(u.as_mut()),
+                par,
+                dyn_stack::MemStack::new(&mut mem),
+                Default::default(),
+            )
+        })
         .map_err(|e| AnalysisError::NoConvergence { what: format!("faer symmetric eigendecomposition: {e:?}") })?;
         let mut order: Vec<usize> = (0..n).collect();
         order.sort_by(|&i, &j| s[i].total_cmp(&s[j]));
@@ -567,6 +592,14 @@ mod tests {
         let spd = a.tr_mul(&a) + DMatrix::identity(n, n);
         let y = Faer.solve_spd(&spd, &b).unwrap();
         assert!((&spd * &y - &b).amax() < 1e-9);
+        assert!(Faer.solve_spd(&(-&spd), &b).is_err(), "not positive definite, refused from the pool");
+        let (lambda, v) = Faer.eigen_symmetric(&spd).unwrap();
+        let residual = &spd * &v - &v * DMatrix::from_diagonal(&nalgebra::DVector::from_vec(lambda.clone()));
+        assert!(residual.amax() < 1e-9 * lambda[n - 1], "symmetric residual {}", residual.amax());
+        // called from one of rayon's workers (run in place there) or from outside it (sent
+        // to one): the same arithmetic
+        let inside = rayon::join(|| Faer.eigenvalues(&a).unwrap(), || ()).0;
+        assert!(inside.iter().zip(&values).all(|(x, y)| x == y));
     }
 
     #[test]
