@@ -116,36 +116,45 @@ fn balance_factor(c: f64, r: f64) -> Option<f64> {
     (f.is_finite() && f > 0.0 && (cc + r) / f < 0.95 * s).then_some(f)
 }
 
+/// Sweeps `i = 0..n` until a sweep scales nothing, at most [`BALANCE_SWEEPS`] times;
+/// `scale(i)` balances row and column `i` and says whether it scaled them.
+fn balance_sweeps(n: usize, mut scale: impl FnMut(usize) -> bool) {
+    for _ in 0..BALANCE_SWEEPS {
+        let mut converged = true;
+        for i in 0..n {
+            if scale(i) {
+                converged = false;
+            }
+        }
+        if converged {
+            break;
+        }
+    }
+}
+
 /// [`balance`] scaling rows and columns in place as each $d_i$ changes.
 fn balance_in_place(a: &mut DMatrix<f64>) -> DVector<f64> {
     let n = a.nrows();
     let mut d = DVector::from_element(n, 1.0);
-    let mut converged = false;
-    let mut sweeps = 0;
-    while !converged && sweeps < BALANCE_SWEEPS {
-        converged = true;
-        sweeps += 1;
-        for i in 0..n {
-            let mut c = 0.0;
-            let mut r = 0.0;
-            for j in 0..n {
-                if j != i {
-                    c += a[(j, i)].abs();
-                    r += a[(i, j)].abs();
-                }
-            }
-            if let Some(f) = balance_factor(c, r) {
-                converged = false;
-                d[i] *= f;
-                for j in 0..n {
-                    a[(i, j)] /= f;
-                }
-                for j in 0..n {
-                    a[(j, i)] *= f;
-                }
+    balance_sweeps(n, |i| {
+        let mut c = 0.0;
+        let mut r = 0.0;
+        for j in 0..n {
+            if j != i {
+                c += a[(j, i)].abs();
+                r += a[(i, j)].abs();
             }
         }
-    }
+        let Some(f) = balance_factor(c, r) else { return false };
+        d[i] *= f;
+        for j in 0..n {
+            a[(i, j)] /= f;
+        }
+        for j in 0..n {
+            a[(j, i)] *= f;
+        }
+        true
+    });
     d
 }
 
@@ -154,22 +163,15 @@ fn balance_gathered(a: &mut DMatrix<f64>) -> DVector<f64> {
     let n = a.nrows();
     let off = OffDiagonal::of(a);
     let (mut d, mut inv) = (vec![1.0f64; n], vec![1.0f64; n]);
-    let mut converged = false;
-    let mut sweeps = 0;
-    while !converged && sweeps < BALANCE_SWEEPS {
-        converged = true;
-        sweeps += 1;
-        for i in 0..n {
-            // |a_ji| d_i / d_j down column i, |a_ij| d_j / d_i along row i
-            let c: f64 = off.column(i).map(|(j, v)| v * d[i] * inv[j]).sum();
-            let r: f64 = off.row(i).map(|(j, v)| v * d[j] * inv[i]).sum();
-            if let Some(f) = balance_factor(c, r) {
-                converged = false;
-                d[i] *= f;
-                inv[i] /= f;
-            }
-        }
-    }
+    balance_sweeps(n, |i| {
+        // |a_ji| d_i / d_j down column i, |a_ij| d_j / d_i along row i
+        let c: f64 = off.column(i).map(|(j, v)| v * d[i] * inv[j]).sum();
+        let r: f64 = off.row(i).map(|(j, v)| v * d[j] * inv[i]).sum();
+        let Some(f) = balance_factor(c, r) else { return false };
+        d[i] *= f;
+        inv[i] /= f;
+        true
+    });
     if d.iter().any(|&x| x != 1.0) {
         for (j, col) in a.column_iter_mut().enumerate() {
             for (i, x) in col.into_iter().enumerate() {
