@@ -48,3 +48,15 @@ def db(tmp_path):
     imita.configure(db=str(path))
     yield path
     imita.configure(use_db=False)
+
+
+@pytest.fixture()
+def sigint():
+    """Python's own Ctrl-C handler for the test, whatever the process inherited: a shell
+    that starts a job in the background without job control starts it with SIGINT
+    ignored, and Python then installs no handler, so a test's SIGINT would vanish."""
+    import signal
+
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)

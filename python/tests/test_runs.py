@@ -41,7 +41,7 @@ def test_optimize_resume_with_new_intervals_and_points_round_trip(db):
     assert len(imita.Run("tut").points()) == 80
 
 
-def test_ctrl_c_leaves_a_run_interrupted_and_resumable(db):
+def test_ctrl_c_leaves_a_run_interrupted_and_resumable(db, sigint):
     import signal
     import threading
 

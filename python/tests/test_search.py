@@ -116,7 +116,7 @@ def test_ctrl_c_in_the_objective_returns_what_the_search_has(no_db):
     assert 300 <= r.evaluations < 10_000 and r.best is not None
 
 
-def test_a_real_sigint_stops_the_search_cleanly(no_db):
+def test_a_real_sigint_stops_the_search_cleanly(no_db, sigint):
     import os
     import signal
 
