@@ -77,12 +77,15 @@ pub fn probes(n: usize, k: usize) -> DMatrix<f64> {
 /// order 2000: 50 ms to 20). With $d$ powers of two every scaled entry is exact, so both
 /// give the same result bit for bit.
 pub fn balance(a: &mut DMatrix<f64>) -> DVector<f64> {
-    if a.nrows() <= 64 {
+    if a.nrows() <= BALANCE_IN_PLACE {
         balance_in_place(a)
     } else {
         balance_gathered(a)
     }
 }
+
+/// The order up to which [`balance`] scales in place (64^2 doubles: 32 KiB, in cache).
+const BALANCE_IN_PLACE: usize = 64;
 
 /// The most sweeps [`balance`] makes.
 const BALANCE_SWEEPS: usize = 100;
@@ -162,6 +165,7 @@ fn balance_in_place(a: &mut DMatrix<f64>) -> DVector<f64> {
 fn balance_gathered(a: &mut DMatrix<f64>) -> DVector<f64> {
     let n = a.nrows();
     let off = OffDiagonal::of(a);
+    // 1 / d kept beside d (powers of two: exact) so that the sums multiply, not divide
     let (mut d, mut inv) = (vec![1.0f64; n], vec![1.0f64; n]);
     balance_sweeps(n, |i| {
         // |a_ji| d_i / d_j down column i, |a_ij| d_j / d_i along row i
