@@ -70,6 +70,7 @@ pub use imita_registry::{Registry, RegistryError, StoreError};
 // the command line's modules name the library `imita::`, as the binary did
 extern crate self as imita;
 
+pub mod alloc;
 pub mod cli;
 #[cfg(feature = "coco")]
 pub mod coco;

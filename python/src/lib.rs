@@ -20,6 +20,10 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use serde_json::Value;
 
+/// Large matrices on transparent huge pages, as in the `imita` binary: see [`imita::alloc`].
+#[global_allocator]
+static ALLOCATOR: imita::alloc::HugePages = imita::alloc::HugePages;
+
 create_exception!(_imita, ImitaError, PyException, "Any error of the imita engine.");
 create_exception!(
     _imita,
