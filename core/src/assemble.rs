@@ -269,11 +269,37 @@ impl LinearSystem {
         &self,
         linalg: &dyn crate::linalg::DenseLinalg,
     ) -> Result<(DMatrix<f64>, nalgebra::DVector<f64>), AnalysisError> {
-        let ab = self.mass_solve(&self.damping, linalg)?;
-        let ac = self.mass_solve(&self.stiffness, linalg)?;
-        let mut w = Self::state_matrix(&ab, &ac);
+        let mut w = match self.mass_factor() {
+            Some(f) => {
+                // the top blocks solved where they lie: no copies of A^-1 B and A^-1 C
+                // (at order 1000 two 8 MB matrices written and read once more)
+                let n = self.n();
+                let mut w = DMatrix::zeros(2 * n, 2 * n);
+                let storage = w.as_mut_slice();
+                for j in 0..n {
+                    for (column, source) in [(j, &self.damping), (n + j, &self.stiffness)] {
+                        let top = &mut storage[2 * n * column..2 * n * column + n];
+                        top.copy_from_slice(source.column(j).as_slice());
+                        f.solve_in_place(top);
+                        top.iter_mut().for_each(|x| *x = -*x);
+                    }
+                    storage[2 * n * j + n + j] = 1.0;
+                }
+                w
+            }
+            None => Self::state_matrix(
+                &linalg.solve_spd(&self.mass, &self.damping)?,
+                &linalg.solve_spd(&self.mass, &self.stiffness)?,
+            ),
+        };
         let d = crate::linalg::balance(&mut w);
         Ok((w, d))
+    }
+
+    /// The mass matrix's [`EnvelopeCholesky`] factor where its envelope is narrow (a
+    /// lumped or banded mass), else `None` (the dense backend's Cholesky solve then).
+    fn mass_factor(&self) -> Option<EnvelopeCholesky> {
+        EnvelopeCholesky::narrow(&self.mass).then(|| EnvelopeCholesky::new(&self.mass)).flatten()
     }
 
     /// $A^{-1} B$ for the mass matrix $A$: by its [`EnvelopeCholesky`] factor where the
@@ -284,12 +310,10 @@ impl LinearSystem {
         b: &DMatrix<f64>,
         linalg: &dyn crate::linalg::DenseLinalg,
     ) -> Result<DMatrix<f64>, AnalysisError> {
-        if EnvelopeCholesky::narrow(&self.mass) {
-            if let Some(f) = EnvelopeCholesky::new(&self.mass) {
-                return Ok(f.solve(b));
-            }
+        match self.mass_factor() {
+            Some(f) => Ok(f.solve(b)),
+            None => linalg.solve_spd(&self.mass, b),
         }
-        linalg.solve_spd(&self.mass, b)
     }
 
     /// The state matrix $W = \begin{bmatrix} -A^{-1}B & -A^{-1}C \\ I & 0 \end{bmatrix}$ of order 2n,

@@ -27,9 +27,20 @@ pub struct EnvelopeCholesky {
     values: Vec<f64>,
 }
 
-/// The first column of each row's envelope in the lower triangle of the square `a`.
+/// The first column of each row's envelope in the lower triangle of the square `a`,
+/// read column by column as `a` is stored (row by row, an order-1000 matrix is a million
+/// reads a page apart).
 fn envelope(a: &DMatrix<f64>) -> Vec<usize> {
-    (0..a.nrows()).map(|i| (0..i).find(|&j| a[(i, j)] != 0.0).unwrap_or(i)).collect()
+    let n = a.nrows();
+    let mut first: Vec<usize> = (0..n).collect();
+    for (j, column) in a.column_iter().enumerate().take(n) {
+        for (i, &x) in column.iter().enumerate().skip(j + 1) {
+            if x != 0.0 && first[i] == i {
+                first[i] = j;
+            }
+        }
+    }
+    first
 }
 
 fn dot(x: &[f64], y: &[f64]) -> f64 {
@@ -187,6 +198,27 @@ mod tests {
         nan[(2, 0)] = f64::NAN;
         assert!(EnvelopeCholesky::new(&nan).is_none());
         assert!(EnvelopeCholesky::new(&DMatrix::zeros(2, 3)).is_none());
+    }
+
+    #[test]
+    fn envelope_read_by_columns_is_each_rows_first_nonzero() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for n in [0, 1, 2, 5, 17, 64] {
+            for density in [0.0, 0.05, 0.3, 1.0] {
+                let a =
+                    DMatrix::from_fn(
+                        n,
+                        n,
+                        |_, _| if rng.random_bool(density) { rng.random_range(-1.0..1.0) } else { 0.0 },
+                    );
+                let by_rows: Vec<usize> = (0..n).map(|i| (0..i).find(|&j| a[(i, j)] != 0.0).unwrap_or(i)).collect();
+                assert_eq!(envelope(&a), by_rows, "order {n}, density {density}");
+            }
+        }
+        // a NaN is an entry too
+        let mut a = DMatrix::<f64>::identity(4, 4);
+        a[(3, 1)] = f64::NAN;
+        assert_eq!(envelope(&a), vec![0, 1, 2, 1]);
     }
 
     #[test]

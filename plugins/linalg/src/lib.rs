@@ -602,6 +602,72 @@ mod tests {
         assert!(inside.iter().zip(&values).all(|(x, y)| x == y));
     }
 
+    /// The balanced state matrix, built in place on a narrow mass's envelope factor or
+    /// from a dense mass's backend solves, is $D^{-1} W D$ for
+    /// $W = \begin{bmatrix} -A^{-1}B & -A^{-1}C \\ I & 0 \end{bmatrix}$ with $A^{-1}$ from
+    /// nalgebra's dense Cholesky factor.
+    #[test]
+    fn balanced_state_matrix_is_a_scaling_of_the_state_matrix_for_narrow_and_dense_masses() {
+        use imita_core::assemble::LinearSystem;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let n = 90;
+        let symmetric = |rng: &mut rand_chacha::ChaCha8Rng, reach: usize, diagonal: f64| {
+            let mut a = DMatrix::zeros(n, n);
+            for i in 0..n {
+                for j in 0..i {
+                    if i - j <= reach || (i % 9 == 0 && i - j == 5) {
+                        let v: f64 = rng.random_range(-1.0..1.0);
+                        a[(i, j)] = v;
+                        a[(j, i)] = v;
+                    }
+                }
+                a[(i, i)] = diagonal + rng.random_range(0.0..1.0);
+            }
+            a
+        };
+        for (reach, narrow) in [(1, true), (n, false)] {
+            let mass = symmetric(&mut rng, reach, n as f64);
+            assert_eq!(imita_core::envelope::EnvelopeCholesky::narrow(&mass), narrow);
+            let sys = LinearSystem {
+                coordinates: (0..n).map(|i| format!("b{i}.x")).collect(),
+                mass: mass.clone(),
+                damping: symmetric(&mut rng, 2, 3.0) * 0.01,
+                stiffness: symmetric(&mut rng, 2, 3.0) * 1e4,
+                elements: Vec::new(),
+            };
+            let inverse = nalgebra::Cholesky::new(mass).unwrap().inverse();
+            let (ab, ac) = (&inverse * &sys.damping, &inverse * &sys.stiffness);
+            for be in backends() {
+                let (w, d) = sys.balanced_state_matrix(be).unwrap();
+                for i in 0..2 * n {
+                    for j in 0..2 * n {
+                        let expected = match (i < n, j < n) {
+                            (true, true) => -ab[(i, j)],
+                            (true, false) => -ac[(i, j - n)],
+                            (false, true) => f64::from(i - n == j),
+                            (false, false) => 0.0,
+                        };
+                        let scale = if i < n {
+                            if j < n {
+                                ab.amax()
+                            } else {
+                                ac.amax()
+                            }
+                        } else {
+                            1.0
+                        };
+                        let got = w[(i, j)] * d[i] / d[j];
+                        assert!(
+                            (got - expected).abs() <= 1e-12 * scale,
+                            "{} (narrow {narrow}): W[{i},{j}] = {got:e}, expected {expected:e}",
+                            be.name()
+                        );
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn solvers_agree_and_refuse_singular_matrices() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
