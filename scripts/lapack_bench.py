@@ -12,8 +12,10 @@ filter), and times, interleaved, median of --repeats:
 
 imita is timed as a whole process, as a user runs it (start-up, parsing, assembly and
 the checks included). Agreement is checked: eigenvalues against LAPACK's (relative),
-dispersions against scipy's (relative to the largest), and the Lyapunov residual of
-imita's covariance. `--ill` adds a chain built so that its modal basis is ill-conditioned
+dispersions against scipy's (relative to the largest), with scipy's own Lyapunov residual
+beside them (imita prints the displacement block of the covariance only, so its residual
+is not formed here: `modal` refuses above an estimated 1e-12, and unit tests hold
+`lyapunov` and `modal` to the equation's residual on seeded matrices). `--ill` adds a chain built so that its modal basis is ill-conditioned
 (two nearly critically damped, nearly coincident modes in every cell).
 
 Run: python3 scripts/lapack_bench.py [--orders 1000 2000] [--repeats 3]
