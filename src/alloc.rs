@@ -66,17 +66,15 @@ unsafe impl GlobalAlloc for HugePages {
     }
 
     unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        let large = system_layout(layout);
-        if large == layout {
+        if system_layout(layout) == layout {
             // SAFETY: as in `alloc`
             return unsafe { System.alloc_zeroed(layout) };
         }
-        // advised before the zeros are written: those writes are the first faults
-        // SAFETY: as in `alloc`; the block is `large.size()` bytes
-        let ptr = unsafe { System.alloc(large) };
-        unsafe { advise(ptr, large) };
+        // advised in `alloc` before the zeros are written: those writes are the first faults
+        // SAFETY: as in `alloc`; the block holds `layout.size()` bytes
+        let ptr = unsafe { self.alloc(layout) };
         if !ptr.is_null() {
-            unsafe { std::ptr::write_bytes(ptr, 0, large.size()) };
+            unsafe { std::ptr::write_bytes(ptr, 0, layout.size()) };
         }
         ptr
     }

@@ -270,23 +270,14 @@ impl LinearSystem {
         linalg: &dyn crate::linalg::DenseLinalg,
     ) -> Result<(DMatrix<f64>, nalgebra::DVector<f64>), AnalysisError> {
         let mut w = match self.mass_factor() {
-            Some(f) => {
-                // the top blocks solved where they lie: no copies of A^-1 B and A^-1 C
-                // (at order 1000 two 8 MB matrices written and read once more)
-                let n = self.n();
-                let mut w = DMatrix::zeros(2 * n, 2 * n);
-                let storage = w.as_mut_slice();
-                for j in 0..n {
-                    for (column, source) in [(j, &self.damping), (n + j, &self.stiffness)] {
-                        let top = &mut storage[2 * n * column..2 * n * column + n];
-                        top.copy_from_slice(source.column(j).as_slice());
-                        f.solve_in_place(top);
-                        top.iter_mut().for_each(|x| *x = -*x);
-                    }
-                    storage[2 * n * j + n + j] = 1.0;
-                }
-                w
-            }
+            // the top blocks solved where they lie: no copies of A^-1 B and A^-1 C (at
+            // order 1000 two 8 MB matrices written and read once more)
+            Some(f) => Self::state_matrix_by(self.n(), |j, top_b, top_c| {
+                top_b.copy_from_slice(self.damping.column(j).as_slice());
+                top_c.copy_from_slice(self.stiffness.column(j).as_slice());
+                f.solve_in_place(top_b);
+                f.solve_in_place(top_c);
+            }),
             None => Self::state_matrix(
                 &linalg.solve_spd(&self.mass, &self.damping)?,
                 &linalg.solve_spd(&self.mass, &self.stiffness)?,
@@ -319,14 +310,24 @@ impl LinearSystem {
     /// The state matrix $W = \begin{bmatrix} -A^{-1}B & -A^{-1}C \\ I & 0 \end{bmatrix}$ of order 2n,
     /// acting on $z = (\dot q, q)$, given $A^{-1}B$ and $A^{-1}C$.
     pub fn state_matrix(a_inv_b: &DMatrix<f64>, a_inv_c: &DMatrix<f64>) -> DMatrix<f64> {
-        let n = a_inv_b.nrows();
-        // column by column, negated as copied (no temporaries)
+        Self::state_matrix_by(a_inv_b.nrows(), |j, top_b, top_c| {
+            top_b.copy_from_slice(a_inv_b.column(j).as_slice());
+            top_c.copy_from_slice(a_inv_c.column(j).as_slice());
+        })
+    }
+
+    /// The state matrix of order 2n with `fill(j, b, c)` writing column `j` of
+    /// $A^{-1}B$ into `b` and of $A^{-1}C$ into `c` (the top halves of columns `j` and
+    /// `n + j`, negated here), column by column without temporaries.
+    fn state_matrix_by(n: usize, mut fill: impl FnMut(usize, &mut [f64], &mut [f64])) -> DMatrix<f64> {
         let mut w = DMatrix::zeros(2 * n, 2 * n);
+        let storage = w.as_mut_slice();
         for j in 0..n {
-            let (b, c) = (a_inv_b.column(j), a_inv_c.column(j));
-            w.column_mut(j).rows_mut(0, n).zip_apply(&b, |x, y| *x = -y);
-            w.column_mut(n + j).rows_mut(0, n).zip_apply(&c, |x, y| *x = -y);
-            w[(n + j, j)] = 1.0;
+            let (left, right) = storage.split_at_mut(2 * n * (n + j));
+            let (top_b, top_c) = (&mut left[2 * n * j..2 * n * j + n], &mut right[..n]);
+            fill(j, top_b, top_c);
+            top_b.iter_mut().chain(top_c.iter_mut()).for_each(|x| *x = -*x);
+            left[2 * n * j + n + j] = 1.0;
         }
         w
     }
