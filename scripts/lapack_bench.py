@@ -12,10 +12,12 @@ filter), and times, interleaved, median of --repeats:
 
 imita is timed as a whole process, as a user runs it (start-up, parsing, assembly and
 the checks included). Agreement is checked: eigenvalues against LAPACK's (relative),
-dispersions against scipy's (relative to the largest), with scipy's own Lyapunov residual
-beside them (imita prints the displacement block of the covariance only, so its residual
-is not formed here: `modal` refuses above an estimated 1e-12, and unit tests hold
-`lyapunov` and `modal` to the equation's residual on seeded matrices). `--ill` adds a chain built so that its modal basis is ill-conditioned
+dispersions against scipy's (relative to the largest). Beside them, each Lyapunov
+solution's relative residual ||F X + X F^T + R||_F / (2 ||F||_F ||X||_F + ||R||_F):
+scipy's formed here in full, imita's as imita reports it (its JSON `residual`, estimated
+from four sign probes; the unit test residual_estimate_is_within_a_factor_of_three_of_the_formed_residual
+holds the estimate to the formed one). Above 1e-10 a residual is marked "ABOVE 1e-10".
+`--ill` adds a chain built so that its modal basis is ill-conditioned
 (two nearly critically damped, nearly coincident modes in every cell).
 
 Run: python3 scripts/lapack_bench.py [--orders 1000 2000] [--repeats 3]
@@ -219,6 +221,7 @@ def main():
         n = M.shape[0]
         lyap = {}
         picked = {}
+        residual = {}
         for m in a.lyapunov:
             out = outs[f"imita random {m}"]
             if isinstance(out, Exception):
@@ -226,11 +229,13 @@ def main():
                 continue
             doc = json.loads(out)
             picked[m] = doc["method"]
+            residual[m] = doc.get("residual", float("nan"))
             d = np.array(doc["dispersion"])
             ref_d = X[:n, :n]
             lyap[m] = float(np.abs(d - ref_d).max() / np.abs(ref_d).max())
-        res_scipy = (float(np.abs(F @ X + X @ F.T + R).max() / (2 * np.abs(F).max() * np.abs(X).max() * F.shape[0]))
-                     if X is not None else float("nan"))
+        if X is not None:
+            fro = np.linalg.norm
+            residual["scipy"] = float(fro(F @ X + X @ F.T + R) / (2 * fro(F) * fro(X) + fro(R)))
         label = f"{order}{' (ill-conditioned)' if ill else ''}"
         print(f"\nstate order {label}: seconds, median of {a.repeats}")
         for k, v in med.items():
@@ -246,9 +251,12 @@ def main():
         print("  " + ", ".join(ratios))
         print(f"  agreement: eigenvalues {err_vals:.1e} (values) {err_vecs:.1e} (shapes) relative to LAPACK; "
               + ", ".join(f"{m} dispersion {e:.1e}" for m, e in lyap.items() if not isinstance(e, str))
-              + f" relative to scipy (whose own residual is {res_scipy:.1e})")
+              + " relative to scipy")
+        if residual:
+            print("  Lyapunov residuals: " + ", ".join(
+                f"{m} {r:.1e}" + (" ABOVE 1e-10" if not r <= 1e-10 else "") for m, r in residual.items()))
         results.append({"order": order, "ill": ill, "median_s": med, "eigen_error": err_vals,
-                        "shapes_error": err_vecs, "dispersion_error": lyap})
+                        "shapes_error": err_vecs, "dispersion_error": lyap, "residual": residual})
     if a.json:
         with open(a.json, "w") as f:
             json.dump(results, f, indent=2)

@@ -229,6 +229,9 @@ pub fn random(m: &Model, p: &RandomProblem, sol: &RandomSolution) -> Value {
     if let Some(c) = &sol.mean_confidence {
         v["mean_confidence_95"] = json!(c.iter().collect::<Vec<_>>());
     }
+    if let Some(r) = sol.residual {
+        v["residual"] = json!(r);
+    }
     v
 }
 

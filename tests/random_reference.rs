@@ -92,6 +92,10 @@ fn lyapunov_and_spectral_agree_on_random_chains() {
         assert!(rc <= 1e-8, "n = {n}: correlation vs lyapunov {rc:e}");
         let rcv = rel(c.velocity_dispersion.as_ref().unwrap(), a.velocity_dispersion.as_ref().unwrap());
         assert!(rcv <= 1e-8, "n = {n}: correlation velocities {rcv:e}");
+        // the Lyapunov solver reports its equation's residual; the quadratures solve none
+        let res = a.residual.expect("lyapunov reports its residual");
+        assert!(res <= 1e-13, "n = {n}: lyapunov's residual {res:.1e}");
+        assert!(b.residual.is_none() && c.residual.is_none(), "n = {n}: a quadrature reported a residual");
         // a covariance: symmetric, positive semi-definite
         assert!((&a.dispersion - a.dispersion.transpose()).amax() <= 1e-12 * a.dispersion.amax());
         assert!(a.dispersion.symmetric_eigenvalues().iter().all(|l| *l >= -1e-10 * a.dispersion.amax()));
@@ -372,5 +376,9 @@ fn modal_on_its_sparse_basis_agrees_with_lyapunov_on_large_chains() {
         assert!(r <= 1e-8, "n = {n}: modal vs lyapunov {r:e}");
         let rv = rel(b.velocity_dispersion.as_ref().unwrap(), a.velocity_dispersion.as_ref().unwrap());
         assert!(rv <= 1e-8, "n = {n}: velocities {rv:e}");
+        for s in [&a, &b] {
+            let res = s.residual.unwrap_or_else(|| panic!("{} reports no residual", s.method));
+            assert!(res <= 1e-13, "n = {n}: {}'s residual {res:.1e}", s.method);
+        }
     }
 }

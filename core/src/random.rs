@@ -108,6 +108,11 @@ pub struct RandomSolution {
     pub confidence: Option<DMatrix<f64>>,
     /// `K_qq(tau) = E[q(t + tau) q(t)^T]` at the problem's lags.
     pub correlation: Vec<DMatrix<f64>>,
+    /// Where the method solves the Lyapunov equation $F X + X F^T + G Q G^T = 0$ of the
+    /// system augmented with its excitations' shaping filters (and, for statistical
+    /// linearization, its last linear step's): an estimate of its relative residual
+    /// $\|F X + X F^T + G Q G^T\|_F / (2 \|F\|_F \|X\|_F + \|G Q G^T\|_F)$.
+    pub residual: Option<f64>,
 }
 
 impl RandomProblem {

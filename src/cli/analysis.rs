@@ -282,6 +282,9 @@ fn print_random(m: &Model, p: &imita::RandomProblem, sol: &imita::RandomSolution
         let diag: Vec<String> = (0..n).map(|i| format!("{:.6e}", k[(i, i)])).collect();
         println!("  K_qq({t}) diagonal: {}", diag.join(", "));
     }
+    if let Some(r) = sol.residual {
+        println!("  relative residual of the Lyapunov equation (estimated): {r:.1e}");
+    }
     if !p.ignored.is_empty() {
         println!("deterministic excitations left out (they add a mean response): {}", p.ignored.join(", "));
     }

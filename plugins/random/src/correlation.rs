@@ -219,6 +219,7 @@ impl Solver<RandomProblem> for Correlation {
         }
         Ok(RandomSolution {
             method: self.name().into(),
+            residual: None,
             dispersion: (&dq + dq.transpose()) * 0.5,
             velocity_dispersion: Some((&dv + dv.transpose()) * 0.5),
             iterations: 1,

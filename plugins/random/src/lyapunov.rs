@@ -172,6 +172,37 @@ pub fn lyapunov_with(
     Ok((&x + x.transpose()) * 0.5)
 }
 
+/// An estimate of the relative residual of a symmetric solution `x` of
+/// $F X + X F^T + G Q G^T = 0$,
+/// $$ \rho = \frac{\|F X + X F^T + G Q G^T\|_F}{2 \|F\|_F \|X\|_F + \|G Q G^T\|_F}, $$
+/// from [`RESIDUAL_PROBES`] sign vectors $z$ (for any $A$, $E\,|A z|^2 = \|A\|_F^2$):
+/// $O(m^2)$ for order $m$, where forming the residual would be two products of order $m$
+/// (at order 2000, a third of the modal method's work). $\|G Q G^T\|_F^2 =
+/// \operatorname{tr}((G^T G Q)^2)$ for a symmetric $Q$.
+pub fn residual_estimate(
+    f: &DMatrix<f64>,
+    x: &DMatrix<f64>,
+    g: nalgebra::DMatrixView<'_, f64>,
+    q: &DMatrix<f64>,
+) -> f64 {
+    let z = sign_probes(f.nrows(), RESIDUAL_PROBES);
+    let r = f * (x * &z) + x * (f.transpose() * &z) + g * (q * (g.transpose() * &z));
+    let r_norm = (r.norm_squared() / z.ncols() as f64).sqrt();
+    let gqg_norm = {
+        let a = g.transpose() * g * q;
+        (&a * &a).trace().max(0.0).sqrt()
+    };
+    r_norm / (2.0 * f.norm() * x.norm() + gqg_norm)
+}
+
+/// The sign vectors [`residual_estimate`] applies the residual to.
+pub const RESIDUAL_PROBES: usize = 4;
+
+/// `k` columns of signs from [`imita_core::linalg::probes`] (deterministic Rademacher-like probes).
+pub(crate) fn sign_probes(m: usize, k: usize) -> DMatrix<f64> {
+    imita_core::linalg::probes(m, k).map(|x| if x < 0.0 { -1.0 } else { 1.0 })
+}
+
 impl Solver<RandomProblem> for Lyapunov {
     fn name(&self) -> &'static str {
         "lyapunov"
@@ -306,8 +337,10 @@ impl Augmented {
             .iter()
             .map(|&t| (imita_core::linalg::expm(&(&self.f * t)) * &x).view((0, 0), (n, n)).into_owned())
             .collect();
+        let residual = Some(residual_estimate(&self.f, &x, self.g.as_view(), &self.q));
         RandomSolution {
             method: method.into(),
+            residual,
             dispersion: x.view((0, 0), (n, n)).into_owned(),
             velocity_dispersion: Some(x.view((n, n), (n, n)).into_owned()),
             iterations: 1,
@@ -339,5 +372,37 @@ mod tests {
         let x = lyapunov(&f, &r).unwrap();
         let res = &f * &x + &x * f.transpose() + &r;
         assert!(res.amax() < 1e-13, "{}", res.amax());
+    }
+
+    /// The probe estimate of the relative residual is within a factor of three of the
+    /// residual formed in full, for seeded stable matrices and solutions perturbed by a
+    /// known amount (from 1e-12 to 1e-3, so that the residual is not rounding alone); and
+    /// the solution itself has an estimate below 1e-14.
+    #[test]
+    fn residual_estimate_is_within_a_factor_of_three_of_the_formed_residual() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for &m in &[3usize, 8, 20, 60] {
+            let a = DMatrix::from_fn(m, m, |_, _| rng.random_range(-1.0..1.0));
+            let shift = a.clone().complex_eigenvalues().iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
+            let f = a - DMatrix::identity(m, m) * (shift + 0.3);
+            let g = DMatrix::from_fn(m, 2, |_, _| rng.random_range(-1.0..1.0));
+            let q = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![2.0, 0.5]));
+            let r = &g * &q * g.transpose();
+            let x = lyapunov(&f, &r).unwrap();
+            let exact =
+                |x: &DMatrix<f64>| (&f * x + x * f.transpose() + &r).norm() / (2.0 * f.norm() * x.norm() + r.norm());
+            let own = residual_estimate(&f, &x, g.as_view(), &q);
+            assert!(own < 1e-14, "m = {m}: {own:.1e}");
+            for &delta in &[1e-12, 1e-8, 1e-3] {
+                let e = DMatrix::from_fn(m, m, |_, _| rng.random_range(-1.0..1.0));
+                let xp = &x + (&e + e.transpose()) * (delta * x.amax());
+                let (est, formed) = (residual_estimate(&f, &xp, g.as_view(), &q), exact(&xp));
+                assert!(
+                    est > formed / 3.0 && est < formed * 3.0,
+                    "m = {m}, delta = {delta:e}: {est:.2e} against {formed:.2e}"
+                );
+            }
+        }
     }
 }

@@ -33,7 +33,7 @@ use imita_core::{AnalysisError, Context, Solver, Unsupported, C64};
 use imita_modal::pencil::SparsePencil;
 use nalgebra::DMatrix;
 
-use crate::lyapunov::{block_sylvester, singular_sum, Augmented, Lyapunov};
+use crate::lyapunov::{block_sylvester, residual_estimate, sign_probes, singular_sum, Augmented, Lyapunov};
 
 /// The modal Lyapunov method.
 #[derive(Debug, Clone, Copy, Default)]
@@ -280,30 +280,12 @@ fn modal_on(
         }
     }
     let xb = congruence(&v, &y);
-    // the residual in balanced coordinates, F_b X_b + X_b F_b^T + D^-1 R D^-1 (X_b symmetric),
-    // estimated from four sign probes z (E |A z|^2 = |A|_F^2): O(m^2), where forming it
-    // was a third of the method's products
-    let gb = rhs.columns(0, sources);
-    let z = sign_probes(m, 4);
-    let fz = fb.transpose() * &z;
-    let r = fb * (&xb * &z) + &xb * fz + gb * (q * (gb.transpose() * &z));
-    let res_norm = (r.norm_squared() / z.ncols() as f64).sqrt();
-    let rb_norm = {
-        // |G Q G^T|_F^2 = tr((G^T G Q)^2) for symmetric Q
-        let gtg = gb.transpose() * gb;
-        let a = &gtg * q;
-        (&a * &a).trace().max(0.0).sqrt()
-    };
-    let res = res_norm / (2.0 * fb.norm() * xb.norm() + rb_norm);
+    // the residual in balanced coordinates, F_b X_b + X_b F_b^T + D^-1 R D^-1
+    let res = residual_estimate(fb, &xb, rhs.columns(0, sources), q);
     if !(res <= MAX_RESIDUAL) {
         return Err(refuse(format!("its residual {res:.1e} exceeds {MAX_RESIDUAL:.0e} (a nearly defective F)")));
     }
     Ok(DMatrix::from_fn(m, m, |i, j| xb[(i, j)] * d[i] * d[j]))
-}
-
-/// `k` columns of signs from [`imita_core::linalg::probes`] (deterministic Rademacher-like probes).
-fn sign_probes(m: usize, k: usize) -> DMatrix<f64> {
-    imita_core::linalg::probes(m, k).map(|x| if x < 0.0 { -1.0 } else { 1.0 })
 }
 
 /// $V Y V^T$ for a symmetric $Y$: $W = V Y$, then only the lower triangle of $W V^T$, in

@@ -164,6 +164,7 @@ impl Solver<RandomProblem> for MonteCarlo {
                 let zero = est.mean.amax() <= 1e-3 * est.cov.diagonal().map(|x| x.max(0.0).sqrt()).max();
                 return Ok(RandomSolution {
                     method: self.name().into(),
+                    residual: None,
                     dispersion: est.cov,
                     mean: (!zero).then_some(est.mean),
                     mean_confidence: Some(est.mean_half),
