@@ -389,6 +389,55 @@ mod tests {
         assert!(a.amax() < 10.0, "balanced norm {}", a.amax());
     }
 
+    /// What balancing promises, checked on its output alone (orders 2 to 300, so both the
+    /// in-place and the gathered sweeps; entries spanning 1e-30..1e30): `D` is powers of
+    /// two, the result is exactly $D^{-1} A D$, and it is a fixed point. No row and column
+    /// pair could lose 5 % of $c_i + r_i$ (their off-diagonal 1-norms) by a factor of two
+    /// either way. So every row's norm is within 7/3 of its column's.
+    #[test]
+    fn balancing_leaves_every_row_within_seven_thirds_of_its_column_norm() {
+        let mut state = 0x0bad_cafe_f00d_1234u64;
+        let mut next = move || {
+            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for case in 0..40 {
+            let n = 2 + (case * 53) % 299;
+            let density = [1.0, 0.2, 0.03][case % 3];
+            let a0 = DMatrix::from_fn(n, n, |_, _| {
+                if next() < density {
+                    (next() - 0.5) * 10f64.powf(60.0 * next() - 30.0)
+                } else {
+                    0.0
+                }
+            });
+            let mut a = a0.clone();
+            let d = balance(&mut a);
+            for (j, &dj) in d.iter().enumerate() {
+                let mantissa = dj.to_bits() & ((1u64 << 52) - 1);
+                assert!(dj > 0.0 && mantissa == 0, "case {case}: d_{j} = {dj:e} is not a power of two");
+                for i in 0..n {
+                    let expect = if i == j { a0[(i, j)] } else { a0[(i, j)] * dj / d[i] };
+                    assert_eq!(a[(i, j)].to_bits(), expect.to_bits(), "case {case}: entry ({i}, {j})");
+                }
+            }
+            for i in 0..n {
+                let c: f64 = (0..n).filter(|&k| k != i).map(|k| a[(k, i)].abs()).sum();
+                let r: f64 = (0..n).filter(|&k| k != i).map(|k| a[(i, k)].abs()).sum();
+                if c == 0.0 || r == 0.0 {
+                    continue;
+                }
+                let (s, slack) = (c + r, 1.0 - 1e-12);
+                assert!(2.0 * c + r / 2.0 >= 0.95 * s * slack, "case {case}, n = {n}, i = {i}: doubling would pay");
+                assert!(c / 2.0 + 2.0 * r >= 0.95 * s * slack, "case {case}, n = {n}, i = {i}: halving would pay");
+                assert!(r <= 7.0 / 3.0 * c / slack && c <= 7.0 / 3.0 * r / slack, "case {case}: c = {c:e}, r = {r:e}");
+            }
+        }
+    }
+
     #[test]
     fn balancing_by_gathered_nonzeros_equals_scaling_in_place_bit_for_bit() {
         // seeded (splitmix64): dense and sparse matrices whose entries span 1e-60..1e60,
