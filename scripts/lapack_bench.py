@@ -17,8 +17,10 @@ solution's relative residual ||F X + X F^T + R||_F / (2 ||F||_F ||X||_F + ||R||_
 scipy's formed here in full, imita's as imita reports it (its JSON `residual`, estimated
 from four sign probes; the unit test residual_estimate_is_within_a_factor_of_three_of_the_formed_residual
 holds the estimate to the formed one). Above 1e-10 a residual is marked "ABOVE 1e-10".
-`--ill` adds a chain built so that its modal basis is ill-conditioned
-(two nearly critically damped, nearly coincident modes in every cell).
+`--ill` adds a chain with nearly critically damped cells (built to make the modal basis
+ill-conditioned; `modal` on the sparse pencil's shapes still applies, kappa below 1e7), and
+`--critical` one whose modal basis is ill-conditioned beyond `modal`'s bound: every body
+critically damped on the ground and weakly coupled, every mode one of a nearly defective pair.
 
 Run: python3 scripts/lapack_bench.py [--orders 1000 2000] [--repeats 3]
 It creates a virtual environment with numpy and scipy (.venv-bench) when they are missing,
@@ -50,11 +52,26 @@ def ensure_numpy():
     os.execv(py, [py] + sys.argv)
 
 
-def chain_model(bodies, ill=False, forces=1):
-    """A chain of `bodies` masses with `forces` correlation-type random forces; the TOML text."""
+def chain_model(bodies, ill=False, forces=1, critical=False):
+    """A chain of `bodies` masses with `forces` correlation-type random forces; the TOML text.
+
+    `critical`: every body critically damped on the ground (c = 2 sqrt(k m)) and coupled to
+    its neighbour by a spring of a thousandth of its ground stiffness, so that every mode is
+    one of a nearly defective pair and the modal basis is ill-conditioned (`modal` refuses)."""
     out = ['[model]', f'name = "chain{bodies}"', 'structure = "chain"']
     for i in range(bodies):
         out += ['[[bodies]]', f'name = "b{i}"', f'mass = {float(i % 5 + 1)}']
+    if critical:
+        for i in range(bodies):
+            m, k = float(i % 5 + 1), [1e4, 2e4, 3e4][i % 3]
+            out += ['[[links]]', f'name = "g{i}"', f'bodies = ["b{i}", "ground"]', f'stiffness = {k}',
+                    f'damping = {2.0 * (k * m) ** 0.5}']
+            if i > 0:
+                out += ['[[links]]', f'name = "k{i}"', f'bodies = ["b{i}", "b{i - 1}"]', f'stiffness = {1e-3 * k}',
+                        'damping = 0.0']
+        out += ['[[excitations]]', 'name = "f"', 'kind = "random"', f'body = "b{3 % bodies}"',
+                'correlation = { variance = 1.0, alpha = 1.0, beta = 5.0 }']
+        return "\n".join(out) + "\n"
     for i in range(bodies):
         other = "ground" if i == 0 else f"b{i - 1}"
         k = [1e4, 2e4, 3e4][i % 3]
@@ -164,7 +181,9 @@ def main():
     ap.add_argument("--imita", default=os.path.join(ROOT, "target", "release", "imita"))
     ap.add_argument("--lyapunov", nargs="+", default=["auto", "lyapunov", "modal"],
                     help="imita random methods to time (auto: the engine's own choice)")
-    ap.add_argument("--ill", action="store_true", help="also the ill-conditioned chain")
+    ap.add_argument("--ill", action="store_true", help="also the chain with nearly critically damped cells")
+    ap.add_argument("--critical", action="store_true",
+                    help="also the chain of critically damped bodies, whose modal basis is ill-conditioned")
     ap.add_argument("--eigen-only", action="store_true",
                     help="time the eigen analyses alone (no Lyapunov equations)")
     ap.add_argument("--linalg", default="auto", help="imita eigen's --linalg")
@@ -186,12 +205,14 @@ def main():
     except Exception:
         print("?")
     results = []
-    cases = [(o, False) for o in a.orders] + ([(o, True) for o in a.orders] if a.ill else [])
-    for order, ill in cases:
+    cases = ([(o, "") for o in a.orders] + ([(o, "ill") for o in a.orders] if a.ill else [])
+             + ([(o, "critical") for o in a.orders] if a.critical else []))
+    for order, variant in cases:
         bodies = order // 2
-        path = os.path.join(workdir, f"chain{bodies}{'-ill' if ill else ''}.toml")
+        ill = variant == "ill"
+        path = os.path.join(workdir, f"chain{bodies}{'-' + variant if variant else ''}.toml")
         with open(path, "w") as f:
-            f.write(chain_model(bodies, ill))
+            f.write(chain_model(bodies, ill, critical=variant == "critical"))
         M, B, C, W, F, R = matrices(path)
         common = [path, "--no-db", "--json"]
         linalg = [] if a.linalg == "auto" else ["--linalg", a.linalg]
@@ -236,7 +257,7 @@ def main():
         if X is not None:
             fro = np.linalg.norm
             residual["scipy"] = float(fro(F @ X + X @ F.T + R) / (2 * fro(F) * fro(X) + fro(R)))
-        label = f"{order}{' (ill-conditioned)' if ill else ''}"
+        label = f"{order}{({'ill': ' (nearly critically damped cells)', 'critical': ' (critically damped bodies)'}).get(variant, '')}"
         print(f"\nstate order {label}: seconds, median of {a.repeats}")
         for k, v in med.items():
             note = ""
@@ -255,7 +276,7 @@ def main():
         if residual:
             print("  Lyapunov residuals: " + ", ".join(
                 f"{m} {r:.1e}" + (" ABOVE 1e-10" if not r <= 1e-10 else "") for m, r in residual.items()))
-        results.append({"order": order, "ill": ill, "median_s": med, "eigen_error": err_vals,
+        results.append({"order": order, "variant": variant or "chain", "median_s": med, "eigen_error": err_vals,
                         "shapes_error": err_vecs, "dispersion_error": lyap, "residual": residual})
     if a.json:
         with open(a.json, "w") as f:

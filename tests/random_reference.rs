@@ -382,3 +382,40 @@ fn modal_on_its_sparse_basis_agrees_with_lyapunov_on_large_chains() {
         }
     }
 }
+
+/// Every body critically damped on the ground and weakly coupled (the bench's `--critical`
+/// chain at 50 bodies): each mode is one of a nearly defective pair, so the eigenvector
+/// basis is ill-conditioned and `modal` refuses, saying why. The automatic choice still
+/// answers (by `lyapunov`), and that answer has a small residual and agrees with the
+/// correlation method's quadrature, which needs no basis.
+#[test]
+fn nearly_defective_chain_is_refused_by_modal_and_solved_by_the_automatic_choice() {
+    let e = Engine::new().unwrap();
+    let mut s = String::from("[model]\nname = \"critical chain\"\nstructure = \"chain\"\n");
+    let n = 50;
+    for i in 0..n {
+        s += &format!("[[bodies]]\nname = \"b{i}\"\nmass = {}\n", (i % 5 + 1) as f64);
+    }
+    for i in 0..n {
+        let (m, k) = ((i % 5 + 1) as f64, [1e4, 2e4, 3e4][i % 3]);
+        s += &format!(
+            "[[links]]\nname = \"g{i}\"\nbodies = [\"b{i}\", \"ground\"]\nstiffness = {k}\ndamping = {}\n",
+            2.0 * (k * m).sqrt()
+        );
+        if i > 0 {
+            s +=
+                &format!("[[links]]\nname = \"k{i}\"\nbodies = [\"b{i}\", \"b{}\"]\nstiffness = {}\n", i - 1, 1e-3 * k);
+        }
+    }
+    s += "[[excitations]]\nname = \"f\"\nkind = \"random\"\nbody = \"b3\"\ncorrelation = { variance = 1.0, alpha = 1.0, beta = 5.0 }\n";
+    let model = e.parse_model("critical.toml", &s).unwrap_or_else(|err| panic!("{err}\n{s}"));
+    let refused = e.random(&model, Some("modal"), 1e-11).map(|_| ()).unwrap_err().to_string();
+    assert!(refused.contains("ill-conditioned"), "{refused}");
+    let (_, auto) = e.random(&model, None, 1e-11).unwrap();
+    assert_eq!(auto.method, "lyapunov");
+    let res = auto.residual.expect("lyapunov reports its residual");
+    assert!(res <= 1e-13, "residual {res:.1e}");
+    let quadrature = solve(&e, &model, "correlation");
+    let r = rel(&auto.dispersion, &quadrature.dispersion);
+    assert!(r <= 1e-8, "lyapunov against correlation: {r:.1e}");
+}
