@@ -385,11 +385,12 @@ fn modal_on_its_sparse_basis_agrees_with_lyapunov_on_large_chains() {
 
 /// Every body critically damped on the ground and weakly coupled (the bench's `--critical`
 /// chain at 50 bodies): each mode is one of a nearly defective pair, so the eigenvector
-/// basis is ill-conditioned and `modal` refuses, saying why. The automatic choice still
-/// answers (by `lyapunov`), and that answer has a small residual and agrees with the
-/// correlation method's quadrature, which needs no basis.
+/// basis is ill-conditioned. `modal` refuses, saying why, where the backend's basis exceeds
+/// its bound (faer's does, kappa near 1e13; LAPACK's stays below it) and is right where it
+/// answers. The automatic choice answers either way. Every answer has a small residual and
+/// agrees with the correlation method's quadrature, which needs no basis.
 #[test]
-fn nearly_defective_chain_is_refused_by_modal_and_solved_by_the_automatic_choice() {
+fn nearly_defective_chain_is_refused_or_solved_right_by_modal_and_solved_by_the_automatic_choice() {
     let e = Engine::new().unwrap();
     let mut s = String::from("[model]\nname = \"critical chain\"\nstructure = \"chain\"\n");
     let n = 50;
@@ -409,13 +410,16 @@ fn nearly_defective_chain_is_refused_by_modal_and_solved_by_the_automatic_choice
     }
     s += "[[excitations]]\nname = \"f\"\nkind = \"random\"\nbody = \"b3\"\ncorrelation = { variance = 1.0, alpha = 1.0, beta = 5.0 }\n";
     let model = e.parse_model("critical.toml", &s).unwrap_or_else(|err| panic!("{err}\n{s}"));
-    let refused = e.random(&model, Some("modal"), 1e-11).map(|_| ()).unwrap_err().to_string();
-    assert!(refused.contains("ill-conditioned"), "{refused}");
-    let (_, auto) = e.random(&model, None, 1e-11).unwrap();
-    assert_eq!(auto.method, "lyapunov");
-    let res = auto.residual.expect("lyapunov reports its residual");
-    assert!(res <= 1e-13, "residual {res:.1e}");
     let quadrature = solve(&e, &model, "correlation");
-    let r = rel(&auto.dispersion, &quadrature.dispersion);
-    assert!(r <= 1e-8, "lyapunov against correlation: {r:.1e}");
+    let mut answers = vec![e.random(&model, None, 1e-11).unwrap().1];
+    match e.random(&model, Some("modal"), 1e-11) {
+        Err(err) => assert!(err.to_string().contains("ill-conditioned"), "{err}"),
+        Ok((_, s)) => answers.push(s),
+    }
+    for s in &answers {
+        let res = s.residual.unwrap_or_else(|| panic!("{} reports no residual", s.method));
+        assert!(res <= 1e-13, "{}: residual {res:.1e}", s.method);
+        let r = rel(&s.dispersion, &quadrature.dispersion);
+        assert!(r <= 1e-8, "{} against correlation: {r:.1e}", s.method);
+    }
 }
