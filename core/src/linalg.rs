@@ -374,6 +374,17 @@ fn solve_pade(u: &DMatrix<f64>, v: &DMatrix<f64>) -> Option<DMatrix<f64>> {
 mod tests {
     use super::*;
 
+    /// Seeded uniform numbers in [0, 1) (splitmix64), for the balancing tests.
+    fn uniform(mut state: u64) -> impl FnMut() -> f64 {
+        move || {
+            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     #[test]
     fn balancing_is_a_similarity_that_evens_row_and_column_norms() {
         let a0 = DMatrix::from_row_slice(3, 3, &[1.0, 1e6, 0.0, 1e-6, 2.0, 1e6, 0.0, 1e-6, 3.0]);
@@ -396,14 +407,7 @@ mod tests {
     /// either way. So every row's norm is within 7/3 of its column's.
     #[test]
     fn balancing_leaves_every_row_within_seven_thirds_of_its_column_norm() {
-        let mut state = 0x0bad_cafe_f00d_1234u64;
-        let mut next = move || {
-            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = state;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniform(0x0bad_cafe_f00d_1234);
         for case in 0..40 {
             let n = 2 + (case * 53) % 299;
             let density = [1.0, 0.2, 0.03][case % 3];
@@ -442,14 +446,7 @@ mod tests {
     fn balancing_by_gathered_nonzeros_equals_scaling_in_place_bit_for_bit() {
         // seeded (splitmix64): dense and sparse matrices whose entries span 1e-60..1e60,
         // with empty rows and columns, and one with a NaN and one with an infinity
-        let mut state = 0x1234_5678_9abc_def0u64;
-        let mut next = move || {
-            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = state;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniform(0x1234_5678_9abc_def0);
         for case in 0..60 {
             let n = 1 + (case * 37) % 148;
             let density = [1.0, 0.3, 0.08][case % 3];
