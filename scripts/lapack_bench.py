@@ -179,7 +179,7 @@ def main():
     ap.add_argument("--orders", type=int, nargs="+", default=[1000, 2000], help="state orders (2 x bodies)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--imita", default=os.path.join(ROOT, "target", "release", "imita"))
-    ap.add_argument("--lyapunov", nargs="+", default=["auto", "lyapunov", "modal"],
+    ap.add_argument("--lyapunov", nargs="+", default=["auto", "lyapunov", "modal", "sign"],
                     help="imita random methods to time (auto: the engine's own choice)")
     ap.add_argument("--ill", action="store_true", help="also the chain with nearly critically damped cells")
     ap.add_argument("--critical", action="store_true",

@@ -6,7 +6,7 @@
 //! (seeded random chains: non-classically damped with correlation-type
 //! excitations for `random`; proportionally damped for `eigen`, where both
 //! eigen methods apply; forced with piecewise-linear links for `transient`;
-//! random well-conditioned matrices for the four `linalg` operations), times
+//! random well-conditioned matrices for the seven `linalg` operations), times
 //! every applicable method (the median of several repeats) and stores the
 //! records. The kinds take turns, so a budget that runs out leaves none empty.
 //!
@@ -279,14 +279,18 @@ impl Engine {
             let n = f.n;
             let g = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
             let spd = &g * g.transpose() + DMatrix::identity(n, n) * n as f64;
+            let spd_congruence = spd.clone();
             let general = &g + DMatrix::identity(n, n) * (2.0 * n as f64).sqrt();
             let b = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+
             return Ok(Case::Linalg(vec![
                 (LINALG_OPS[0].into(), general.clone(), b.clone()),
                 (LINALG_OPS[1].into(), spd.clone(), b),
                 (LINALG_OPS[2].into(), general.clone(), DMatrix::zeros(0, 0)),
                 (LINALG_OPS[3].into(), spd, DMatrix::zeros(0, 0)),
-                (LINALG_OPS[4].into(), general, DMatrix::zeros(0, 0)),
+                (LINALG_OPS[4].into(), general.clone(), DMatrix::zeros(0, 0)),
+                (LINALG_OPS[5].into(), general.clone(), DMatrix::zeros(0, 0)),
+                (LINALG_OPS[6].into(), general, spd_congruence),
             ]));
         }
         let text = synthetic_model(kind, f, seed);
@@ -351,6 +355,8 @@ impl Engine {
                                 "linalg.solve-spd" => l.solve_spd(a, b).map(|_| ()),
                                 "linalg.eigen" => l.eigen(a).map(|_| ()),
                                 "linalg.schur" => l.schur(a).map(|_| ()),
+                                "linalg.inverse" => l.inverse(a).map(|_| ()),
+                                "linalg.congruence" => l.congruence(a, b).map(|_| ()),
                                 _ => l.eigen_symmetric(a).map(|_| ()),
                             }
                         };

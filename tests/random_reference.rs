@@ -23,7 +23,7 @@ fn white_noise_sdof_matches_the_closed_form() {
         let text = format!("[model]\nname = \"sdof\"\nstructure = \"chain\"\n[[bodies]]\nname = \"m\"\nmass = {m}\n[[links]]\nname = \"k\"\nbodies = [\"m\", \"ground\"]\nstiffness = {k}\ndamping = {c}\n[[excitations]]\nname = \"w\"\nkind = \"random\"\nbody = \"m\"\nwhite = {{ intensity = {s0} }}\n");
         let model = e.parse_model("sdof.toml", &text).unwrap();
         let (vx, vv) = (std::f64::consts::PI * s0 / (k * c), std::f64::consts::PI * s0 / (m * c));
-        for (method, tol) in [("lyapunov", 1e-12), ("correlation", 1e-10), ("spectral", 1e-8)] {
+        for (method, tol) in [("lyapunov", 1e-12), ("sign", 1e-12), ("correlation", 1e-10), ("spectral", 1e-8)] {
             let s = solve(&e, &model, method);
             assert!((s.dispersion[(0, 0)] - vx).abs() <= tol * vx, "{method}: {} vs {vx}", s.dispersion[(0, 0)]);
             let d = s.velocity_dispersion.unwrap()[(0, 0)];
@@ -87,11 +87,19 @@ fn lyapunov_and_spectral_agree_on_random_chains() {
         assert!(r <= 1e-6, "n = {n}: spectral vs lyapunov {r:e}");
         let rv = rel(b.velocity_dispersion.as_ref().unwrap(), a.velocity_dispersion.as_ref().unwrap());
         assert!(rv <= 1e-6, "n = {n}: velocities {rv:e}");
+        // the two Lyapunov solvers and the quadrature agree to 1e-12 or so (at most 8.8e-13
+        // here); Bartels-Stewart on the unbalanced F had been 1.3e-9 off them at n = 25
+        let g = solve(&e, &model, "sign");
+        let rg = rel(&g.dispersion, &a.dispersion);
+        assert!(rg <= 1e-10, "n = {n}: sign vs lyapunov {rg:e}");
+        let rgv = rel(g.velocity_dispersion.as_ref().unwrap(), a.velocity_dispersion.as_ref().unwrap());
+        assert!(rgv <= 1e-10, "n = {n}: sign velocities {rgv:e}");
+        assert!(g.residual.is_some_and(|r| r <= 1e-13), "n = {n}: sign's residual {:?}", g.residual);
         let c = solve(&e, &model, "correlation");
         let rc = rel(&c.dispersion, &a.dispersion);
-        assert!(rc <= 1e-8, "n = {n}: correlation vs lyapunov {rc:e}");
+        assert!(rc <= 1e-10, "n = {n}: correlation vs lyapunov {rc:e}");
         let rcv = rel(c.velocity_dispersion.as_ref().unwrap(), a.velocity_dispersion.as_ref().unwrap());
-        assert!(rcv <= 1e-8, "n = {n}: correlation velocities {rcv:e}");
+        assert!(rcv <= 1e-10, "n = {n}: correlation velocities {rcv:e}");
         // the Lyapunov solver reports its equation's residual; the quadratures solve none
         let res = a.residual.expect("lyapunov reports its residual");
         assert!(res <= 1e-13, "n = {n}: lyapunov's residual {res:.1e}");
@@ -153,7 +161,7 @@ fn correlation_excited_two_dof_matches_brute_force_quadrature() {
         let hinv = z.try_inverse().unwrap();
         var += 2.0 * hinv[(1, 1)].norm_sqr() * s(w) * (1.0 + w * w) * h;
     }
-    for method in ["lyapunov", "correlation", "spectral"] {
+    for method in ["lyapunov", "sign", "correlation", "spectral"] {
         let sol = solve(&e, &model, method);
         assert!((sol.dispersion[(1, 1)] - var).abs() <= 1e-6 * var, "{method}: {} vs {var}", sol.dispersion[(1, 1)]);
     }
@@ -218,6 +226,9 @@ at = [1.5, 0.0]
         let b = solve(&e, &model, "spectral");
         let r = rel(&b.dispersion, &a.dispersion);
         assert!(r <= 1e-6, "{}: {r:e}", model.name);
+        let g = solve(&e, &model, "sign");
+        let rg = rel(&g.dispersion, &a.dispersion);
+        assert!(rg <= 1e-10, "{}: sign vs lyapunov {rg:e}", model.name);
         let c = solve(&e, &model, "correlation");
         let rc = rel(&c.dispersion, &a.dispersion);
         assert!(rc <= 1e-8, "{}: correlation {rc:e}", model.name);
@@ -364,7 +375,7 @@ fn damped_by_energy_never_certifies_a_mode_below_the_ratio() {
 /// the mechanical pencil's shapes and the shaping filters' sparse solves (no dense
 /// eigenvectors); it must still agree with Bartels-Stewart.
 #[test]
-fn modal_on_its_sparse_basis_agrees_with_lyapunov_on_large_chains() {
+fn modal_on_its_sparse_basis_and_sign_agree_with_lyapunov_on_large_chains() {
     let e = Engine::new().unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(77);
     for (n, nh) in [(80usize, 1usize), (120, 3), (200, 2)] {
@@ -372,11 +383,14 @@ fn modal_on_its_sparse_basis_agrees_with_lyapunov_on_large_chains() {
         let model = e.parse_model("chain.toml", &text).unwrap_or_else(|err| panic!("{err}\n{text}"));
         let a = solve(&e, &model, "lyapunov");
         let b = solve(&e, &model, "modal");
-        let r = rel(&b.dispersion, &a.dispersion);
-        assert!(r <= 1e-8, "n = {n}: modal vs lyapunov {r:e}");
-        let rv = rel(b.velocity_dispersion.as_ref().unwrap(), a.velocity_dispersion.as_ref().unwrap());
-        assert!(rv <= 1e-8, "n = {n}: velocities {rv:e}");
-        for s in [&a, &b] {
+        let g = solve(&e, &model, "sign");
+        for (s, tol) in [(&b, 1e-8), (&g, 1e-10)] {
+            let r = rel(&s.dispersion, &a.dispersion);
+            assert!(r <= tol, "n = {n}: {} vs lyapunov {r:e}", s.method);
+            let rv = rel(s.velocity_dispersion.as_ref().unwrap(), a.velocity_dispersion.as_ref().unwrap());
+            assert!(rv <= tol, "n = {n}: {} velocities {rv:e}", s.method);
+        }
+        for s in [&a, &b, &g] {
             let res = s.residual.unwrap_or_else(|| panic!("{} reports no residual", s.method));
             assert!(res <= 1e-13, "n = {n}: {}'s residual {res:.1e}", s.method);
         }
@@ -387,10 +401,10 @@ fn modal_on_its_sparse_basis_agrees_with_lyapunov_on_large_chains() {
 /// chain at 50 bodies): each mode is one of a nearly defective pair, so the eigenvector
 /// basis is ill-conditioned. `modal` refuses, saying why, where the backend's basis exceeds
 /// its bound (faer's does, kappa near 1e13; LAPACK's stays below it) and is right where it
-/// answers. The automatic choice answers either way. Every answer has a small residual and
+/// answers. `sign`, which needs no basis, answers, and so does the automatic choice. Every answer has a small residual and
 /// agrees with the correlation method's quadrature, which needs no basis.
 #[test]
-fn nearly_defective_chain_is_refused_or_solved_right_by_modal_and_solved_by_the_automatic_choice() {
+fn nearly_defective_chain_is_refused_or_solved_right_by_modal_and_solved_by_sign_and_the_automatic_choice() {
     let e = Engine::new().unwrap();
     let mut s = String::from("[model]\nname = \"critical chain\"\nstructure = \"chain\"\n");
     let n = 50;
@@ -411,7 +425,7 @@ fn nearly_defective_chain_is_refused_or_solved_right_by_modal_and_solved_by_the_
     s += "[[excitations]]\nname = \"f\"\nkind = \"random\"\nbody = \"b3\"\ncorrelation = { variance = 1.0, alpha = 1.0, beta = 5.0 }\n";
     let model = e.parse_model("critical.toml", &s).unwrap_or_else(|err| panic!("{err}\n{s}"));
     let quadrature = solve(&e, &model, "correlation");
-    let mut answers = vec![e.random(&model, None, 1e-11).unwrap().1];
+    let mut answers = vec![e.random(&model, None, 1e-11).unwrap().1, solve(&e, &model, "sign")];
     match e.random(&model, Some("modal"), 1e-11) {
         Err(err) => assert!(err.to_string().contains("ill-conditioned"), "{err}"),
         Ok((_, s)) => answers.push(s),

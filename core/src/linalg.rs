@@ -37,6 +37,21 @@ pub trait DenseLinalg: Send + Sync {
     fn eigenvalues(&self, a: &DMatrix<f64>) -> Result<Vec<C64>, AnalysisError> {
         self.eigen(a).map(|e| e.values)
     }
+    /// The inverse of a general square `a` (LU with partial pivoting). The default solves
+    /// `a x = I`; a backend that inverts the triangular factors in place overrides it.
+    fn inverse(&self, a: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        self.solve(a, &DMatrix::identity(a.nrows(), a.nrows()))
+    }
+    /// The congruence $a q a^T$ of a symmetric `q` (how a covariance maps: $X = U Y U^T$),
+    /// symmetric to the last bit; an error where the shapes do not fit. The default is
+    /// nalgebra's two products (one thread); a backend with blocked parallel products, and
+    /// one that forms only a triangle of the second, overrides it.
+    fn congruence(&self, a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        congruence_shapes(a, q)?;
+        let mut x = a * q * a.transpose();
+        mirror_lower(&mut x);
+        Ok(x)
+    }
     /// The real Schur form $a = Q T Q^T$ ($Q$ orthogonal, $T$ quasi-upper-triangular with
     /// 1x1 and 2x2 diagonal blocks, no ordering): `(Q, T)`, for Bartels-Stewart. A backend
     /// without one says [`AnalysisError::Unsupported`] (the default), and the caller uses its own.
@@ -47,6 +62,37 @@ pub trait DenseLinalg: Send + Sync {
     /// Eigenvalues (ascending) and orthonormal eigenvectors of a symmetric matrix
     /// (only its lower triangle is read).
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError>;
+}
+
+/// The error of a congruence $a q a^T$ whose shapes do not fit ($q$ square, of $a$'s column count).
+pub fn congruence_shapes(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<(), AnalysisError> {
+    if q.nrows() == q.ncols() && q.nrows() == a.ncols() {
+        Ok(())
+    } else {
+        Err(AnalysisError::Numerical(format!(
+            "congruence a q a^T: a is {}x{}, q {}x{}",
+            a.nrows(),
+            a.ncols(),
+            q.nrows(),
+            q.ncols()
+        )))
+    }
+}
+
+/// Copy the strict lower triangle of a square `x` onto its upper one (a symmetric result
+/// formed as a triangle), block by block so that both sides stay in cache.
+pub fn mirror_lower(x: &mut DMatrix<f64>) {
+    const B: usize = 64;
+    let n = x.nrows().min(x.ncols());
+    for jb in (0..n).step_by(B) {
+        for ib in (jb..n).step_by(B) {
+            for j in jb..(jb + B).min(n) {
+                for i in ib.max(j + 1)..(ib + B).min(n) {
+                    x[(j, i)] = x[(i, j)];
+                }
+            }
+        }
+    }
 }
 
 /// `k` probe vectors of length `n` (the columns), entries in $[-1, 1)$ from the additive

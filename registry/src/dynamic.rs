@@ -409,6 +409,12 @@ impl DenseLinalg for HostLinalg<'_> {
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
         host_guard("linalg.eigen_symmetric", || self.0.eigen_symmetric(a))
     }
+    fn inverse(&self, a: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        host_guard("linalg.inverse", || self.0.inverse(a))
+    }
+    fn congruence(&self, a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        host_guard("linalg.congruence", || self.0.congruence(a, q))
+    }
 }
 
 /// The registry's inner choice as a plugin sees it, likewise guarded.
@@ -531,6 +537,12 @@ impl DenseLinalg for GuardedLinalg {
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
         guard(&self.plugin, || self.inner.eigen_symmetric(a))
     }
+    fn inverse(&self, a: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        guard(&self.plugin, || self.inner.inverse(a))
+    }
+    fn congruence(&self, a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        guard(&self.plugin, || self.inner.congruence(a, q))
+    }
 }
 
 /// Constructors that panic yield a method that reports the panic on every call.
@@ -568,6 +580,12 @@ impl DenseLinalg for Failed {
         Err(self.error())
     }
     fn eigen_symmetric(&self, _: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
+        Err(self.error())
+    }
+    fn inverse(&self, _: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        Err(self.error())
+    }
+    fn congruence(&self, _: &DMatrix<f64>, _: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
         Err(self.error())
     }
 }

@@ -194,11 +194,18 @@ impl Selector {
 }
 
 /// The linear algebra operations timed and chosen separately.
-pub const LINALG_OPS: [&str; 5] =
-    ["linalg.solve", "linalg.solve-spd", "linalg.eigen", "linalg.eigen-symmetric", "linalg.schur"];
+pub const LINALG_OPS: [&str; 7] = [
+    "linalg.solve",
+    "linalg.solve-spd",
+    "linalg.eigen",
+    "linalg.eigen-symmetric",
+    "linalg.schur",
+    "linalg.inverse",
+    "linalg.congruence",
+];
 
-/// Whether backend `b` has operation `op` (one of [`LINALG_OPS`]): every backend has the
-/// first four; the real Schur form is optional, probed on a 1x1 matrix.
+/// Whether backend `b` has operation `op` (one of [`LINALG_OPS`]): every backend has all
+/// but the fifth; the real Schur form is optional, probed on a 1x1 matrix.
 pub fn backend_has(b: &dyn DenseLinalg, op: &str) -> bool {
     op != LINALG_OPS[4] || !matches!(b.schur(&DMatrix::identity(1, 1)), Err(AnalysisError::Unsupported { .. }))
 }
@@ -252,6 +259,12 @@ impl DenseLinalg for Selected {
     }
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
         self.choice(LINALG_OPS[3], a.nrows()).eigen_symmetric(a)
+    }
+    fn inverse(&self, a: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        self.choice(LINALG_OPS[5], a.nrows()).inverse(a)
+    }
+    fn congruence(&self, a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        self.choice(LINALG_OPS[6], a.ncols()).congruence(a, q)
     }
 }
 

@@ -2,9 +2,10 @@
 //! OpenBLAS (Debian's `libopenblas-dev`), the library numpy and scipy call.
 //! `dgesv` (LU), `dposv` (Cholesky), `dgeev` (eigenvalues, and right eigenvectors
 //! by back-substitution on the Schur form: backward stable), `dsyevd`
-//! (symmetric, divide and conquer) and `dgees` (the real Schur form, for
-//! Bartels-Stewart). Matrices are column-major on both sides, so nalgebra's
-//! storage is handed over as it is.
+//! (symmetric, divide and conquer), `dgees` (the real Schur form, for
+//! Bartels-Stewart) and BLAS `dgemm` (the congruence $a q a^T$); the inverse is `dgesv` on the
+//! identity. Matrices are column-major on both sides, so nalgebra's storage is handed
+//! over as it is.
 
 use imita_core::{AnalysisError, DenseLinalg, Eigen, C64};
 use nalgebra::DMatrix;
@@ -14,6 +15,21 @@ type Select = Option<extern "C" fn(*const f64, *const f64) -> c_int>;
 
 #[link(name = "openblas")]
 extern "C" {
+    fn dgemm_(
+        transa: *const c_char,
+        transb: *const c_char,
+        m: *const c_int,
+        n: *const c_int,
+        k: *const c_int,
+        alpha: *const f64,
+        a: *const f64,
+        lda: *const c_int,
+        b: *const f64,
+        ldb: *const c_int,
+        beta: *const f64,
+        c: *mut f64,
+        ldc: *const c_int,
+    );
     fn dgesv_(
         n: *const c_int,
         nrhs: *const c_int,
@@ -286,6 +302,29 @@ impl DenseLinalg for Lapack {
 
     fn schur(&self, a: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
         with_stack(|| Lapack::schur_form(a))
+    }
+
+    /// Two BLAS `dgemm`s (OpenBLAS's threads), $P = a q$ and $P a^T$, the result's lower
+    /// triangle mirrored.
+    fn congruence(&self, a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        imita_core::linalg::congruence_shapes(a, q)?;
+        let (p, m) = (a.nrows(), a.ncols());
+        let mut aq = DMatrix::zeros(p, m);
+        let mut out = DMatrix::zeros(p, p);
+        if p == 0 || m == 0 {
+            return Ok(out);
+        }
+        let (pi, mi) = (dim(p)?, dim(m)?);
+        let (no, tr) = (ch(b'N'), ch(b'T'));
+        with_stack(|| {
+            // SAFETY: column-major operands of the stated shapes, leading dimensions their row counts
+            unsafe {
+                dgemm_(&no, &no, &pi, &mi, &mi, &1.0, a.as_ptr(), &pi, q.as_ptr(), &mi, &0.0, aq.as_mut_ptr(), &pi);
+                dgemm_(&no, &tr, &pi, &pi, &mi, &1.0, aq.as_ptr(), &pi, a.as_ptr(), &pi, &0.0, out.as_mut_ptr(), &pi);
+            }
+        });
+        imita_core::linalg::mirror_lower(&mut out);
+        Ok(out)
     }
 }
 

@@ -259,6 +259,11 @@ extern "C" fn deflation_window(n: usize, _active: usize) -> usize {
     }
 }
 
+/// The work $m k n$ of a product from which faer's product runs on all of rayon's threads
+/// (order 128 for square factors). Measured on two cores, best of three: two threads took
+/// 0.71x one thread's time at order 128, 0.57x at 300, 0.48x at 1000, and 1.43x at 64.
+const MATMUL_PARALLEL_WORK: usize = 128 * 128 * 128;
+
 /// One thread below [`PARALLEL_ORDER`], all of rayon's threads from it: every faer call
 /// here names its parallelism (faer's global default, with its `rayon` feature, is all
 /// threads at every size).
@@ -403,6 +408,64 @@ impl DenseLinalg for Faer {
         faer_evd(a, false).map(|(values, _)| values)
     }
 
+    fn inverse(&self, a: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        use faer::linalg::lu::partial_pivoting::{factor, inverse};
+        check_finite(a)?;
+        let n = a.nrows();
+        if a.ncols() != n {
+            return Err(AnalysisError::Numerical(format!("inverse of a {n}x{} matrix", a.ncols())));
+        }
+        let par = parallelism(n);
+        let mut lu = to_faer(a);
+        let mut out = DMatrix::zeros(n, n);
+        let (mut perm, mut perm_inv) = (vec![0usize; n], vec![0usize; n]);
+        let mut mem = dyn_stack::MemBuffer::new(dyn_stack::StackReq::any_of(&[
+            factor::lu_in_place_scratch::<usize, f64>(n, n, par, Default::default()),
+            inverse::inverse_scratch::<usize, f64>(n, par),
+        ]));
+        on_workers(par, || {
+            let stack = dyn_stack::MemStack::new(&mut mem);
+            let (_, p) = factor::lu_in_place(lu.as_mut(), &mut perm, &mut perm_inv, par, stack, Default::default());
+            let dst = faer::MatMut::from_column_major_slice_mut(out.as_mut_slice(), n, n);
+            inverse::inverse(dst, lu.as_ref(), lu.as_ref(), p, par, stack);
+        });
+        if out.iter().all(|v| v.is_finite()) {
+            Ok(out)
+        } else {
+            Err(singular("LU found a zero pivot"))
+        }
+    }
+
+    /// faer's blocked products, $P = a q$ and the lower triangle of $P a^T$ (half a
+    /// product), mirrored; on all of rayon's threads from [`MATMUL_PARALLEL_WORK`].
+    fn congruence(&self, a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
+        use faer::linalg::matmul::triangular::{self, BlockStructure};
+        imita_core::linalg::congruence_shapes(a, q)?;
+        let (p, m) = (a.nrows(), a.ncols());
+        let threads = rayon::current_num_threads();
+        let par =
+            if p * m * m >= MATMUL_PARALLEL_WORK && threads > 1 { faer::Par::rayon(threads) } else { faer::Par::Seq };
+        let mut aq = DMatrix::zeros(p, m);
+        let dst = faer::MatMut::from_column_major_slice_mut(aq.as_mut_slice(), p, m);
+        faer::linalg::matmul::matmul(dst, faer::Accum::Replace, view(a), view(q), 1.0, par);
+        let mut out = DMatrix::zeros(p, p);
+        let dst = faer::MatMut::from_column_major_slice_mut(out.as_mut_slice(), p, p);
+        let rect = BlockStructure::Rectangular;
+        triangular::matmul(
+            dst,
+            BlockStructure::TriangularLower,
+            faer::Accum::Replace,
+            view(&aq),
+            rect,
+            view(a).transpose(),
+            rect,
+            1.0,
+            par,
+        );
+        imita_core::linalg::mirror_lower(&mut out);
+        Ok(out)
+    }
+
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
         check_finite(a)?;
         let n = a.nrows();
@@ -540,6 +603,35 @@ mod tests {
     }
 
     /// Every backend, on seeded random matrices: small residuals, and the same eigenvalues.
+    /// Every backend's inverse and congruence against the definitions, on seeded matrices
+    /// of orders 0 to 200 (faer's products go parallel from order 128) and rectangular
+    /// congruences; the congruence symmetric to the last bit, misfit shapes an error.
+    #[test]
+    fn inverses_and_congruences_are_right_and_symmetric_on_every_backend() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for &(p, m) in &[(0usize, 0usize), (1, 1), (3, 5), (7, 7), (40, 33), (200, 200)] {
+            let a = DMatrix::from_fn(p, m, |_, _| rng.random_range(-1.0..1.0));
+            let g = DMatrix::from_fn(m, m, |_, _| rng.random_range(-1.0..1.0));
+            let q = &g * g.transpose();
+            let want = &a * &q * a.transpose();
+            let sq = DMatrix::from_fn(m, m, |_, _| rng.random_range(-1.0..1.0)) + DMatrix::identity(m, m) * 3.0;
+            for be in backends() {
+                let x = be.congruence(&a, &q).unwrap();
+                let err = (&x - &want).amax() / want.amax().max(f64::MIN_POSITIVE);
+                assert!(err <= 1e-13, "{} {p}x{m}: congruence off by {err:.1e}", be.name());
+                assert!(x == x.transpose(), "{} {p}x{m}: congruence not symmetric", be.name());
+                let inv = be.inverse(&sq).unwrap();
+                let off = (&sq * &inv - DMatrix::identity(m, m)).amax();
+                assert!(off <= 1e-12, "{} order {m}: A A^-1 - I = {off:.1e}", be.name());
+            }
+        }
+        for be in backends() {
+            let e = be.congruence(&DMatrix::zeros(2, 3), &DMatrix::zeros(2, 2)).unwrap_err();
+            assert!(e.to_string().contains("a is 2x3, q 2x2"), "{}: {e}", be.name());
+            assert!(be.inverse(&DMatrix::zeros(3, 3)).is_err(), "{}: the inverse of zero", be.name());
+        }
+    }
+
     #[test]
     fn backends_agree_on_seeded_random_matrices() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);

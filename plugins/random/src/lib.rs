@@ -9,6 +9,9 @@
 //! - [`modal::Modal`] (`modal`): the same Lyapunov equation on the real eigenvector
 //!   basis of the augmented system; about half of Bartels-Stewart's work, refusing
 //!   (so that `lyapunov` takes over) where that basis is ill-conditioned.
+//! - [`sign::Sign`] (`sign`): the same Lyapunov equation by the scaled Newton iteration
+//!   for the matrix sign function: inverses and products only (level 3), no eigenvector
+//!   basis, so it holds where `modal` refuses.
 //! - [`spectral::Spectral`] (`spectral`): adaptive quadrature of the response
 //!   spectral density; any density, delays.
 //! - [`correlation::Correlation`] (`correlation`): the seed's time-domain
@@ -25,6 +28,7 @@ pub mod correlation;
 pub mod lyapunov;
 pub mod modal;
 pub mod montecarlo;
+pub mod sign;
 pub mod spectral;
 pub mod statlin;
 
@@ -114,6 +118,9 @@ fn make_lyapunov() -> Box<dyn Solver<RandomProblem>> {
 fn make_modal() -> Box<dyn Solver<RandomProblem>> {
     Box::new(modal::Modal)
 }
+fn make_sign() -> Box<dyn Solver<RandomProblem>> {
+    Box::new(sign::Sign)
+}
 fn make_correlation() -> Box<dyn Solver<RandomProblem>> {
     Box::new(correlation::Correlation)
 }
@@ -138,6 +145,12 @@ pub fn lyapunov_cost(f: &Features) -> f64 {
 pub fn modal_cost(f: &Features) -> f64 {
     let m = (2 * f.n + 2 * f.n_h) as f64;
     3e-5 + 1e-9 * m * m * m
+}
+/// Prior (seconds): some twenty Newton steps of order m = 2n + 2 n_h, each an inverse
+/// and two products (about 6 m^3 flops; 0.15 s a step at m = 1000 on two cores).
+pub fn sign_cost(f: &Features) -> f64 {
+    let m = (2 * f.n + 2 * f.n_h) as f64;
+    1e-4 + 3e-9 * m * m * m
 }
 /// Prior (seconds): an eigenproblem of order 2n, 2n complex solves of order n,
 /// and the V_P / V_M solves of order 2n per source.
@@ -165,6 +178,9 @@ handles: "correlation-type and white excitations, bonded without delay", prior_c
 submit! { Entry { name: "modal", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
 description: "shaping filters + Lyapunov equation on the real eigenvector basis (refuses an ill-conditioned one)",
 handles: "correlation-type and white excitations, bonded without delay", prior_cost: modal_cost, factory: Factory::Random(make_modal) } }
+submit! { Entry { name: "sign", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
+description: "shaping filters + Lyapunov equation by the Newton iteration for the matrix sign function (inverses and products)",
+handles: "correlation-type and white excitations, bonded without delay", prior_cost: sign_cost, factory: Factory::Random(make_sign) } }
 submit! { Entry { name: "correlation", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
 description: "the original time-domain correlation method (two correlation equations, stitched at tau = 0)",
 handles: "correlation-type and white excitations, bonded without delay", prior_cost: correlation_cost, factory: Factory::Random(make_correlation) } }

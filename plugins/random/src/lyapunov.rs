@@ -1,7 +1,7 @@
 //! `lyapunov`: the system augmented with the shaping filters of its
 //! excitations, $\dot z = F z + G w$, whose stationary covariance solves
 //! $F X + X F^T + G Q G^T = 0$; solved by Bartels-Stewart on the real Schur form
-//! $F = U T U^T$ (block back-substitution over the quasi-triangular $T$).
+//! $F = U T U^T$ of the balanced $F$ (block back-substitution over the quasi-triangular $T$).
 
 use imita_core::random::{RandomProblem, RandomSolution};
 use imita_core::{AnalysisError, Context, Shaping, Solver, Unsupported};
@@ -95,7 +95,9 @@ pub fn lyapunov(f: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<DMatrix<f64>, Anal
 }
 
 /// [`lyapunov`] with the Schur form from `linalg` where it has one (LAPACK's `dgees`),
-/// else nalgebra's.
+/// else nalgebra's, on the balanced $F_b = D^{-1} F D$ ($R_b = D^{-1} R D^{-1}$, $X = D X_b D$;
+/// unbalanced, the velocity dispersions of seeded chains of 10 to 25 bodies had come out
+/// 1e-10 to 1.3e-9 away from the correlation quadrature's, balanced 3e-13).
 ///
 /// With $F = U T U^T$ and $C = -U^T R U$, $T Y + Y T^T = C$ is solved for $Y$ block
 /// column by block column from the last (1x1 and 2x2 blocks of $T$): the columns to the
@@ -104,6 +106,19 @@ pub fn lyapunov(f: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<DMatrix<f64>, Anal
 /// C_{ij}$ solved and taken from the rows above it, $C_{<i,j} \mathrel{-}= T_{<i,i} Y_{ij}$
 /// (contiguous columns of $T$). $X = U Y U^T$.
 pub fn lyapunov_with(
+    f: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    linalg: Option<&dyn imita_core::DenseLinalg>,
+) -> Result<DMatrix<f64>, AnalysisError> {
+    let mut fb = f.clone();
+    let d = imita_core::linalg::balance(&mut fb);
+    let rb = DMatrix::from_fn(f.nrows(), f.nrows(), |i, j| r[(i, j)] / (d[i] * d[j]));
+    let xb = bartels_stewart(&fb, &rb, linalg)?;
+    Ok(DMatrix::from_fn(f.nrows(), f.nrows(), |i, j| xb[(i, j)] * d[i] * d[j]))
+}
+
+/// Bartels-Stewart on `f` as it is (see [`lyapunov_with`]).
+fn bartels_stewart(
     f: &DMatrix<f64>,
     r: &DMatrix<f64>,
     linalg: Option<&dyn imita_core::DenseLinalg>,
@@ -121,8 +136,13 @@ pub fn lyapunov_with(
             .unpack(),
     };
     let bl = blocks(&t);
+    // the congruences U^T R U and U Y U^T by the backend's products where there is one
+    let congruence = |a: &DMatrix<f64>, q: &DMatrix<f64>| match linalg {
+        Some(l) => l.congruence(a, q),
+        None => Ok(a * q * a.transpose()),
+    };
     // y holds the right-hand side, and the solution where it is final
-    let mut y = -(u.transpose() * r * &u);
+    let mut y = -congruence(&u.transpose(), r)?;
     // a diagonal block of T as a 2x2 array
     let block = |s0: usize, size: usize| {
         let mut b = [[0.0; 2]; 2];
@@ -168,7 +188,8 @@ pub fn lyapunov_with(
             }
         }
     }
-    let x = &u * y * u.transpose();
+    let y = (&y + y.transpose()) * 0.5;
+    let x = congruence(&u, &y)?;
     Ok((&x + x.transpose()) * 0.5)
 }
 

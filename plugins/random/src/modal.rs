@@ -185,7 +185,7 @@ fn modal_on(
     ctx: &Context<'_>,
 ) -> Result<DMatrix<f64>, AnalysisError> {
     let m = fb.nrows();
-    let refuse = |why: String| AnalysisError::Numerical(format!("modal: {why} (use lyapunov)"));
+    let refuse = |why: String| AnalysisError::Numerical(format!("modal: {why} (use lyapunov or sign)"));
     // the real basis and the blocks of Lambda
     let mut v = DMatrix::<f64>::zeros(m, m);
     // Lambda's blocks: (start, size, eigenvalue, the block)
