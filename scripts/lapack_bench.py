@@ -12,7 +12,8 @@ filter), and times, interleaved, median of --repeats:
 
 imita is timed as a whole process, as a user runs it (start-up, parsing, assembly and
 the checks included). Agreement is checked: eigenvalues against LAPACK's (relative),
-dispersions against scipy's (relative to the largest). Beside them, each Lyapunov
+dispersions against scipy's (relative to the largest) and imita's methods against each
+other (scipy's Bartels-Stewart does not balance F, imita's does). Beside them, each Lyapunov
 solution's relative residual ||F X + X F^T + R||_F / (2 ||F||_F ||X||_F + ||R||_F):
 scipy's formed here in full, imita's as imita reports it (its JSON `residual`, estimated
 from four sign probes; the unit test residual_estimate_is_within_a_factor_of_three_of_the_formed_residual
@@ -243,6 +244,7 @@ def main():
         lyap = {}
         picked = {}
         residual = {}
+        answers = {}
         for m in a.lyapunov:
             out = outs[f"imita random {m}"]
             if isinstance(out, Exception):
@@ -252,6 +254,7 @@ def main():
             picked[m] = doc["method"]
             residual[m] = doc.get("residual", float("nan"))
             d = np.array(doc["dispersion"])
+            answers[m] = d
             ref_d = X[:n, :n]
             lyap[m] = float(np.abs(d - ref_d).max() / np.abs(ref_d).max())
         if X is not None:
@@ -273,6 +276,12 @@ def main():
         print(f"  agreement: eigenvalues {err_vals:.1e} (values) {err_vecs:.1e} (shapes) relative to LAPACK; "
               + ", ".join(f"{m} dispersion {e:.1e}" for m, e in lyap.items() if not isinstance(e, str))
               + " relative to scipy")
+        if len(answers) > 1:
+            # imita's methods against each other (scipy's Bartels-Stewart, unbalanced, may be the one off)
+            names = sorted(answers)
+            spread = max(float(np.abs(answers[p] - answers[q]).max() / np.abs(answers[q]).max())
+                         for p in names for q in names if p < q)
+            print(f"  imita's methods ({', '.join(names)}) agree with each other to {spread:.1e}")
         if residual:
             print("  Lyapunov residuals: " + ", ".join(
                 f"{m} {r:.1e}" + (" ABOVE 1e-10" if not r <= 1e-10 else "") for m, r in residual.items()))

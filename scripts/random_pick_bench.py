@@ -24,7 +24,7 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "scripts"))
 from lapack_bench import chain_model  # noqa: E402  (the same chains, with more forces)
-METHODS = ["lyapunov", "modal", "correlation", "spectral"]
+METHODS = ["lyapunov", "modal", "sign", "correlation", "spectral"]
 
 
 def run(exe, args):

@@ -248,13 +248,21 @@ extern "C" fn shift_count(n: usize, _active: usize) -> usize {
     }
 }
 
-/// The aggressive-early-deflation window to go with [`shift_count`].
+/// The aggressive-early-deflation window to go with [`shift_count`]. From order 400 a window
+/// of 40 rather than 32: on the balanced state matrices of the bench's chains (one thread,
+/// median of five) 40 was level with 32 at orders 500 and 1000 (0.073 against 0.073 s,
+/// 0.399 against 0.395 s; the `--ill` chain 0.351 against 0.347 s) and faster on the
+/// critically damped chain, whose nearly defective pairs deflate slowly (0.030 against
+/// 0.044 s, 0.182 against 0.239 s); at order 300 it cost the chain 9%. Windows of 63 and
+/// more at order 1000 made faer's QR crawl on the critically damped chain (minutes: its
+/// deflation window reordering, `schur_swap_22`, without progress).
 extern "C" fn deflation_window(n: usize, _active: usize) -> usize {
     match n {
         0..30 => 2,
         30..60 => 4,
         60..150 => 10,
-        150..PARALLEL_ORDER => 32,
+        150..400 => 32,
+        400..PARALLEL_ORDER => 40,
         _ => 64,
     }
 }
