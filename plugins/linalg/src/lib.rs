@@ -445,7 +445,7 @@ impl DenseLinalg for Faer {
     }
 
     /// faer's blocked products, $P = a q$ and the lower triangle of $P a^T$ (half a
-    /// product), mirrored; on all of rayon's threads from [`MATMUL_PARALLEL_WORK`].
+    /// product), mirrored; on all of rayon's threads from the work `MATMUL_PARALLEL_WORK`.
     fn congruence(&self, a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
         use faer::linalg::matmul::triangular::{self, BlockStructure};
         imita_core::linalg::congruence_shapes(a, q)?;
