@@ -110,11 +110,25 @@ pub fn lyapunov_with(
     r: &DMatrix<f64>,
     linalg: Option<&dyn imita_core::DenseLinalg>,
 ) -> Result<DMatrix<f64>, AnalysisError> {
+    let (fb, rb, d) = balanced(f, r);
+    let xb = bartels_stewart(&fb, &rb, linalg)?;
+    Ok(unbalanced(&xb, &d, 1.0))
+}
+
+/// The equation $F X + X F^T + R = 0$ balanced: $F_b = D^{-1} F D$ by
+/// [`imita_core::linalg::balance`] and $R_b = D^{-1} R D^{-1}$, with `d` the diagonal of $D$.
+/// Its solution $X_b$ maps back by [`unbalanced`].
+pub(crate) fn balanced(f: &DMatrix<f64>, r: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>, nalgebra::DVector<f64>) {
     let mut fb = f.clone();
     let d = imita_core::linalg::balance(&mut fb);
     let rb = DMatrix::from_fn(f.nrows(), f.nrows(), |i, j| r[(i, j)] / (d[i] * d[j]));
-    let xb = bartels_stewart(&fb, &rb, linalg)?;
-    Ok(DMatrix::from_fn(f.nrows(), f.nrows(), |i, j| xb[(i, j)] * d[i] * d[j]))
+    (fb, rb, d)
+}
+
+/// $X = s\, D X_b D$: a solution of the [`balanced`] equation in the model's coordinates,
+/// times `scale`.
+pub(crate) fn unbalanced(xb: &DMatrix<f64>, d: &nalgebra::DVector<f64>, scale: f64) -> DMatrix<f64> {
+    DMatrix::from_fn(xb.nrows(), xb.ncols(), |i, j| scale * xb[(i, j)] * d[i] * d[j])
 }
 
 /// Bartels-Stewart on `f` as it is (see [`lyapunov_with`]).

@@ -28,7 +28,7 @@ use imita_core::random::{RandomProblem, RandomSolution};
 use imita_core::{AnalysisError, Context, DenseLinalg, Solver, Unsupported};
 use nalgebra::DMatrix;
 
-use crate::lyapunov::{residual_estimate, Augmented, Lyapunov};
+use crate::lyapunov::{balanced, residual_estimate, unbalanced, Augmented, Lyapunov};
 use crate::modal::MAX_RESIDUAL;
 
 /// The sign-function Lyapunov method.
@@ -76,9 +76,7 @@ pub fn sign_lyapunov(
     linalg: &dyn DenseLinalg,
 ) -> Result<(DMatrix<f64>, usize), AnalysisError> {
     let m = f.nrows();
-    let mut a = f.clone();
-    let d = imita_core::linalg::balance(&mut a);
-    let mut q = DMatrix::from_fn(m, m, |i, j| r[(i, j)] / (d[i] * d[j]));
+    let (mut a, mut q, d) = balanced(f, r);
     let root_m = (m.max(1) as f64).sqrt();
     let mut scaled = true;
     let mut last = f64::INFINITY;
@@ -115,8 +113,7 @@ pub fn sign_lyapunov(
             return Err(AnalysisError::Singular { what: "sign iteration: an iterate is not finite".into() });
         }
         if e < 1e-15 || (e < 1e-8 && e >= last) {
-            let x = DMatrix::from_fn(m, m, |i, j| 0.5 * q[(i, j)] * d[i] * d[j]);
-            return Ok((x, step));
+            return Ok((unbalanced(&q, &d, 0.5), step));
         }
         if !scaled && change < 1e-12 {
             // settled on a sign that is not -I: an eigenvalue in the right half-plane
