@@ -36,16 +36,20 @@ pub const RAYLEIGH_MOVE: f64 = 1e-6;
 
 /// Eigenvalues closer than this, relative to the larger modulus, are one eigenvalue to
 /// the QR algorithm's accuracy: such a group (connected under this relation) gets a basis
-/// of its eigenspace.
-pub const EQUAL: f64 = 1e-12;
+/// of its eigenspace. (A fourfold eigenvalue of a 240-body chain, four uncoupled copies,
+/// comes out of the QR algorithm spread over 1.5e-12: at 1e-12 it fell into three groups
+/// whose shapes were dependent, smallest singular value 2e-6.)
+pub const EQUAL: f64 = 1e-11;
 
-/// Eigenvalues this close (relative) whose shapes come out parallel to within
-/// [`PARALLEL`] are one eigenspace found twice (equal eigenvalues the backend computed
-/// less accurately than [`EQUAL`]) and are solved again as one group.
+/// Eigenvalues this close (relative, connected under this relation) whose shapes come
+/// out dependent as a set ([`DEPENDENT`]) are one eigenspace found twice over (equal
+/// eigenvalues the backend computed less accurately than [`EQUAL`]) and are solved
+/// again as one group.
 pub const NEAR: f64 = 1e-8;
 
-/// $|u^H v|$ of two unit shapes at or above which they count as parallel.
-pub const PARALLEL: f64 = 1.0 - 1e-6;
+/// The smallest singular value of unit shapes side by side at or below which they are
+/// dependent (for two shapes: $|u^H v| \ge 1 - 10^{-6}$, parallel).
+pub const DEPENDENT: f64 = 1e-3;
 
 /// Inverse iteration steps tried before giving up.
 const STEPS: usize = 4;
@@ -204,9 +208,16 @@ impl SparsePencil {
     /// its centre by its diameter (so that the solves amplify its members alike), then
     /// Rayleigh-Ritz in the subspace $X$ found: the Ritz values $\theta$ of
     /// $X^H Q(\theta) X\, y = 0$ (linearized, order $2k$), each member taking the nearest
-    /// one, and $y$ the right singular vector of the $(d+1)$-th smallest singular value of
-    /// $X^H Q(\theta) X$ where $d$ earlier members took a Ritz value equal to $\theta$
-    /// (an eigenspace of dimension above one gets a basis, not one vector twice). Near
+    /// one. A Ritz value with no other within [`NEAR`] takes $y$ from its eigenvector
+    /// $[y; \theta y]$ of the linearization (one eigendecomposition for the group). Ritz
+    /// values within [`EQUAL`] of a cluster's first, $\theta_1$, take the right singular
+    /// vectors of $X^H Q(\theta_1) X$ in turn, smallest singular value first: one SVD per
+    /// cluster, and an eigenspace of dimension above one gets an orthonormal basis, not
+    /// one vector twice (measured on a critically damped chain of 500 bodies, clusters of
+    /// 33: backward errors 1e-15 to 1e-13, and all shapes 0.52 -> 0.41 s). A vector that
+    /// misses the bound is replaced by the right singular vector of the $(d+1)$-th smallest
+    /// singular value of $X^H Q(\theta) X$ at its own $\theta$, where $d$ earlier members
+    /// took a Ritz value equal to $\theta$ (within [`EQUAL`]). Near
     /// eigenvalues ([`NEAR`]) whose shapes still come out parallel (a backend that computes
     /// a double eigenvalue less accurately than [`EQUAL`]) are solved again as one group.
     /// The groups are independent and solved in parallel (a workspace per thread); each
@@ -234,18 +245,15 @@ impl SparsePencil {
                     shapes[j] = Some(x);
                 }
             }
-            // near eigenvalues of different groups whose shapes came out parallel: one
-            // eigenspace found twice; they are solved again as one group (within a group
-            // Rayleigh-Ritz separates the shapes, and parallel ones are the pencil's own:
-            // a nearly defective eigenvalue)
-            let twice: Vec<(usize, usize)> = near
-                .iter()
-                .copied()
-                .filter(|&(i, j)| group[i] != group[j])
-                .filter(|&(i, j)| match (&shapes[i], &shapes[j]) {
-                    (Some(u), Some(v)) => u.iter().zip(v).map(|(a, b)| a.conj() * b).sum::<C64>().norm() >= PARALLEL,
-                    _ => false,
-                })
+            // near eigenvalues of different groups whose shapes came out dependent as a
+            // set: one eigenspace found twice over; they are solved again as one group
+            // (within a group Rayleigh-Ritz separates the shapes, and dependent ones are
+            // the pencil's own: a nearly defective eigenvalue)
+            let twice: Vec<(usize, usize)> = groups(values.len(), &near)
+                .into_iter()
+                .filter(|set| set.iter().any(|&j| group[j] != group[set[0]]))
+                .filter(|set| dependent(set.iter().map(|&j| shapes[j].as_deref())))
+                .flat_map(|set| set.windows(2).map(|w| (w[0], w[1])).collect::<Vec<_>>())
                 .collect();
             if twice.is_empty() {
                 return shapes.into_iter().map(|x| x.map(DVector::from_vec)).collect();
@@ -308,9 +316,30 @@ impl SparsePencil {
         }
         linear.view_mut((k, 0), (k, k)).copy_from(&(-&inv * &c));
         linear.view_mut((k, k), (k, k)).copy_from(&(-&inv * &b));
-        let mut ritz: Vec<Option<C64>> = small_eigenvalues(&linear)?.into_iter().map(Some).collect();
+        let (thetas, vectors) = small_eigen(&linear)?;
+        // a Ritz value alone (no other within NEAR) has its y in its eigenvector of the
+        // linearization, [y; theta y] (the larger half is taken): one eigendecomposition
+        // for the group; Ritz values with near neighbours take singular vectors of the
+        // projected pencil, one SVD per cluster
+        let alone: Vec<bool> = (0..thetas.len())
+            .map(|p| {
+                thetas
+                    .iter()
+                    .enumerate()
+                    .all(|(q, t)| q == p || (t - thetas[p]).norm() > NEAR * t.norm().max(thetas[p].norm()))
+            })
+            .collect();
+        let mut ritz: Vec<Option<C64>> = thetas.iter().copied().map(Some).collect();
         let mut chosen: Vec<C64> = Vec::with_capacity(k);
+        let mut clusters: Vec<(C64, (Vec<usize>, nalgebra::DMatrix<C64>))> = Vec::new();
         let mut out = Vec::with_capacity(k);
+        let combine = |y: &[C64]| {
+            let mut x = vec![C64::new(0.0, 0.0); self.n];
+            for (col, w) in basis.iter().zip(y) {
+                x.iter_mut().zip(col).for_each(|(xi, ci)| *xi += ci * w);
+            }
+            normalize(&mut x).map(|_| x)
+        };
         for &j in members {
             // each member takes the nearest Ritz value not taken yet
             let target = values[j];
@@ -322,20 +351,37 @@ impl SparsePencil {
             let lambda = ritz[slot].take()?;
             let equal = chosen.iter().filter(|&&e| (e - lambda).norm() <= EQUAL * lambda.norm()).count();
             chosen.push(lambda);
-            let small = &a * (lambda * lambda) + &b * lambda + &c;
-            let svd = nalgebra::SVD::try_new(small, false, true, f64::EPSILON, SMALL_ITERATIONS)?;
-            let v_t = svd.v_t?;
-            let mut order: Vec<usize> = (0..k).collect();
-            order.sort_by(|&p, &q| svd.singular_values[p].total_cmp(&svd.singular_values[q]));
-            let y: Vec<C64> = v_t.row(*order.get(equal)?).iter().map(|z| z.conj()).collect();
-            let mut x = vec![C64::new(0.0, 0.0); self.n];
-            for (col, w) in basis.iter().zip(&y) {
-                x.iter_mut().zip(col).for_each(|(xi, ci)| *xi += ci * w);
+            if alone[slot] {
+                let half = if lambda.norm() > 1.0 { k } else { 0 };
+                let y: Vec<C64> = (0..k).map(|r| vectors[(half + r, slot)]).collect();
+                if let Some(x) = combine(&y).filter(|x| self.backward_error(lambda, x) <= BACKWARD_ERROR) {
+                    out.push(x);
+                    continue;
+                }
             }
-            normalize(&mut x)?;
-            if self.backward_error(lambda, &x) > BACKWARD_ERROR {
-                return None;
-            }
+            // in a cluster, the singular vectors of the projected pencil at its first Ritz
+            // value in turn (one SVD, independent shapes); where one of those misses the
+            // bound, the (equal + 1)-th smallest singular vector at this Ritz value itself
+            let at = match clusters.iter().position(|(e, _)| (e - lambda).norm() <= EQUAL * lambda.norm()) {
+                Some(at) => at,
+                None => {
+                    clusters.push((lambda, null_vectors(&a, &b, &c, lambda)?));
+                    clusters.len() - 1
+                }
+            };
+            let (order, v_t) = &mut clusters[at].1;
+            let shared = (!order.is_empty()).then(|| order.remove(0)).and_then(|row| combine(&conj_row(v_t, row)));
+            let x = match shared.filter(|x| self.backward_error(lambda, x) <= BACKWARD_ERROR) {
+                Some(x) => x,
+                None => {
+                    let (order, v_t) = null_vectors(&a, &b, &c, lambda)?;
+                    let x = combine(&conj_row(&v_t, *order.get(equal)?))?;
+                    if self.backward_error(lambda, &x) > BACKWARD_ERROR {
+                        return None;
+                    }
+                    x
+                }
+            };
             out.push(x);
         }
         Some(out)
@@ -392,24 +438,68 @@ fn orthonormal(basis: &mut [Vec<C64>]) -> Option<()> {
 /// default is no limit).
 const SMALL_ITERATIONS: usize = 10_000;
 
-/// The eigenvalues of a small complex matrix, by faer's QR algorithm: nalgebra's complex
-/// Schur form has no exceptional shifts and stalled for 11.6 s on one 14 x 14 projected
-/// pencil of a 1000-body chain, where faer takes microseconds.
-fn small_eigenvalues(m: &nalgebra::DMatrix<C64>) -> Option<Vec<C64>> {
+/// The right singular vectors of the projected pencil $\theta^2 a + \theta b + c$ (rows of
+/// $V^H$) and their order by increasing singular value.
+fn null_vectors(
+    a: &nalgebra::DMatrix<C64>,
+    b: &nalgebra::DMatrix<C64>,
+    c: &nalgebra::DMatrix<C64>,
+    theta: C64,
+) -> Option<(Vec<usize>, nalgebra::DMatrix<C64>)> {
+    let small = a * (theta * theta) + b * theta + c;
+    let svd = nalgebra::SVD::try_new(small, false, true, f64::EPSILON, SMALL_ITERATIONS)?;
+    let mut order: Vec<usize> = (0..a.nrows()).collect();
+    order.sort_by(|&p, &q| svd.singular_values[p].total_cmp(&svd.singular_values[q]));
+    Some((order, svd.v_t?))
+}
+
+/// Whether the `shapes` (all found) are dependent as a set: the smallest singular value
+/// of the unit shapes side by side at most [`DEPENDENT`] (the square root of the smallest
+/// eigenvalue of their Gram matrix, resolved far below that).
+fn dependent<'a>(shapes: impl Iterator<Item = Option<&'a [C64]>>) -> bool {
+    let Some(units) = shapes
+        .map(|x| {
+            let x = x?;
+            let size = norm(x);
+            Some(x.iter().map(|z| z / size).collect::<Vec<C64>>())
+        })
+        .collect::<Option<Vec<_>>>()
+    else {
+        return false;
+    };
+    let s = units.len();
+    let gram =
+        nalgebra::DMatrix::from_fn(s, s, |r, c| units[r].iter().zip(&units[c]).map(|(u, v)| u.conj() * v).sum::<C64>());
+    gram.symmetric_eigenvalues().min() <= DEPENDENT * DEPENDENT
+}
+
+/// Row `r` of $V^H$, conjugated: a right singular vector.
+fn conj_row(v_t: &nalgebra::DMatrix<C64>, r: usize) -> Vec<C64> {
+    v_t.row(r).iter().map(|z| z.conj()).collect()
+}
+
+/// The eigenvalues of a small complex matrix and its right eigenvectors (columns), by
+/// faer's QR algorithm: nalgebra's complex Schur form has no exceptional shifts and
+/// stalled for 11.6 s on one 14 x 14 projected pencil of a 1000-body chain, where faer
+/// takes microseconds.
+fn small_eigen(m: &nalgebra::DMatrix<C64>) -> Option<(Vec<C64>, faer::Mat<C64>)> {
     use faer::linalg::evd::{self, ComputeEigenvectors};
     let n = m.nrows();
     let a = faer::Mat::<C64>::from_fn(n, n, |i, j| m[(i, j)]);
     let mut s = faer::diag::Diag::<C64>::zeros(n);
+    let mut u = faer::Mat::<C64>::zeros(n, n);
     let mut mem = MemBuffer::new(evd::evd_scratch::<C64>(
         n,
         ComputeEigenvectors::No,
-        ComputeEigenvectors::No,
+        ComputeEigenvectors::Yes,
         Par::Seq,
         Default::default(),
     ));
-    evd::evd_cplx(a.as_ref(), s.as_mut(), None, None, Par::Seq, MemStack::new(&mut mem), Default::default()).ok()?;
+    let stack = MemStack::new(&mut mem);
+    evd::evd_cplx(a.as_ref(), s.as_mut(), None, Some(u.as_mut()), Par::Seq, stack, Default::default()).ok()?;
     let values: Vec<C64> = (0..n).map(|i| s[i]).collect();
-    values.iter().all(|z| z.is_finite()).then_some(values)
+    let finite = values.iter().all(|z| z.is_finite()) && (0..n).all(|j| (0..n).all(|i| u[(i, j)].is_finite()));
+    finite.then_some((values, u))
 }
 
 /// The pairs `(i, j)` of `values` within `tol` of each other, relative to the larger modulus.
@@ -548,7 +638,7 @@ mod tests {
             (-4.783926434717516, -1.2754778801548749e-17),
         ];
         let m = nalgebra::DMatrix::from_iterator(6, 6, entries.iter().map(|&(re, im)| C64::new(re, im)));
-        let values = small_eigenvalues(&m).expect("faer's QR converges");
+        let (values, _) = small_eigen(&m).expect("faer's QR converges");
         assert_eq!(values.len(), 6);
         let (k, c) = (2.2486552802e4, 4.7839264346);
         let root = |sign: f64| C64::new(-c / 2.0, sign * (k - c * c / 4.0).sqrt());
@@ -567,6 +657,12 @@ mod tests {
         for sys in [periodic_chain(240, 20, 12), twice(&periodic_chain(120, 20, 12))] {
             check_shapes(&sys);
         }
+    }
+
+    #[test]
+    fn a_fourfold_eigenvalue_gets_four_independent_shapes_by_the_sparse_path() {
+        // four uncoupled copies: every eigenvalue fourfold, its eigenspace of dimension 4
+        check_shapes(&twice(&twice(&periodic_chain(60, 20, 12))));
     }
 
     /// Every shape of `sys` from the sparse path, each held to a dense backward error,
@@ -598,5 +694,21 @@ mod tests {
             }
         }
         assert!(pairs > 0, "the chain has equal eigenvalues");
+        // and the shapes of each set of equal eigenvalues are independent as a set: the
+        // smallest singular value of their unit vectors side by side is far from zero
+        let links: Vec<(usize, usize)> = (0..values.len())
+            .flat_map(|i| (i + 1..values.len()).map(move |j| (i, j)))
+            .filter(|&(i, j)| (values[i] - values[j]).norm() <= 1e-10 * values[i].norm())
+            .collect();
+        for set in groups(values.len(), &links).into_iter().filter(|s| s.len() > 1) {
+            let side = DMatrix::from_fn(sys.n(), set.len(), |r, c| shapes[set[c]][r] / shapes[set[c]].norm());
+            let smallest = side.singular_values().min();
+            assert!(
+                smallest > 1e-3,
+                "{} equal eigenvalues near {}: shapes nearly dependent ({smallest:.1e})",
+                set.len(),
+                values[set[0]]
+            );
+        }
     }
 }
