@@ -149,18 +149,99 @@ fn shapes_of_large_sparse_chains_are_eigenvectors_with_every_backend() {
                 assert!(eta <= 1e-10, "trial {trial} {linalg}: shape of {l} has backward error {eta:.2e}");
                 shapes.push(x);
             }
-            // equal eigenvalues get independent shapes: no two shapes of (nearly) one
-            // eigenvalue are parallel
-            for i in 0..shapes.len() {
-                for j in i + 1..shapes.len() {
-                    let (li, lj) = (values[i], values[j]);
-                    if (li - lj).norm() <= 1e-8 * li.norm() {
-                        let (u, w) = (&shapes[i], &shapes[j]);
-                        let cos = u.dotc(w).norm() / (u.norm() * w.norm());
-                        assert!(cos < 1.0 - 1e-6, "trial {trial} {linalg}: modes {i}, {j} at {li} share one shape");
-                    }
-                }
+            assert_equal_eigenvalues_have_independent_shapes(&values, &shapes, &format!("trial {trial} {linalg}"));
+        }
+    }
+}
+
+/// Eigenvalues equal to 1e-10 (connected under that relation, found here from the
+/// values, not by the code under test) have shapes independent as a set: the smallest
+/// singular value of their unit shapes side by side is at least 1e-3 (for two shapes,
+/// not parallel to within 1e-6).
+fn assert_equal_eigenvalues_have_independent_shapes(values: &[C64], shapes: &[nalgebra::DVector<C64>], what: &str) {
+    let n = values.len();
+    let mut root: Vec<usize> = (0..n).collect();
+    fn find(root: &mut [usize], mut i: usize) -> usize {
+        while root[i] != i {
+            i = root[i];
+        }
+        i
+    }
+    for i in 0..n {
+        for j in i + 1..n {
+            if (values[i] - values[j]).norm() <= 1e-10 * values[i].norm() {
+                let (ri, rj) = (find(&mut root, i), find(&mut root, j));
+                root[ri.max(rj)] = ri.min(rj);
             }
+        }
+    }
+    let mut sets: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
+    for i in 0..n {
+        let r = find(&mut root, i);
+        sets.entry(r).or_default().push(i);
+    }
+    for set in sets.values().filter(|s| s.len() > 1) {
+        let side = DMatrix::from_fn(shapes[0].len(), set.len(), |r, c| shapes[set[c]][r] / shapes[set[c]].norm());
+        let smallest = side.singular_values().min();
+        assert!(
+            smallest >= 1e-3,
+            "{what}: {} equal eigenvalues at {} have dependent shapes (smallest singular value {smallest:.1e})",
+            set.len(),
+            values[set[0]]
+        );
+    }
+}
+
+/// `copies` uncoupled copies of one random chain of `n` bodies, each tied to ground:
+/// every eigenvalue of multiplicity `copies`.
+fn uncoupled_copies(rng: &mut ChaCha8Rng, n: usize, copies: usize) -> String {
+    let mut s = String::from("[model]\nname = \"copies\"\nstructure = \"chain\"\n");
+    let draw: Vec<(f64, f64, f64)> =
+        (0..n).map(|_| (rng.random_range(1.0..5.0), rng.random_range(1e4..3e4), rng.random_range(1.0..5.0))).collect();
+    for c in 0..copies {
+        for (i, (m, _, _)) in draw.iter().enumerate() {
+            s += &format!("[[bodies]]\nname = \"c{c}b{i}\"\nmass = {m}\n");
+        }
+    }
+    for c in 0..copies {
+        for (i, (_, k, d)) in draw.iter().enumerate() {
+            let other = if i == 0 { "ground".to_string() } else { format!("c{c}b{}", i - 1) };
+            s += &format!(
+                "[[links]]\nname = \"c{c}k{i}\"\nbodies = [\"c{c}b{i}\", \"{other}\"]\nstiffness = {k}\ndamping = {d}\n"
+            );
+        }
+    }
+    s
+}
+
+#[test]
+fn multiple_eigenvalues_get_independent_shapes_on_the_dense_and_the_sparse_path_with_every_backend() {
+    // 4 copies of 12 bodies (n = 48: the dense path) and 4 copies of 20 (n = 80: the
+    // sparse pencil): every eigenvalue fourfold, its eigenspace of dimension 4
+    let e = Engine::new().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    for bodies in [12, 20] {
+        let text = uncoupled_copies(&mut rng, bodies, 4);
+        let model = e.parse_model("copies.toml", &text).unwrap();
+        let sys = e.assemble(&model).unwrap();
+        let to_c = |m: &DMatrix<f64>| m.map(|x| C64::new(x, 0.0));
+        let (a, b, c) = (to_c(&sys.mass), to_c(&sys.damping), to_c(&sys.stiffness));
+        for linalg in ["faer", "nalgebra"] {
+            let opts = EigenOptions { method: Some("state-space".into()), linalg: Some(linalg.into()), shapes: true };
+            let sol = e.eigen(&model, &opts).unwrap();
+            assert_eq!(sol.modes.len(), 4 * bodies, "{bodies} bodies a copy, {linalg}");
+            let values = lambdas(&sol);
+            let shapes: Vec<nalgebra::DVector<C64>> =
+                sol.modes.iter().map(|m| nalgebra::DVector::from_vec(m.shape.clone().expect("a shape"))).collect();
+            for (l, x) in values.iter().zip(&shapes) {
+                let size = l.norm_sqr() * sys.mass.norm() + l.norm() * sys.damping.norm() + sys.stiffness.norm();
+                let eta = ((&a * (l * l) + &b * *l + &c) * x).norm() / (size * x.norm());
+                // the dense path's vectors carry the state matrix's rounding (eps times
+                // its norm, not the mode's size): 1.2e-10 measured at the lowest mode
+                let bound = if bodies * 4 < 64 { 1e-9 } else { 1e-10 };
+                assert!(eta <= bound, "{bodies} bodies a copy, {linalg}: shape of {l} has backward error {eta:.2e}");
+            }
+            assert_equal_eigenvalues_have_independent_shapes(&values, &shapes, &format!("{bodies} a copy, {linalg}"));
         }
     }
 }

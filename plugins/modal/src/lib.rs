@@ -114,12 +114,16 @@ impl Solver<EigenProblem> for StateSpace {
             }
         }
         let e = ctx.linalg.eigen(&w)?;
-        let mut modes = Vec::new();
-        for (j, &lambda) in e.values.iter().enumerate() {
-            if lambda.im < 0.0 {
-                continue;
-            }
-            let x = DVector::from_fn(n, |i, _| e.vectors[(n + i, j)] * d[n + i]);
+        let upper: Vec<usize> = (0..e.values.len()).filter(|&j| e.values[j].im >= 0.0).collect();
+        let mut shapes: Vec<DVector<C64>> =
+            upper.iter().map(|&j| DVector::from_fn(n, |i, _| e.vectors[(n + i, j)] * d[n + i])).collect();
+        if problem.shapes {
+            let lambdas: Vec<C64> = upper.iter().map(|&j| e.values[j]).collect();
+            pencil::SparsePencil::settle_multiple(sys, &lambdas, &mut shapes)?;
+        }
+        let mut modes = Vec::with_capacity(upper.len());
+        for (&j, x) in upper.iter().zip(shapes) {
+            let lambda = e.values[j];
             let lambda = if pays(lambda, norm) { refine_isolated(sys, &e.values, j, &x) } else { lambda };
             modes.push((lambda, problem.shapes.then_some(x)));
         }

@@ -74,22 +74,7 @@ impl SparsePencil {
         if n < 64 {
             return None;
         }
-        let mats = [&sys.mass, &sys.damping, &sys.stiffness];
-        let mut col_ptr = vec![0usize];
-        let mut row_idx = Vec::new();
-        let mut values = [Vec::new(), Vec::new(), Vec::new()];
-        for j in 0..n {
-            for i in 0..n {
-                if i == j || mats.iter().any(|m| m[(i, j)] != 0.0) {
-                    row_idx.push(i);
-                    for (v, m) in values.iter_mut().zip(mats) {
-                        v.push(m[(i, j)]);
-                    }
-                }
-            }
-            col_ptr.push(row_idx.len());
-        }
-        let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        let (pattern, values) = union_pattern(sys);
         let cholesky = faer::sparse::linalg::cholesky::factorize_symbolic_cholesky(
             pattern.as_ref(),
             faer::Side::Lower,
@@ -101,9 +86,55 @@ impl SparsePencil {
         if per_column * per_column > n as f64 / 16.0 {
             return None;
         }
+        Self::on(sys, pattern, values)
+    }
+
+    /// The pencil of `sys` whatever its size and fill: for the shapes of a multiple
+    /// eigenvalue, which the dense eigenvectors get wrong (see
+    /// [`SparsePencil::settle_multiple`]).
+    pub fn full(sys: &LinearSystem) -> Option<SparsePencil> {
+        let (pattern, values) = union_pattern(sys);
+        Self::on(sys, pattern, values)
+    }
+
+    fn on(sys: &LinearSystem, pattern: SymbolicSparseColMat<usize>, values: [Vec<f64>; 3]) -> Option<SparsePencil> {
         let symbolic = factorize_symbolic_lu(pattern.as_ref(), Default::default()).ok()?;
         let norms = [sys.mass.norm(), sys.damping.norm(), sys.stiffness.norm()];
-        Some(SparsePencil { n, pattern, values, norms, symbolic })
+        Some(SparsePencil { n: sys.n(), pattern, values, norms, symbolic })
+    }
+
+    /// Replaces the `shapes` of each group of equal eigenvalues (within [`EQUAL`], none
+    /// of them a rigid-body zero: below [`RIGID_FRACTION`](imita_core::eigen::RIGID_FRACTION)
+    /// of the largest) by the pencil's (see [`SparsePencil::shapes`]): the eigenvectors of
+    /// the state matrix at a multiple eigenvalue come out of the Schur form's back
+    /// substitution by near-zero divisors, inaccurate and dependent (four uncoupled
+    /// copies of a 12-body chain: backward errors up to 1.8e-4, in one plane). An error
+    /// where the pencil finds no shapes within [`BACKWARD_ERROR`].
+    pub fn settle_multiple(
+        sys: &LinearSystem,
+        values: &[C64],
+        shapes: &mut [DVector<C64>],
+    ) -> Result<(), imita_core::AnalysisError> {
+        let scale = values.iter().map(|l| l.norm()).fold(0.0, f64::max);
+        let rigid = imita_core::eigen::RIGID_FRACTION * scale;
+        let multiple: Vec<usize> = groups(values.len(), &near_pairs(values, EQUAL))
+            .into_iter()
+            .filter(|g| g.len() > 1 && g.iter().all(|&j| values[j].norm() > rigid))
+            .flatten()
+            .collect();
+        if multiple.is_empty() {
+            return Ok(());
+        }
+        let failed = || imita_core::AnalysisError::NoConvergence {
+            what: "the shapes of a multiple eigenvalue (inverse iteration on the pencil)".into(),
+        };
+        let pencil = Self::full(sys).ok_or_else(failed)?;
+        let lambdas: Vec<C64> = multiple.iter().map(|&j| values[j]).collect();
+        let found = pencil.shapes(&lambdas).ok_or_else(failed)?;
+        for (&j, x) in multiple.iter().zip(found) {
+            shapes[j] = x;
+        }
+        Ok(())
     }
 
     /// The entries of $Q(\sigma)$ in the pattern's order.
@@ -500,6 +531,28 @@ fn small_eigen(m: &nalgebra::DMatrix<C64>) -> Option<(Vec<C64>, faer::Mat<C64>)>
     let values: Vec<C64> = (0..n).map(|i| s[i]).collect();
     let finite = values.iter().all(|z| z.is_finite()) && (0..n).all(|j| (0..n).all(|i| u[(i, j)].is_finite()));
     finite.then_some((values, u))
+}
+
+/// $A$, $B$, $C$ of `sys` on the union of their patterns and the diagonal (compressed
+/// columns), their entries in the pattern's order.
+fn union_pattern(sys: &LinearSystem) -> (SymbolicSparseColMat<usize>, [Vec<f64>; 3]) {
+    let n = sys.n();
+    let mats = [&sys.mass, &sys.damping, &sys.stiffness];
+    let mut col_ptr = vec![0usize];
+    let mut row_idx = Vec::new();
+    let mut values = [Vec::new(), Vec::new(), Vec::new()];
+    for j in 0..n {
+        for i in 0..n {
+            if i == j || mats.iter().any(|m| m[(i, j)] != 0.0) {
+                row_idx.push(i);
+                for (v, m) in values.iter_mut().zip(mats) {
+                    v.push(m[(i, j)]);
+                }
+            }
+        }
+        col_ptr.push(row_idx.len());
+    }
+    (SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx), values)
 }
 
 /// The pairs `(i, j)` of `values` within `tol` of each other, relative to the larger modulus.
