@@ -223,25 +223,65 @@ fn multiple_eigenvalues_get_independent_shapes_on_the_dense_and_the_sparse_path_
     for bodies in [12, 20] {
         let text = uncoupled_copies(&mut rng, bodies, 4);
         let model = e.parse_model("copies.toml", &text).unwrap();
-        let sys = e.assemble(&model).unwrap();
-        let to_c = |m: &DMatrix<f64>| m.map(|x| C64::new(x, 0.0));
-        let (a, b, c) = (to_c(&sys.mass), to_c(&sys.damping), to_c(&sys.stiffness));
         for linalg in ["faer", "nalgebra"] {
-            let opts = EigenOptions { method: Some("state-space".into()), linalg: Some(linalg.into()), shapes: true };
-            let sol = e.eigen(&model, &opts).unwrap();
-            assert_eq!(sol.modes.len(), 4 * bodies, "{bodies} bodies a copy, {linalg}");
-            let values = lambdas(&sol);
-            let shapes: Vec<nalgebra::DVector<C64>> =
-                sol.modes.iter().map(|m| nalgebra::DVector::from_vec(m.shape.clone().expect("a shape"))).collect();
-            for (l, x) in values.iter().zip(&shapes) {
-                let size = l.norm_sqr() * sys.mass.norm() + l.norm() * sys.damping.norm() + sys.stiffness.norm();
-                let eta = ((&a * (l * l) + &b * *l + &c) * x).norm() / (size * x.norm());
-                // the dense path's vectors carry the state matrix's rounding (eps times
-                // its norm, not the mode's size): 1.2e-10 measured at the lowest mode
-                let bound = if bodies * 4 < 64 { 1e-9 } else { 1e-10 };
-                assert!(eta <= bound, "{bodies} bodies a copy, {linalg}: shape of {l} has backward error {eta:.2e}");
-            }
-            assert_equal_eigenvalues_have_independent_shapes(&values, &shapes, &format!("{bodies} a copy, {linalg}"));
+            // the dense path's vectors carry the state matrix's rounding (eps times its
+            // norm, not the mode's size): 1.2e-10 measured at the lowest mode
+            let bound = if bodies * 4 < 64 { 1e-9 } else { 1e-10 };
+            let what = format!("{bodies} bodies a copy, {linalg}");
+            let (values, shapes) = shapes_held_to(&e, &model, linalg, 4 * bodies, bound, &what);
+            assert_equal_eigenvalues_have_independent_shapes(&values, &shapes, &what);
         }
     }
+}
+
+#[test]
+fn two_identical_bodies_and_a_critically_damped_oscillator_get_their_shapes_with_every_backend() {
+    // groups too small for the pencil's block inverse iteration (n / 4): two uncoupled
+    // identical bodies, a double eigenvalue with a plane of shapes; one critically damped
+    // body, a defective double eigenvalue with one shape
+    let e = Engine::new().unwrap();
+    let two = "[model]\nname = \"two\"\nstructure = \"chain\"\n[[bodies]]\nname = \"a\"\nmass = 1.0\n\
+               [[bodies]]\nname = \"b\"\nmass = 1.0\n[[links]]\nname = \"ka\"\nbodies = [\"a\", \"ground\"]\n\
+               stiffness = 100.0\ndamping = 1.0\n[[links]]\nname = \"kb\"\nbodies = [\"b\", \"ground\"]\n\
+               stiffness = 100.0\ndamping = 1.0\n";
+    let critical = "[model]\nname = \"critical\"\nstructure = \"chain\"\n[[bodies]]\nname = \"a\"\nmass = 1.0\n\
+                    [[links]]\nname = \"k\"\nbodies = [\"a\", \"ground\"]\nstiffness = 100.0\ndamping = 20.0\n";
+    for (text, modes) in [(two, 2), (critical, 2)] {
+        let model = e.parse_model("small.toml", text).unwrap();
+        for linalg in ["faer", "nalgebra"] {
+            // the defective eigenvalue is known to the QR algorithm to about sqrt(eps)
+            let what = format!("{}, {linalg}", model.name);
+            let (values, shapes) = shapes_held_to(&e, &model, linalg, modes, 1e-7, &what);
+            if model.name == "two" {
+                assert_equal_eigenvalues_have_independent_shapes(&values, &shapes, &format!("two bodies, {linalg}"));
+            }
+        }
+    }
+}
+
+/// The eigenvalues and shapes of `state-space` on `linalg`: `modes` of them, each shape's
+/// backward error on $\lambda^2 A + \lambda B + C$ at most `bound`.
+fn shapes_held_to(
+    e: &Engine,
+    model: &imita::Model,
+    linalg: &str,
+    modes: usize,
+    bound: f64,
+    what: &str,
+) -> (Vec<C64>, Vec<nalgebra::DVector<C64>>) {
+    let sys = e.assemble(model).unwrap();
+    let to_c = |m: &DMatrix<f64>| m.map(|x| C64::new(x, 0.0));
+    let (a, b, c) = (to_c(&sys.mass), to_c(&sys.damping), to_c(&sys.stiffness));
+    let opts = EigenOptions { method: Some("state-space".into()), linalg: Some(linalg.into()), shapes: true };
+    let sol = e.eigen(model, &opts).unwrap_or_else(|err| panic!("{what}: {err}"));
+    assert_eq!(sol.modes.len(), modes, "{what}");
+    let values = lambdas(&sol);
+    let shapes: Vec<nalgebra::DVector<C64>> =
+        sol.modes.iter().map(|m| nalgebra::DVector::from_vec(m.shape.clone().expect("a shape"))).collect();
+    for (l, x) in values.iter().zip(&shapes) {
+        let size = l.norm_sqr() * sys.mass.norm() + l.norm() * sys.damping.norm() + sys.stiffness.norm();
+        let eta = ((&a * (l * l) + &b * *l + &c) * x).norm() / (size * x.norm());
+        assert!(eta <= bound, "{what}: shape of {l} has backward error {eta:.2e}");
+    }
+    (values, shapes)
 }

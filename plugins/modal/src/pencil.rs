@@ -108,33 +108,48 @@ impl SparsePencil {
     /// of the largest) by the pencil's (see [`SparsePencil::shapes`]): the eigenvectors of
     /// the state matrix at a multiple eigenvalue come out of the Schur form's back
     /// substitution by near-zero divisors, inaccurate and dependent (four uncoupled
-    /// copies of a 12-body chain: backward errors up to 1.8e-4, in one plane). An error
-    /// where the pencil finds no shapes within [`BACKWARD_ERROR`].
-    pub fn settle_multiple(
-        sys: &LinearSystem,
-        values: &[C64],
-        shapes: &mut [DVector<C64>],
-    ) -> Result<(), imita_core::AnalysisError> {
+    /// copies of a 12-body chain: backward errors up to 1.8e-4, in one plane). A group
+    /// too large for the pencil's block inverse iteration (above $n/4$ members), or one
+    /// it cannot settle, takes the right singular vectors of the dense $Q(\lambda)$ at its
+    /// first member, smallest first, each kept only where its backward error is below the
+    /// state matrix's vector's (a defective eigenvalue has fewer null vectors than members).
+    pub fn settle_multiple(sys: &LinearSystem, values: &[C64], shapes: &mut [DVector<C64>]) {
         let scale = values.iter().map(|l| l.norm()).fold(0.0, f64::max);
         let rigid = imita_core::eigen::RIGID_FRACTION * scale;
-        let multiple: Vec<usize> = groups(values.len(), &near_pairs(values, EQUAL))
+        let multiple: Vec<Vec<usize>> = groups(values.len(), &near_pairs(values, EQUAL))
             .into_iter()
             .filter(|g| g.len() > 1 && g.iter().all(|&j| values[j].norm() > rigid))
-            .flatten()
             .collect();
         if multiple.is_empty() {
-            return Ok(());
+            return;
         }
-        let failed = || imita_core::AnalysisError::NoConvergence {
-            what: "the shapes of a multiple eigenvalue (inverse iteration on the pencil)".into(),
-        };
-        let pencil = Self::full(sys).ok_or_else(failed)?;
-        let lambdas: Vec<C64> = multiple.iter().map(|&j| values[j]).collect();
-        let found = pencil.shapes(&lambdas).ok_or_else(failed)?;
-        for (&j, x) in multiple.iter().zip(found) {
-            shapes[j] = x;
+        let Some(pencil) = Self::full(sys) else { return };
+        for group in multiple {
+            let lambdas: Vec<C64> = group.iter().map(|&j| values[j]).collect();
+            let found = if group.len() <= pencil.n / 4 { pencil.shapes(&lambdas) } else { None };
+            match found {
+                Some(found) => group.iter().zip(found).for_each(|(&j, x)| shapes[j] = x),
+                None => pencil.dense_null_vectors(sys, &group, values, shapes),
+            }
         }
-        Ok(())
+    }
+
+    /// The fallback of [`SparsePencil::settle_multiple`] for one `group`.
+    fn dense_null_vectors(&self, sys: &LinearSystem, group: &[usize], values: &[C64], shapes: &mut [DVector<C64>]) {
+        let theta = values[group[0]];
+        let to_c = |m: &nalgebra::DMatrix<f64>| m.map(|x| C64::new(x, 0.0));
+        let q = to_c(&sys.mass) * (theta * theta) + to_c(&sys.damping) * theta + to_c(&sys.stiffness);
+        let Some((order, v_t)) = null_space(q) else { return };
+        for (&j, &row) in group.iter().zip(&order) {
+            let mut candidate = conj_row(&v_t, row);
+            let mut current: Vec<C64> = shapes[j].iter().copied().collect();
+            if normalize(&mut candidate).is_none() || normalize(&mut current).is_none() {
+                continue;
+            }
+            if self.backward_error(values[j], &candidate) < self.backward_error(values[j], &current) {
+                shapes[j] = DVector::from_vec(candidate);
+            }
+        }
     }
 
     /// The entries of $Q(\sigma)$ in the pattern's order.
@@ -477,9 +492,15 @@ fn null_vectors(
     c: &nalgebra::DMatrix<C64>,
     theta: C64,
 ) -> Option<(Vec<usize>, nalgebra::DMatrix<C64>)> {
-    let small = a * (theta * theta) + b * theta + c;
-    let svd = nalgebra::SVD::try_new(small, false, true, f64::EPSILON, SMALL_ITERATIONS)?;
-    let mut order: Vec<usize> = (0..a.nrows()).collect();
+    null_space(a * (theta * theta) + b * theta + c)
+}
+
+/// The right singular vectors of `q` (rows of $V^H$) and their order by increasing
+/// singular value.
+fn null_space(q: nalgebra::DMatrix<C64>) -> Option<(Vec<usize>, nalgebra::DMatrix<C64>)> {
+    let n = q.ncols();
+    let svd = nalgebra::SVD::try_new(q, false, true, f64::EPSILON, SMALL_ITERATIONS)?;
+    let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&p, &q| svd.singular_values[p].total_cmp(&svd.singular_values[q]));
     Some((order, svd.v_t?))
 }
