@@ -36,6 +36,14 @@ fn random_chain(rng: &mut ChaCha8Rng, n: usize, classical: bool) -> String {
     s
 }
 
+/// The names of every registered linear algebra backend (LAPACK too in a build with
+/// `--features lapack`).
+fn backends(e: &Engine) -> Vec<String> {
+    let names: Vec<String> = e.registry().linalg_backends().into_iter().map(|(m, _)| m.name).collect();
+    assert!(names.iter().any(|n| n == "faer") && names.iter().any(|n| n == "nalgebra"), "{names:?}");
+    names
+}
+
 fn lambdas(sol: &imita::EigenSolution) -> Vec<C64> {
     sol.modes.iter().map(|m| C64::new(-m.mu, m.nu)).collect()
 }
@@ -134,7 +142,8 @@ fn shapes_of_large_sparse_chains_are_eigenvectors_with_every_backend() {
             )
             .unwrap(),
         );
-        for linalg in ["faer", "nalgebra"] {
+        for linalg in backends(&e) {
+            let linalg = linalg.as_str();
             let opts = EigenOptions { method: Some("state-space".into()), linalg: Some(linalg.into()), shapes: true };
             let sol = e.eigen(&model, &opts).unwrap();
             assert_eq!(sol.modes.len(), values.len(), "trial {trial} {linalg}");
@@ -223,7 +232,8 @@ fn multiple_eigenvalues_get_independent_shapes_on_the_dense_and_the_sparse_path_
     for bodies in [12, 20] {
         let text = uncoupled_copies(&mut rng, bodies, 4);
         let model = e.parse_model("copies.toml", &text).unwrap();
-        for linalg in ["faer", "nalgebra"] {
+        for linalg in backends(&e) {
+            let linalg = linalg.as_str();
             // the dense path's vectors carry the state matrix's rounding (eps times its
             // norm, not the mode's size): 1.2e-10 measured at the lowest mode
             let bound = if bodies * 4 < 64 { 1e-9 } else { 1e-10 };
@@ -248,7 +258,8 @@ fn two_identical_bodies_and_a_critically_damped_oscillator_get_their_shapes_with
                     [[links]]\nname = \"k\"\nbodies = [\"a\", \"ground\"]\nstiffness = 100.0\ndamping = 20.0\n";
     for (text, modes) in [(two, 2), (critical, 2)] {
         let model = e.parse_model("small.toml", text).unwrap();
-        for linalg in ["faer", "nalgebra"] {
+        for linalg in backends(&e) {
+            let linalg = linalg.as_str();
             // the defective eigenvalue is known to the QR algorithm to about sqrt(eps)
             let what = format!("{}, {linalg}", model.name);
             let (values, shapes) = shapes_held_to(&e, &model, linalg, modes, 1e-7, &what);
