@@ -119,7 +119,7 @@ impl Solver<EigenProblem> for StateSpace {
             upper.iter().map(|&j| DVector::from_fn(n, |i, _| e.vectors[(n + i, j)] * d[n + i])).collect();
         if problem.shapes {
             let lambdas: Vec<C64> = upper.iter().map(|&j| e.values[j]).collect();
-            pencil::SparsePencil::settle_multiple(sys, &lambdas, &mut shapes);
+            pencil::SparsePencil::settle_multiple(sys, pencil.as_ref(), &lambdas, &mut shapes);
         }
         let mut modes = Vec::with_capacity(upper.len());
         for (&j, x) in upper.iter().zip(shapes) {

@@ -16,7 +16,9 @@
 //! eigendecomposition. Eigenvalues equal to the QR algorithm's accuracy ([`EQUAL`]; the
 //! modes of identical cells far apart in a long chain) would give inverse iteration one
 //! vector twice: such a group takes block inverse iteration at a shift off its centre and
-//! Rayleigh-Ritz in the subspace found, which gives its eigenspace a basis.
+//! Rayleigh-Ritz in the subspace found, which gives its eigenspace a basis. The dense
+//! eigenvectors get such groups wrong, so the dense path hands them back here
+//! ([`SparsePencil::settle_multiple`]).
 
 use dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
@@ -113,7 +115,13 @@ impl SparsePencil {
     /// it cannot settle, takes the right singular vectors of the dense $Q(\lambda)$ at its
     /// first member, smallest first, each kept only where its backward error is below the
     /// state matrix's vector's (a defective eigenvalue has fewer null vectors than members).
-    pub fn settle_multiple(sys: &LinearSystem, values: &[C64], shapes: &mut [DVector<C64>]) {
+    /// `known` is the pencil of `sys` where the caller has one already ([`SparsePencil::of`]).
+    pub fn settle_multiple(
+        sys: &LinearSystem,
+        known: Option<&SparsePencil>,
+        values: &[C64],
+        shapes: &mut [DVector<C64>],
+    ) {
         let scale = values.iter().map(|l| l.norm()).fold(0.0, f64::max);
         let rigid = imita_core::eigen::RIGID_FRACTION * scale;
         let multiple: Vec<Vec<usize>> = groups(values.len(), &near_pairs(values, EQUAL))
@@ -123,7 +131,17 @@ impl SparsePencil {
         if multiple.is_empty() {
             return;
         }
-        let Some(pencil) = Self::full(sys) else { return };
+        let built;
+        let pencil = match known {
+            Some(pencil) => pencil,
+            None => match Self::full(sys) {
+                Some(pencil) => {
+                    built = pencil;
+                    &built
+                }
+                None => return,
+            },
+        };
         for group in multiple {
             let lambdas: Vec<C64> = group.iter().map(|&j| values[j]).collect();
             let found = if group.len() <= pencil.n / 4 { pencil.shapes(&lambdas) } else { None };
@@ -263,9 +281,10 @@ impl SparsePencil {
     /// 33: backward errors 1e-15 to 1e-13, and all shapes 0.52 -> 0.41 s). A vector that
     /// misses the bound is replaced by the right singular vector of the $(d+1)$-th smallest
     /// singular value of $X^H Q(\theta) X$ at its own $\theta$, where $d$ earlier members
-    /// took a Ritz value equal to $\theta$ (within [`EQUAL`]). Near
-    /// eigenvalues ([`NEAR`]) whose shapes still come out parallel (a backend that computes
-    /// a double eigenvalue less accurately than [`EQUAL`]) are solved again as one group.
+    /// took a Ritz value equal to $\theta$ (within [`EQUAL`]). Near eigenvalues ([`NEAR`])
+    /// of different groups whose shapes come out dependent as a set ([`DEPENDENT`]; a
+    /// backend that computes a multiple eigenvalue less accurately than [`EQUAL`]) are
+    /// solved again as one group.
     /// The groups are independent and solved in parallel (a workspace per thread); each
     /// group's arithmetic is the same on any number of threads, and so are the shapes.
     pub fn shapes(&self, values: &[C64]) -> Option<Vec<DVector<C64>>> {
