@@ -7,6 +7,9 @@ use nalgebra::DMatrix;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+mod common;
+use common::relative_singularity;
+
 /// A random chain of `n` bodies: each tied to the previous one and some to
 /// ground; damping classical (`B = alpha A + beta C`) or not.
 fn random_chain(rng: &mut ChaCha8Rng, n: usize, classical: bool) -> String {
@@ -46,15 +49,6 @@ fn backends(e: &Engine) -> Vec<String> {
 
 fn lambdas(sol: &imita::EigenSolution) -> Vec<C64> {
     sol.modes.iter().map(|m| C64::new(-m.mu, m.nu)).collect()
-}
-
-/// Smallest singular value of Q(l) = l^2 A + l B + C relative to the size of its terms.
-fn relative_singularity(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>, l: C64) -> f64 {
-    let to_c = |m: &DMatrix<f64>| m.map(|x| C64::new(x, 0.0));
-    let q = to_c(a) * (l * l) + to_c(b) * l + to_c(c);
-    let sv = q.singular_values();
-    let size = l.norm_sqr() * a.norm() + l.norm() * b.norm() + c.norm();
-    sv.min() / size
 }
 
 #[test]

@@ -1,6 +1,8 @@
 //! Helpers shared by the tests that drive the `imita` binary.
 #![allow(dead_code)]
 
+use imita::core::C64;
+use nalgebra::DMatrix;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -23,6 +25,15 @@ pub fn command() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_imita"));
     c.env("IMITA_HOME", fresh_dir("home")).env_remove("IMITA_PLUGIN_PATH");
     c
+}
+
+/// Smallest singular value of Q(l) = l^2 A + l B + C relative to the size of its terms.
+pub fn relative_singularity(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>, l: C64) -> f64 {
+    let to_c = |m: &DMatrix<f64>| m.map(|x| C64::new(x, 0.0));
+    let q = to_c(a) * (l * l) + to_c(b) * l + to_c(c);
+    let sv = q.singular_values();
+    let size = l.norm_sqr() * a.norm() + l.norm() * b.norm() + c.norm();
+    sv.min() / size
 }
 
 /// Run the binary with `args`.

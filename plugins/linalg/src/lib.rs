@@ -24,6 +24,9 @@
 use imita_core::{AnalysisError, DenseLinalg, Eigen, Features, C64};
 use imita_registry::{submit, Entry, Factory};
 use nalgebra::{Cholesky, DMatrix, DVector, Schur};
+use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
+use std::sync::{mpsc, Arc};
+use std::time::{Duration, Instant};
 
 /// The nalgebra backend.
 #[derive(Debug, Clone, Copy, Default)]
@@ -299,9 +302,32 @@ fn on_workers<R: Send>(par: faer::Par, f: impl FnOnce() -> R + Send) -> R {
     }
 }
 
-/// faer's real eigendecomposition with the tuned QR: the eigenvalues (a complex pair
-/// with `Im > 0` first) and, if `vectors`, the right eigenvectors packed as LAPACK packs them.
-fn faer_evd(a: &DMatrix<f64>, vectors: bool) -> Result<(Vec<C64>, Option<faer::Mat<f64>>), AnalysisError> {
+/// The eigenvalues (a complex pair with `Im > 0` first) and, if asked, the right
+/// eigenvectors packed as LAPACK packs them.
+type Evd = (Vec<C64>, Option<faer::Mat<f64>>);
+
+/// The order from which faer's QR deflates through an aggressive-early-deflation window
+/// (faer's `blocking_threshold`; below it faer runs its double-shift `lahqr`, which has
+/// an iteration bound).
+const DEFLATION_WINDOW_ORDER: usize = 75;
+
+/// Set once a decomposition with the deflation window has been abandoned past its
+/// deadline ([`faer_evd`]): every later one in this process then runs without the window.
+static WINDOW_ABANDONED: AtomicBool = AtomicBool::new(false);
+
+/// How long a decomposition with the deflation window may take before it is taken for
+/// one that will never end: half a second plus 10 times a generous estimate
+/// ($3 \cdot 10^{-10} n^3$ s for the values, 2.5 times that with vectors; measured on two
+/// cores at order 1000: 0.2-0.4 s for the values).
+fn deflation_deadline(n: usize, vectors: bool) -> Duration {
+    let estimate = 3e-10 * (n as f64).powi(3) * if vectors { 2.5 } else { 1.0 };
+    Duration::from_secs_f64(0.5 + 10.0 * estimate)
+}
+
+/// faer's real eigendecomposition of `a`, with the tuned multishift QR if `window`, else
+/// with faer's double-shift `lahqr` alone; on parallelism `par`; refused unless its
+/// eigenvalues pass [`trace_holds`].
+fn faer_evd_once(a: faer::MatRef<'_, f64>, vectors: bool, window: bool, par: faer::Par) -> Result<Evd, AnalysisError> {
     use faer::linalg::evd::{self, ComputeEigenvectors, EvdParams};
     let n = a.nrows();
     if n == 0 {
@@ -310,28 +336,178 @@ fn faer_evd(a: &DMatrix<f64>, vectors: bool) -> Result<(Vec<C64>, Option<faer::M
     let mut params: EvdParams = faer::Auto::<f64>::auto();
     params.schur.recommended_shift_count = shift_count;
     params.schur.recommended_deflation_window = deflation_window;
-    let par = parallelism(n);
+    if !window {
+        params.schur.blocking_threshold = usize::MAX;
+    }
     let want = if vectors { ComputeEigenvectors::Yes } else { ComputeEigenvectors::No };
     let mut mem =
         dyn_stack::MemBuffer::new(evd::evd_scratch::<f64>(n, ComputeEigenvectors::No, want, par, params.into()));
     let mut s_re = faer::diag::Diag::<f64>::zeros(n);
     let mut s_im = faer::diag::Diag::<f64>::zeros(n);
     let mut u = vectors.then(|| faer::Mat::<f64>::zeros(n, n));
-    on_workers(par, || {
-        evd::evd_real(
-            view(a),
-            s_re.as_mut(),
-            s_im.as_mut(),
-            None,
-            u.as_mut().map(|u| u.as_mut()),
-            par,
-            dyn_stack::MemStack::new(&mut mem),
-            params.into(),
-        )
-    })
+    evd::evd_real(
+        a,
+        s_re.as_mut(),
+        s_im.as_mut(),
+        None,
+        u.as_mut().map(|u| u.as_mut()),
+        par,
+        dyn_stack::MemStack::new(&mut mem),
+        params.into(),
+    )
     .map_err(|e| AnalysisError::NoConvergence { what: format!("faer eigendecomposition: {e:?}") })?;
-    let values = (0..n).map(|i| C64::new(s_re[i], s_im[i])).collect();
+    let values: Vec<C64> = (0..n).map(|i| C64::new(s_re[i], s_im[i])).collect();
+    if !trace_holds(a, &values) {
+        return Err(AnalysisError::NoConvergence {
+            what: "faer eigendecomposition (the eigenvalues' sum is not the trace: the QR did not converge)".into(),
+        });
+    }
     Ok((values, u))
+}
+
+/// Whether `values` can be the eigenvalues of `a` as a backward stable QR leaves them: all
+/// finite, their sum $\operatorname{tr} A$ to within $16 n \varepsilon (\sqrt n \|A\|_F +
+/// \sum |\lambda_i|)$ (the trace of a backward error $E$ is at most $\sqrt n \|E\|_F$). An
+/// unconverged QR's leftovers (faer returns them without a word) fail it.
+fn trace_holds(a: faer::MatRef<'_, f64>, values: &[C64]) -> bool {
+    let n = a.nrows() as f64;
+    let trace: f64 = (0..a.nrows()).map(|i| a[(i, i)]).sum();
+    let sum: f64 = values.iter().map(|l| l.re).sum();
+    let size: f64 = values.iter().map(|l| l.norm()).sum();
+    let tolerance = 16.0 * n * f64::EPSILON * (n.sqrt() * a.norm_l2() + size);
+    values.iter().all(|l| l.re.is_finite() && l.im.is_finite()) && (sum - trace).abs() <= tolerance
+}
+
+/// The thread id of the calling thread (Linux), for [`lower_priority`].
+fn thread_id() -> i64 {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: gettid has no arguments and cannot fail
+        unsafe { libc::syscall(libc::SYS_gettid) }
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        0
+    }
+}
+
+/// Gives thread `tid` (from [`thread_id`]) the lowest scheduling priority, so that an
+/// abandoned decomposition spins only on time no one else wants (Linux schedules
+/// threads by their own nice value).
+fn lower_priority(tid: i64) {
+    #[cfg(target_os = "linux")]
+    if tid > 0 {
+        // SAFETY: setpriority reads its three integers; a thread that has ended makes it
+        // fail with ESRCH, which is ignored
+        unsafe {
+            libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, 19);
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = tid;
+}
+
+/// How a decomposition on a helper thread ended.
+enum Helped<T> {
+    Done(T),
+    /// The helper panicked.
+    Lost,
+    /// Past the deadline; the helper still runs.
+    Late,
+}
+
+/// Runs `f` on a new thread and waits for it at most `deadline`. A caller on one of
+/// rayon's workers keeps executing the pool's jobs while it waits (so that `f`'s parallel
+/// parts find a worker even when every worker is such a caller).
+fn on_helper<T: Send + 'static>(deadline: Duration, f: impl FnOnce() -> T + Send + 'static) -> Helped<T> {
+    let (tx, rx) = mpsc::channel();
+    let spawned = std::thread::Builder::new().name("imita-faer-evd".into()).spawn(move || {
+        let _ = tx.send(f());
+    });
+    if spawned.is_err() {
+        return Helped::Lost;
+    }
+    let start = Instant::now();
+    if rayon::current_thread_index().is_none() {
+        return match rx.recv_timeout(deadline) {
+            Ok(v) => Helped::Done(v),
+            Err(mpsc::RecvTimeoutError::Timeout) => Helped::Late,
+            Err(mpsc::RecvTimeoutError::Disconnected) => Helped::Lost,
+        };
+    }
+    loop {
+        match rx.try_recv() {
+            Ok(v) => return Helped::Done(v),
+            Err(mpsc::TryRecvError::Disconnected) => return Helped::Lost,
+            Err(mpsc::TryRecvError::Empty) => {}
+        }
+        if start.elapsed() >= deadline {
+            return Helped::Late;
+        }
+        if !matches!(rayon::yield_now(), Some(rayon::Yield::Executed)) {
+            std::thread::sleep(Duration::from_micros(100));
+        }
+    }
+}
+
+/// faer's real eigendecomposition with the tuned QR, guarded.
+///
+/// faer's multishift QR can loop without end: its aggressive early deflation reorders
+/// the window's 2x2 blocks forever on some weakly coupled, critically damped chains (7 of
+/// 20 chains of 100 to 600 bodies, each critically damped on the ground and coupled by
+/// 1e-5 to 3e-4 of its ground stiffness, did not finish in 20 s, one of order 200 not in
+/// 300 s; LAPACK took 0.2 s on the largest), and faer ignores its own iteration bound's
+/// verdict. It cannot be stopped from outside, so from [`DEFLATION_WINDOW_ORDER`] it runs
+/// on a helper thread under [`deflation_deadline`]. Past the deadline the helper is left
+/// to spin at the lowest priority, this and every later decomposition of the process run
+/// without the window (faer's `lahqr`: 0.7-1.1 s at order 1000 against 0.2-0.4 s), and
+/// so at most one helper is ever lost. A result whose eigenvalues fail [`trace_holds`]
+/// is taken again without the window too, and refused if it fails again.
+fn faer_evd(a: &DMatrix<f64>, vectors: bool) -> Result<Evd, AnalysisError> {
+    let n = a.nrows();
+    let par = parallelism(n);
+    if n < DEFLATION_WINDOW_ORDER || WINDOW_ABANDONED.load(Ordering::Relaxed) {
+        return on_workers(par, || faer_evd_once(view(a), vectors, n < DEFLATION_WINDOW_ORDER, par))
+            .or_else(|_| faer_evd_once(view(a), vectors, false, faer::Par::Seq));
+    }
+    faer_evd_guarded(a, vectors, deflation_deadline(n, vectors), &WINDOW_ABANDONED)
+}
+
+/// [`faer_evd`] from [`DEFLATION_WINDOW_ORDER`]: the windowed decomposition under
+/// `deadline`, then (late, lost or refused) the one without the window; `abandoned` is
+/// set when the windowed one was left running.
+fn faer_evd_guarded(
+    a: &DMatrix<f64>,
+    vectors: bool,
+    deadline: Duration,
+    abandoned: &AtomicBool,
+) -> Result<Evd, AnalysisError> {
+    let n = a.nrows();
+    let par = parallelism(n);
+    let owned = a.clone();
+    let tid = Arc::new(AtomicI64::new(0));
+    let seen = Arc::clone(&tid);
+    let inside = rayon::current_thread_index().is_some();
+    let run = move || {
+        let body = || {
+            seen.store(thread_id(), Ordering::Relaxed);
+            faer_evd_once(view(&owned), vectors, true, par)
+        };
+        if inside {
+            body()
+        } else {
+            on_workers(par, body)
+        }
+    };
+    match on_helper(deadline, run) {
+        Helped::Done(Ok(out)) => return Ok(out),
+        Helped::Done(Err(_)) | Helped::Lost => {}
+        Helped::Late => {
+            abandoned.store(true, Ordering::Relaxed);
+            lower_priority(tid.load(Ordering::Relaxed));
+        }
+    }
+    faer_evd_once(view(a), vectors, false, faer::Par::Seq)
 }
 
 impl DenseLinalg for Faer {
@@ -668,6 +844,77 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The trace test behind [`faer_evd`]'s refusals: a computed spectrum passes; one
+    /// eigenvalue moved by a millionth of the matrix's size, or a NaN, does not.
+    #[test]
+    fn trace_holds_for_a_spectrum_and_not_for_an_unconverged_one() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
+        for &n in &[3usize, 40, 120] {
+            let a = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+            let values = Nalgebra.eigenvalues(&a).unwrap();
+            assert!(trace_holds(view(&a), &values), "n={n}");
+            let mut moved = values.clone();
+            moved[n / 2] += C64::new(1e-6 * a.norm(), 0.0);
+            assert!(!trace_holds(view(&a), &moved), "n={n}: a moved eigenvalue passed");
+            let mut lost = values.clone();
+            lost[0] = C64::new(f64::NAN, 0.0);
+            assert!(!trace_holds(view(&a), &lost), "n={n}: a NaN passed");
+        }
+    }
+
+    /// faer without the deflation window (its double-shift `lahqr`, [`faer_evd`]'s way out
+    /// of a QR that does not end) computes what nalgebra computes, values and vectors, on
+    /// both sides of [`DEFLATION_WINDOW_ORDER`].
+    #[test]
+    fn faer_without_the_deflation_window_agrees_with_nalgebra() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(37);
+        for &n in &[DEFLATION_WINDOW_ORDER - 5, DEFLATION_WINDOW_ORDER + 45] {
+            let a = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+            let (values, u) = faer_evd_once(view(&a), true, false, faer::Par::Seq).unwrap();
+            let mut want = Nalgebra.eigenvalues(&a).unwrap();
+            let mut got = values.clone();
+            let key = |l: &C64| (l.re, l.im);
+            want.sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap());
+            got.sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap());
+            for (x, y) in got.iter().zip(&want) {
+                assert!((x - y).norm() < 1e-10, "n={n}: {x} vs {y}");
+            }
+            // packed as LAPACK packs them: a pair's vector in columns j, j + 1
+            let u = u.unwrap();
+            let mut j = 0;
+            while j < n {
+                let l = values[j];
+                let v = nalgebra::DVector::from_fn(n, |i, _| {
+                    if l.im == 0.0 {
+                        C64::new(u[(i, j)], 0.0)
+                    } else {
+                        C64::new(u[(i, j)], u[(i, j + 1)])
+                    }
+                });
+                let r = a.map(|x| C64::new(x, 0.0)) * &v - &v * l;
+                assert!(r.norm() < 1e-11 * a.norm() * v.norm(), "n={n}: residual {:.2e}", r.norm());
+                j += if l.im == 0.0 { 1 } else { 2 };
+            }
+        }
+    }
+
+    /// [`on_helper`] gives up on a helper past the deadline (one that waits forever here)
+    /// and, called from one of rayon's workers, runs the pool's jobs while it waits: with
+    /// every worker of the pool such a caller, helpers whose work needs the pool still finish.
+    #[test]
+    fn helpers_are_given_up_past_their_deadline_and_never_starve_the_pool() {
+        let (keep, never) = mpsc::channel::<()>();
+        let late = on_helper(Duration::from_millis(20), move || never.recv().is_ok());
+        assert!(matches!(late, Helped::Late));
+        drop(keep);
+        let done = on_helper(Duration::from_secs(30), || 6);
+        assert!(matches!(done, Helped::Done(6)));
+        let lost = on_helper(Duration::from_secs(30), || -> usize { panic!("a helper that fails") });
+        assert!(matches!(lost, Helped::Lost));
+        let all = rayon::broadcast(|_| on_helper(Duration::from_secs(30), || rayon::join(|| 2, || 3)));
+        assert!(all.iter().all(|h| matches!(h, Helped::Done((2, 3)))), "a helper's join starved");
     }
 
     /// From [`PARALLEL_ORDER`] faer runs on all threads: on a seeded random matrix of that
