@@ -552,22 +552,27 @@ fn conj_row(v_t: &nalgebra::DMatrix<C64>, r: usize) -> Vec<C64> {
 /// The eigenvalues of a small complex matrix and its right eigenvectors (columns), by
 /// faer's QR algorithm: nalgebra's complex Schur form has no exceptional shifts and
 /// stalled for 11.6 s on one 14 x 14 projected pencil of a 1000-body chain, where faer
-/// takes microseconds.
+/// takes microseconds. Without faer's deflation window (its `lahqr`, which has an
+/// iteration bound), as in `imita-linalg`'s way out of a real QR that never ends: the
+/// projections of the critically damped chain of order 2000 have order 132-134, and
+/// all its shapes took 2.07-3.06 s against 2.37-3.83 s with the window (five runs each).
 fn small_eigen(m: &nalgebra::DMatrix<C64>) -> Option<(Vec<C64>, faer::Mat<C64>)> {
     use faer::linalg::evd::{self, ComputeEigenvectors};
     let n = m.nrows();
     let a = faer::Mat::<C64>::from_fn(n, n, |i, j| m[(i, j)]);
     let mut s = faer::diag::Diag::<C64>::zeros(n);
     let mut u = faer::Mat::<C64>::zeros(n, n);
+    let mut params: evd::EvdParams = faer::Auto::<C64>::auto();
+    params.schur.blocking_threshold = usize::MAX;
     let mut mem = MemBuffer::new(evd::evd_scratch::<C64>(
         n,
         ComputeEigenvectors::No,
         ComputeEigenvectors::Yes,
         Par::Seq,
-        Default::default(),
+        params.into(),
     ));
     let stack = MemStack::new(&mut mem);
-    evd::evd_cplx(a.as_ref(), s.as_mut(), None, Some(u.as_mut()), Par::Seq, stack, Default::default()).ok()?;
+    evd::evd_cplx(a.as_ref(), s.as_mut(), None, Some(u.as_mut()), Par::Seq, stack, params.into()).ok()?;
     let values: Vec<C64> = (0..n).map(|i| s[i]).collect();
     let finite = values.iter().all(|z| z.is_finite()) && (0..n).all(|j| (0..n).all(|i| u[(i, j)].is_finite()));
     finite.then_some((values, u))
