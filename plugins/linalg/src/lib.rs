@@ -515,6 +515,14 @@ impl DenseLinalg for Faer {
         "faer"
     }
 
+    fn degraded(&self) -> Option<String> {
+        WINDOW_ABANDONED.load(Ordering::Relaxed).then(|| {
+            "faer's multishift QR did not finish by its deadline (a QR that does not end), so its \
+             eigen analyses in this process run without the deflation window, several times slower"
+                .to_string()
+        })
+    }
+
     fn solve(&self, a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
         use faer::linalg::lu::partial_pivoting::{factor, solve};
         check_finite(a)?;
