@@ -462,13 +462,13 @@ fn on_helper<T: Send + 'static>(deadline: Duration, f: impl FnOnce() -> T + Send
 /// to spin at the lowest priority, this and every later decomposition of the process run
 /// without the window (faer's `lahqr`: 0.7-1.1 s at order 1000 against 0.2-0.4 s), and
 /// so at most one helper is ever lost. A result whose eigenvalues fail [`trace_holds`]
-/// is taken again without the window too, and refused if it fails again.
+/// is taken again without the window, and refused if it fails again.
 fn faer_evd(a: &DMatrix<f64>, vectors: bool) -> Result<Evd, AnalysisError> {
     let n = a.nrows();
     let par = parallelism(n);
     if n < DEFLATION_WINDOW_ORDER || WINDOW_ABANDONED.load(Ordering::Relaxed) {
-        return on_workers(par, || faer_evd_once(view(a), vectors, n < DEFLATION_WINDOW_ORDER, par))
-            .or_else(|_| faer_evd_once(view(a), vectors, false, faer::Par::Seq));
+        // below the window's order faer runs `lahqr` either way: one path, no retry of the same
+        return on_workers(par, || faer_evd_once(view(a), vectors, false, par));
     }
     faer_evd_guarded(a, vectors, deflation_deadline(n, vectors), &WINDOW_ABANDONED)
 }
