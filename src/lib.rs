@@ -248,8 +248,6 @@ pub struct Engine {
     warnings: Mutex<Vec<String>>,
     /// While `Some`, timing records wait here (see [`Engine::defer_records`]).
     deferred: Mutex<Option<Vec<Record>>>,
-    /// Whether the note that a degraded backend stops the recording has been given.
-    degraded_said: std::sync::atomic::AtomicBool,
 }
 
 impl Engine {
@@ -266,7 +264,6 @@ impl Engine {
             timing_path: None,
             warnings: Mutex::new(vec![]),
             deferred: Mutex::new(None),
-            degraded_said: std::sync::atomic::AtomicBool::new(false),
         })
     }
 
@@ -476,15 +473,7 @@ impl Engine {
     }
 
     /// Record timings; a failure to write is a warning, never the user's analysis failing.
-    /// None while a backend is [degraded](imita_core::DenseLinalg::degraded): then they
-    /// would teach the selector the slow path (said once).
     pub fn record(&self, records: &[Record]) {
-        if let Some(why) = self.registry.linalg_backends().into_iter().find_map(|(_, b)| b.degraded()) {
-            if !self.degraded_said.swap(true, std::sync::atomic::Ordering::Relaxed) {
-                self.warn(format!("note: {why}; this process records no timings"));
-            }
-            return;
-        }
         {
             let mut d = self.deferred.lock().unwrap_or_else(|e| e.into_inner());
             if let Some(buf) = d.as_mut() {
@@ -746,70 +735,5 @@ impl Engine {
         let sol = self.solve(opts.method.as_deref(), None, &problem)?;
         let stats = sol.stats.clone();
         Ok((sol, stats))
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use imita_core::{DenseLinalg, Eigen, MethodKind};
-    use imita_registry::{Make, Origin, Registered};
-    use nalgebra::DMatrix;
-    use std::sync::Arc;
-
-    /// A backend that says it is degraded and does nothing else.
-    struct Degraded;
-
-    impl DenseLinalg for Degraded {
-        fn name(&self) -> &'static str {
-            "degraded"
-        }
-        fn solve(&self, _: &DMatrix<f64>, _: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
-            unreachable!()
-        }
-        fn solve_spd(&self, _: &DMatrix<f64>, _: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
-            unreachable!()
-        }
-        fn eigen(&self, _: &DMatrix<f64>) -> Result<Eigen, AnalysisError> {
-            unreachable!()
-        }
-        fn eigen_symmetric(&self, _: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError> {
-            unreachable!()
-        }
-        fn degraded(&self) -> Option<String> {
-            Some("the test backend is slow now".into())
-        }
-    }
-
-    fn record() -> Record {
-        Record::now("eigen", "state-space", Features { n: 4, n_h: 1, n_p: 0, n_nonlinear: 0 }, 1e-3, 1.0, "run")
-    }
-
-    /// Timings are kept while every backend runs its usual path, and none once one says it is
-    /// degraded (faer after giving up a QR that did not end), with one note for the user.
-    #[test]
-    fn a_degraded_backend_stops_the_timing_records_with_one_note() {
-        let mut e = Engine::new().unwrap();
-        e.defer_records();
-        e.record(&[record()]);
-        assert_eq!(e.deferred.lock().unwrap().as_ref().map(Vec::len), Some(1));
-        e.registry
-            .add(Registered {
-                name: "degraded".into(),
-                kind: MethodKind::Linalg,
-                version: "0".into(),
-                origin: Origin::Builtin("tests"),
-                description: String::new(),
-                handles: String::new(),
-                prior_cost: Arc::new(|_| f64::INFINITY),
-                make: Make::Linalg(Arc::new(|| Box::new(Degraded) as Box<dyn DenseLinalg>)),
-            })
-            .unwrap();
-        e.record(&[record()]);
-        e.record(&[record()]);
-        assert_eq!(e.deferred.lock().unwrap().as_ref().map(Vec::len), Some(1), "recorded while degraded");
-        let notes = e.take_warnings();
-        assert_eq!(notes.len(), 1, "{notes:?}");
-        assert!(notes[0].contains("the test backend is slow now") && notes[0].contains("records no timings"));
     }
 }

@@ -1,8 +1,9 @@
 //! Eigen analyses at an edge of the QR algorithm: chains of critically damped bodies,
 //! weakly coupled, where every eigenvalue is one of a nearly defective pair. faer's
-//! multishift QR looped without end on such chains (its deflation window reordering
-//! 2x2 blocks forever); each backend runs here in a process of its own, under a time
-//! limit, as a user would run it.
+//! multishift QR looped without end on such chains (the sort of its deflation window's
+//! 2x2 blocks never ended; imita's copy of that QR, `plugins/linalg/src/qr`, has the sort
+//! LAPACK has); each backend runs here in a process of its own, under a time limit, as a
+//! user would run it.
 
 mod common;
 
@@ -90,7 +91,6 @@ fn weakly_coupled_critically_damped_chains_get_their_eigenvalues_with_every_back
             assert!(gap < 1e-9, "{bodies} bodies: {name} and {first} differ by {gap:.2e}");
         }
         if bodies == 100 {
-            the_note_and_the_missing_timing_record_go_together(&path);
             let sys = e.assemble(&e.parse_model("critical.toml", &text).unwrap()).unwrap();
             for (name, values) in &found {
                 for l in values {
@@ -100,16 +100,4 @@ fn weakly_coupled_critically_damped_chains_get_their_eigenvalues_with_every_back
             }
         }
     }
-}
-
-/// A run whose faer QR was given up says so and records no timing (it would teach the
-/// selector the slow path); a run that says nothing records its one timing.
-fn the_note_and_the_missing_timing_record_go_together(model: &str) {
-    let home = common::fresh_dir("edges-home");
-    let out = command().env("IMITA_HOME", &home).args(["eigen", model, "--linalg", "faer"]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let said = String::from_utf8_lossy(&out.stderr).contains("records no timings");
-    let journal = std::fs::read_to_string(home.join("timings.sled").join("journal.jsonl")).unwrap_or_default();
-    let recorded = journal.lines().filter(|l| l.contains("\"kind\":\"eigen\"")).count();
-    assert_eq!(recorded, if said { 0 } else { 1 }, "note given: {said}; journal:\n{journal}");
 }

@@ -62,12 +62,6 @@ pub trait DenseLinalg: Send + Sync {
     /// Eigenvalues (ascending) and orthonormal eigenvectors of a symmetric matrix
     /// (only its lower triangle is read).
     fn eigen_symmetric(&self, a: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), AnalysisError>;
-    /// Why this backend now computes more slowly than its timing records say, if it does
-    /// (a backend that has given up its fast path for the rest of the process): timings
-    /// taken in this process would mislead the selector, and the engine records none.
-    fn degraded(&self) -> Option<String> {
-        None
-    }
 }
 
 /// The error of a congruence $a q a^T$ whose shapes do not fit ($q$ square, of $a$'s column count).

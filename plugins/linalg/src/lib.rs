@@ -24,9 +24,6 @@
 use imita_core::{AnalysisError, DenseLinalg, Eigen, Features, C64};
 use imita_registry::{submit, Entry, Factory};
 use nalgebra::{Cholesky, DMatrix, DVector, Schur};
-use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
-use std::sync::{mpsc, Arc};
-use std::time::{Duration, Instant};
 
 /// The nalgebra backend.
 #[derive(Debug, Clone, Copy, Default)]
@@ -38,6 +35,7 @@ pub struct Faer;
 
 #[cfg(feature = "lapack")]
 pub mod lapack;
+mod qr;
 #[cfg(feature = "lapack")]
 pub use lapack::Lapack;
 
@@ -229,7 +227,8 @@ fn from_faer(a: faer::MatRef<'_, f64>) -> DMatrix<f64> {
     DMatrix::from_fn(a.nrows(), a.ncols(), |i, j| a[(i, j)])
 }
 
-/// The order from which faer's eigensolver runs on all of rayon's threads. Measured on
+/// The order from which faer's calls run on all of rayon's threads (the eigendecomposition's
+/// QR among them; its Hessenberg reduction from [`REDUCTION_PARALLEL_ORDER`]). Measured on
 /// two cores (a chain's balanced state matrix, values only, 3 to 5 interleaved runs):
 /// at order 1000 two threads were no faster (0.37-0.44 s against 0.36-0.39 s on one), at
 /// order 2000 they were (2.34-2.79 s with 32 shifts against 3.15-3.62 s on one thread
@@ -287,6 +286,23 @@ fn parallelism(n: usize) -> faer::Par {
     }
 }
 
+/// The parallelism of faer's eigendecomposition at order `n`: the Hessenberg reduction on
+/// all threads from [`REDUCTION_PARALLEL_ORDER`], the QR from [`PARALLEL_ORDER`].
+fn phases(n: usize) -> qr::Parallelism {
+    let all = parallelism(usize::MAX);
+    qr::Parallelism { reduction: if n >= REDUCTION_PARALLEL_ORDER { all } else { faer::Par::Seq }, qr: parallelism(n) }
+}
+
+/// The order from which faer's Hessenberg reduction runs on all threads (its QR only from
+/// [`PARALLEL_ORDER`]). Measured on two cores, the reduction alone, medians of seven: one
+/// thread against two 0.035 against 0.037 s at order 500 (a balanced state matrix), 0.040
+/// against 0.034 s at 600, 0.087 against 0.067 s at 750 (seeded random matrices), 0.165
+/// against 0.12-0.13 s at 1000. The whole decomposition at order 1000 (values, medians of
+/// 11), one thread, the reduction on two, both on two: chain 0.485 / 0.467 / 0.566 s,
+/// critically damped chain 0.170 / 0.127 / 0.116 s, `--ill` chain 0.345 / 0.358 / 0.342 s:
+/// the chain's QR, most of its time, loses on two threads.
+const REDUCTION_PARALLEL_ORDER: usize = 600;
+
 /// Runs `f`, a faer call on parallelism `par`, on one of rayon's worker threads when
 /// `par` uses them. Called from outside the pool, faer's sequential stretches (the QR's
 /// small bulge chases, the panel factorizations) run on the calling thread while the
@@ -311,52 +327,24 @@ type Evd = (Vec<C64>, Option<faer::Mat<f64>>);
 /// an iteration bound).
 const DEFLATION_WINDOW_ORDER: usize = 75;
 
-/// Set once a decomposition with the deflation window has been abandoned past its
-/// deadline ([`faer_evd`]): every later one in this process then runs without the window.
-static WINDOW_ABANDONED: AtomicBool = AtomicBool::new(false);
-
-/// How long a decomposition with the deflation window may take before it is taken for
-/// one that will never end: half a second plus 10 times a generous estimate
-/// ($3 \cdot 10^{-10} n^3$ s for the values, 2.5 times that with vectors; measured on two
-/// cores at order 1000: 0.2-0.4 s for the values).
-fn deflation_deadline(n: usize, vectors: bool) -> Duration {
-    let estimate = 3e-10 * (n as f64).powi(3) * if vectors { 2.5 } else { 1.0 };
-    Duration::from_secs_f64(0.5 + 10.0 * estimate)
-}
-
-/// faer's real eigendecomposition of `a`, with the tuned multishift QR if `window`, else
-/// with faer's double-shift `lahqr` alone; on parallelism `par`; refused unless its
-/// eigenvalues pass [`trace_holds`].
-fn faer_evd_once(a: faer::MatRef<'_, f64>, vectors: bool, window: bool, par: faer::Par) -> Result<Evd, AnalysisError> {
-    use faer::linalg::evd::{self, ComputeEigenvectors, EvdParams};
-    let n = a.nrows();
-    if n == 0 {
-        return Ok((vec![], vectors.then(|| faer::Mat::zeros(0, 0))));
-    }
-    let mut params: EvdParams = faer::Auto::<f64>::auto();
-    params.schur.recommended_shift_count = shift_count;
-    params.schur.recommended_deflation_window = deflation_window;
-    if !window {
-        params.schur.blocking_threshold = usize::MAX;
-    }
-    let want = if vectors { ComputeEigenvectors::Yes } else { ComputeEigenvectors::No };
-    let mut mem =
-        dyn_stack::MemBuffer::new(evd::evd_scratch::<f64>(n, ComputeEigenvectors::No, want, par, params.into()));
-    let mut s_re = faer::diag::Diag::<f64>::zeros(n);
-    let mut s_im = faer::diag::Diag::<f64>::zeros(n);
-    let mut u = vectors.then(|| faer::Mat::<f64>::zeros(n, n));
-    evd::evd_real(
-        a,
-        s_re.as_mut(),
-        s_im.as_mut(),
-        None,
-        u.as_mut().map(|u| u.as_mut()),
-        par,
-        dyn_stack::MemStack::new(&mut mem),
-        params.into(),
-    )
-    .map_err(|e| AnalysisError::NoConvergence { what: format!("faer eigendecomposition: {e:?}") })?;
-    let values: Vec<C64> = (0..n).map(|i| C64::new(s_re[i], s_im[i])).collect();
+/// faer's real eigendecomposition of `a` by [`qr::eigen`] (faer's Hessenberg reduction and
+/// Schur QR, the QR vendored and fixed), with the tuned multishift QR if `window`, else
+/// with the double-shift `lahqr` alone; the phases on parallelism `par`; refused unless
+/// the QR converged within its iteration bound and its eigenvalues pass [`trace_holds`].
+fn faer_evd_once(
+    a: faer::MatRef<'_, f64>,
+    vectors: bool,
+    window: bool,
+    par: qr::Parallelism,
+) -> Result<Evd, AnalysisError> {
+    let settings = qr::QrSettings {
+        shift_count,
+        deflation_window,
+        blocking_threshold: if window { DEFLATION_WINDOW_ORDER } else { usize::MAX },
+    };
+    let (values, u) = qr::eigen(a, vectors, par, settings).map_err(|missing| AnalysisError::NoConvergence {
+        what: format!("faer eigendecomposition ({missing} eigenvalues after the QR's iteration bound)"),
+    })?;
     if !trace_holds(a, &values) {
         return Err(AnalysisError::NoConvergence {
             what: "faer eigendecomposition (the eigenvalues' sum is not the trace: the QR did not converge)".into(),
@@ -367,8 +355,8 @@ fn faer_evd_once(a: faer::MatRef<'_, f64>, vectors: bool, window: bool, par: fae
 
 /// Whether `values` can be the eigenvalues of `a` as a backward stable QR leaves them: all
 /// finite, their sum $\operatorname{tr} A$ to within $16 n \varepsilon (\sqrt n \|A\|_F +
-/// \sum |\lambda_i|)$ (the trace of a backward error $E$ is at most $\sqrt n \|E\|_F$). An
-/// unconverged QR's leftovers (faer returns them without a word) fail it.
+/// \sum |\lambda_i|)$ (the trace of a backward error $E$ is at most $\sqrt n \|E\|_F$). A
+/// QR's unconverged leftovers fail it.
 fn trace_holds(a: faer::MatRef<'_, f64>, values: &[C64]) -> bool {
     let n = a.nrows() as f64;
     let trace: f64 = (0..a.nrows()).map(|i| a[(i, i)]).sum();
@@ -378,149 +366,22 @@ fn trace_holds(a: faer::MatRef<'_, f64>, values: &[C64]) -> bool {
     values.iter().all(|l| l.re.is_finite() && l.im.is_finite()) && (sum - trace).abs() <= tolerance
 }
 
-/// The thread id of the calling thread (Linux), for [`lower_priority`].
-fn thread_id() -> i64 {
-    #[cfg(target_os = "linux")]
-    {
-        // SAFETY: gettid has no arguments and cannot fail
-        unsafe { libc::syscall(libc::SYS_gettid) }
-    }
-    #[cfg(not(target_os = "linux"))]
-    {
-        0
-    }
-}
-
-/// Gives thread `tid` (from [`thread_id`]) the lowest scheduling priority, so that an
-/// abandoned decomposition spins only on time no one else wants (Linux schedules
-/// threads by their own nice value).
-fn lower_priority(tid: i64) {
-    #[cfg(target_os = "linux")]
-    if tid > 0 {
-        // SAFETY: setpriority reads its three integers; a thread that has ended makes it
-        // fail with ESRCH, which is ignored
-        unsafe {
-            libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, 19);
-        }
-    }
-    #[cfg(not(target_os = "linux"))]
-    let _ = tid;
-}
-
-/// How a decomposition on a helper thread ended.
-enum Helped<T> {
-    Done(T),
-    /// The helper panicked.
-    Lost,
-    /// Past the deadline; the helper still runs.
-    Late,
-}
-
-/// Runs `f` on a new thread and waits for it at most `deadline`. A caller on one of
-/// rayon's workers keeps executing the pool's jobs while it waits (so that `f`'s parallel
-/// parts find a worker even when every worker is such a caller).
-fn on_helper<T: Send + 'static>(deadline: Duration, f: impl FnOnce() -> T + Send + 'static) -> Helped<T> {
-    let (tx, rx) = mpsc::channel();
-    let spawned = std::thread::Builder::new().name("imita-faer-evd".into()).spawn(move || {
-        let _ = tx.send(f());
-    });
-    if spawned.is_err() {
-        return Helped::Lost;
-    }
-    let start = Instant::now();
-    if rayon::current_thread_index().is_none() {
-        return match rx.recv_timeout(deadline) {
-            Ok(v) => Helped::Done(v),
-            Err(mpsc::RecvTimeoutError::Timeout) => Helped::Late,
-            Err(mpsc::RecvTimeoutError::Disconnected) => Helped::Lost,
-        };
-    }
-    loop {
-        match rx.try_recv() {
-            Ok(v) => return Helped::Done(v),
-            Err(mpsc::TryRecvError::Disconnected) => return Helped::Lost,
-            Err(mpsc::TryRecvError::Empty) => {}
-        }
-        if start.elapsed() >= deadline {
-            return Helped::Late;
-        }
-        if !matches!(rayon::yield_now(), Some(rayon::Yield::Executed)) {
-            std::thread::sleep(Duration::from_micros(100));
-        }
-    }
-}
-
-/// faer's real eigendecomposition with the tuned QR, guarded.
-///
-/// faer's multishift QR can loop without end: its aggressive early deflation reorders
-/// the window's 2x2 blocks forever on some weakly coupled, critically damped chains (7 of
-/// 20 chains of 100 to 600 bodies, each critically damped on the ground and coupled by
-/// 1e-5 to 3e-4 of its ground stiffness, did not finish in 20 s, one of order 200 not in
-/// 300 s; LAPACK took 0.2 s on the largest), and faer ignores its own iteration bound's
-/// verdict. It cannot be stopped from outside, so from [`DEFLATION_WINDOW_ORDER`] it runs
-/// on a helper thread under [`deflation_deadline`]. Past the deadline the helper is left
-/// to spin at the lowest priority, this and every later decomposition of the process run
-/// without the window (faer's `lahqr`: 0.7-1.1 s at order 1000 against 0.2-0.4 s), and
-/// so at most one helper is ever lost. A result whose eigenvalues fail [`trace_holds`]
-/// is taken again without the window, and refused if it fails again.
+/// faer's real eigendecomposition with the tuned QR and, should that QR miss its
+/// iteration bound or the trace test, once more with `lahqr` alone (below
+/// [`DEFLATION_WINDOW_ORDER`] the QR is `lahqr` either way).
 fn faer_evd(a: &DMatrix<f64>, vectors: bool) -> Result<Evd, AnalysisError> {
     let n = a.nrows();
-    let par = parallelism(n);
-    if n < DEFLATION_WINDOW_ORDER || WINDOW_ABANDONED.load(Ordering::Relaxed) {
-        // below the window's order faer runs `lahqr` either way: one path, no retry of the same
-        return on_workers(par, || faer_evd_once(view(a), vectors, false, par));
+    let par = phases(n);
+    let run = |window| on_workers(par.widest(), || faer_evd_once(view(a), vectors, window, par));
+    match run(true) {
+        Err(_) if n >= DEFLATION_WINDOW_ORDER => run(false),
+        done => done,
     }
-    faer_evd_guarded(a, vectors, deflation_deadline(n, vectors), &WINDOW_ABANDONED)
-}
-
-/// [`faer_evd`] from [`DEFLATION_WINDOW_ORDER`]: the windowed decomposition under
-/// `deadline`, then (late, lost or refused) the one without the window; `abandoned` is
-/// set when the windowed one was left running.
-fn faer_evd_guarded(
-    a: &DMatrix<f64>,
-    vectors: bool,
-    deadline: Duration,
-    abandoned: &AtomicBool,
-) -> Result<Evd, AnalysisError> {
-    let n = a.nrows();
-    let par = parallelism(n);
-    let owned = a.clone();
-    let tid = Arc::new(AtomicI64::new(0));
-    let seen = Arc::clone(&tid);
-    let inside = rayon::current_thread_index().is_some();
-    let run = move || {
-        let body = || {
-            seen.store(thread_id(), Ordering::Relaxed);
-            faer_evd_once(view(&owned), vectors, true, par)
-        };
-        if inside {
-            body()
-        } else {
-            on_workers(par, body)
-        }
-    };
-    match on_helper(deadline, run) {
-        Helped::Done(Ok(out)) => return Ok(out),
-        Helped::Done(Err(_)) | Helped::Lost => {}
-        Helped::Late => {
-            abandoned.store(true, Ordering::Relaxed);
-            lower_priority(tid.load(Ordering::Relaxed));
-        }
-    }
-    faer_evd_once(view(a), vectors, false, faer::Par::Seq)
 }
 
 impl DenseLinalg for Faer {
     fn name(&self) -> &'static str {
         "faer"
-    }
-
-    fn degraded(&self) -> Option<String> {
-        WINDOW_ABANDONED.load(Ordering::Relaxed).then(|| {
-            "faer's multishift QR did not finish by its deadline (a QR that does not end), so its \
-             eigen analyses in this process run without the deflation window, several times slower"
-                .to_string()
-        })
     }
 
     fn solve(&self, a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
@@ -880,7 +741,8 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(37);
         for &n in &[DEFLATION_WINDOW_ORDER - 5, DEFLATION_WINDOW_ORDER + 45] {
             let a = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
-            let (values, u) = faer_evd_once(view(&a), true, false, faer::Par::Seq).unwrap();
+            let seq = qr::Parallelism { reduction: faer::Par::Seq, qr: faer::Par::Seq };
+            let (values, u) = faer_evd_once(view(&a), true, false, seq).unwrap();
             let mut want = Nalgebra.eigenvalues(&a).unwrap();
             let mut got = values.clone();
             let key = |l: &C64| (l.re, l.im);
@@ -906,23 +768,6 @@ mod tests {
                 j += if l.im == 0.0 { 1 } else { 2 };
             }
         }
-    }
-
-    /// [`on_helper`] gives up on a helper past the deadline (one that waits forever here)
-    /// and, called from one of rayon's workers, runs the pool's jobs while it waits: with
-    /// every worker of the pool such a caller, helpers whose work needs the pool still finish.
-    #[test]
-    fn helpers_are_given_up_past_their_deadline_and_never_starve_the_pool() {
-        let (keep, never) = mpsc::channel::<()>();
-        let late = on_helper(Duration::from_millis(20), move || never.recv().is_ok());
-        assert!(matches!(late, Helped::Late));
-        drop(keep);
-        let done = on_helper(Duration::from_secs(30), || 6);
-        assert!(matches!(done, Helped::Done(6)));
-        let lost = on_helper(Duration::from_secs(30), || -> usize { panic!("a helper that fails") });
-        assert!(matches!(lost, Helped::Lost));
-        let all = rayon::broadcast(|_| on_helper(Duration::from_secs(30), || rayon::join(|| 2, || 3)));
-        assert!(all.iter().all(|h| matches!(h, Helped::Done((2, 3)))), "a helper's join starved");
     }
 
     /// From [`PARALLEL_ORDER`] faer runs on all threads: on a seeded random matrix of that

@@ -1,0 +1,191 @@
+//! The real eigendecomposition the faer backend runs: faer's (public) Hessenberg
+//! reduction, then the Schur QR of faer 0.24.4 vendored in [`real_schur`] with its
+//! deflation window's reordering fixed, then (if asked) the eigenvectors of the
+//! quasi-triangular form ([`vectors`]) carried back by the reduction's orthogonal factor.
+//!
+//! $$A = Z T Z^T,\qquad T \text{ quasi upper triangular},\qquad A (Z X) = (Z X) \Lambda$$
+//!
+//! Why not `faer::linalg::evd::evd_real`: its Schur QR is crate-private, so it cannot be
+//! given a reduction that ran on a different parallelism from the QR (the reduction's
+//! products gain from a second thread at order 1000, the QR's sweeps do not), and it
+//! drops the QR's convergence verdict. And in faer 0.24.4 that QR could loop without end
+//! on weakly coupled, critically damped chains, whose eigenvalues come in nearly
+//! defective pairs: the aggressive early deflation bubble-sorts the window's deflated
+//! blocks by modulus, and faer's sort ended each pass's range only at the last swap's
+//! place, so two blocks of nearly equal modulus whose order flipped back with each swap
+//! (rounding in the standardized blocks) were swapped for ever. And `schur_swap` reported
+//! every swap as done, also one that `schur_swap_22` had refused as unstable without
+//! touching the matrix. Here the sort's range also shrinks by one place each pass, and a
+//! refused swap is reported; otherwise the arithmetic is faer's, so that a decomposition
+//! faer finished comes out as faer computed it. (LAPACK's `dlaqr3` sorts the undeflated
+//! blocks instead, with a range that shrinks by construction. Tried here, it took the
+//! critically damped chain of order 1000 from 0.169 to 0.127 s, but its other rounding
+//! split a 14-fold eigenvalue of the plain chain of order 2000 so that the sparse
+//! pencil's shapes missed their bound and `eigen --shapes` fell back to the dense
+//! vectors, 3.6 s to 7.9 s.) Every loop of the QR is then bounded:
+//! the sweeps by faer's $30 \max(10, n)$ iterations, whose verdict is returned.
+
+// faer's code in faer's formatting, so that it still reads against its upstream
+#[rustfmt::skip]
+pub(crate) mod real_schur;
+#[rustfmt::skip]
+pub(crate) mod vectors;
+
+use faer::linalg::evd::SchurParams;
+use faer::{Conj, Mat, MatRef, Par};
+use imita_core::C64;
+
+/// Shifts and deflation windows (faer's `recommended_*` callbacks) and the order from which
+/// the QR deflates through a window (below it faer's double-shift `lahqr`).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct QrSettings {
+    pub shift_count: extern "C" fn(usize, usize) -> usize,
+    pub deflation_window: extern "C" fn(usize, usize) -> usize,
+    pub blocking_threshold: usize,
+}
+
+/// How the two phases share the threads.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Parallelism {
+    /// The Hessenberg reduction and the products with the reduction's orthogonal factor.
+    pub reduction: Par,
+    /// The Schur QR's sweeps and windows and the eigenvectors of the Schur form.
+    pub qr: Par,
+}
+
+impl Parallelism {
+    /// The wider of the two, which sizes the workspace and decides whether the call runs
+    /// on rayon's workers.
+    pub fn widest(&self) -> Par {
+        match (self.reduction, self.qr) {
+            (Par::Seq, p) | (p, _) => p,
+        }
+    }
+}
+
+/// The eigenvalues of `a` (a complex pair with `Im > 0` first) and, if `vectors`, its right
+/// eigenvectors packed as LAPACK packs them (a pair's real and imaginary parts in two
+/// columns). `Err(i)` when the QR did not converge within its iteration bound (`i`
+/// eigenvalues from the top are missing).
+pub(crate) fn eigen(
+    a: MatRef<'_, f64>,
+    vectors: bool,
+    par: Parallelism,
+    settings: QrSettings,
+) -> Result<(Vec<C64>, Option<Mat<f64>>), usize> {
+    use faer::linalg::evd::hessenberg;
+    use faer::linalg::householder;
+    let n = a.nrows();
+    assert_eq!(n, a.ncols(), "a square matrix");
+    if n == 0 {
+        return Ok((vec![], vectors.then(|| Mat::zeros(0, 0))));
+    }
+    let mut schur: SchurParams = faer::Auto::<f64>::auto();
+    schur.recommended_shift_count = settings.shift_count;
+    schur.recommended_deflation_window = settings.deflation_window;
+    schur.blocking_threshold = settings.blocking_threshold;
+    let block = faer::linalg::qr::no_pivoting::factor::recommended_block_size::<f64>(n - 1, n - 1).max(1);
+    let wide = par.widest();
+    let scratch = dyn_stack::StackReq::any_of(&[
+        hessenberg::hessenberg_in_place_scratch::<f64>(n, block, wide, Default::default()),
+        householder::apply_block_householder_sequence_on_the_right_in_place_scratch::<f64>(n - 1, block, n - 1),
+        faer::linalg::evd::schur::multishift_qr_scratch::<f64>(n, n, vectors, vectors, wide, schur),
+    ]);
+    let mut memory = dyn_stack::MemBuffer::new(scratch);
+    let stack = dyn_stack::MemStack::new(&mut memory);
+
+    let mut h = a.to_owned();
+    let mut reflectors = Mat::<f64>::zeros(block, n - 1);
+    hessenberg::hessenberg_in_place(h.as_mut(), reflectors.as_mut(), par.reduction, stack, Default::default());
+    let mut z = vectors.then(|| Mat::<f64>::identity(n, n));
+    if let Some(z) = z.as_mut() {
+        householder::apply_block_householder_sequence_on_the_right_in_place_with_conj(
+            h.as_ref().submatrix(1, 0, n - 1, n - 1),
+            reflectors.as_ref(),
+            Conj::No,
+            z.as_mut().submatrix_mut(1, 1, n - 1, n - 1),
+            par.reduction,
+            stack,
+        );
+    }
+    for j in 0..n {
+        for i in j + 2..n {
+            h[(i, j)] = 0.0;
+        }
+    }
+    let mut re = faer::Col::<f64>::zeros(n);
+    let mut im = faer::Col::<f64>::zeros(n);
+    let (missing, _, _) = real_schur::multishift_qr(
+        vectors,
+        h.as_mut(),
+        z.as_mut().map(|z| z.as_mut()),
+        re.as_mut(),
+        im.as_mut(),
+        0,
+        n,
+        par.qr,
+        stack,
+        schur,
+    );
+    if missing != 0 {
+        return Err(missing.unsigned_abs());
+    }
+    let values = (0..n).map(|i| C64::new(re[i], im[i])).collect();
+    let u = z.map(|z| {
+        let mut x = Mat::<f64>::zeros(n, n);
+        vectors::evd_from_real_schur_imp(h.as_ref(), x.as_mut(), par.qr, faer::Auto::<f64>::auto());
+        let mut u = Mat::<f64>::zeros(n, n);
+        faer::linalg::matmul::triangular::matmul(
+            u.as_mut(),
+            faer::linalg::matmul::triangular::BlockStructure::Rectangular,
+            faer::Accum::Replace,
+            z.as_ref(),
+            faer::linalg::matmul::triangular::BlockStructure::Rectangular,
+            x.as_ref(),
+            faer::linalg::matmul::triangular::BlockStructure::TriangularUpper,
+            1.0,
+            par.reduction,
+        );
+        u
+    });
+    Ok((values, u))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::real_schur::schur_swap;
+    use faer::Mat;
+
+    /// Two strongly non-normal 2x2 blocks with eigenvalues $1 \pm 2i$ and $1 + 10^{-6} \pm 2i$
+    /// cannot be swapped stably: `schur_swap_22` refuses, and the refusal must reach the
+    /// caller with the matrix as it was (faer 0.24.4 reported it as done).
+    #[test]
+    fn a_refused_swap_of_two_blocks_is_reported_and_leaves_the_matrix() {
+        let rows =
+            [[1.0, 2e6, 1.0, -0.3], [-2e-6, 1.0, 0.4, 0.9], [0.0, 0.0, 1.0 + 1e-6, 2e-6], [0.0, 0.0, -2e6, 1.0 + 1e-6]];
+        let t0 = Mat::<f64>::from_fn(4, 4, |i, j| rows[i][j]);
+        let mut t = t0.clone();
+        let mut q = Mat::<f64>::identity(4, 4);
+        let refused = schur_swap(t.as_mut(), Some(q.as_mut()), 0, 2, 2);
+        assert_ne!(refused, 0, "an unstable swap was reported as done");
+        assert_eq!(t, t0, "a refused swap changed the matrix");
+        assert_eq!(q, Mat::<f64>::identity(4, 4), "a refused swap changed the basis");
+    }
+
+    /// Two blocks with distinct eigenvalues are swapped: the Schur form is the same matrix
+    /// in the new basis and the eigenvalues have traded places.
+    #[test]
+    fn a_stable_swap_of_two_blocks_moves_the_eigenvalues_and_keeps_the_matrix() {
+        let rows = [[1.0, 2.0, 0.7, -0.3], [-2.0, 1.0, 0.4, 0.9], [0.0, 0.0, -3.0, 5.0], [0.0, 0.0, -1.0, -3.0]];
+        let t0 = Mat::<f64>::from_fn(4, 4, |i, j| rows[i][j]);
+        let mut t = t0.clone();
+        let mut q = Mat::<f64>::identity(4, 4);
+        assert_eq!(schur_swap(t.as_mut(), Some(q.as_mut()), 0, 2, 2), 0);
+        let back = &q * &t * q.transpose();
+        assert!((&back - &t0).norm_l2() < 1e-14 * t0.norm_l2(), "Q T Q^T is not the matrix");
+        assert!(t[(2, 0)] == 0.0 && t[(2, 1)] == 0.0 && t[(3, 0)] == 0.0 && t[(3, 1)] == 0.0);
+        // the top block now carries -3 +- i sqrt(5): trace -6, determinant 14
+        let (tr, det) = (t[(0, 0)] + t[(1, 1)], t[(0, 0)] * t[(1, 1)] - t[(0, 1)] * t[(1, 0)]);
+        assert!((tr + 6.0).abs() < 1e-13 && (det - 14.0).abs() < 1e-12, "trace {tr}, determinant {det}");
+    }
+}
