@@ -1,9 +1,9 @@
 //! Eigen analyses at an edge of the QR algorithm: chains of critically damped bodies,
 //! weakly coupled, where every eigenvalue is one of a nearly defective pair. faer's
 //! multishift QR looped without end on such chains (the sort of its deflation window's
-//! 2x2 blocks never ended; imita's copy of that QR, `plugins/linalg/src/qr`, has the sort
-//! LAPACK has); each backend runs here in a process of its own, under a time limit, as a
-//! user would run it.
+//! 2x2 blocks never ended; imita's copy of that QR, `plugins/linalg/src/qr`, bounds it);
+//! each backend runs here in a process of its own, under a time limit, as a user would
+//! run it.
 
 mod common;
 

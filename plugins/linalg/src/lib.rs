@@ -257,7 +257,8 @@ extern "C" fn shift_count(n: usize, _active: usize) -> usize {
 /// critically damped chain, whose nearly defective pairs deflate slowly (0.030 against
 /// 0.044 s, 0.182 against 0.239 s); at order 300 it cost the chain 9%. Windows of 63 and
 /// more at order 1000 made faer's QR crawl on the critically damped chain (minutes: its
-/// deflation window reordering, `schur_swap_22`, without progress).
+/// deflation window reordering, `schur_swap_22`, without progress; measured before the
+/// sort that did not end was bounded in [`qr`]).
 extern "C" fn deflation_window(n: usize, _active: usize) -> usize {
     match n {
         0..30 => 2,
@@ -733,8 +734,8 @@ mod tests {
         }
     }
 
-    /// faer without the deflation window (its double-shift `lahqr`, [`faer_evd`]'s way out
-    /// of a QR that does not end) computes what nalgebra computes, values and vectors, on
+    /// faer without the deflation window (its double-shift `lahqr`, [`faer_evd`]'s second
+    /// try when the windowed QR misses its iteration bound) computes what nalgebra computes, values and vectors, on
     /// both sides of [`DEFLATION_WINDOW_ORDER`].
     #[test]
     fn faer_without_the_deflation_window_agrees_with_nalgebra() {

@@ -553,7 +553,9 @@ fn conj_row(v_t: &nalgebra::DMatrix<C64>, r: usize) -> Vec<C64> {
 /// faer's QR algorithm: nalgebra's complex Schur form has no exceptional shifts and
 /// stalled for 11.6 s on one 14 x 14 projected pencil of a 1000-body chain, where faer
 /// takes microseconds. Without faer's deflation window (its `lahqr`, which has an
-/// iteration bound), as in `imita-linalg`'s way out of a real QR that never ends: the
+/// iteration bound): faer's complex QR sorts its window as its real one did before
+/// `imita-linalg` bounded the sort in its copy of the real one, a sort that could loop
+/// without end. The
 /// projections of the critically damped chain of order 2000 have order 132-134, and
 /// all its shapes took 2.07-3.06 s against 2.37-3.83 s with the window (five runs each).
 fn small_eigen(m: &nalgebra::DMatrix<C64>) -> Option<(Vec<C64>, faer::Mat<C64>)> {
