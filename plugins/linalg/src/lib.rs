@@ -735,8 +735,8 @@ mod tests {
     }
 
     /// faer without the deflation window (its double-shift `lahqr`, [`faer_evd`]'s second
-    /// try when the windowed QR misses its iteration bound) computes what nalgebra computes, values and vectors, on
-    /// both sides of [`DEFLATION_WINDOW_ORDER`].
+    /// try when the windowed QR misses its iteration bound) computes what nalgebra
+    /// computes, values and vectors, on both sides of [`DEFLATION_WINDOW_ORDER`].
     #[test]
     fn faer_without_the_deflation_window_agrees_with_nalgebra() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(37);

@@ -4,8 +4,9 @@
 //! window's blocks in `aggressive_early_deflation` ends, and `schur_swap` reports a
 //! refused swap (see the parent module). faer is MIT-licensed and ports this
 //! from LAPACK (BSD); both notices are in `LICENSE-faer-lapack` beside this file. Apart
-//! from the fix and the imports the code is faer's, formatting included.
-#![allow(clippy::all, unused_mut, unused_variables, unused_assignments, non_snake_case, dead_code)]
+//! from the fixes, the imports, two macros standing in for faer's private `stack_mat!` and
+//! `all`, and `get_mut` for its private `at_mut`, the code is faer's, formatting included.
+#![allow(clippy::all, non_snake_case)]
 
 use dyn_stack::MemStack;
 use faer::linalg::evd::SchurParams;

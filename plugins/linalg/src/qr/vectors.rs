@@ -2,7 +2,7 @@
 //! (`faer::linalg::evd::evd_from_real_schur_imp` and its two shifted quasi-triangular solves,
 //! crate-private there), vendored beside [`super::real_schur`] under the same notices
 //! (`LICENSE-faer-lapack`). The code is faer's but for the imports.
-#![allow(clippy::all, unused_mut, unused_variables, non_snake_case, dead_code)]
+#![allow(clippy::all, non_snake_case)]
 
 use faer::linalg::evd::EvdFromSchurParams;
 use faer::prelude::*;
