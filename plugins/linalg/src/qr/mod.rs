@@ -1,7 +1,9 @@
-//! The real eigendecomposition the faer backend runs: faer's (public) Hessenberg
-//! reduction, then the Schur QR of faer 0.24.4 vendored in [`real_schur`] with its
-//! deflation window's reordering fixed, then (if asked) the eigenvectors of the
-//! quasi-triangular form ([`vectors`]) carried back by the reduction's orthogonal factor.
+//! The real eigendecomposition the faer backend runs: faer's blocked Hessenberg reduction
+//! written out for `f64` in [`hessenberg`] with its trailing matrix-vector products on a
+//! kernel of our own (order 2000: the reduction 1.32-1.44 s with faer's, 0.93 s with it),
+//! then the Schur QR of faer 0.24.4 vendored in [`real_schur`] with its deflation window's
+//! reordering fixed, then (if asked) the eigenvectors of the quasi-triangular form
+//! ([`vectors`]) carried back by the reduction's orthogonal factor.
 //!
 //! $$A = Z T Z^T,\qquad T \text{ quasi upper triangular},\qquad A (Z X) = (Z X) \Lambda$$
 //!
@@ -30,6 +32,7 @@
 pub(crate) mod real_schur;
 #[rustfmt::skip]
 pub(crate) mod vectors;
+pub(crate) mod hessenberg;
 
 use faer::linalg::evd::SchurParams;
 use faer::{Conj, Mat, MatRef, Par};
@@ -73,7 +76,7 @@ pub(crate) fn eigen(
     par: Parallelism,
     settings: QrSettings,
 ) -> Result<(Vec<C64>, Option<Mat<f64>>), usize> {
-    use faer::linalg::evd::hessenberg;
+    use faer::linalg::evd::hessenberg as faer_hessenberg;
     use faer::linalg::householder;
     let n = a.nrows();
     assert_eq!(n, a.ncols(), "a square matrix");
@@ -87,7 +90,7 @@ pub(crate) fn eigen(
     let block = faer::linalg::qr::no_pivoting::factor::recommended_block_size::<f64>(n - 1, n - 1).max(1);
     let wide = par.widest();
     let scratch = dyn_stack::StackReq::any_of(&[
-        hessenberg::hessenberg_in_place_scratch::<f64>(n, block, wide, Default::default()),
+        faer_hessenberg::hessenberg_in_place_scratch::<f64>(n, block, wide, Default::default()),
         householder::apply_block_householder_sequence_on_the_right_in_place_scratch::<f64>(n - 1, block, n - 1),
         faer::linalg::evd::schur::multishift_qr_scratch::<f64>(n, n, vectors, vectors, wide, schur),
     ]);
@@ -96,7 +99,7 @@ pub(crate) fn eigen(
 
     let mut h = a.to_owned();
     let mut reflectors = Mat::<f64>::zeros(block, n - 1);
-    hessenberg::hessenberg_in_place(h.as_mut(), reflectors.as_mut(), par.reduction, stack, Default::default());
+    hessenberg::hessenberg_in_place(h.as_mut(), reflectors.as_mut(), par.reduction, stack);
     let mut z = vectors.then(|| Mat::<f64>::identity(n, n));
     if let Some(z) = z.as_mut() {
         householder::apply_block_householder_sequence_on_the_right_in_place_with_conj(
