@@ -21,6 +21,7 @@
 //! ([`SparsePencil::settle_multiple`]).
 
 use dyn_stack::{MemBuffer, MemStack};
+use faer::prelude::*;
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par};
@@ -366,11 +367,26 @@ impl SparsePencil {
     /// subspace (see [`SparsePencil::shapes`]), each checked against [`BACKWARD_ERROR`].
     fn ritz(&self, values: &[C64], members: &[usize], basis: &[Vec<C64>]) -> Option<Vec<Vec<C64>>> {
         let k = basis.len();
+        // X^H (M X) for each of A, B, C: the images by sparse products, the k x k
+        // products of the vectors side by side by faer's
+        let x = faer::Mat::<C64>::from_fn(self.n, k, |i, j| basis[j][i]);
         let project = |m: &[f64]| {
-            let images: Vec<Vec<C64>> = basis.iter().map(|x| self.times(m, x)).collect();
-            nalgebra::DMatrix::from_fn(k, k, |r, c| {
-                basis[r].iter().zip(&images[c]).map(|(u, v)| u.conj() * v).sum::<C64>()
-            })
+            let mut images = faer::Mat::<C64>::zeros(self.n, k);
+            for (c, v) in basis.iter().enumerate() {
+                for (out, y) in images.col_mut(c).iter_mut().zip(self.times(m, v)) {
+                    *out = y;
+                }
+            }
+            let mut p = faer::Mat::<C64>::zeros(k, k);
+            faer::linalg::matmul::matmul(
+                p.as_mut(),
+                faer::Accum::Replace,
+                x.adjoint(),
+                images.as_ref(),
+                C64::new(1.0, 0.0),
+                Par::Seq,
+            );
+            nalgebra::DMatrix::from_fn(k, k, |r, c| p[(r, c)])
         };
         let [a, b, c] = [project(&self.values[0]), project(&self.values[1]), project(&self.values[2])];
         // the Ritz values: the 2k eigenvalues of the projected problem, linearized
@@ -481,20 +497,45 @@ fn normalize(x: &mut [C64]) -> Option<()> {
     Some(())
 }
 
-/// Orthonormalizes `basis` in place (modified Gram-Schmidt, twice, for the
-/// orthogonality to hold to rounding); `None` if a vector has nothing left.
+/// Orthonormalizes `basis` in place (classical Gram-Schmidt, twice, for the
+/// orthogonality to hold to rounding); `None` if a vector has nothing left. The
+/// projections are faer's matrix-vector products on the vectors side by side: a group of
+/// 33 shapes of a critically damped chain of 500 bodies took 6.6% of `eigen --shapes` in
+/// the scalar loop this replaced.
 fn orthonormal(basis: &mut [Vec<C64>]) -> Option<()> {
-    for i in 0..basis.len() {
-        let (done, rest) = basis.split_at_mut(i);
-        let x = &mut rest[0];
+    let k = basis.len();
+    let Some(n) = basis.first().map(Vec::len) else { return Some(()) };
+    let mut q = faer::Mat::<C64>::from_fn(n, k, |i, j| basis[j][i]);
+    let mut h = faer::Col::<C64>::zeros(k);
+    for j in 0..k {
+        let (done, rest) = q.as_mut().split_at_col_mut(j);
+        let mut x = rest.col_mut(0);
         for _ in 0..2 {
-            normalize(x)?;
-            for phi in done.iter() {
-                let dot: C64 = phi.iter().zip(x.iter()).map(|(p, v)| p.conj() * v).sum();
-                x.iter_mut().zip(phi).for_each(|(v, p)| *v -= p * dot);
+            normalize(x.rb_mut().try_as_col_major_mut()?.as_slice_mut())?;
+            if j > 0 {
+                let mut h = h.as_mut().subrows_mut(0, j);
+                faer::linalg::matmul::matmul(
+                    h.rb_mut().as_mat_mut(),
+                    faer::Accum::Replace,
+                    done.rb().adjoint(),
+                    x.rb().as_mat(),
+                    C64::new(1.0, 0.0),
+                    Par::Seq,
+                );
+                faer::linalg::matmul::matmul(
+                    x.rb_mut().as_mat_mut(),
+                    faer::Accum::Add,
+                    done.rb(),
+                    h.rb().as_mat(),
+                    C64::new(-1.0, 0.0),
+                    Par::Seq,
+                );
             }
         }
-        normalize(x)?;
+        normalize(x.try_as_col_major_mut()?.as_slice_mut())?;
+    }
+    for (j, v) in basis.iter_mut().enumerate() {
+        v.copy_from_slice(q.col(j).try_as_col_major()?.as_slice());
     }
     Some(())
 }
