@@ -369,14 +369,10 @@ impl SparsePencil {
         let k = basis.len();
         // X^H (M X) for each of A, B, C: the images by sparse products, the k x k
         // products of the vectors side by side by faer's
-        let x = faer::Mat::<C64>::from_fn(self.n, k, |i, j| basis[j][i]);
+        let x = side_by_side(self.n, basis);
         let project = |m: &[f64]| {
-            let mut images = faer::Mat::<C64>::zeros(self.n, k);
-            for (c, v) in basis.iter().enumerate() {
-                for (out, y) in images.col_mut(c).iter_mut().zip(self.times(m, v)) {
-                    *out = y;
-                }
-            }
+            let images: Vec<Vec<C64>> = basis.iter().map(|v| self.times(m, v)).collect();
+            let images = side_by_side(self.n, &images);
             let mut p = faer::Mat::<C64>::zeros(k, k);
             faer::linalg::matmul::matmul(
                 p.as_mut(),
@@ -497,6 +493,11 @@ fn normalize(x: &mut [C64]) -> Option<()> {
     Some(())
 }
 
+/// The vectors of `basis` (each of `n` entries) as the columns of one matrix.
+fn side_by_side(n: usize, basis: &[Vec<C64>]) -> faer::Mat<C64> {
+    faer::Mat::<C64>::from_fn(n, basis.len(), |i, j| basis[j][i])
+}
+
 /// Orthonormalizes `basis` in place (classical Gram-Schmidt, twice, for the
 /// orthogonality to hold to rounding); `None` if a vector has nothing left. The
 /// projections are faer's matrix-vector products on the vectors side by side: a group of
@@ -505,7 +506,7 @@ fn normalize(x: &mut [C64]) -> Option<()> {
 fn orthonormal(basis: &mut [Vec<C64>]) -> Option<()> {
     let k = basis.len();
     let Some(n) = basis.first().map(Vec::len) else { return Some(()) };
-    let mut q = faer::Mat::<C64>::from_fn(n, k, |i, j| basis[j][i]);
+    let mut q = side_by_side(n, basis);
     let mut h = faer::Col::<C64>::zeros(k);
     for j in 0..k {
         let (done, rest) = q.as_mut().split_at_col_mut(j);

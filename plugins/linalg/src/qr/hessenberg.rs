@@ -240,7 +240,15 @@ fn trailing_product(y: ColMut<'_, f64>, a: MatRef<'_, f64>, v: ColRef<'_, f64>, 
     }
     #[cfg(target_arch = "x86_64")]
     if a.row_stride() == 1 && y.row_stride() == 1 && k > 0 && simd_available() {
-        let v: Vec<f64> = v.iter().copied().collect();
+        // the reflector is a column of the matrix (contiguous); a strided one is gathered
+        let gathered: Vec<f64>;
+        let v = match v.try_as_col_major() {
+            Some(v) => v.as_slice(),
+            None => {
+                gathered = v.iter().copied().collect();
+                &gathered
+            }
+        };
         let lda = a.col_stride() as usize;
         let threads = if m * k >= 256 * 256 { par.degree().min(2) } else { 1 };
         let out = y.as_ptr_mut();
@@ -250,14 +258,14 @@ fn trailing_product(y: ColMut<'_, f64>, a: MatRef<'_, f64>, v: ColRef<'_, f64>, 
         unsafe {
             let out = std::slice::from_raw_parts_mut(out, m);
             if threads < 2 {
-                axpy8(m, k, a.as_ptr(), lda, &v, out);
+                axpy8(m, k, a.as_ptr(), lda, v, out);
             } else {
                 let half = (m / 2) & !7;
                 let (top, bottom) = out.split_at_mut(half);
                 let (p, q) = (a.as_ptr() as usize, a.as_ptr().add(half) as usize);
                 rayon::join(
-                    || axpy8(half, k, p as *const f64, lda, &v, top),
-                    || axpy8(m - half, k, q as *const f64, lda, &v, bottom),
+                    || axpy8(half, k, p as *const f64, lda, v, top),
+                    || axpy8(m - half, k, q as *const f64, lda, v, bottom),
                 );
             }
         }
