@@ -2,7 +2,7 @@
 //! state matrix $W$ of the linear part, i.e. the roots of
 //! $\det(\lambda^2 A + \lambda B + C) = 0$.
 
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 
 use crate::assemble::LinearSystem;
 use crate::envelope::EnvelopeCholesky;
@@ -137,18 +137,28 @@ pub const RIGID_FRACTION: f64 = 1e-6;
 pub fn zero_eigenvalues(sys: &LinearSystem) -> usize {
     let n = sys.n();
     let Some(mass) = EnvelopeCholesky::new(&sys.mass) else { return 0 };
-    let stiffness = (&sys.stiffness + sys.stiffness.transpose()) * 0.5;
+    // the symmetric part of the stiffness, entry by entry (no dense temporaries on the common path)
+    let (c, a) = (&sys.stiffness, &sys.mass);
+    let sym = |i: usize, j: usize| 0.5 * (c[(i, j)] + c[(j, i)]);
     // the common case first, without an eigendecomposition or the dense L^-1: with
     // k = L^-1 C L^-T, k - floor I is positive definite exactly where C - floor A is (a
     // congruence), and |k|_F^2 = tr k^2 = tr (A^-1 C)^2 (similar matrices); if C - floor A
     // has a Cholesky factor with floor = 64 n eps |k|_F (at least the floor below, as
-    // |k|_F >= the largest |eigenvalue|), every eigenvalue is above the floor and none is null
-    let x = mass.solve(&stiffness);
-    let frob = (0..n).map(|j| (0..n).map(|i| x[(i, j)] * x[(j, i)]).sum::<f64>()).sum::<f64>().max(0.0).sqrt();
-    let shifted = &stiffness - &sys.mass * (64.0 * n as f64 * f64::EPSILON * frob);
-    if frob > 0.0 && EnvelopeCholesky::new(&shifted).is_some() {
+    // |k|_F >= the largest |eigenvalue|), every eigenvalue is above the floor and none is null.
+    // A lumped mass gives tr (A^-1 C)^2 = sum_ij c_ij^2 / (a_ii a_jj) in one pass over C;
+    // otherwise A^-1 C is solved column by column.
+    let frob2 = if mass.entries() == n {
+        (0..n).map(|j| (0..n).map(|i| sym(i, j) * sym(i, j) / (a[(i, i)] * a[(j, j)])).sum::<f64>()).sum::<f64>()
+    } else {
+        let x = mass.solve(&DMatrix::from_fn(n, n, sym));
+        (0..n).map(|j| (0..n).map(|i| x[(i, j)] * x[(j, i)]).sum::<f64>()).sum::<f64>()
+    };
+    let frob = frob2.max(0.0).sqrt();
+    let floor = 64.0 * n as f64 * f64::EPSILON * frob;
+    if frob > 0.0 && EnvelopeCholesky::new(&DMatrix::from_fn(n, n, |i, j| sym(i, j) - a[(i, j)] * floor)).is_some() {
         return 0;
     }
+    let stiffness = DMatrix::from_fn(n, n, sym);
     let Some(chol) = nalgebra::Cholesky::new(sys.mass.clone()) else { return 0 };
     let l = chol.l();
     let Some(linv) = l.solve_lower_triangular(&nalgebra::DMatrix::identity(n, n)) else { return 0 };

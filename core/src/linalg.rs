@@ -223,11 +223,12 @@ fn balance_gathered(a: &mut DMatrix<f64>) -> DVector<f64> {
         true
     });
     if d.iter().any(|&x| x != 1.0) {
-        for (j, col) in a.column_iter_mut().enumerate() {
-            for (i, x) in col.into_iter().enumerate() {
-                if i != j {
-                    *x = *x * d[j] * inv[i];
-                }
+        // only the gathered entries: a zero stays zero (the scales are finite), so the
+        // matrix is the one scaling every entry gives, without a pass over all n^2 of them
+        for j in 0..n {
+            for &i in &off.col_index[off.col_start[j]..off.col_start[j + 1]] {
+                let i = i as usize;
+                a[(i, j)] = a[(i, j)] * d[j] * inv[i];
             }
         }
     }
