@@ -147,10 +147,12 @@ pub fn zero_eigenvalues(sys: &LinearSystem) -> usize {
     // |k|_F >= the largest |eigenvalue|), every eigenvalue is above the floor and none is null.
     // A lumped mass gives tr (A^-1 C)^2 = sum_ij c_ij^2 / (a_ii a_jj) in one pass over C;
     // otherwise A^-1 C is solved column by column.
+    // (the dense symmetric part, where it is formed here, serves the general case below too)
+    let mut dense: Option<DMatrix<f64>> = None;
     let frob2 = if mass.entries() == n {
         (0..n).map(|j| (0..n).map(|i| sym(i, j) * sym(i, j) / (a[(i, i)] * a[(j, j)])).sum::<f64>()).sum::<f64>()
     } else {
-        let x = mass.solve(&DMatrix::from_fn(n, n, sym));
+        let x = mass.solve(dense.insert(DMatrix::from_fn(n, n, sym)));
         (0..n).map(|j| (0..n).map(|i| x[(i, j)] * x[(j, i)]).sum::<f64>()).sum::<f64>()
     };
     let frob = frob2.max(0.0).sqrt();
@@ -158,10 +160,10 @@ pub fn zero_eigenvalues(sys: &LinearSystem) -> usize {
     if frob > 0.0 && EnvelopeCholesky::new(&DMatrix::from_fn(n, n, |i, j| sym(i, j) - a[(i, j)] * floor)).is_some() {
         return 0;
     }
-    let stiffness = DMatrix::from_fn(n, n, sym);
+    let stiffness = dense.unwrap_or_else(|| DMatrix::from_fn(n, n, sym));
     let Some(chol) = nalgebra::Cholesky::new(sys.mass.clone()) else { return 0 };
     let l = chol.l();
-    let Some(linv) = l.solve_lower_triangular(&nalgebra::DMatrix::identity(n, n)) else { return 0 };
+    let Some(linv) = l.solve_lower_triangular(&DMatrix::identity(n, n)) else { return 0 };
     let k = &linv * &stiffness * linv.transpose();
     let k = (&k + k.transpose()) * 0.5;
     let e = nalgebra::SymmetricEigen::new(k);
@@ -173,7 +175,7 @@ pub fn zero_eigenvalues(sys: &LinearSystem) -> usize {
         return 0;
     }
     // damping on the rigid directions (in the same mass-normalized coordinates)
-    let z = nalgebra::DMatrix::from_fn(n, r, |i, j| e.eigenvectors[(i, null[j])]);
+    let z = DMatrix::from_fn(n, r, |i, j| e.eigenvectors[(i, null[j])]);
     let b = &linv * &sys.damping * linv.transpose();
     let bz = z.transpose() * b * &z;
     let bz = (&bz + bz.transpose()) * 0.5;
