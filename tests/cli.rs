@@ -1,7 +1,7 @@
 //! The real binary, driven as a user would: the shipped example, JSON
 //! contracts, and every kind of bad input (clear message, exit status 2).
 
-mod common;
+use crate::common;
 use common::{imita, stderr, stdout, temp_file};
 
 const EXAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/crumbling/model.toml");

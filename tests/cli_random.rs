@@ -1,6 +1,6 @@
 //! `imita random` driven as a user would: the JSON contract, method choice and refusals.
 
-mod common;
+use crate::common;
 use common::{imita, temp_file as model};
 
 const TWO: &str = "[model]\nname = \"2dof\"\nstructure = \"chain\"\n[[bodies]]\nname = \"a\"\nmass = 3.0\n[[bodies]]\nname = \"b\"\nmass = 1.0\n[[links]]\nname = \"k1\"\nbodies = [\"a\", \"ground\"]\nstiffness = 300.0\ndamping = 1.5\n[[links]]\nname = \"k2\"\nbodies = [\"b\", \"a\"]\nstiffness = 80.0\ndamping = 0.1\n[[excitations]]\nname = \"f\"\nkind = \"random\"\nbody = \"b\"\ncorrelation = { variance = 2.0, alpha = 1.5, beta = 6.0 }\n[[excitations]]\nname = \"drive\"\nkind = \"polyharmonic\"\nbody = \"a\"\nharmonics = [{ amplitude = 1.0, frequency = 3.0 }]\n[[outputs]]\nname = \"stretch\"\nkind = \"deformation\"\nlink = \"k2\"\n[[outputs]]\nname = \"speed\"\nkind = \"velocity\"\nbody = \"b\"\n";

@@ -1,6 +1,6 @@
 //! `imita simulate`, `plot-link` and `compare-transient` driven as a user would.
 
-mod common;
+use crate::common;
 use common::{example, imita};
 
 fn tmp(name: &str) -> String {

@@ -5,7 +5,7 @@
 //! each backend runs here in a process of its own, under a time limit, as a user would
 //! run it.
 
-mod common;
+use crate::common;
 
 use common::{command, relative_singularity, temp_file};
 use imita::core::C64;

@@ -7,7 +7,7 @@ use nalgebra::DMatrix;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-mod common;
+use crate::common;
 use common::relative_singularity;
 
 /// A random chain of `n` bodies: each tied to the previous one and some to

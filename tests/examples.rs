@@ -1,7 +1,7 @@
 //! The shipped optimization examples: the crumbling machine's experiment 1
 //! and the lorry's rear spring under criterion (21).
 
-mod common;
+use crate::common;
 
 use common::{command, example, fresh_dir, stderr, stdout};
 use serde_json::Value;

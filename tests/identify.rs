@@ -2,7 +2,7 @@
 //! realizations of known characteristics, the CLI contract, the identified
 //! characteristic pasted into a model reproducing the realizations, bad input.
 
-mod common;
+use crate::common;
 
 use common::{fresh_dir, imita, stderr, stdout};
 use imita::identify::{self, Case, IdentifyOptions, Realization};

@@ -4,7 +4,7 @@
 //! job, and a killed job resumed from the database.
 #![cfg(feature = "mpi")]
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::{Command, Output};

@@ -1,7 +1,7 @@
 //! The task objective F = F1 + F2 + F3 keeps the seeds' order of levels for
 //! violations of any size, and "zero" normalization is the default.
 
-mod common;
+use crate::common;
 use std::collections::BTreeMap;
 
 use common::{task_dir, ABSORBER_TASK, TWO_MASS_MODEL};

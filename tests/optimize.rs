@@ -2,7 +2,7 @@
 //! after a kill, re-scoring after a binding change without simulating, bad
 //! task files, and the power-unit example.
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeMap;
 

@@ -2,7 +2,7 @@
 //! method that agrees with the built-in one; bad plugins are refused or
 //! contained, never crash the host.
 
-mod common;
+use crate::common;
 use common::{command, example, fresh_dir, imita, plugin, stderr, stdout};
 
 fn dispersion(args: &[&str]) -> Vec<f64> {

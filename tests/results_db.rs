@@ -3,7 +3,7 @@
 //! processes while a run writes, two writers, signals, a full disk, deleting,
 //! checking and sizing, and runs copied from an earlier version's database.
 
-mod common;
+use crate::common;
 
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};

@@ -2,7 +2,7 @@
 //! results for any thread count, exact resumption from a checkpoint,
 //! undefined regions, and bad input.
 
-mod common;
+use crate::common;
 use std::ops::ControlFlow;
 
 use common::{imita, stderr, stdout, temp_file};

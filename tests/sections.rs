@@ -5,7 +5,7 @@
 //! numbers; it is stored with the run; bad requests are refused with what was
 //! expected; the preview equals `resume --binding ... --max-evals 0`.
 
-mod common;
+use crate::common;
 
 use common::{fresh_dir, stderr, stdout, with_db as run};
 use imita::task::rebind::StoredPoints;

@@ -2,7 +2,7 @@
 //! training, self-recording runs, explain/stats/evaluate contracts, and a
 //! busy or corrupted database.
 
-mod common;
+use crate::common;
 use common::{example, fresh_dir, imita, stderr, stdout};
 
 fn db() -> String {

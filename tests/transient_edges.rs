@@ -2,7 +2,7 @@
 //! starts on a switch and at a stop (against closed forms), a start inside a stop,
 //! stiff models, and argument values that once aborted, panicked or hung the process.
 
-mod common;
+use crate::common;
 use common::{imita, stderr, stdout, temp_file};
 
 const METHODS: [&str; 4] = ["stitching", "rk45", "newmark", "auto"];

@@ -2,7 +2,7 @@
 //! tutorial says each prints is what it prints, and the numbers agree with closed forms
 //! and with each other.
 
-mod common;
+use crate::common;
 use common::{example, fresh_dir, stderr, stdout, with_db};
 
 fn ok(o: std::process::Output) -> String {

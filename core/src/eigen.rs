@@ -150,10 +150,9 @@ pub fn zero_eigenvalues(sys: &LinearSystem) -> usize {
     // (the dense symmetric part, where it is formed here, serves the general case below too)
     let mut dense: Option<DMatrix<f64>> = None;
     let frob2 = if mass.entries() == n {
-        (0..n).map(|j| (0..n).map(|i| sym(i, j) * sym(i, j) / (a[(i, i)] * a[(j, j)])).sum::<f64>()).sum::<f64>()
+        norm2_lumped(a, &sym)
     } else {
-        let x = mass.solve(dense.insert(DMatrix::from_fn(n, n, sym)));
-        (0..n).map(|j| (0..n).map(|i| x[(i, j)] * x[(j, i)]).sum::<f64>()).sum::<f64>()
+        norm2_solved(&mass, dense.insert(DMatrix::from_fn(n, n, sym)))
     };
     let frob = frob2.max(0.0).sqrt();
     let floor = 64.0 * n as f64 * f64::EPSILON * frob;
@@ -185,6 +184,21 @@ pub fn zero_eigenvalues(sys: &LinearSystem) -> usize {
     r + (r - rank)
 }
 
+/// $\operatorname{tr}(A^{-1} C)^2 = \sum_{ij} c_{ij}^2 / (a_{ii} a_{jj})$ for a diagonal
+/// (lumped) mass $A$ and the symmetric stiffness `sym(i, j)`: one pass over $C$.
+fn norm2_lumped(a: &DMatrix<f64>, sym: &dyn Fn(usize, usize) -> f64) -> f64 {
+    let n = a.nrows();
+    (0..n).map(|j| (0..n).map(|i| sym(i, j) * sym(i, j) / (a[(i, i)] * a[(j, j)])).sum::<f64>()).sum::<f64>()
+}
+
+/// $\operatorname{tr}(A^{-1} C)^2 = \sum_{ij} x_{ij} x_{ji}$ with $X = A^{-1} C$ solved
+/// column by column through the mass factor: any mass.
+fn norm2_solved(mass: &EnvelopeCholesky, stiffness: &DMatrix<f64>) -> f64 {
+    let n = stiffness.nrows();
+    let x = mass.solve(stiffness);
+    (0..n).map(|j| (0..n).map(|i| x[(i, j)] * x[(j, i)]).sum::<f64>()).sum::<f64>()
+}
+
 /// Modes of the eigenvalues `(lambda, shape)` (one per pair, `Im >= 0`): the
 /// `zeros` smallest (a pair counting two) snapped to zero where they are below
 /// [`RIGID_FRACTION`] of the largest, sorted by `nu` then `mu`.
@@ -210,4 +224,63 @@ pub fn modes_from(eigen: Vec<(C64, Option<DVector<C64>>)>, zeros: usize) -> Vec<
         .collect();
     sort_modes(&mut modes);
     modes
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The rigid-mode count's two ways to $\operatorname{tr}(A^{-1}C)^2$ (one pass over
+    /// $C$ for a lumped mass, $A^{-1}C$ solved for any other) agree with each other and
+    /// with a dense inverse on seeded diagonal masses and symmetric stiffnesses, masses
+    /// spread over six decades (as a chain with a light sensor body has).
+    #[test]
+    fn lumped_mass_norm_equals_the_solved_norm() {
+        let mut rng = ChaCha8Rng::seed_from_u64(23);
+        for case in 0..40 {
+            let n = 1 + case % 13 + (case / 13) * 17;
+            let a = DMatrix::from_diagonal(&DVector::from_fn(n, |_, _| 10f64.powf(rng.random_range(-3.0..3.0))));
+            let c = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0) * 10f64.powi(rng.random_range(0..4)));
+            let sym = |i: usize, j: usize| 0.5 * (c[(i, j)] + c[(j, i)]);
+            let dense = DMatrix::from_fn(n, n, sym);
+            let mass = EnvelopeCholesky::new(&a).expect("a positive diagonal is definite");
+            assert_eq!(mass.entries(), n, "a diagonal mass is lumped");
+            let lumped = norm2_lumped(&a, &sym);
+            let solved = norm2_solved(&mass, &dense);
+            let x = a.clone().try_inverse().unwrap() * &dense;
+            let reference = (&x * &x).trace();
+            for (name, v) in [("lumped", lumped), ("solved", solved)] {
+                assert!(
+                    (v - reference).abs() <= 1e-12 * reference.abs(),
+                    "case {case} (n = {n}): {name} {v} against the dense inverse's {reference}"
+                );
+            }
+        }
+    }
+
+    /// The solved norm on a banded (consistent) mass, tridiagonal and diagonally
+    /// dominant, against a dense inverse.
+    #[test]
+    fn banded_mass_norm_equals_the_dense_inverse() {
+        let mut rng = ChaCha8Rng::seed_from_u64(24);
+        for n in [2, 5, 16, 41] {
+            let off: Vec<f64> = (0..n).map(|_| rng.random_range(-0.4..0.4)).collect();
+            let a = DMatrix::from_fn(n, n, |i, j| match i.abs_diff(j) {
+                0 => 1.0 + rng.random_range(0.0..1.0),
+                1 => off[i.min(j)],
+                _ => 0.0,
+            });
+            let a = (&a + a.transpose()) * 0.5;
+            let c = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+            let c = (&c + c.transpose()) * 0.5;
+            let mass = EnvelopeCholesky::new(&a).expect("diagonally dominant");
+            assert!(mass.entries() > n, "a tridiagonal mass is not lumped");
+            let x = a.clone().try_inverse().unwrap() * &c;
+            let reference = (&x * &x).trace();
+            let solved = norm2_solved(&mass, &c);
+            assert!((solved - reference).abs() <= 1e-12 * reference.abs(), "n = {n}: {solved} against {reference}");
+        }
+    }
 }
