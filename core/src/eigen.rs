@@ -186,7 +186,7 @@ pub fn zero_eigenvalues(sys: &LinearSystem) -> usize {
 
 /// $\operatorname{tr}(A^{-1} C)^2 = \sum_{ij} c_{ij}^2 / (a_{ii} a_{jj})$ for a diagonal
 /// (lumped) mass $A$ and the symmetric stiffness `sym(i, j)`: one pass over $C$.
-fn norm2_lumped(a: &DMatrix<f64>, sym: &dyn Fn(usize, usize) -> f64) -> f64 {
+fn norm2_lumped(a: &DMatrix<f64>, sym: impl Fn(usize, usize) -> f64) -> f64 {
     let n = a.nrows();
     (0..n).map(|j| (0..n).map(|i| sym(i, j) * sym(i, j) / (a[(i, i)] * a[(j, j)])).sum::<f64>()).sum::<f64>()
 }

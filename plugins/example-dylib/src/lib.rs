@@ -94,10 +94,12 @@ pub fn modal_lyapunov(f: &DMatrix<f64>, r: &DMatrix<f64>, ctx: &Context<'_>) -> 
     Ok((&x + x.transpose()) * 0.5)
 }
 
-/// Prior (seconds): a complex eigendecomposition and inverse of order m = 2n + 2 n_h.
+/// Prior (seconds): a complex eigendecomposition and inverse of order m = 2n + 2 n_h
+/// (fitted like the built-in priors of imita-random to `imita --plugin ... random --method
+/// modal-lyapunov` on chains of m = 44 to 404: 0.78 s at m = 404).
 pub fn modal_lyapunov_cost(f: &Features) -> f64 {
     let m = (2 * f.n + 2 * f.n_h) as f64;
-    2e-5 + 1.2e-8 * m * m * m
+    8e-5 * m + 1.2e-8 * m * m * m
 }
 
 fn make() -> Box<dyn Solver<RandomProblem>> {

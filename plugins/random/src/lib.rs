@@ -134,29 +134,39 @@ fn make_spectral() -> Box<dyn Solver<RandomProblem>> {
     Box::new(spectral::Spectral)
 }
 
-/// Prior (seconds), fitted to `cargo bench --bench random`: one Schur form of
-/// order m = 2n + 2 n_h and the block solve.
+// The exact linear methods' priors are fitted together (non-negative least squares on the
+// relative error, within 15% at every point) to `imita random --method M` on the chains of
+// `scripts/random_pick_bench.py` (two correlation-type forces, m = 44 to 1004, best of 3 to 9
+// processes on two cores, less the 3 ms every run spends outside the method), so that their
+// ratios, which decide the automatic choice before any record exists, are this machine's:
+// `lyapunov` is the fastest below about m = 130, `modal` above, `correlation` only on the
+// smallest models (where every method takes the same 2-3 ms process).
+
+/// Prior (seconds): one real Schur form of order m = 2n + 2 n_h and the block solve
+/// (3.8 s at m = 1004).
 pub fn lyapunov_cost(f: &Features) -> f64 {
     let m = (2 * f.n + 2 * f.n_h) as f64;
-    1.5e-5 + 7e-9 * m * m * m
+    4.3e-5 * m + 2.1e-7 * m * m + 3.4e-9 * m * m * m
 }
-/// Prior (seconds): one eigendecomposition with vectors of order m = 2n + 2 n_h, one LU
-/// and two products (0.9 s at m = 1000 on the development machine).
+/// Prior (seconds): one eigendecomposition with vectors of order m = 2n + 2 n_h on the
+/// sparse basis of a chain, one LU and two products; the $m^2$ term dominates up to
+/// m = 1000 (1.1 s there).
 pub fn modal_cost(f: &Features) -> f64 {
     let m = (2 * f.n + 2 * f.n_h) as f64;
-    3e-5 + 1e-9 * m * m * m
+    4.4e-5 * m + 6.0e-7 * m * m + 4.0e-10 * m * m * m
 }
 /// Prior (seconds): some twenty Newton steps of order m = 2n + 2 n_h, each an inverse
-/// and two products (about 6 m^3 flops; 0.15 s a step at m = 1000 on two cores).
+/// and two products (1.2 s at m = 604).
 pub fn sign_cost(f: &Features) -> f64 {
     let m = (2 * f.n + 2 * f.n_h) as f64;
-    1e-4 + 3e-9 * m * m * m
+    5.5e-5 * m + 2.9e-7 * m * m + 5.1e-9 * m * m * m
 }
 /// Prior (seconds): an eigenproblem of order 2n, 2n complex solves of order n,
-/// and the V_P / V_M solves of order 2n per source.
+/// and the V_P / V_M solves of order 2n per source (fitted with the three above: 0.39 s at
+/// n = 120 with two sources).
 pub fn correlation_cost(f: &Features) -> f64 {
     let (n, h) = (f.n as f64, f.n_h as f64);
-    1e-5 + 1e-8 * (2.0 * n).powi(3) + 7e-10 * 2.0 * n * n.powi(3) + 2e-9 * h * (2.0 * n).powi(3)
+    1.07e-4 * n + 5.4e-9 * (2.0 * n).powi(3) + 5.8e-10 * 2.0 * n * n.powi(3) + 2.7e-9 * h * (2.0 * n).powi(3)
 }
 /// Prior (seconds): some ten linear steps (it applies only where the linear methods do not).
 pub fn statlin_cost(f: &Features) -> f64 {
