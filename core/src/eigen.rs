@@ -150,7 +150,7 @@ pub fn zero_eigenvalues(sys: &LinearSystem) -> usize {
     // (the dense symmetric part, where it is formed here, serves the general case below too)
     let mut dense: Option<DMatrix<f64>> = None;
     let frob2 = if mass.entries() == n {
-        norm2_lumped(a, &sym)
+        norm2_lumped(a, sym)
     } else {
         norm2_solved(&mass, dense.insert(DMatrix::from_fn(n, n, sym)))
     };
