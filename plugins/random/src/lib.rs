@@ -137,29 +137,33 @@ fn make_spectral() -> Box<dyn Solver<RandomProblem>> {
 // The exact linear methods' priors are fitted together (non-negative least squares on the
 // relative error, within 15% at every point) to `imita random --method M` on the chains of
 // `scripts/random_pick_bench.py` (two correlation-type forces, m = 44 to 1004, best of 3 to 9
-// processes on two cores, less the 3 ms every run spends outside the method), so that their
+// processes on two cores, less the 2.4-3 ms every run spends outside the method), so that their
 // ratios, which decide the automatic choice before any record exists, are this machine's:
 // `lyapunov` is the fastest below about m = 130, `modal` above, `correlation` only on the
 // smallest models (where every method takes the same 2-3 ms process).
 
+/// The state order m = 2n + 2 n_h of the augmented system (bodies and shaping filters) and
+/// the fitted $a\,m + b\,m^2 + c\,m^3$ in it.
+fn state_order_cost(f: &Features, a: f64, b: f64, c: f64) -> f64 {
+    let m = (2 * f.n + 2 * f.n_h) as f64;
+    a * m + b * m * m + c * m * m * m
+}
+
 /// Prior (seconds): one real Schur form of order m = 2n + 2 n_h and the block solve
 /// (3.8 s at m = 1004).
 pub fn lyapunov_cost(f: &Features) -> f64 {
-    let m = (2 * f.n + 2 * f.n_h) as f64;
-    4.3e-5 * m + 2.1e-7 * m * m + 3.4e-9 * m * m * m
+    state_order_cost(f, 4.3e-5, 2.1e-7, 3.4e-9)
 }
 /// Prior (seconds): one eigendecomposition with vectors of order m = 2n + 2 n_h on the
 /// sparse basis of a chain, one LU and two products; the $m^2$ term dominates up to
 /// m = 1000 (1.1 s there).
 pub fn modal_cost(f: &Features) -> f64 {
-    let m = (2 * f.n + 2 * f.n_h) as f64;
-    4.4e-5 * m + 6.0e-7 * m * m + 4.0e-10 * m * m * m
+    state_order_cost(f, 4.4e-5, 6.0e-7, 4.0e-10)
 }
 /// Prior (seconds): some twenty Newton steps of order m = 2n + 2 n_h, each an inverse
 /// and two products (1.2 s at m = 604).
 pub fn sign_cost(f: &Features) -> f64 {
-    let m = (2 * f.n + 2 * f.n_h) as f64;
-    5.5e-5 * m + 2.9e-7 * m * m + 5.1e-9 * m * m * m
+    state_order_cost(f, 5.5e-5, 2.9e-7, 5.1e-9)
 }
 /// Prior (seconds): an eigenproblem of order 2n, 2n complex solves of order n,
 /// and the V_P / V_M solves of order 2n per source (fitted with the three above: 0.39 s at
