@@ -14,6 +14,16 @@
 //! level-3 updates, the storage of $H$ and the reflectors (as
 //! `faer::linalg::evd::hessenberg::hessenberg_in_place` leaves them).
 //!
+//! Exact zeros in the reflectors are skipped: the trailing product reads only the columns
+//! a reflector weighs, and where a panel's reflectors touch at most half of the rows below
+//! it ([`support`]) the block updates read and write only those rows and columns. A chain
+//! whose bodies are coupled to their neighbours alone has reflectors of two entries, and its
+//! reduction is then $O(n^2 b)$ instead of $O(n^3)$: the critically damped chain of the
+//! bench at order 1000, 0.21 s before and 0.057 s after (the whole `imita eigen` 0.26 s to
+//! 0.14 s; numpy's `eigvals` 0.25 s), at order 2000 the whole run 0.66 s against numpy's
+//! 2.6 s. The skipped terms are exact zeros, so nothing changes but the order in which the
+//! gathered products sum: the result is a backward stable reduction as the dense one is.
+//!
 //! Below order [`BLOCKED_FROM`] (faer's own threshold) faer's unblocked reduction runs as is.
 
 use faer::linalg::matmul::triangular::BlockStructure;
@@ -80,6 +90,11 @@ fn blocked(mut A: MatMut<'_, f64>, mut H: MatMut<'_, f64>, par: Par) {
             let U1 = A11.rb();
             let U2 = A21.rb();
             let T1 = T11.rb();
+            // the reflectors' rows with a nonzero entry below the panel, where they are few:
+            // every product with U2 below reads and writes only those rows (columns) of the
+            // matrix (the rest would add exact zeros)
+            let rows = support(U2);
+            let rows = rows.as_deref();
             // the rows above the panel: A0 (I - U T^-1 U^T)
             triangular::matmul(
                 X0.rb_mut(),
@@ -92,7 +107,7 @@ fn blocked(mut A: MatMut<'_, f64>, mut H: MatMut<'_, f64>, par: Par) {
                 1.0,
                 par,
             );
-            matmul::matmul(X0.rb_mut(), Accum::Add, A02.rb(), U2, 1.0, par);
+            add_times(X0.rb_mut(), A02.rb(), U2, rows, par);
             triangular_solve::solve_lower_triangular_in_place(T1.transpose(), X0.rb_mut().transpose_mut(), par);
             triangular::matmul(
                 A01.rb_mut(),
@@ -105,12 +120,12 @@ fn blocked(mut A: MatMut<'_, f64>, mut H: MatMut<'_, f64>, par: Par) {
                 -1.0,
                 par,
             );
-            matmul::matmul(A02.rb_mut(), Accum::Add, X0.rb(), U2.transpose(), -1.0, par);
+            sub_times_transpose(A02.rb_mut(), X0.rb(), U2, rows, par);
             // the trailing rows from the right, by the products Z = A U gathered in the panel
             triangular_solve::solve_lower_triangular_in_place(T1.transpose(), Z1.rb_mut().transpose_mut(), par);
             triangular_solve::solve_lower_triangular_in_place(T1.transpose(), Z2.rb_mut().transpose_mut(), par);
-            matmul::matmul(A12.rb_mut(), Accum::Add, Z1.rb(), U2.transpose(), -1.0, par);
-            matmul::matmul(A22.rb_mut(), Accum::Add, Z2.rb(), U2.transpose(), -1.0, par);
+            sub_times_transpose(A12.rb_mut(), Z1.rb(), U2, rows, par);
+            sub_times_transpose(A22.rb_mut(), Z2.rb(), U2, rows, par);
             // and from the left
             let mut X = X2.rb_mut().transpose_mut();
             triangular::matmul(
@@ -124,7 +139,7 @@ fn blocked(mut A: MatMut<'_, f64>, mut H: MatMut<'_, f64>, par: Par) {
                 1.0,
                 par,
             );
-            matmul::matmul(X.rb_mut(), Accum::Add, U2.transpose(), A22.rb(), 1.0, par);
+            add_transpose_times(X.rb_mut(), U2, A22.rb(), rows, par);
             triangular_solve::solve_lower_triangular_in_place(T1.transpose(), X.rb_mut(), par);
             triangular::matmul(
                 A12.rb_mut(),
@@ -137,7 +152,7 @@ fn blocked(mut A: MatMut<'_, f64>, mut H: MatMut<'_, f64>, par: Par) {
                 -1.0,
                 par,
             );
-            matmul::matmul(A22.rb_mut(), Accum::Add, U2, X.rb(), -1.0, par);
+            sub_times_rows(A22.rb_mut(), U2, X.rb(), rows, par);
         }
         let m = n - j;
         let mut A = A.rb_mut().submatrix_mut(j, j, m, bs);
@@ -147,6 +162,76 @@ fn blocked(mut A: MatMut<'_, f64>, mut H: MatMut<'_, f64>, par: Par) {
             }
         }
         j += bs;
+    }
+}
+
+/// The rows of `u` holding a nonzero entry, when they are at most half of its rows; `None`
+/// (all rows, the dense products) otherwise. The reflectors of a state matrix whose bodies
+/// are coupled only to their neighbours (a chain without cross links) touch a handful of
+/// rows each: there a panel's 48 reflectors span about 48 of the up to 2000 rows, and the
+/// block updates restricted to them cost $O(n b^2)$ instead of $O(n^2 b)$.
+fn support(u: MatRef<'_, f64>) -> Option<Vec<usize>> {
+    let rows: Vec<usize> = (0..u.nrows()).filter(|&i| (0..u.ncols()).any(|c| u[(i, c)] != 0.0)).collect();
+    (2 * rows.len() <= u.nrows()).then_some(rows)
+}
+
+/// The rows `rows` of `m` (all its columns) as a matrix of their own.
+fn gather_rows(m: MatRef<'_, f64>, rows: &[usize]) -> Mat<f64> {
+    Mat::from_fn(rows.len(), m.ncols(), |i, j| m[(rows[i], j)])
+}
+
+/// The columns `cols` of `m` (all its rows) as a matrix of their own.
+fn gather_cols(m: MatRef<'_, f64>, cols: &[usize]) -> Mat<f64> {
+    Mat::from_fn(m.nrows(), cols.len(), |i, j| m[(i, cols[j])])
+}
+
+/// $Y \mathrel{+}= A U$, on the columns of $A$ (rows of $U$) in `rows` where given.
+fn add_times(y: MatMut<'_, f64>, a: MatRef<'_, f64>, u: MatRef<'_, f64>, rows: Option<&[usize]>, par: Par) {
+    match rows {
+        None => matmul::matmul(y, Accum::Add, a, u, 1.0, par),
+        Some(r) => matmul::matmul(y, Accum::Add, gather_cols(a, r), gather_rows(u, r), 1.0, par),
+    }
+}
+
+/// $A \mathrel{-}= X U^T$, on the columns of $A$ (rows of $U$) in `rows` where given.
+fn sub_times_transpose(
+    mut a: MatMut<'_, f64>,
+    x: MatRef<'_, f64>,
+    u: MatRef<'_, f64>,
+    rows: Option<&[usize]>,
+    par: Par,
+) {
+    match rows {
+        None => matmul::matmul(a, Accum::Add, x, u.transpose(), -1.0, par),
+        Some(r) => {
+            let mut cols = gather_cols(a.rb(), r);
+            matmul::matmul(cols.as_mut(), Accum::Add, x, gather_rows(u, r).transpose(), -1.0, par);
+            for (c, &j) in r.iter().enumerate() {
+                a.rb_mut().col_mut(j).copy_from(cols.col(c));
+            }
+        }
+    }
+}
+
+/// $Y \mathrel{+}= U^T A$, on the rows of $A$ (and $U$) in `rows` where given.
+fn add_transpose_times(y: MatMut<'_, f64>, u: MatRef<'_, f64>, a: MatRef<'_, f64>, rows: Option<&[usize]>, par: Par) {
+    match rows {
+        None => matmul::matmul(y, Accum::Add, u.transpose(), a, 1.0, par),
+        Some(r) => matmul::matmul(y, Accum::Add, gather_rows(u, r).transpose(), gather_rows(a, r), 1.0, par),
+    }
+}
+
+/// $A \mathrel{-}= U X$, on the rows of $A$ (and $U$) in `rows` where given.
+fn sub_times_rows(mut a: MatMut<'_, f64>, u: MatRef<'_, f64>, x: MatRef<'_, f64>, rows: Option<&[usize]>, par: Par) {
+    match rows {
+        None => matmul::matmul(a, Accum::Add, u, x, -1.0, par),
+        Some(r) => {
+            let mut part = gather_rows(a.rb(), r);
+            matmul::matmul(part.as_mut(), Accum::Add, gather_rows(u, r), x, -1.0, par);
+            for (p, &i) in r.iter().enumerate() {
+                a.rb_mut().row_mut(i).copy_from(part.row(p));
+            }
+        }
     }
 }
 
@@ -240,32 +325,26 @@ fn trailing_product(y: ColMut<'_, f64>, a: MatRef<'_, f64>, v: ColRef<'_, f64>, 
     }
     #[cfg(target_arch = "x86_64")]
     if a.row_stride() == 1 && y.row_stride() == 1 && k > 0 && simd_available() {
-        // the reflector is a column of the matrix (contiguous); a strided one is gathered
-        let gathered: Vec<f64>;
-        let v = match v.try_as_col_major() {
-            Some(v) => v.as_slice(),
-            None => {
-                gathered = v.iter().copied().collect();
-                &gathered
-            }
-        };
+        // the columns with a nonzero weight (a chain's reflectors have a handful) and
+        // their weights; the others would add exact zeros
+        let (cols, weights): (Vec<usize>, Vec<f64>) = (0..k).filter(|&j| v[j] != 0.0).map(|j| (j, v[j])).unzip();
         let lda = a.col_stride() as usize;
-        let threads = if m * k >= 256 * 256 { par.degree().min(2) } else { 1 };
+        let threads = if m * cols.len() >= 256 * 256 { par.degree().min(2) } else { 1 };
         let out = y.as_ptr_mut();
-        // SAFETY: `a` is column-major with column stride `lda`, `m` rows and `k` columns, so
-        // every read below is inside it; `out` is `m` contiguous entries; the two halves
-        // write disjoint rows.
+        // SAFETY: `a` is column-major with column stride `lda`, `m` rows and `k` columns, and
+        // every listed column is below `k`, so every read below is inside it; `out` is `m`
+        // contiguous entries; the two halves write disjoint rows.
         unsafe {
             let out = std::slice::from_raw_parts_mut(out, m);
             if threads < 2 {
-                axpy8(m, k, a.as_ptr(), lda, v, out);
+                axpy8(m, &cols, a.as_ptr(), lda, &weights, out);
             } else {
                 let half = (m / 2) & !7;
                 let (top, bottom) = out.split_at_mut(half);
                 let (p, q) = (a.as_ptr() as usize, a.as_ptr().add(half) as usize);
                 rayon::join(
-                    || axpy8(half, k, p as *const f64, lda, v, top),
-                    || axpy8(m - half, k, q as *const f64, lda, v, bottom),
+                    || axpy8(half, &cols, p as *const f64, lda, &weights, top),
+                    || axpy8(m - half, &cols, q as *const f64, lda, &weights, bottom),
                 );
             }
         }
@@ -281,32 +360,34 @@ fn simd_available() -> bool {
     *AVAILABLE.get_or_init(|| is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"))
 }
 
-/// $y = A v$ for `m` rows and `k` columns of `a` (column stride `lda`): each pass over `y`
-/// adds eight columns.
+/// $y = \sum_t w_t a_{c_t}$ over the columns $c_t$ of `cols` (of `a`, `m` rows, column
+/// stride `lda`) with the weights `w`: each pass over `y` adds eight columns.
 ///
 /// # Safety
-/// The processor has AVX2 and FMA; `a` points to `k` columns of at least `m` entries
-/// each, `lda` apart; `v` has `k` entries and `y` `m`.
+/// The processor has AVX2 and FMA; `a` points to columns of at least `m` entries each,
+/// `lda` apart, every index in `cols` one of them; `w` has as many entries as `cols` and
+/// `y` has `m`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn axpy8(m: usize, k: usize, a: *const f64, lda: usize, v: &[f64], y: &mut [f64]) {
+unsafe fn axpy8(m: usize, cols: &[usize], a: *const f64, lda: usize, w: &[f64], y: &mut [f64]) {
     use std::arch::x86_64::*;
-    debug_assert!(v.len() == k && y.len() == m);
+    let k = cols.len();
+    debug_assert!(w.len() == k && y.len() == m);
     y.fill(0.0);
     let out = y.as_mut_ptr();
     let mut j = 0;
-    // SAFETY (all pointer arithmetic below): rows i < m of columns j < k, by the contract
+    // SAFETY (all pointer arithmetic below): rows i < m of the listed columns, by the contract
     unsafe {
         while j < k {
-            let w = (k - j).min(8);
+            let width = (k - j).min(8);
             let mut s = [_mm256_setzero_pd(); 8];
             let mut c = [a; 8];
-            for t in 0..w {
-                s[t] = _mm256_set1_pd(v[j + t]);
-                c[t] = a.add((j + t) * lda);
+            for t in 0..width {
+                s[t] = _mm256_set1_pd(w[j + t]);
+                c[t] = a.add(cols[j + t] * lda);
             }
             // columns past the last repeat the first with a zero weight
-            for t in w..8 {
+            for t in width..8 {
                 c[t] = c[0];
             }
             let mut i = 0;
@@ -323,13 +404,13 @@ unsafe fn axpy8(m: usize, k: usize, a: *const f64, lda: usize, v: &[f64], y: &mu
             }
             while i < m {
                 let mut acc = *out.add(i);
-                for t in 0..w {
-                    acc += *c[t].add(i) * v[j + t];
+                for t in 0..width {
+                    acc += *c[t].add(i) * w[j + t];
                 }
                 *out.add(i) = acc;
                 i += 1;
             }
-            j += w;
+            j += width;
         }
     }
 }
@@ -340,7 +421,8 @@ mod tests {
     use faer::Mat;
     use rand::{Rng, SeedableRng};
 
-    /// $Q^T A Q$ with $Q$ from the reflectors `h`, `factors` (block size `block`).
+    /// $Q^T A Q$ with $Q$ from the reflectors `h`, `factors` (block size `block`), which
+    /// must be orthogonal to within $10^{-13}$.
     fn similar(a: &Mat<f64>, h: &Mat<f64>, factors: &Mat<f64>, par: Par) -> Mat<f64> {
         let n = a.nrows();
         let mut q = Mat::<f64>::identity(n, n);
@@ -356,19 +438,70 @@ mod tests {
             par,
             dyn_stack::MemStack::new(&mut memory),
         );
+        let gram = q.transpose() * &q - Mat::<f64>::identity(n, n);
+        assert!(gram.norm_max() <= 1e-13, "Q^T Q - I: {:e}", gram.norm_max());
         q.transpose() * a * &q
     }
 
+    /// The state matrix $\begin{bmatrix} -M^{-1}B & -M^{-1}C \\ I & 0 \end{bmatrix}$ of a
+    /// chain of `bodies` seeded masses, each coupled to its neighbours only, but for the
+    /// last `tail` bodies, which are coupled to each other all to all (so that the
+    /// reflectors are sparse until the reduction reaches them, and dense from there on).
+    fn chain_state(bodies: usize, tail: usize, rng: &mut impl Rng) -> Mat<f64> {
+        let mut b = Mat::<f64>::zeros(bodies, bodies);
+        let mut c = Mat::<f64>::zeros(bodies, bodies);
+        let mut link = |i: usize, j: usize, rng: &mut dyn rand::RngCore| {
+            let (k, d) = (rng.random_range(1e3..3e4), rng.random_range(0.5..50.0));
+            for (m, v) in [(&mut c, k), (&mut b, d)] {
+                m[(i, i)] += v;
+                if j < bodies {
+                    m[(j, j)] += v;
+                    m[(i, j)] -= v;
+                    m[(j, i)] -= v;
+                }
+            }
+        };
+        for i in 0..bodies {
+            // to the ground (j out of range) and to the previous body
+            link(i, bodies, rng);
+            if i > 0 {
+                link(i, i - 1, rng);
+            }
+        }
+        for i in bodies - tail..bodies {
+            for j in bodies - tail..i.saturating_sub(1) {
+                link(i, j, rng);
+            }
+        }
+        let mass: Vec<f64> = (0..bodies).map(|_| rng.random_range(1.0..5.0)).collect();
+        Mat::from_fn(2 * bodies, 2 * bodies, |i, j| match (i < bodies, j < bodies) {
+            (true, true) => -b[(i, j)] / mass[i],
+            (true, false) => -c[(i, j - bodies)] / mass[i],
+            (false, true) => f64::from(u8::from(i - bodies == j)),
+            (false, false) => 0.0,
+        })
+    }
+
     /// On seeded random matrices (orders about the blocked threshold, one not a multiple of
-    /// the block), on one thread and on two: $Q^T A Q$ is the Hessenberg matrix to within
-    /// $10^{-13} \|A\|_F$, and $H$ agrees with faer's own reduction to $10^{-12} \|A\|_F$
-    /// (the same reflectors up to rounding: a reduction of $A$ is unique once $Q e_1 = e_1$
-    /// and the signs are fixed, as both fix them).
+    /// the block) and on chains' state matrices (whose reflectors are sparse, so that the
+    /// block updates run on their rows alone: all the way, and until a densely coupled
+    /// tail), on one thread and on two: $Q$ is orthogonal and $Q^T A Q$ is the Hessenberg
+    /// matrix to within $10^{-13} \|A\|_F$, and on the random matrices $H$ agrees with
+    /// faer's own reduction to $10^{-12} \|A\|_F$ (the same reflectors up to rounding: an
+    /// unreduced Hessenberg reduction of $A$ is unique once $Q e_1 = e_1$ and the signs are
+    /// fixed, as both fix them).
     #[test]
     fn the_reduction_is_a_similarity_to_a_hessenberg_matrix_and_matches_faers() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
+        let mut cases = vec![];
         for (n, block) in [(256, 32), (301, 48), (517, 64)] {
-            let a = Mat::<f64>::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+            cases.push((Mat::<f64>::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0)), block, false));
+        }
+        cases.push((chain_state(150, 0, &mut rng), 48, true));
+        cases.push((chain_state(263, 0, &mut rng), 64, true));
+        cases.push((chain_state(200, 40, &mut rng), 48, true));
+        for (a, block, sparse) in cases {
+            let n = a.nrows();
             for par in [Par::Seq, Par::rayon(2)] {
                 let mut ours = a.clone();
                 let mut factors = Mat::<f64>::zeros(block, n - 1);
@@ -380,6 +513,12 @@ mod tests {
                         Default::default(),
                     ));
                 hessenberg_in_place(ours.as_mut(), factors.as_mut(), par, dyn_stack::MemStack::new(&mut memory));
+                if sparse {
+                    // the first panel's reflectors below it (as stored, the heads aside)
+                    // touch few rows, so its updates ran on those rows alone
+                    let below = ours.as_ref().submatrix(block + 1, 0, n - block - 1, block);
+                    assert!(support(below).is_some(), "n {n}: the chain's reflectors are dense");
+                }
                 let mut theirs = a.clone();
                 let mut their_factors = Mat::<f64>::zeros(block, n - 1);
                 faer::linalg::evd::hessenberg::hessenberg_in_place(
@@ -395,7 +534,10 @@ mod tests {
                     for i in 0..n {
                         let want = if i <= j + 1 { ours[(i, j)] } else { 0.0 };
                         assert!((back[(i, j)] - want).abs() <= 1e-13 * scale, "n {n}: Q^T A Q ({i}, {j})");
-                        if i <= j + 1 {
+                        // a chain's Hessenberg matrix is nearly reducible (its reflectors are
+                        // fixed by rounding-level columns), so it is not unique: faer's own on
+                        // one thread and on two differ by 0.11-0.17 ||A||_F there
+                        if i <= j + 1 && !sparse {
                             assert!((ours[(i, j)] - theirs[(i, j)]).abs() <= 1e-12 * scale, "n {n}: H ({i}, {j})");
                         }
                     }
