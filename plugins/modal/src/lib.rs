@@ -83,14 +83,19 @@ impl Solver<EigenProblem> for StateSpace {
         let (w, d) = sys.balanced_state_matrix(ctx.linalg)?;
         let norm = w.norm();
         // a sparse pencil gives its shapes by inverse iteration on top of the eigenvalues
-        // alone (rigid-body modes are a multiple eigenvalue: the dense path takes them)
-        let pencil = if zeros == 0 { pencil::SparsePencil::of(sys) } else { None };
+        // alone (rigid-body modes are a multiple eigenvalue: the dense path takes them);
+        // it is built only where shapes or refinement want it
+        let pencil_of = || if zeros == 0 { pencil::SparsePencil::of(sys) } else { None };
+        let mut pencil = if problem.shapes { pencil_of() } else { None };
         if !problem.shapes || pencil.is_some() {
             let values = ctx.linalg.eigenvalues(&w)?;
             let refining = refinement_pays(&values, norm, zeros);
             if !problem.shapes && !refining {
                 let modes = values.into_iter().filter(|l| l.im >= 0.0).map(|l| (l, None)).collect();
                 return Ok(EigenSolution { method: self.name().into(), modes: modes_from(modes, zeros) });
+            }
+            if !problem.shapes {
+                pencil = pencil_of();
             }
             if let Some(pencil) = &pencil {
                 // the shapes wanted: all of them, or those of the eigenvalues to refine
