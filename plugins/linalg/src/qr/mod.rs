@@ -9,7 +9,11 @@
 //!
 //! Why not `faer::linalg::evd::evd_real`: its Schur QR is crate-private, so it cannot be
 //! given a reduction that ran on a different parallelism from the QR (the reduction's
-//! products gain from a second thread at order 1000, the QR's sweeps do not), and it
+//! products gain from a second thread at order 1000, faer's parallel products in the QR's
+//! sweeps do not; the sweeps here share each window's updates between two threads
+//! instead, beside the next window's chase: the QR of a chain's balanced state matrix of
+//! order 1000 from 0.46-0.52 s to 0.30-0.48 s, medians 0.52 and 0.48 s, on a noisy host),
+//! and it
 //! drops the QR's convergence verdict. And in faer 0.24.4 that QR could loop without end
 //! on weakly coupled, critically damped chains, whose eigenvalues come in nearly
 //! defective pairs: the aggressive early deflation bubble-sorts the window's deflated
@@ -37,6 +41,14 @@ pub(crate) mod hessenberg;
 use faer::linalg::evd::SchurParams;
 use faer::{Conj, Mat, MatRef, Par};
 use imita_core::C64;
+
+/// The active order from which the QR's sweeps share each window's far updates between
+/// two threads, beside the next window's chase (where rayon has two threads or more).
+/// Measured on two cores, a chain's balanced state matrix, values only, 40 interleaved runs
+/// each: order 1000 QR minimum 0.459 to 0.299 s (median 0.524 to 0.475 s), the `--ill`
+/// chain 0.361 to 0.273 s (0.549 to 0.365 s); order 2000 2.6-3.3 s to 2.0-2.5 s. Below a few
+/// hundred a window's updates take microseconds, less than waking the other thread.
+pub(crate) const PIPELINE_FROM: usize = 300;
 
 /// Shifts and deflation windows (faer's `recommended_*` callbacks) and the order from which
 /// the QR deflates through a window (below it faer's double-shift `lahqr`).

@@ -2,9 +2,11 @@
 //! there), vendored so that imita can feed it a Hessenberg form of its own and read its
 //! convergence verdict, with two fixes (marked `imita:`): the sort of the deflation
 //! window's blocks in `aggressive_early_deflation` ends, and `schur_swap` reports a
-//! refused swap (see the parent module). faer is MIT-licensed and ports this
+//! refused swap (see the parent module). And one change of speed (also marked): in
+//! `move_bulges_down` each window's far updates run on two threads beside the next
+//! window's chase. faer is MIT-licensed and ports this
 //! from LAPACK (BSD); both notices are in `LICENSE-faer-lapack` beside this file. Apart
-//! from the fixes, the imports, two macros standing in for faer's private `stack_mat!` and
+//! from the fixes, that change, the imports, two macros standing in for faer's private `stack_mat!` and
 //! `all`, and `get_mut` for its private `at_mut`, the code is faer's, formatting included.
 #![allow(clippy::all, non_snake_case)]
 
@@ -1653,6 +1655,15 @@ fn introduce_bulges<T: RealField>(
 	*i_pos_block = ilo + n_block - n_shifts;
 }
 #[inline(never)]
+// imita: the windows' far updates run on two threads, beside the next window's chase. Once a
+// window's bulges are chased and its orthogonal factor U accumulated, the next window reads
+// only its own square (and the row and four columns before it). So the columns between the
+// two squares are updated first, and then one thread chases the next window while the
+// products of U with the rows right of that square, with the columns above the window and
+// with Z are shared between the two threads (disjoint entries, each entry getting the same
+// product as before, up to the kernel faer picks for the slice's shape). On two cores, a
+// chain's balanced state matrix of order 1000, values only: the far updates took 0.25 s of
+// the QR's 0.42 s and the chases 0.08 s (2403 windows); see `PIPELINE_FROM`.
 fn move_bulges_down<T: RealField>(
 	ilo: usize,
 	ihi: usize,
@@ -1662,7 +1673,7 @@ fn move_bulges_down<T: RealField>(
 	want_t: bool,
 	mut a: MatMut<'_, T>,
 	mut z: Option<MatMut<'_, T>>,
-	mut u: MatMut<'_, T>,
+	u: MatMut<'_, T>,
 	mut v: MatMut<'_, T>,
 	mut wh: MatMut<'_, T>,
 	mut wv: MatMut<'_, T>,
@@ -1672,222 +1683,314 @@ fn move_bulges_down<T: RealField>(
 	parallelism: Par,
 ) {
 	let n = a.nrows();
+	if *i_pos_block + n_block_desired >= ihi {
+		return;
+	}
+	let (istart_m, istop_m) = if want_t { (0, n) } else { (ilo, ihi) };
+	let window = |p: usize| {
+		let n_pos = Ord::min(n_block_desired - n_shifts, ihi - n_shifts - 1 - p);
+		(n_pos, n_shifts + n_pos)
+	};
+	let pipelined = ihi - ilo >= super::PIPELINE_FROM && rayon::current_num_threads() > 1;
+	let room = |m: usize, k: usize| if pipelined { Mat::<T>::zeros(m, k) } else { Mat::<T>::zeros(0, 0) };
+	let mut spare = room(n_block_desired, n_block_desired);
+	let mut wh2 = room(wh.nrows(), wh.ncols());
+	let mut wv2 = room(wv.nrows(), wv.ncols());
+	let mut u_cur = u;
+	let mut u_next = spare.as_mut();
+	let mut p = *i_pos_block;
+	let (mut n_pos, mut n_block) = window(p);
+	chase_window(ilo, ihi, n_shifts, n_bulges, n_pos, p, a.rb_mut(), u_cur.rb_mut(), v.rb_mut(), s_re, s_im);
+	loop {
+		let q = p + n_pos;
+		let more = q + n_block_desired < ihi;
+		let (q_pos, q_block) = if more { window(q) } else { (0, 0) };
+		if !pipelined {
+			horizontal_update(a.rb_mut(), u_cur.rb(), p, n_block, p + n_block, istop_m, wh.rb_mut(), parallelism);
+			vertical_update(a.rb_mut(), u_cur.rb(), p, n_block, istart_m, p, wv.rb_mut(), parallelism);
+			if let Some(z) = z.rb_mut() {
+				z_update(z, u_cur.rb(), p, n_block, wv.rb_mut(), parallelism);
+			}
+			if !more {
+				*i_pos_block = q;
+				return;
+			}
+			chase_window(ilo, ihi, n_shifts, n_bulges, q_pos, q, a.rb_mut(), u_cur.rb_mut(), v.rb_mut(), s_re, s_im);
+		} else {
+			// the columns of the next square right of this one, which its chase reads, first;
+			// the work shared in units of a row or column of the window (a chase costs about
+			// a third of its window's updates)
+			let near = if more { Ord::max(Ord::min(q + q_block, istop_m), p + n_block) } else { p + n_block };
+			let (h_cols, v_rows) = (istop_m.saturating_sub(near), p - istart_m);
+			let z_rows = z.as_ref().map_or(0, |z| z.nrows());
+			let near_units = near - (p + n_block);
+			let chase_units = if more { (h_cols + v_rows + z_rows) / 3 } else { 0 };
+			let half = (near_units + chase_units + h_cols + v_rows + z_rows) / 2;
+			let mine = half.saturating_sub(near_units + chase_units);
+			let h_mine = Ord::min(mine, h_cols);
+			let v_mine = Ord::min(mine - h_mine, v_rows);
+			// SAFETY: this thread touches the rows q - 1 .. q + q_block of the columns
+			// q - 4 .. q + q_block (the chase), the rows p .. p + n_block of the columns
+			// p + n_block .. near + h_mine and the rows istart_m .. istart_m + v_mine of the
+			// window's columns; the other thread the same rows of the columns from
+			// near + h_mine on, the rows istart_m + v_mine .. p (p < q - 1) and Z: disjoint
+			// entries, and each thread its own workspaces and factor U.
+			let a_mine = unsafe { a.rb().const_cast() };
+			let a_other = unsafe { a.rb().const_cast() };
+			let z_other = z.rb_mut();
+			let u_far = u_cur.rb();
+			let (wh1, wv1) = (wh.rb_mut(), wv.rb_mut());
+			let (wh2, wv2) = (wh2.as_mut(), wv2.as_mut());
+			let (u_chase, v_chase) = (u_next.rb_mut(), v.rb_mut());
+			rayon::join(
+				|| {
+					let (mut a, mut wh1) = (a_mine, wh1);
+					horizontal_update(a.rb_mut(), u_far, p, n_block, p + n_block, near, wh1.rb_mut(), Par::Seq);
+					if more {
+						chase_window(ilo, ihi, n_shifts, n_bulges, q_pos, q, a.rb_mut(), u_chase, v_chase, s_re, s_im);
+					}
+					horizontal_update(a.rb_mut(), u_far, p, n_block, near, near + h_mine, wh1, Par::Seq);
+					vertical_update(a, u_far, p, n_block, istart_m, istart_m + v_mine, wv1, Par::Seq);
+				},
+				|| {
+					let (mut a, mut wv2) = (a_other, wv2);
+					horizontal_update(a.rb_mut(), u_far, p, n_block, near + h_mine, istop_m, wh2, Par::Seq);
+					vertical_update(a, u_far, p, n_block, istart_m + v_mine, p, wv2.rb_mut(), Par::Seq);
+					if let Some(z) = z_other {
+						z_update(z, u_far, p, n_block, wv2, Par::Seq);
+					}
+				},
+			);
+			if !more {
+				*i_pos_block = q;
+				return;
+			}
+			core::mem::swap(&mut u_cur, &mut u_next);
+		}
+		p = q;
+		n_pos = q_pos;
+		n_block = q_block;
+	}
+}
+
+/// One window's chase: the bulges moved `n_pos` places down from the window at `p`, its
+/// orthogonal factor accumulated in `u` (from the identity), `a` touched only in the
+/// window's square and the row and four columns before it.
+fn chase_window<T: RealField>(
+	ilo: usize,
+	ihi: usize,
+	n_shifts: usize,
+	n_bulges: usize,
+	n_pos: usize,
+	p: usize,
+	mut a: MatMut<'_, T>,
+	mut u: MatMut<'_, T>,
+	mut v: MatMut<'_, T>,
+	s_re: ColRef<'_, T>,
+	s_im: ColRef<'_, T>,
+) {
+	let n_block = n_shifts + n_pos;
+	let i_pos_block = &p;
+	let n = a.nrows();
 	let ref eps = eps::<T>();
 	let ref small_num = min_positive::<T>() / eps * from_f64::<T>(n as f64);
-	while *i_pos_block + n_block_desired < ihi {
-		let n_pos = Ord::min(
-			n_block_desired - n_shifts,
-			ihi - n_shifts - 1 - *i_pos_block,
-		);
-		let n_block = n_shifts + n_pos;
-		let mut u2 = u.rb_mut().submatrix_mut(0, 0, n_block, n_block);
-		u2.fill(zero());
-		u2.rb_mut().diagonal_mut().fill(one::<T>());
-		let mut istart_m = *i_pos_block;
-		let mut istop_m = *i_pos_block + n_block;
-		for i_pos_last in
-			*i_pos_block + n_shifts - 2..*i_pos_block + n_shifts - 2 + n_pos
-		{
-			for i_bulge in 0..n_bulges {
-				let i_pos = i_pos_last - 2 * i_bulge;
-				let mut v = v.rb_mut().col_mut(i_bulge);
-				let mut h =
-					a.rb_mut().submatrix_mut(i_pos - 1, i_pos - 1, 4, 4);
-				let s1_re = s_re[s_re.nrows() - 1 - 2 * i_bulge].copy();
-				let s1_im = s_im[s_im.nrows() - 1 - 2 * i_bulge].copy();
-				let s2_re = s_re[s_re.nrows() - 1 - 2 * i_bulge - 1].copy();
-				let s2_im = s_im[s_im.nrows() - 1 - 2 * i_bulge - 1].copy();
-				move_bulge(
-					h.rb_mut(),
-					v.rb_mut(),
-					(s1_re, s1_im),
-					(s2_re, s2_im),
-				);
-				let ref v0 = v[0].copy();
-				let ref v1 = v[1];
-				let ref v2 = v[2];
-				for j in istart_m..i_pos + 3 {
-					let ref sum = &a[(j, i_pos)]
-						+ v1 * &a[(j, i_pos + 1)]
-						+ v2 * &a[(j, i_pos + 2)];
-					a[(j, i_pos)] -= sum.mul_real(v0);
-					a[(j, i_pos + 1)] -= sum.mul_real(v0) * v1;
-					a[(j, i_pos + 2)] -= sum.mul_real(v0) * v2;
-				}
-				let ref sum = &a[(i_pos, i_pos)]
-					+ v1 * &a[(i_pos + 1, i_pos)]
-					+ v2 * &a[(i_pos + 2, i_pos)];
-				a[(i_pos, i_pos)] -= sum.mul_real(v0);
-				a[(i_pos + 1, i_pos)] -= sum.mul_real(v0) * v1;
-				a[(i_pos + 2, i_pos)] -= sum.mul_real(v0) * v2;
-				if i_pos > ilo && a[(i_pos, i_pos - 1)] != zero() {
-					let mut tst1 = a[(i_pos - 1, i_pos - 1)].abs1()
-						+ a[(i_pos, i_pos)].abs1();
-					if tst1 == zero() {
-						if i_pos > ilo + 1 {
-							tst1 += a[(i_pos - 1, i_pos - 2)].abs1();
-						}
-						if i_pos > ilo + 2 {
-							tst1 += a[(i_pos - 1, i_pos - 3)].abs1();
-						}
-						if i_pos > ilo + 3 {
-							tst1 += a[(i_pos - 1, i_pos - 4)].abs1();
-						}
-						if i_pos < ihi - 1 {
-							tst1 += a[(i_pos + 1, i_pos)].abs1();
-						}
-						if i_pos < ihi - 2 {
-							tst1 += a[(i_pos + 2, i_pos)].abs1();
-						}
-						if i_pos < ihi - 3 {
-							tst1 += a[(i_pos + 3, i_pos)].abs1();
-						}
+	let mut u2 = u.rb_mut().submatrix_mut(0, 0, n_block, n_block);
+	u2.fill(zero());
+	u2.rb_mut().diagonal_mut().fill(one::<T>());
+	let istart_m = *i_pos_block;
+	let istop_m = *i_pos_block + n_block;
+	for i_pos_last in
+		*i_pos_block + n_shifts - 2..*i_pos_block + n_shifts - 2 + n_pos
+	{
+		for i_bulge in 0..n_bulges {
+			let i_pos = i_pos_last - 2 * i_bulge;
+			let mut v = v.rb_mut().col_mut(i_bulge);
+			let mut h =
+				a.rb_mut().submatrix_mut(i_pos - 1, i_pos - 1, 4, 4);
+			let s1_re = s_re[s_re.nrows() - 1 - 2 * i_bulge].copy();
+			let s1_im = s_im[s_im.nrows() - 1 - 2 * i_bulge].copy();
+			let s2_re = s_re[s_re.nrows() - 1 - 2 * i_bulge - 1].copy();
+			let s2_im = s_im[s_im.nrows() - 1 - 2 * i_bulge - 1].copy();
+			move_bulge(
+				h.rb_mut(),
+				v.rb_mut(),
+				(s1_re, s1_im),
+				(s2_re, s2_im),
+			);
+			let ref v0 = v[0].copy();
+			let ref v1 = v[1];
+			let ref v2 = v[2];
+			for j in istart_m..i_pos + 3 {
+				let ref sum = &a[(j, i_pos)]
+					+ v1 * &a[(j, i_pos + 1)]
+					+ v2 * &a[(j, i_pos + 2)];
+				a[(j, i_pos)] -= sum.mul_real(v0);
+				a[(j, i_pos + 1)] -= sum.mul_real(v0) * v1;
+				a[(j, i_pos + 2)] -= sum.mul_real(v0) * v2;
+			}
+			let ref sum = &a[(i_pos, i_pos)]
+				+ v1 * &a[(i_pos + 1, i_pos)]
+				+ v2 * &a[(i_pos + 2, i_pos)];
+			a[(i_pos, i_pos)] -= sum.mul_real(v0);
+			a[(i_pos + 1, i_pos)] -= sum.mul_real(v0) * v1;
+			a[(i_pos + 2, i_pos)] -= sum.mul_real(v0) * v2;
+			if i_pos > ilo && a[(i_pos, i_pos - 1)] != zero() {
+				let mut tst1 = a[(i_pos - 1, i_pos - 1)].abs1()
+					+ a[(i_pos, i_pos)].abs1();
+				if tst1 == zero() {
+					if i_pos > ilo + 1 {
+						tst1 += a[(i_pos - 1, i_pos - 2)].abs1();
 					}
-					if a[(i_pos, i_pos - 1)].abs1()
-						< (eps * tst1).fmax(small_num)
+					if i_pos > ilo + 2 {
+						tst1 += a[(i_pos - 1, i_pos - 3)].abs1();
+					}
+					if i_pos > ilo + 3 {
+						tst1 += a[(i_pos - 1, i_pos - 4)].abs1();
+					}
+					if i_pos < ihi - 1 {
+						tst1 += a[(i_pos + 1, i_pos)].abs1();
+					}
+					if i_pos < ihi - 2 {
+						tst1 += a[(i_pos + 2, i_pos)].abs1();
+					}
+					if i_pos < ihi - 3 {
+						tst1 += a[(i_pos + 3, i_pos)].abs1();
+					}
+				}
+				if a[(i_pos, i_pos - 1)].abs1()
+					< (eps * tst1).fmax(small_num)
+				{
+					let ref ab = a[(i_pos, i_pos - 1)]
+						.abs1()
+						.fmax(a[(i_pos - 1, i_pos)].abs1());
+					let ref ba = a[(i_pos, i_pos - 1)]
+						.abs1()
+						.fmin(a[(i_pos - 1, i_pos)].abs1());
+					let ref aa = a[(i_pos, i_pos)].abs1().fmax(
+						(&a[(i_pos, i_pos)] - &a[(i_pos - 1, i_pos - 1)])
+							.abs1(),
+					);
+					let ref bb = a[(i_pos, i_pos)].abs1().fmin(
+						(&a[(i_pos, i_pos)] - &a[(i_pos - 1, i_pos - 1)])
+							.abs1(),
+					);
+					let ref s = aa + ab;
+					if (ba * (ab / s))
+						<= (eps * (bb * (aa / s))).fmax(small_num)
 					{
-						let ref ab = a[(i_pos, i_pos - 1)]
-							.abs1()
-							.fmax(a[(i_pos - 1, i_pos)].abs1());
-						let ref ba = a[(i_pos, i_pos - 1)]
-							.abs1()
-							.fmin(a[(i_pos - 1, i_pos)].abs1());
-						let ref aa = a[(i_pos, i_pos)].abs1().fmax(
-							(&a[(i_pos, i_pos)] - &a[(i_pos - 1, i_pos - 1)])
-								.abs1(),
-						);
-						let ref bb = a[(i_pos, i_pos)].abs1().fmin(
-							(&a[(i_pos, i_pos)] - &a[(i_pos - 1, i_pos - 1)])
-								.abs1(),
-						);
-						let ref s = aa + ab;
-						if (ba * (ab / s))
-							<= (eps * (bb * (aa / s))).fmax(small_num)
-						{
-							a[(i_pos, i_pos - 1)] = zero();
-						}
+						a[(i_pos, i_pos - 1)] = zero();
 					}
 				}
 			}
-			for i_bulge in 0..n_bulges {
-				let i_pos = i_pos_last - 2 * i_bulge;
-				let v = v.rb_mut().col_mut(i_bulge);
-				let ref v0 = v[0].copy();
-				let ref v1 = v[1];
-				let ref v2 = v[2];
-				for j in i_pos + 1..istop_m {
-					let ref sum = &a[(i_pos, j)]
-						+ v1 * &a[(i_pos + 1, j)]
-						+ v2 * &a[(i_pos + 2, j)];
-					a[(i_pos, j)] -= sum.mul_real(v0);
-					a[(i_pos + 1, j)] -= sum.mul_real(v0) * v1;
-					a[(i_pos + 2, j)] -= sum.mul_real(v0) * v2;
-				}
-			}
-			for i_bulge in 0..n_bulges {
-				let i_pos = i_pos_last - 2 * i_bulge;
-				let v = v.rb_mut().col_mut(i_bulge);
-				let ref v0 = v[0].copy();
-				let ref v1 = v[1];
-				let ref v2 = v[2];
-				let i1 = (i_pos - *i_pos_block)
-					- (i_pos_last + 2 - *i_pos_block - n_shifts);
-				let i2 = Ord::min(
-					u2.nrows(),
-					(i_pos_last - *i_pos_block)
-						+ (i_pos_last + 2 - *i_pos_block - n_shifts)
-						+ 3,
-				);
-				for j in i1..i2 {
-					let ref sum = &u2[(j, i_pos - *i_pos_block)]
-						+ v1 * &u2[(j, i_pos - *i_pos_block + 1)]
-						+ v2 * &u2[(j, i_pos - *i_pos_block + 2)];
-					u2[(j, i_pos - *i_pos_block)] -= sum.mul_real(v0);
-					u2[(j, i_pos - *i_pos_block + 1)] -= sum.mul_real(v0) * v1;
-					u2[(j, i_pos - *i_pos_block + 2)] -= sum.mul_real(v0) * v2;
-				}
+		}
+		for i_bulge in 0..n_bulges {
+			let i_pos = i_pos_last - 2 * i_bulge;
+			let v = v.rb_mut().col_mut(i_bulge);
+			let ref v0 = v[0].copy();
+			let ref v1 = v[1];
+			let ref v2 = v[2];
+			for j in i_pos + 1..istop_m {
+				let ref sum = &a[(i_pos, j)]
+					+ v1 * &a[(i_pos + 1, j)]
+					+ v2 * &a[(i_pos + 2, j)];
+				a[(i_pos, j)] -= sum.mul_real(v0);
+				a[(i_pos + 1, j)] -= sum.mul_real(v0) * v1;
+				a[(i_pos + 2, j)] -= sum.mul_real(v0) * v2;
 			}
 		}
-		if want_t {
-			istart_m = 0;
-			istop_m = n;
-		} else {
-			istart_m = ilo;
-			istop_m = ihi;
-		}
-		if *i_pos_block + n_block < istop_m {
-			let mut i = *i_pos_block + n_block;
-			while i < istop_m {
-				let iblock = Ord::min(istop_m - i, wh.ncols());
-				let mut a_slice =
-					a.rb_mut().submatrix_mut(*i_pos_block, i, n_block, iblock);
-				let mut wh_slice = wh.rb_mut().submatrix_mut(
-					0,
-					0,
-					a_slice.nrows(),
-					a_slice.ncols(),
-				);
-				matmul(
-					wh_slice.rb_mut(),
-					Accum::Replace,
-					u2.rb().adjoint(),
-					a_slice.rb(),
-					one::<T>(),
-					parallelism,
-				);
-				a_slice.copy_from(wh_slice.rb());
-				i += iblock;
+		for i_bulge in 0..n_bulges {
+			let i_pos = i_pos_last - 2 * i_bulge;
+			let v = v.rb_mut().col_mut(i_bulge);
+			let ref v0 = v[0].copy();
+			let ref v1 = v[1];
+			let ref v2 = v[2];
+			let i1 = (i_pos - *i_pos_block)
+				- (i_pos_last + 2 - *i_pos_block - n_shifts);
+			let i2 = Ord::min(
+				u2.nrows(),
+				(i_pos_last - *i_pos_block)
+					+ (i_pos_last + 2 - *i_pos_block - n_shifts)
+					+ 3,
+			);
+			for j in i1..i2 {
+				let ref sum = &u2[(j, i_pos - *i_pos_block)]
+					+ v1 * &u2[(j, i_pos - *i_pos_block + 1)]
+					+ v2 * &u2[(j, i_pos - *i_pos_block + 2)];
+				u2[(j, i_pos - *i_pos_block)] -= sum.mul_real(v0);
+				u2[(j, i_pos - *i_pos_block + 1)] -= sum.mul_real(v0) * v1;
+				u2[(j, i_pos - *i_pos_block + 2)] -= sum.mul_real(v0) * v2;
 			}
 		}
-		if istart_m < *i_pos_block {
-			let mut i = istart_m;
-			while i < *i_pos_block {
-				let iblock = Ord::min(*i_pos_block - i, wv.nrows());
-				let mut a_slice =
-					a.rb_mut().submatrix_mut(i, *i_pos_block, iblock, n_block);
-				let mut wv_slice = wv.rb_mut().submatrix_mut(
-					0,
-					0,
-					a_slice.nrows(),
-					a_slice.ncols(),
-				);
-				matmul(
-					wv_slice.rb_mut(),
-					Accum::Replace,
-					a_slice.rb(),
-					u2.rb(),
-					one::<T>(),
-					parallelism,
-				);
-				a_slice.copy_from(wv_slice.rb());
-				i += iblock;
-			}
-		}
-		if let Some(mut z) = z.rb_mut() {
-			let mut i = 0;
-			while i < n {
-				let iblock = Ord::min(n - i, wv.nrows());
-				let mut z_slice =
-					z.rb_mut().submatrix_mut(i, *i_pos_block, iblock, n_block);
-				let mut wv_slice = wv.rb_mut().submatrix_mut(
-					0,
-					0,
-					z_slice.nrows(),
-					z_slice.ncols(),
-				);
-				matmul(
-					wv_slice.rb_mut(),
-					Accum::Replace,
-					z_slice.rb(),
-					u2.rb(),
-					one::<T>(),
-					parallelism,
-				);
-				z_slice.copy_from(wv_slice.rb());
-				i += iblock;
-			}
-		}
-		*i_pos_block += n_pos;
+	}
+}
+
+/// $A \leftarrow U^T A$ on the rows `p .. p + n_block` of the columns `from .. to`, through
+/// the workspace `wh`.
+fn horizontal_update<T: RealField>(
+	mut a: MatMut<'_, T>,
+	u2: MatRef<'_, T>,
+	p: usize,
+	n_block: usize,
+	from: usize,
+	to: usize,
+	mut wh: MatMut<'_, T>,
+	parallelism: Par,
+) {
+	let u2 = u2.submatrix(0, 0, n_block, n_block);
+	let mut i = from;
+	while i < to {
+		let iblock = Ord::min(to - i, wh.ncols());
+		let mut a_slice = a.rb_mut().submatrix_mut(p, i, n_block, iblock);
+		let mut wh_slice = wh.rb_mut().submatrix_mut(0, 0, a_slice.nrows(), a_slice.ncols());
+		matmul(wh_slice.rb_mut(), Accum::Replace, u2.adjoint(), a_slice.rb(), one::<T>(), parallelism);
+		a_slice.copy_from(wh_slice.rb());
+		i += iblock;
+	}
+}
+
+/// $A \leftarrow A U$ on the columns `p .. p + n_block` of the rows `from .. to`, through
+/// the workspace `wv`.
+fn vertical_update<T: RealField>(
+	mut a: MatMut<'_, T>,
+	u2: MatRef<'_, T>,
+	p: usize,
+	n_block: usize,
+	from: usize,
+	to: usize,
+	mut wv: MatMut<'_, T>,
+	parallelism: Par,
+) {
+	let u2 = u2.submatrix(0, 0, n_block, n_block);
+	let mut i = from;
+	while i < to {
+		let iblock = Ord::min(to - i, wv.nrows());
+		let mut a_slice = a.rb_mut().submatrix_mut(i, p, iblock, n_block);
+		let mut wv_slice = wv.rb_mut().submatrix_mut(0, 0, a_slice.nrows(), a_slice.ncols());
+		matmul(wv_slice.rb_mut(), Accum::Replace, a_slice.rb(), u2, one::<T>(), parallelism);
+		a_slice.copy_from(wv_slice.rb());
+		i += iblock;
+	}
+}
+
+/// $Z \leftarrow Z U$ on the columns `p .. p + n_block`, through the workspace `wv`.
+fn z_update<T: RealField>(
+	mut z: MatMut<'_, T>,
+	u2: MatRef<'_, T>,
+	p: usize,
+	n_block: usize,
+	mut wv: MatMut<'_, T>,
+	parallelism: Par,
+) {
+	let u2 = u2.submatrix(0, 0, n_block, n_block);
+	let n = z.nrows();
+	let mut i = 0;
+	while i < n {
+		let iblock = Ord::min(n - i, wv.nrows());
+		let mut z_slice = z.rb_mut().submatrix_mut(i, p, iblock, n_block);
+		let mut wv_slice = wv.rb_mut().submatrix_mut(0, 0, z_slice.nrows(), z_slice.ncols());
+		matmul(wv_slice.rb_mut(), Accum::Replace, z_slice.rb(), u2, one::<T>(), parallelism);
+		z_slice.copy_from(wv_slice.rb());
+		i += iblock;
 	}
 }
 #[inline(never)]
