@@ -20,8 +20,10 @@ from four sign probes; the unit test residual_estimate_is_within_a_factor_of_thr
 holds the estimate to the formed one). Above 1e-10 a residual is marked "ABOVE 1e-10".
 `--ill` adds a chain with nearly critically damped cells (built to make the modal basis
 ill-conditioned; `modal` on the sparse pencil's shapes still applies, kappa below 1e7), and
-`--critical` one whose modal basis is ill-conditioned beyond `modal`'s bound: every body
-critically damped on the ground and weakly coupled, every mode one of a nearly defective pair.
+`--critical` one built to be nearly defective: every body critically damped on the ground
+and weakly coupled, every mode one of a nearly defective pair (the dense eigenvector basis is
+ill-conditioned; `modal` on the sparse pencil's vectors passes its bound at
+orders 1000 and 2000, and `lyapunov`, Bartels-Stewart, is the fallback where it does not).
 
 Run: python3 scripts/lapack_bench.py [--orders 1000 2000] [--repeats 3]
 It creates a virtual environment with numpy and scipy (.venv-bench) when they are missing,
@@ -58,7 +60,7 @@ def chain_model(bodies, ill=False, forces=1, critical=False):
 
     `critical`: every body critically damped on the ground (c = 2 sqrt(k m)) and coupled to
     its neighbour by a spring of a thousandth of its ground stiffness, so that every mode is
-    one of a nearly defective pair and the modal basis is ill-conditioned (`modal` refuses)."""
+    one of a nearly defective pair and the dense modal basis is ill-conditioned."""
     out = ['[model]', f'name = "chain{bodies}"', 'structure = "chain"']
     for i in range(bodies):
         out += ['[[bodies]]', f'name = "b{i}"', f'mass = {float(i % 5 + 1)}']
