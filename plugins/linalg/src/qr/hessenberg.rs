@@ -107,7 +107,7 @@ fn blocked(mut A: MatMut<'_, f64>, mut H: MatMut<'_, f64>, par: Par) {
                 1.0,
                 par,
             );
-            add_times(X0.rb_mut(), A02.rb(), U2, rows, par);
+            add_transpose_times(X0.rb_mut().transpose_mut(), U2, A02.rb().transpose(), rows, par);
             triangular_solve::solve_lower_triangular_in_place(T1.transpose(), X0.rb_mut().transpose_mut(), par);
             triangular::matmul(
                 A01.rb_mut(),
@@ -120,12 +120,12 @@ fn blocked(mut A: MatMut<'_, f64>, mut H: MatMut<'_, f64>, par: Par) {
                 -1.0,
                 par,
             );
-            sub_times_transpose(A02.rb_mut(), X0.rb(), U2, rows, par);
+            sub_times_rows(A02.rb_mut().transpose_mut(), U2, X0.rb().transpose(), rows, par);
             // the trailing rows from the right, by the products Z = A U gathered in the panel
             triangular_solve::solve_lower_triangular_in_place(T1.transpose(), Z1.rb_mut().transpose_mut(), par);
             triangular_solve::solve_lower_triangular_in_place(T1.transpose(), Z2.rb_mut().transpose_mut(), par);
-            sub_times_transpose(A12.rb_mut(), Z1.rb(), U2, rows, par);
-            sub_times_transpose(A22.rb_mut(), Z2.rb(), U2, rows, par);
+            sub_times_rows(A12.rb_mut().transpose_mut(), U2, Z1.rb().transpose(), rows, par);
+            sub_times_rows(A22.rb_mut().transpose_mut(), U2, Z2.rb().transpose(), rows, par);
             // and from the left
             let mut X = X2.rb_mut().transpose_mut();
             triangular::matmul(
@@ -180,40 +180,8 @@ fn gather_rows(m: MatRef<'_, f64>, rows: &[usize]) -> Mat<f64> {
     Mat::from_fn(rows.len(), m.ncols(), |i, j| m[(rows[i], j)])
 }
 
-/// The columns `cols` of `m` (all its rows) as a matrix of their own.
-fn gather_cols(m: MatRef<'_, f64>, cols: &[usize]) -> Mat<f64> {
-    Mat::from_fn(m.nrows(), cols.len(), |i, j| m[(i, cols[j])])
-}
-
-/// $Y \mathrel{+}= A U$, on the columns of $A$ (rows of $U$) in `rows` where given.
-fn add_times(y: MatMut<'_, f64>, a: MatRef<'_, f64>, u: MatRef<'_, f64>, rows: Option<&[usize]>, par: Par) {
-    match rows {
-        None => matmul::matmul(y, Accum::Add, a, u, 1.0, par),
-        Some(r) => matmul::matmul(y, Accum::Add, gather_cols(a, r), gather_rows(u, r), 1.0, par),
-    }
-}
-
-/// $A \mathrel{-}= X U^T$, on the columns of $A$ (rows of $U$) in `rows` where given.
-fn sub_times_transpose(
-    mut a: MatMut<'_, f64>,
-    x: MatRef<'_, f64>,
-    u: MatRef<'_, f64>,
-    rows: Option<&[usize]>,
-    par: Par,
-) {
-    match rows {
-        None => matmul::matmul(a, Accum::Add, x, u.transpose(), -1.0, par),
-        Some(r) => {
-            let mut cols = gather_cols(a.rb(), r);
-            matmul::matmul(cols.as_mut(), Accum::Add, x, gather_rows(u, r).transpose(), -1.0, par);
-            for (c, &j) in r.iter().enumerate() {
-                a.rb_mut().col_mut(j).copy_from(cols.col(c));
-            }
-        }
-    }
-}
-
-/// $Y \mathrel{+}= U^T A$, on the rows of $A$ (and $U$) in `rows` where given.
+/// $Y \mathrel{+}= U^T A$, on the rows of $A$ (and $U$) in `rows` where given. With
+/// transposed arguments, $Y^T \mathrel{+}= A^T U$ on the columns of $A^T$ in `rows`.
 fn add_transpose_times(y: MatMut<'_, f64>, u: MatRef<'_, f64>, a: MatRef<'_, f64>, rows: Option<&[usize]>, par: Par) {
     match rows {
         None => matmul::matmul(y, Accum::Add, u.transpose(), a, 1.0, par),
@@ -221,7 +189,8 @@ fn add_transpose_times(y: MatMut<'_, f64>, u: MatRef<'_, f64>, a: MatRef<'_, f64
     }
 }
 
-/// $A \mathrel{-}= U X$, on the rows of $A$ (and $U$) in `rows` where given.
+/// $A \mathrel{-}= U X$, on the rows of $A$ (and $U$) in `rows` where given. With
+/// transposed arguments, $A^T \mathrel{-}= X^T U^T$ on the columns of $A^T$ in `rows`.
 fn sub_times_rows(mut a: MatMut<'_, f64>, u: MatRef<'_, f64>, x: MatRef<'_, f64>, rows: Option<&[usize]>, par: Par) {
     match rows {
         None => matmul::matmul(a, Accum::Add, u, x, -1.0, par),
@@ -519,15 +488,18 @@ mod tests {
                     let below = ours.as_ref().submatrix(block + 1, 0, n - block - 1, block);
                     assert!(support(below).is_some(), "n {n}: the chain's reflectors are dense");
                 }
+                // faer's own, compared on the random matrices only (see below)
                 let mut theirs = a.clone();
-                let mut their_factors = Mat::<f64>::zeros(block, n - 1);
-                faer::linalg::evd::hessenberg::hessenberg_in_place(
-                    theirs.as_mut(),
-                    their_factors.as_mut(),
-                    par,
-                    dyn_stack::MemStack::new(&mut memory),
-                    Default::default(),
-                );
+                if !sparse {
+                    let mut their_factors = Mat::<f64>::zeros(block, n - 1);
+                    faer::linalg::evd::hessenberg::hessenberg_in_place(
+                        theirs.as_mut(),
+                        their_factors.as_mut(),
+                        par,
+                        dyn_stack::MemStack::new(&mut memory),
+                        Default::default(),
+                    );
+                }
                 let scale = a.norm_l2();
                 let back = similar(&a, &ours, &factors, par);
                 for j in 0..n {

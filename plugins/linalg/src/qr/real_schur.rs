@@ -1709,7 +1709,8 @@ fn move_bulges_down<T: RealField>(
 			horizontal_update(a.rb_mut(), u_cur.rb(), p, n_block, p + n_block, istop_m, wh.rb_mut(), parallelism);
 			vertical_update(a.rb_mut(), u_cur.rb(), p, n_block, istart_m, p, wv.rb_mut(), parallelism);
 			if let Some(z) = z.rb_mut() {
-				z_update(z, u_cur.rb(), p, n_block, wv.rb_mut(), parallelism);
+				let rows = z.nrows();
+				vertical_update(z, u_cur.rb(), p, n_block, 0, rows, wv.rb_mut(), parallelism);
 			}
 			if !more {
 				*i_pos_block = q;
@@ -1757,7 +1758,8 @@ fn move_bulges_down<T: RealField>(
 					horizontal_update(a.rb_mut(), u_far, p, n_block, near + h_mine, istop_m, wh2, Par::Seq);
 					vertical_update(a, u_far, p, n_block, istart_m + v_mine, p, wv2.rb_mut(), Par::Seq);
 					if let Some(z) = z_other {
-						z_update(z, u_far, p, n_block, wv2, Par::Seq);
+						let rows = z.nrows();
+						vertical_update(z, u_far, p, n_block, 0, rows, wv2, Par::Seq);
 					}
 				},
 			);
@@ -1949,7 +1951,7 @@ fn horizontal_update<T: RealField>(
 }
 
 /// $A \leftarrow A U$ on the columns `p .. p + n_block` of the rows `from .. to`, through
-/// the workspace `wv`.
+/// the workspace `wv` (also $Z \leftarrow Z U$, with `a` = $Z$ and all its rows).
 fn vertical_update<T: RealField>(
 	mut a: MatMut<'_, T>,
 	u2: MatRef<'_, T>,
@@ -1972,27 +1974,6 @@ fn vertical_update<T: RealField>(
 	}
 }
 
-/// $Z \leftarrow Z U$ on the columns `p .. p + n_block`, through the workspace `wv`.
-fn z_update<T: RealField>(
-	mut z: MatMut<'_, T>,
-	u2: MatRef<'_, T>,
-	p: usize,
-	n_block: usize,
-	mut wv: MatMut<'_, T>,
-	parallelism: Par,
-) {
-	let u2 = u2.submatrix(0, 0, n_block, n_block);
-	let n = z.nrows();
-	let mut i = 0;
-	while i < n {
-		let iblock = Ord::min(n - i, wv.nrows());
-		let mut z_slice = z.rb_mut().submatrix_mut(i, p, iblock, n_block);
-		let mut wv_slice = wv.rb_mut().submatrix_mut(0, 0, z_slice.nrows(), z_slice.ncols());
-		matmul(wv_slice.rb_mut(), Accum::Replace, z_slice.rb(), u2, one::<T>(), parallelism);
-		z_slice.copy_from(wv_slice.rb());
-		i += iblock;
-	}
-}
 #[inline(never)]
 fn remove_bulges<T: RealField>(
 	ilo: usize,
