@@ -279,19 +279,28 @@ const MATMUL_PARALLEL_WORK: usize = 128 * 128 * 128;
 /// here names its parallelism (faer's global default, with its `rayon` feature, is all
 /// threads at every size).
 fn parallelism(n: usize) -> faer::Par {
-    let threads = rayon::current_num_threads();
-    if n >= PARALLEL_ORDER && threads > 1 {
-        faer::Par::rayon(threads)
-    } else {
-        faer::Par::Seq
+    threads_if(n >= PARALLEL_ORDER)
+}
+
+/// All of rayon's threads where `large` (and there are several), else one. `large` is
+/// decided first: asking rayon for its thread count starts its global pool, whose idle
+/// workers then spin about 10 ms beside the caller before they sleep. On two cores a
+/// 60-body chain's `imita random --method modal` (state order 120, no parallel work at all)
+/// took 30-31 ms when its eigendecomposition asked, 21-23 ms when it did not (20 runs each).
+fn threads_if(large: bool) -> faer::Par {
+    if !large {
+        return faer::Par::Seq;
+    }
+    match rayon::current_num_threads() {
+        threads @ 2.. => faer::Par::rayon(threads),
+        _ => faer::Par::Seq,
     }
 }
 
 /// The parallelism of faer's eigendecomposition at order `n`: the Hessenberg reduction on
 /// all threads from [`REDUCTION_PARALLEL_ORDER`], the QR from [`PARALLEL_ORDER`].
 fn phases(n: usize) -> qr::Parallelism {
-    let all = parallelism(usize::MAX);
-    qr::Parallelism { reduction: if n >= REDUCTION_PARALLEL_ORDER { all } else { faer::Par::Seq }, qr: parallelism(n) }
+    qr::Parallelism { reduction: threads_if(n >= REDUCTION_PARALLEL_ORDER), qr: parallelism(n) }
 }
 
 /// The order from which faer's Hessenberg reduction runs on all threads (its QR only from
@@ -328,22 +337,21 @@ type Evd = (Vec<C64>, Option<faer::Mat<f64>>);
 /// an iteration bound).
 const DEFLATION_WINDOW_ORDER: usize = 75;
 
-/// faer's real eigendecomposition of `a` by [`qr::eigen`] (faer's Hessenberg reduction and
-/// Schur QR, the QR vendored and fixed), with the tuned multishift QR if `window`, else
-/// with the double-shift `lahqr` alone; the phases on parallelism `par`; refused unless
-/// the QR converged within its iteration bound and its eigenvalues pass [`trace_holds`].
-fn faer_evd_once(
+/// `step`, a factorization of `a` by the vendored QR ([`qr::eigen`] or [`qr::schur`]) that
+/// returns the eigenvalues first, on the settings of the tuned multishift QR if `window`,
+/// else of the double-shift `lahqr` alone; refused unless the QR converged within its
+/// iteration bound and its eigenvalues pass [`trace_holds`].
+fn faer_qr_once<R>(
     a: faer::MatRef<'_, f64>,
-    vectors: bool,
     window: bool,
-    par: qr::Parallelism,
-) -> Result<Evd, AnalysisError> {
+    step: impl FnOnce(qr::QrSettings) -> Result<(Vec<C64>, R), usize>,
+) -> Result<(Vec<C64>, R), AnalysisError> {
     let settings = qr::QrSettings {
         shift_count,
         deflation_window,
         blocking_threshold: if window { DEFLATION_WINDOW_ORDER } else { usize::MAX },
     };
-    let (values, u) = qr::eigen(a, vectors, par, settings).map_err(|missing| AnalysisError::NoConvergence {
+    let (values, rest) = step(settings).map_err(|missing| AnalysisError::NoConvergence {
         what: format!("faer eigendecomposition ({missing} eigenvalues after the QR's iteration bound)"),
     })?;
     if !trace_holds(a, &values) {
@@ -351,7 +359,7 @@ fn faer_evd_once(
             what: "faer eigendecomposition (the eigenvalues' sum is not the trace: the QR did not converge)".into(),
         });
     }
-    Ok((values, u))
+    Ok((values, rest))
 }
 
 /// Whether `values` can be the eigenvalues of `a` as a backward stable QR leaves them: all
@@ -367,17 +375,26 @@ fn trace_holds(a: faer::MatRef<'_, f64>, values: &[C64]) -> bool {
     values.iter().all(|l| l.re.is_finite() && l.im.is_finite()) && (sum - trace).abs() <= tolerance
 }
 
-/// faer's real eigendecomposition with the tuned QR and, should that QR miss its
+/// A factorization of `a` by the vendored QR (`step`, as for [`faer_qr_once`], given the
+/// phases' parallelism at `a`'s order) with the tuned QR and, should that QR miss its
 /// iteration bound or the trace test, once more with `lahqr` alone (below
 /// [`DEFLATION_WINDOW_ORDER`] the QR is `lahqr` either way).
-fn faer_evd(a: &DMatrix<f64>, vectors: bool) -> Result<Evd, AnalysisError> {
+fn faer_qr<R: Send>(
+    a: &DMatrix<f64>,
+    step: impl Fn(faer::MatRef<'_, f64>, qr::Parallelism, qr::QrSettings) -> Result<(Vec<C64>, R), usize> + Sync,
+) -> Result<(Vec<C64>, R), AnalysisError> {
     let n = a.nrows();
     let par = phases(n);
-    let run = |window| on_workers(par.widest(), || faer_evd_once(view(a), vectors, window, par));
+    let run = |window| on_workers(par.widest(), || faer_qr_once(view(a), window, |s| step(view(a), par, s)));
     match run(true) {
         Err(_) if n >= DEFLATION_WINDOW_ORDER => run(false),
         done => done,
     }
+}
+
+/// faer's real eigendecomposition of `a` (values, and vectors if asked) by [`faer_qr`].
+fn faer_evd(a: &DMatrix<f64>, vectors: bool) -> Result<Evd, AnalysisError> {
+    faer_qr(a, |a, par, settings| qr::eigen(a, vectors, par, settings))
 }
 
 impl DenseLinalg for Faer {
@@ -462,6 +479,16 @@ impl DenseLinalg for Faer {
         faer_evd(a, false).map(|(values, _)| values)
     }
 
+    /// The real Schur form by faer's reduction and the vendored QR ([`qr::schur`]), on the
+    /// eigendecomposition's phases and parallelism.
+    fn schur(&self, a: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
+        check_finite(a)?;
+        let (_, (t, z)) =
+            faer_qr(a, |a, par, settings| qr::schur(a, true, par, settings).map(|(t, z, values)| (values, (t, z))))?;
+        let z = z.expect("the full Schur form was asked for");
+        Ok((from_faer(z.as_ref()), from_faer(t.as_ref())))
+    }
+
     fn inverse(&self, a: &DMatrix<f64>) -> Result<DMatrix<f64>, AnalysisError> {
         use faer::linalg::lu::partial_pivoting::{factor, inverse};
         check_finite(a)?;
@@ -496,9 +523,7 @@ impl DenseLinalg for Faer {
         use faer::linalg::matmul::triangular::{self, BlockStructure};
         imita_core::linalg::congruence_shapes(a, q)?;
         let (p, m) = (a.nrows(), a.ncols());
-        let threads = rayon::current_num_threads();
-        let par =
-            if p * m * m >= MATMUL_PARALLEL_WORK && threads > 1 { faer::Par::rayon(threads) } else { faer::Par::Seq };
+        let par = threads_if(p * m * m >= MATMUL_PARALLEL_WORK);
         let mut aq = DMatrix::zeros(p, m);
         let dst = faer::MatMut::from_column_major_slice_mut(aq.as_mut_slice(), p, m);
         faer::linalg::matmul::matmul(dst, faer::Accum::Replace, view(a), view(q), 1.0, par);
@@ -636,14 +661,21 @@ mod tests {
     #[test]
     fn schur_forms_reconstruct_the_matrix_on_seeded_random_matrices() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
-        for &n in &[1usize, 2, 5, 16, 33] {
+        // faer's QR deflates through windows from order 75 and pipelines its sweeps from 300
+        for &n in &[1usize, 2, 5, 16, 33, 120, 320] {
             let a = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
             let mut had = 0;
+            let tol = 1e-14 * n.max(50) as f64;
             for be in backends() {
                 let Ok((q, t)) = be.schur(&a) else { continue };
                 had += 1;
-                assert!((&q * q.transpose() - DMatrix::identity(n, n)).amax() < 1e-13, "{} n={n}", be.name());
-                assert!((&q * &t * q.transpose() - &a).amax() < 1e-12 * a.amax().max(1.0), "{} n={n}", be.name());
+                assert!(
+                    (&q * q.transpose() - DMatrix::identity(n, n)).amax() < tol,
+                    "{} n={n}: {}",
+                    be.name(),
+                    (&q * q.transpose() - DMatrix::identity(n, n)).amax()
+                );
+                assert!((&q * &t * q.transpose() - &a).amax() < tol * a.amax().max(1.0), "{} n={n}", be.name());
                 for j in 0..n {
                     for i in j + 1..n {
                         // below the first subdiagonal: zero; on it, only inside a 2x2 block
@@ -652,7 +684,7 @@ mod tests {
                     }
                 }
             }
-            assert!(had >= 1, "nalgebra has a Schur form");
+            assert!(had >= 2, "nalgebra and faer have a Schur form");
         }
     }
 
@@ -743,7 +775,7 @@ mod tests {
         for &n in &[DEFLATION_WINDOW_ORDER - 5, DEFLATION_WINDOW_ORDER + 45] {
             let a = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
             let seq = qr::Parallelism { reduction: faer::Par::Seq, qr: faer::Par::Seq };
-            let (values, u) = faer_evd_once(view(&a), true, false, seq).unwrap();
+            let (values, u) = faer_qr_once(view(&a), false, |s| qr::eigen(view(&a), true, seq, s)).unwrap();
             let mut want = Nalgebra.eigenvalues(&a).unwrap();
             let mut got = values.clone();
             let key = |l: &C64| (l.re, l.im);

@@ -80,75 +80,19 @@ impl Parallelism {
 
 /// The eigenvalues of `a` (a complex pair with `Im > 0` first) and, if `vectors`, its right
 /// eigenvectors packed as LAPACK packs them (a pair's real and imaginary parts in two
-/// columns). `Err(i)` when the QR did not converge within its iteration bound (`i`
-/// eigenvalues from the top are missing).
+/// columns): the vectors of the [`schur`] form's $T$, mapped by $Z$. `Err(i)` when the QR
+/// did not converge within its iteration bound (`i` eigenvalues from the top are missing).
 pub(crate) fn eigen(
     a: MatRef<'_, f64>,
     vectors: bool,
     par: Parallelism,
     settings: QrSettings,
 ) -> Result<(Vec<C64>, Option<Mat<f64>>), usize> {
-    use faer::linalg::evd::hessenberg as faer_hessenberg;
-    use faer::linalg::householder;
     let n = a.nrows();
-    assert_eq!(n, a.ncols(), "a square matrix");
-    if n == 0 {
-        return Ok((vec![], vectors.then(|| Mat::zeros(0, 0))));
-    }
-    let mut schur: SchurParams = faer::Auto::<f64>::auto();
-    schur.recommended_shift_count = settings.shift_count;
-    schur.recommended_deflation_window = settings.deflation_window;
-    schur.blocking_threshold = settings.blocking_threshold;
-    let block = faer::linalg::qr::no_pivoting::factor::recommended_block_size::<f64>(n - 1, n - 1).max(1);
-    let wide = par.widest();
-    let scratch = dyn_stack::StackReq::any_of(&[
-        faer_hessenberg::hessenberg_in_place_scratch::<f64>(n, block, wide, Default::default()),
-        householder::apply_block_householder_sequence_on_the_right_in_place_scratch::<f64>(n - 1, block, n - 1),
-        faer::linalg::evd::schur::multishift_qr_scratch::<f64>(n, n, vectors, vectors, wide, schur),
-    ]);
-    let mut memory = dyn_stack::MemBuffer::new(scratch);
-    let stack = dyn_stack::MemStack::new(&mut memory);
-
-    let mut h = a.to_owned();
-    let mut reflectors = Mat::<f64>::zeros(block, n - 1);
-    hessenberg::hessenberg_in_place(h.as_mut(), reflectors.as_mut(), par.reduction, stack);
-    let mut z = vectors.then(|| Mat::<f64>::identity(n, n));
-    if let Some(z) = z.as_mut() {
-        householder::apply_block_householder_sequence_on_the_right_in_place_with_conj(
-            h.as_ref().submatrix(1, 0, n - 1, n - 1),
-            reflectors.as_ref(),
-            Conj::No,
-            z.as_mut().submatrix_mut(1, 1, n - 1, n - 1),
-            par.reduction,
-            stack,
-        );
-    }
-    for j in 0..n {
-        for i in j + 2..n {
-            h[(i, j)] = 0.0;
-        }
-    }
-    let mut re = faer::Col::<f64>::zeros(n);
-    let mut im = faer::Col::<f64>::zeros(n);
-    let (missing, _, _) = real_schur::multishift_qr(
-        vectors,
-        h.as_mut(),
-        z.as_mut().map(|z| z.as_mut()),
-        re.as_mut(),
-        im.as_mut(),
-        0,
-        n,
-        par.qr,
-        stack,
-        schur,
-    );
-    if missing != 0 {
-        return Err(missing.unsigned_abs());
-    }
-    let values = (0..n).map(|i| C64::new(re[i], im[i])).collect();
+    let (t, z, values) = schur(a, vectors, par, settings)?;
     let u = z.map(|z| {
         let mut x = Mat::<f64>::zeros(n, n);
-        vectors::evd_from_real_schur_imp(h.as_ref(), x.as_mut(), par.qr, faer::Auto::<f64>::auto());
+        vectors::evd_from_real_schur_imp(t.as_ref(), x.as_mut(), par.qr, faer::Auto::<f64>::auto());
         let mut u = Mat::<f64>::zeros(n, n);
         faer::linalg::matmul::triangular::matmul(
             u.as_mut(),
@@ -164,6 +108,90 @@ pub(crate) fn eigen(
         u
     });
     Ok((values, u))
+}
+
+/// The real Schur form $A = Z T Z^T$ by faer's Hessenberg reduction and the vendored QR:
+/// `(T, Some(Z), values)` if `full` ($T$ quasi-upper-triangular: exact zeros below its
+/// 1x1 and 2x2 diagonal blocks), else `(H, None, values)` with only the
+/// eigenvalues converged (the QR works on the active rows and columns alone). `Err(i)`
+/// as for [`eigen`].
+pub(crate) fn schur(
+    a: MatRef<'_, f64>,
+    full: bool,
+    par: Parallelism,
+    settings: QrSettings,
+) -> Result<(Mat<f64>, Option<Mat<f64>>, Vec<C64>), usize> {
+    use faer::linalg::evd::hessenberg as faer_hessenberg;
+    use faer::linalg::householder;
+    let n = a.nrows();
+    assert_eq!(n, a.ncols(), "a square matrix");
+    if n == 0 {
+        return Ok((Mat::zeros(0, 0), full.then(|| Mat::zeros(0, 0)), vec![]));
+    }
+    let mut schur: SchurParams = faer::Auto::<f64>::auto();
+    schur.recommended_shift_count = settings.shift_count;
+    schur.recommended_deflation_window = settings.deflation_window;
+    schur.blocking_threshold = settings.blocking_threshold;
+    let block = faer::linalg::qr::no_pivoting::factor::recommended_block_size::<f64>(n - 1, n - 1).max(1);
+    let wide = par.widest();
+    let scratch = dyn_stack::StackReq::any_of(&[
+        faer_hessenberg::hessenberg_in_place_scratch::<f64>(n, block, wide, Default::default()),
+        householder::apply_block_householder_sequence_on_the_right_in_place_scratch::<f64>(n - 1, block, n - 1),
+        faer::linalg::evd::schur::multishift_qr_scratch::<f64>(n, n, full, full, wide, schur),
+    ]);
+    let mut memory = dyn_stack::MemBuffer::new(scratch);
+    let stack = dyn_stack::MemStack::new(&mut memory);
+
+    let mut h = a.to_owned();
+    let mut reflectors = Mat::<f64>::zeros(block, n - 1);
+    hessenberg::hessenberg_in_place(h.as_mut(), reflectors.as_mut(), par.reduction, stack);
+    let mut z = full.then(|| Mat::<f64>::identity(n, n));
+    if let Some(z) = z.as_mut() {
+        householder::apply_block_householder_sequence_on_the_right_in_place_with_conj(
+            h.as_ref().submatrix(1, 0, n - 1, n - 1),
+            reflectors.as_ref(),
+            Conj::No,
+            z.as_mut().submatrix_mut(1, 1, n - 1, n - 1),
+            par.reduction,
+            stack,
+        );
+    }
+    clear_below_subdiagonal(h.as_mut());
+    let mut re = faer::Col::<f64>::zeros(n);
+    let mut im = faer::Col::<f64>::zeros(n);
+    let (missing, _, _) = real_schur::multishift_qr(
+        full,
+        h.as_mut(),
+        z.as_mut().map(|z| z.as_mut()),
+        re.as_mut(),
+        im.as_mut(),
+        0,
+        n,
+        par.qr,
+        stack,
+        schur,
+    );
+    if missing != 0 {
+        return Err(missing.unsigned_abs());
+    }
+    if full {
+        // the windows' workspace was the lower left of H (as in LAPACK's dlaqr0): cleared,
+        // as dhseqr clears it
+        clear_below_subdiagonal(h.as_mut());
+    }
+    let values = (0..n).map(|i| C64::new(re[i], im[i])).collect();
+    Ok((h, z, values))
+}
+
+/// Zeros below the first subdiagonal of the square `h` (the reflectors' storage after
+/// the reduction, the windows' workspace after the QR).
+fn clear_below_subdiagonal(mut h: faer::MatMut<'_, f64>) {
+    let n = h.nrows();
+    for j in 0..n {
+        for i in j + 2..n {
+            h[(i, j)] = 0.0;
+        }
+    }
 }
 
 #[cfg(test)]
