@@ -484,6 +484,15 @@ impl Engine {
         self.write(records, true);
     }
 
+    /// Whether a record would be kept anywhere (a deferring caller, the open database or
+    /// its journal). With `--no-db` none is, and none is made: a record reads
+    /// `/proc/cpuinfo` for the machine's fingerprint.
+    fn recording(&self) -> bool {
+        self.store.get().is_some()
+            || self.timings.is_some()
+            || self.deferred.lock().unwrap_or_else(|e| e.into_inner()).is_some()
+    }
+
     /// Into the database when this process has it open (`train`; flushed if `flush`),
     /// else into its journal; a failure is a warning.
     fn write(&self, records: &[Record], flush: bool) {
@@ -523,9 +532,11 @@ impl Engine {
             let start = Instant::now();
             match solver.solve(problem, &ctx) {
                 Ok(sol) => {
-                    let f: Features = problem.features();
-                    let secs = start.elapsed().as_secs_f64();
-                    self.record(&[Record::now(P::KIND.as_str(), solver.name(), f, secs, problem.work(), "run")]);
+                    if self.recording() {
+                        let f: Features = problem.features();
+                        let secs = start.elapsed().as_secs_f64();
+                        self.record(&[Record::now(P::KIND.as_str(), solver.name(), f, secs, problem.work(), "run")]);
+                    }
                     if !failed.is_empty() {
                         let tried: Vec<String> = failed.iter().map(|(n, e)| format!("`{n}` ({e})")).collect();
                         self.warn(format!(

@@ -139,8 +139,12 @@ fn make_spectral() -> Box<dyn Solver<RandomProblem>> {
 // `scripts/random_pick_bench.py` (two correlation-type forces, m = 44 to 1004, best of 3 to 9
 // processes on two cores, less the 2.4-3 ms every run spends outside the method), so that their
 // ratios, which decide the automatic choice before any record exists, are this machine's:
-// `lyapunov` is the fastest below about m = 130, `modal` above, `correlation` only on the
-// smallest models (where every method takes the same 2-3 ms process).
+// `modal` is the fastest from about m = 100, `correlation` only on the smallest models (where
+// every method takes the same 2-3 ms process). `lyapunov`'s was refitted when its Schur form
+// moved from nalgebra's to faer's (the vendored QR): to its time over `modal`'s, best of 7
+// interleaved processes at m = 44 to 504 and of 2 at 704 and 1004, which is 0.9-1.2 below
+// m = 250 (the Schur form is most of both there: the two are level within this host's
+// noise), 1.2-1.5 at m = 250 to 700 and 2.0 at m = 1004 (it had been 3.5).
 
 /// The state order m = 2n + 2 n_h of the augmented system (bodies and shaping filters) and
 /// the fitted $a\,m + b\,m^2 + c\,m^3$ in it.
@@ -150,9 +154,9 @@ fn state_order_cost(f: &Features, a: f64, b: f64, c: f64) -> f64 {
 }
 
 /// Prior (seconds): one real Schur form of order m = 2n + 2 n_h and the block solve
-/// (3.8 s at m = 1004).
+/// (2.0 s at m = 1004).
 pub fn lyapunov_cost(f: &Features) -> f64 {
-    state_order_cost(f, 4.3e-5, 2.1e-7, 3.4e-9)
+    state_order_cost(f, 5.4e-5, 3.7e-7, 1.58e-9)
 }
 /// Prior (seconds): one eigendecomposition with vectors of order m = 2n + 2 n_h on the
 /// sparse basis of a chain, one LU and two products; the $m^2$ term dominates up to
