@@ -479,7 +479,7 @@ impl DenseLinalg for Faer {
         faer_evd(a, false).map(|(values, _)| values)
     }
 
-    /// The real Schur form by faer's reduction and the vendored QR ([`qr::schur`]), on the
+    /// The real Schur form by faer's reduction and the vendored QR (`qr::schur`), on the
     /// eigendecomposition's phases and parallelism.
     fn schur(&self, a: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), AnalysisError> {
         check_finite(a)?;
