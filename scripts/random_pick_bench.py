@@ -4,17 +4,18 @@
 For chains of N bodies (non-proportional damping, cross links every 25 bodies) with K
 correlation-type random forces on different bodies, every exact random method is run with
 `--method M` and the automatic choice without it, each as a whole process, best of
---repeats; the table gives each method's time, auto's pick and auto's time over the fastest.
+--repeats (interleaved, in an order shuffled for each repeat by --seed); the table gives each method's time, auto's pick and auto's time over the fastest.
 `--db PATH` uses that timing database for the automatic runs (for example one trained with
 `imita train --kinds random --db PATH`); without it `--no-db`: the built-in priors choose.
 The automatic runs never record into the database (they run with `--no-db` or on a copy).
 
 Run: python3 scripts/random_pick_bench.py [--bodies 40 60 80 100 120] [--forces 1 2 4 8]
-     [--repeats 3] [--db PATH] [--imita target/release/imita]
+     [--repeats 3] [--db PATH] [--seed S] [--imita target/release/imita]
 """
 import argparse
 import json
 import os
+import random
 import shutil
 import subprocess
 import sys
@@ -44,7 +45,9 @@ def main():
     ap.add_argument("--db", help="timing database for the automatic runs (copied: never written)")
     ap.add_argument("--imita", default=os.path.join(ROOT, "target", "release", "imita"))
     ap.add_argument("--json", help="write the measurements to this file")
+    ap.add_argument("--seed", type=int, default=1, help="seed of the run order's shuffles")
     a = ap.parse_args()
+    rng = random.Random(a.seed)
     if not os.path.exists(a.imita):
         subprocess.check_call(["cargo", "build", "--release", "--quiet"], cwd=ROOT)
     work = tempfile.mkdtemp(prefix="imita-pick-")
@@ -64,20 +67,26 @@ def main():
             times = {m: [] for m in METHODS + ["auto"]}
             refused = {}
             pick = None
-            for _ in range(a.repeats):  # interleaved
-                for m in METHODS:
+            for _ in range(a.repeats):
+                # interleaved, in an order shuffled anew for each repeat (seeded): a run that
+                # always came right after the heaviest (spectral, seconds on both cores)
+                # would always meet the host as that run left it
+                order = METHODS + ["auto"]
+                rng.shuffle(order)
+                for m in order:
                     if m in refused:
                         continue
-                    dt, out, err = run(a.imita, ["random", path, "--json", "--no-db", "--method", m])
-                    if err:
-                        refused[m] = err
+                    if m == "auto":
+                        dt, out, err = run(a.imita, ["random", path, "--json"] + auto_args)
+                        if err:
+                            raise SystemExit(f"auto failed on N={n}, K={k}: {err}")
+                        pick = out["method"]
                     else:
-                        times[m].append(dt)
-                dt, out, err = run(a.imita, ["random", path, "--json"] + auto_args)
-                if err:
-                    raise SystemExit(f"auto failed on N={n}, K={k}: {err}")
-                times["auto"].append(dt)
-                pick = out["method"]
+                        dt, out, err = run(a.imita, ["random", path, "--json", "--no-db", "--method", m])
+                        if err:
+                            refused[m] = err
+                            continue
+                    times[m].append(dt)
             best = {m: min(v) for m, v in times.items() if v}
             fastest = min(best[m] for m in METHODS if m in best)
             ratio = best["auto"] / fastest
