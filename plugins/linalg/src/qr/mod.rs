@@ -110,6 +110,9 @@ pub(crate) fn eigen(
     Ok((values, u))
 }
 
+/// What [`schur`] returns: $T$ (or $H$), $Z$ where asked for, the eigenvalues.
+pub(crate) type SchurForm = (Mat<f64>, Option<Mat<f64>>, Vec<C64>);
+
 /// The real Schur form $A = Z T Z^T$ by faer's Hessenberg reduction and the vendored QR:
 /// `(T, Some(Z), values)` if `full` ($T$ quasi-upper-triangular: exact zeros below its
 /// 1x1 and 2x2 diagonal blocks), else `(H, None, values)` with only the
@@ -120,7 +123,7 @@ pub(crate) fn schur(
     full: bool,
     par: Parallelism,
     settings: QrSettings,
-) -> Result<(Mat<f64>, Option<Mat<f64>>, Vec<C64>), usize> {
+) -> Result<SchurForm, usize> {
     use faer::linalg::evd::hessenberg as faer_hessenberg;
     use faer::linalg::householder;
     let n = a.nrows();
