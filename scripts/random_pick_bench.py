@@ -4,7 +4,8 @@
 For chains of N bodies (non-proportional damping, cross links every 25 bodies) with K
 correlation-type random forces on different bodies, every exact random method is run with
 `--method M` and the automatic choice without it, each as a whole process, best of
---repeats (interleaved, in an order shuffled for each repeat by --seed); the table gives each method's time, auto's pick and auto's time over the fastest.
+--repeats (interleaved, in an order shuffled for each repeat by --seed); the table gives
+each method's time, auto's pick and auto's time over the fastest.
 `--db PATH` uses that timing database for the automatic runs (for example one trained with
 `imita train --kinds random --db PATH`); without it `--no-db`: the built-in priors choose.
 The automatic runs never record into the database (they run with `--no-db` or on a copy).

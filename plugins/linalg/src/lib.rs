@@ -605,7 +605,7 @@ description: "nalgebra LU / Cholesky / real Schur with back-substituted eigenvec
 handles: "dense general and symmetric positive definite; small orders",
 prior_cost: nalgebra_cost, factory: Factory::Linalg(make_nalgebra) } }
 submit! { Entry { name: "faer", version: env!("CARGO_PKG_VERSION"), origin: env!("CARGO_PKG_NAME"),
-description: "faer blocked LU / Cholesky / eigendecomposition",
+description: "faer blocked LU / Cholesky / eigendecomposition / real Schur",
 handles: "dense general and symmetric positive definite; large orders",
 prior_cost: faer_cost, factory: Factory::Linalg(make_faer) } }
 
@@ -669,12 +669,8 @@ mod tests {
             for be in backends() {
                 let Ok((q, t)) = be.schur(&a) else { continue };
                 had += 1;
-                assert!(
-                    (&q * q.transpose() - DMatrix::identity(n, n)).amax() < tol,
-                    "{} n={n}: {}",
-                    be.name(),
-                    (&q * q.transpose() - DMatrix::identity(n, n)).amax()
-                );
+                let orthogonality = (&q * q.transpose() - DMatrix::identity(n, n)).amax();
+                assert!(orthogonality < tol, "{} n={n}: {orthogonality}", be.name());
                 assert!((&q * &t * q.transpose() - &a).amax() < tol * a.amax().max(1.0), "{} n={n}", be.name());
                 for j in 0..n {
                     for i in j + 1..n {

@@ -94,8 +94,8 @@ pub fn lyapunov(f: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<DMatrix<f64>, Anal
     lyapunov_with(f, r, None)
 }
 
-/// [`lyapunov`] with the Schur form from `linalg` where it has one (LAPACK's `dgees`),
-/// else nalgebra's, on the balanced $F_b = D^{-1} F D$ ($R_b = D^{-1} R D^{-1}$, $X = D X_b D$;
+/// [`lyapunov`] with the Schur form from `linalg` where it has one (faer's backend, the
+/// vendored QR; LAPACK's `dgees`), else nalgebra's, on the balanced $F_b = D^{-1} F D$ ($R_b = D^{-1} R D^{-1}$, $X = D X_b D$;
 /// unbalanced, the velocity dispersions of seeded chains of 10 to 25 bodies had come out
 /// 1e-10 to 1.3e-9 away from the correlation quadrature's, balanced 3e-13).
 ///
