@@ -144,7 +144,10 @@ fn make_spectral() -> Box<dyn Solver<RandomProblem>> {
 // moved from nalgebra's to faer's (the vendored QR): to its time over `modal`'s, best of 7
 // interleaved processes at m = 44 to 504 and of 2 at 704 and 1004, which is 0.9-1.2 below
 // m = 250 (the Schur form is most of both there: the two are level within this host's
-// noise), 1.2-1.5 at m = 250 to 700 and 2.0 at m = 1004 (it had been 3.5).
+// noise), 1.2-1.5 at m = 250 to 700 and 2.0 at m = 1004 (it had been 3.5). Refitted again
+// when its triangular solve became recursive (level 3): best of 7 interleaved processes at
+// m = 44 to 504 and of 3 at 704 and 1004, 0.88-1.0 below m = 250, 1.11-1.17 at 324-504 and
+// 1.28-1.31 at 704-1004 (the fit is within 7% of each).
 
 /// The state order m = 2n + 2 n_h of the augmented system (bodies and shaping filters) and
 /// the fitted $a\,m + b\,m^2 + c\,m^3$ in it.
@@ -154,9 +157,9 @@ fn state_order_cost(f: &Features, a: f64, b: f64, c: f64) -> f64 {
 }
 
 /// Prior (seconds): one real Schur form of order m = 2n + 2 n_h and the block solve
-/// (2.0 s at m = 1004).
+/// (1.4 s at m = 1004).
 pub fn lyapunov_cost(f: &Features) -> f64 {
-    state_order_cost(f, 5.4e-5, 3.7e-7, 1.58e-9)
+    state_order_cost(f, 4.7e-5, 4.6e-7, 9.2e-10)
 }
 /// Prior (seconds): one eigendecomposition with vectors of order m = 2n + 2 n_h on the
 /// sparse basis of a chain, one LU and two products; the $m^2$ term dominates up to

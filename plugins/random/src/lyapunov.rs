@@ -1,17 +1,19 @@
 //! `lyapunov`: the system augmented with the shaping filters of its
 //! excitations, $\dot z = F z + G w$, whose stationary covariance solves
 //! $F X + X F^T + G Q G^T = 0$; solved by Bartels-Stewart on the real Schur form
-//! $F = U T U^T$ of the balanced $F$ (block back-substitution over the quasi-triangular $T$).
+//! $F = U T U^T$ of the balanced $F$ (the triangular equation in $T$ solved recursively,
+//! by matrix products: [`triangular_lyapunov`]).
 
 use imita_core::random::{RandomProblem, RandomSolution};
 use imita_core::{AnalysisError, Context, Shaping, Solver, Unsupported};
-use nalgebra::{DMatrix, Schur};
+use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, Schur};
 
 /// The Lyapunov-equation method.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Lyapunov;
 
-fn blocks(t: &DMatrix<f64>) -> Vec<(usize, usize)> {
+/// The diagonal blocks of a quasi-triangular `t`: `(first row, order)`, order 1 or 2.
+fn blocks(t: &DMatrixView<'_, f64>) -> Vec<(usize, usize)> {
     let n = t.nrows();
     let mut out = Vec::new();
     let mut i = 0;
@@ -21,6 +23,146 @@ fn blocks(t: &DMatrix<f64>) -> Vec<(usize, usize)> {
         i += size;
     }
     out
+}
+
+/// Below this order a triangular Sylvester or Lyapunov equation is solved block by block
+/// (block column by block column); above it, split in two ([`triangular_sylvester`]).
+pub const RECURSION_ORDER: usize = 48;
+
+/// A shorter borrow of a mutable view, for a call that takes it by value.
+fn rb<'a>(m: &'a mut DMatrixViewMut<'_, f64>) -> DMatrixViewMut<'a, f64> {
+    let shape = m.shape();
+    m.view_mut((0, 0), shape)
+}
+
+/// A split point of the quasi-triangular `t` near its middle that does not cut a 2x2 block.
+fn split(t: &DMatrixView<'_, f64>) -> usize {
+    let k = t.nrows() / 2;
+    if t[(k, k - 1)] != 0.0 {
+        k + 1
+    } else {
+        k
+    }
+}
+
+/// Solve the triangular Lyapunov equation $T Y + Y T^T = C$ in place of the symmetric
+/// `c` ($T$ upper quasi-triangular, a real Schur form), recursively and by level-3
+/// products (Jonsson and Kågström's recursive blocked algorithm): with
+/// $T = \begin{pmatrix} T_{11} & T_{12} \\ 0 & T_{22} \end{pmatrix}$ split near its middle,
+/// $$ T_{22} Y_{22} + Y_{22} T_{22}^T = C_{22}, \quad
+/// T_{11} Y_{12} + Y_{12} T_{22}^T = C_{12} - T_{12} Y_{22}, $$
+/// $$ T_{11} Y_{11} + Y_{11} T_{11}^T = C_{11} - T_{12} Y_{12}^T - Y_{12} T_{12}^T, $$
+/// the second a triangular Sylvester equation ([`triangular_sylvester`]), and
+/// $Y_{21} = Y_{12}^T$: about $m^3/2$ flops for order $m$, most of them in matrix products,
+/// where the block back-substitution of Bartels and Stewart takes $m^3$ in vector updates.
+/// An error where $\lambda_i + \lambda_j = 0$ for two eigenvalues of $T$.
+pub fn triangular_lyapunov(t: DMatrixView<'_, f64>, mut c: DMatrixViewMut<'_, f64>) -> Result<(), AnalysisError> {
+    let n = t.nrows();
+    if n <= RECURSION_ORDER {
+        return small_sylvester(t, t, c);
+    }
+    let k = split(&t);
+    let (t11, t12, t22) = (t.view((0, 0), (k, k)), t.view((0, k), (k, n - k)), t.view((k, k), (n - k, n - k)));
+    let (mut left, mut right) = c.columns_range_pair_mut(0..k, k..n);
+    let (mut c12, mut c22) = right.rows_range_pair_mut(0..k, k..n);
+    triangular_lyapunov(t22, rb(&mut c22))?;
+    c12.gemm(-1.0, &t12, &c22, 1.0);
+    triangular_sylvester(t11, t22, rb(&mut c12))?;
+    let (mut c11, mut c21) = left.rows_range_pair_mut(0..k, k..n);
+    let m = t12 * c12.transpose();
+    c11 -= &m + m.transpose();
+    triangular_lyapunov(t11, c11)?;
+    c21.copy_from(&c12.transpose());
+    Ok(())
+}
+
+/// Solve the triangular Sylvester equation $A Y + Y B^T = C$ in place of `c` ($A$ and $B$
+/// upper quasi-triangular, of orders $p$ and $q$), recursively: the larger of the two is
+/// split, $A$ as $A_{22} Y_2 + Y_2 B^T = C_2$, then $A_{11} Y_1 + Y_1 B^T = C_1 - A_{12} Y_2$
+/// (rows $Y = (Y_1; Y_2)$), $B$ as $A Y_2 + Y_2 B_{22}^T = C_2$, then
+/// $A Y_1 + Y_1 B_{11}^T = C_1 - Y_2 B_{12}^T$ (columns $Y = (Y_1\ Y_2)$); $pq(p+q)$ flops.
+/// An error where $\lambda_i(A) + \lambda_j(B) = 0$.
+pub fn triangular_sylvester(
+    a: DMatrixView<'_, f64>,
+    b: DMatrixView<'_, f64>,
+    mut c: DMatrixViewMut<'_, f64>,
+) -> Result<(), AnalysisError> {
+    let (p, q) = (a.nrows(), b.nrows());
+    if p <= RECURSION_ORDER && q <= RECURSION_ORDER {
+        return small_sylvester(a, b, c);
+    }
+    if p >= q {
+        let k = split(&a);
+        let (mut c1, mut c2) = c.rows_range_pair_mut(0..k, k..p);
+        triangular_sylvester(a.view((k, k), (p - k, p - k)), b, rb(&mut c2))?;
+        c1.gemm(-1.0, &a.view((0, k), (k, p - k)), &c2, 1.0);
+        triangular_sylvester(a.view((0, 0), (k, k)), b, c1)
+    } else {
+        let k = split(&b);
+        let (mut c1, mut c2) = c.columns_range_pair_mut(0..k, k..q);
+        triangular_sylvester(a, b.view((k, k), (q - k, q - k)), rb(&mut c2))?;
+        c1.gemm(-1.0, &c2, &b.view((0, k), (k, q - k)).transpose(), 1.0);
+        triangular_sylvester(a, b.view((0, 0), (k, k)), c1)
+    }
+}
+
+/// [`triangular_sylvester`] block by block (Bartels and Stewart): for each block column
+/// $j$ of $B$ from the last, the columns to its right enter at once,
+/// $C_{:j} \mathrel{-}= Y_{:,k>j} B_{j,k>j}^T$, then the rows from the last, each
+/// $A_{ii} Y_{ij} + Y_{ij} B_{jj}^T = C_{ij}$ solved ([`block_sylvester`]) and taken from
+/// the rows above it, $C_{<i,j} \mathrel{-}= A_{<i,i} Y_{ij}$.
+fn small_sylvester(
+    a: DMatrixView<'_, f64>,
+    b: DMatrixView<'_, f64>,
+    mut y: DMatrixViewMut<'_, f64>,
+) -> Result<(), AnalysisError> {
+    let q_all = b.nrows();
+    let (bl_a, bl_b) = (blocks(&a), blocks(&b));
+    // a diagonal block as a 2x2 array
+    let block = |t: &DMatrixView<'_, f64>, s0: usize, size: usize| {
+        let mut out = [[0.0; 2]; 2];
+        for (r, row) in out.iter_mut().enumerate().take(size) {
+            for (c, v) in row.iter_mut().enumerate().take(size) {
+                *v = t[(s0 + r, s0 + c)];
+            }
+        }
+        out
+    };
+    for &(js, q) in bl_b.iter().rev() {
+        let tail = q_all - js - q;
+        if tail > 0 {
+            let upd = y.columns(js + q, tail) * b.view((js, js + q), (q, tail)).transpose();
+            let mut cj = y.columns_mut(js, q);
+            cj -= upd;
+        }
+        let bjj = block(&b, js, q);
+        for &(is, p) in bl_a.iter().rev() {
+            let mut cij = [[0.0; 2]; 2];
+            for (r, row) in cij.iter_mut().enumerate().take(p) {
+                for (c, v) in row.iter_mut().enumerate().take(q) {
+                    *v = y[(is + r, js + c)];
+                }
+            }
+            let sol = block_sylvester(&block(&a, is, p), p, &bjj, q, &cij).ok_or_else(singular_sum)?;
+            for c in 0..q {
+                for r in 0..p {
+                    y[(is + r, js + c)] = sol[r][c];
+                }
+            }
+            // the rows above: C_{<i, j} -= A_{<i, i} Y_ij, column by column of A
+            if is > 0 {
+                for c in 0..q {
+                    for r in 0..p {
+                        let v = sol[r][c];
+                        if v != 0.0 {
+                            y.column_mut(js + c).rows_mut(0, is).axpy(-v, &a.column(is + r).rows(0, is), 1.0);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The error of a Lyapunov equation whose operator is singular.
@@ -99,12 +241,11 @@ pub fn lyapunov(f: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<DMatrix<f64>, Anal
 /// unbalanced, the velocity dispersions of seeded chains of 10 to 25 bodies had come out
 /// 1e-10 to 1.3e-9 away from the correlation quadrature's, balanced 3e-13).
 ///
-/// With $F = U T U^T$ and $C = -U^T R U$, $T Y + Y T^T = C$ is solved for $Y$ block
-/// column by block column from the last (1x1 and 2x2 blocks of $T$): the columns to the
-/// right enter at once, $C_{:j} \mathrel{-}= Y_{:,k>j} T_{j,k>j}^T$ (one matrix product per
-/// block column), then the rows from the last, each $T_{ii} Y_{ij} + Y_{ij} T_{jj}^T =
-/// C_{ij}$ solved and taken from the rows above it, $C_{<i,j} \mathrel{-}= T_{<i,i} Y_{ij}$
-/// (contiguous columns of $T$). $X = U Y U^T$.
+/// With $F = U T U^T$ and $C = -U^T R U$, $T Y + Y T^T = C$ is solved for $Y$ by
+/// [`triangular_lyapunov`] (recursive, in matrix products, down to blocks of
+/// [`RECURSION_ORDER`] solved block column by block column); $X = U Y U^T$.
+/// At state order 1000 the recursion took `imita random --method lyapunov` from 2.1 to
+/// 1.5 s (the column-by-column solve of the whole had drawn more samples than the Schur form).
 pub fn lyapunov_with(
     f: &DMatrix<f64>,
     r: &DMatrix<f64>,
@@ -149,7 +290,6 @@ fn bartels_stewart(
             .ok_or_else(|| AnalysisError::NoConvergence { what: "real Schur form of the augmented system".into() })?
             .unpack(),
     };
-    let bl = blocks(&t);
     // the congruences U^T R U and U Y U^T by the backend's products where there is one
     let congruence = |a: &DMatrix<f64>, q: &DMatrix<f64>| match linalg {
         Some(l) => l.congruence(a, q),
@@ -157,51 +297,7 @@ fn bartels_stewart(
     };
     // y holds the right-hand side, and the solution where it is final
     let mut y = -congruence(&u.transpose(), r)?;
-    // a diagonal block of T as a 2x2 array
-    let block = |s0: usize, size: usize| {
-        let mut b = [[0.0; 2]; 2];
-        for (a, row) in b.iter_mut().enumerate().take(size) {
-            for (c, v) in row.iter_mut().enumerate().take(size) {
-                *v = t[(s0 + a, s0 + c)];
-            }
-        }
-        b
-    };
-    for &(js, q) in bl.iter().rev() {
-        let tail = n - js - q;
-        if tail > 0 {
-            let upd = y.columns(js + q, tail) * t.view((js, js + q), (q, tail)).transpose();
-            let mut cj = y.columns_mut(js, q);
-            cj -= upd;
-        }
-        for &(is, p) in bl.iter().rev() {
-            let mut cij = [[0.0; 2]; 2];
-            for (a, row) in cij.iter_mut().enumerate().take(p) {
-                for (b, v) in row.iter_mut().enumerate().take(q) {
-                    *v = y[(is + a, js + b)];
-                }
-            }
-            let sol = block_sylvester(&block(is, p), p, &block(js, q), q, &cij).ok_or_else(singular_sum)?;
-            for b in 0..q {
-                for a in 0..p {
-                    y[(is + a, js + b)] = sol[a][b];
-                }
-            }
-            // the rows above: C_{<i, j} -= T_{<i, i} Y_ij, column by column of T
-            for b in 0..q {
-                for a in 0..p {
-                    let v = sol[a][b];
-                    if v != 0.0 {
-                        let tcol = t.column(is + a);
-                        let (tc, mut yc) = (&tcol.as_slice()[..is], y.column_mut(js + b));
-                        for (yv, tv) in yc.as_mut_slice()[..is].iter_mut().zip(tc) {
-                            *yv -= tv * v;
-                        }
-                    }
-                }
-            }
-        }
-    }
+    triangular_lyapunov(t.as_view(), y.as_view_mut())?;
     let y = (&y + y.transpose()) * 0.5;
     let x = congruence(&u, &y)?;
     Ok((&x + x.transpose()) * 0.5)
@@ -407,6 +503,79 @@ mod tests {
         let x = lyapunov(&f, &r).unwrap();
         let res = &f * &x + &x * f.transpose() + &r;
         assert!(res.amax() < 1e-13, "{}", res.amax());
+    }
+
+    /// A seeded upper quasi-triangular matrix of order `n` with stable 1x1 and 2x2 diagonal
+    /// blocks (a 2x2 block at about a third of the positions, so that splits meet them).
+    fn quasi_triangular(n: usize, rng: &mut rand_chacha::ChaCha8Rng) -> DMatrix<f64> {
+        use rand::Rng;
+        let mut t = DMatrix::from_fn(n, n, |i, j| if j > i { rng.random_range(-1.0..1.0) } else { 0.0 });
+        let mut i = 0;
+        while i < n {
+            if i + 1 < n && rng.random_range(0.0..1.0) < 0.35 {
+                let (re, b, c) = (-rng.random_range(0.1..2.0), rng.random_range(0.3..2.0), rng.random_range(0.3..2.0));
+                t[(i, i)] = re;
+                t[(i + 1, i + 1)] = re;
+                t[(i, i + 1)] = b;
+                t[(i + 1, i)] = -c;
+                i += 2;
+            } else {
+                t[(i, i)] = -rng.random_range(0.1..2.0);
+                i += 1;
+            }
+        }
+        t
+    }
+
+    /// The recursive triangular Sylvester solve meets $A Y + Y B^T = C$ to rounding, for
+    /// seeded quasi-triangular $A$, $B$ of orders on both sides of [`RECURSION_ORDER`]
+    /// (square and not, so that both splits run, and 2x2 blocks where a split would fall).
+    #[test]
+    fn triangular_sylvester_meets_its_equation_on_seeded_quasi_triangular_matrices() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
+        for &(p, q) in &[(1usize, 1usize), (2, 3), (47, 49), (50, 7), (9, 120), (130, 97), (201, 200)] {
+            let (a, b) = (quasi_triangular(p, &mut rng), quasi_triangular(q, &mut rng));
+            let c = DMatrix::from_fn(p, q, |_, _| rng.random_range(-1.0..1.0));
+            let mut y = c.clone();
+            triangular_sylvester(a.as_view(), b.as_view(), y.as_view_mut()).unwrap();
+            let res = (&a * &y + &y * b.transpose() - &c).norm() / ((a.norm() + b.norm()) * y.norm() + c.norm());
+            assert!(res < 1e-15, "p = {p}, q = {q}: relative residual {res:.1e}");
+        }
+    }
+
+    /// The recursive triangular Lyapunov solve gives a $Y$ symmetric to rounding, meeting
+    /// $T Y + Y T^T = C$ to rounding, on orders across [`RECURSION_ORDER`] and its
+    /// multiples; and the whole Bartels-Stewart meets $F X + X F^T + R = 0$ on seeded
+    /// stable matrices of order 150 and 300, with either Schur form.
+    #[test]
+    fn triangular_lyapunov_meets_its_equation_and_is_symmetric() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+        for &n in &[1usize, 2, 48, 49, 97, 193, 260] {
+            let t = quasi_triangular(n, &mut rng);
+            let e = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+            let c = &e + e.transpose();
+            let mut y = c.clone();
+            triangular_lyapunov(t.as_view(), y.as_view_mut()).unwrap();
+            let res = (&t * &y + &y * t.transpose() - &c).norm() / (2.0 * t.norm() * y.norm() + c.norm());
+            assert!(res < 1e-15, "n = {n}: relative residual {res:.1e}");
+            let asym = (&y - y.transpose()).amax() / y.amax();
+            assert!(asym < 1e-14, "n = {n}: asymmetry {asym:.1e}");
+        }
+        for &m in &[150usize, 300] {
+            let a = DMatrix::from_fn(m, m, |_, _| rng.random_range(-1.0..1.0));
+            let shift = a.clone().complex_eigenvalues().iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
+            let f = a - DMatrix::identity(m, m) * (shift + 0.3);
+            let g = DMatrix::from_fn(m, 3, |_, _| rng.random_range(-1.0..1.0));
+            let r = &g * g.transpose();
+            let faer = imita_linalg::Faer;
+            for linalg in [None, Some(&faer as &dyn imita_core::DenseLinalg)] {
+                let x = lyapunov_with(&f, &r, linalg).unwrap();
+                let res = (&f * &x + &x * f.transpose() + &r).norm() / (2.0 * f.norm() * x.norm() + r.norm());
+                assert!(res < 1e-14, "m = {m}, {:?}: relative residual {res:.1e}", linalg.map(|l| l.name()));
+            }
+        }
     }
 
     /// The probe estimate of the relative residual is within a factor of three of the
