@@ -5,7 +5,8 @@ For chains of N bodies (non-proportional damping, cross links every 25 bodies) w
 correlation-type random forces on different bodies, every exact random method is run with
 `--method M` and the automatic choice without it, each as a whole process, best of
 --repeats (interleaved, in an order shuffled for each repeat by --seed); the table gives
-each method's time, auto's pick and auto's time over the fastest.
+each method's time, auto's pick, auto's time over the fastest and the picked method's own
+`--method` time over the fastest (`own/best`: the choice without auto's own runs' noise).
 `--db PATH` uses that timing database for the automatic runs (for example one trained with
 `imita train --kinds random --db PATH`); without it `--no-db`: the built-in priors choose.
 The automatic runs never record into the database (they run with `--no-db` or on a copy).
@@ -59,7 +60,7 @@ def main():
     else:
         auto_args = ["--no-db"]
     rows = []
-    print(f"{'N':>4} {'K':>3} " + " ".join(f"{m:>12}" for m in METHODS) + f" {'auto':>12} {'pick':>12} {'auto/best':>9}")
+    print(f"{'N':>4} {'K':>3} " + " ".join(f"{m:>12}" for m in METHODS) + f" {'auto':>12} {'pick':>12} {'auto/best':>9} {'own/best':>8}")
     for n in a.bodies:
         for k in a.forces:
             path = os.path.join(work, f"chain{n}-{k}.toml")
@@ -91,11 +92,17 @@ def main():
             best = {m: min(v) for m, v in times.items() if v}
             fastest = min(best[m] for m in METHODS if m in best)
             ratio = best["auto"] / fastest
+            own = best[pick] / fastest if pick in best else float("nan")
             cells = [f"{best[m]:12.3f}" if m in best else f"{'refused':>12}" for m in METHODS]
-            print(f"{n:>4} {k:>3} " + " ".join(cells) + f" {best['auto']:12.3f} {pick:>12} {ratio:9.2f}", flush=True)
-            rows.append({"bodies": n, "forces": k, "best": best, "refused": refused, "pick": pick, "ratio": ratio})
+            print(f"{n:>4} {k:>3} " + " ".join(cells) + f" {best['auto']:12.3f} {pick:>12} {ratio:9.2f} {own:8.2f}",
+                  flush=True)
+            rows.append({"bodies": n, "forces": k, "best": best, "refused": refused, "pick": pick, "ratio": ratio,
+                         "own": own})
     within = sum(r["ratio"] <= 1.25 for r in rows)
     print(f"auto within 1.25x of the fastest in {within} of {len(rows)} cases; worst {max(r['ratio'] for r in rows):.2f}x")
+    own_within = sum(r["own"] <= 1.25 for r in rows)
+    print(f"the picked method's own runs within 1.25x of the fastest in {own_within} of {len(rows)}; "
+          f"worst {max(r['own'] for r in rows):.2f}x")
     if a.json:
         with open(a.json, "w") as f:
             json.dump(rows, f, indent=1)
