@@ -95,6 +95,20 @@ pub fn mirror_lower(x: &mut DMatrix<f64>) {
     }
 }
 
+/// The diagonal blocks of a quasi-upper-triangular `t` (a real Schur form): `(first row,
+/// order)` with order 1, or 2 where the subdiagonal entry below it is nonzero.
+pub fn schur_blocks(t: nalgebra::DMatrixView<'_, f64>) -> Vec<(usize, usize)> {
+    let n = t.nrows();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < n {
+        let size = if i + 1 < n && t[(i + 1, i)] != 0.0 { 2 } else { 1 };
+        out.push((i, size));
+        i += size;
+    }
+    out
+}
+
 /// `k` probe vectors of length `n` (the columns), entries in $[-1, 1)$ from the additive
 /// golden-ratio recurrence $t \leftarrow \{t + (\sqrt 5 - 1)/2\}$, $t_0 = 1/2$, as $2t - 1$,
 /// filled column by column: reproducible without a seed, and generic (no structured

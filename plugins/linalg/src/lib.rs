@@ -124,23 +124,6 @@ impl DenseLinalg for Nalgebra {
     }
 }
 
-/// Blocks of a quasi-triangular matrix: `(start, size)` with size 1 or 2.
-fn blocks(t: &DMatrix<f64>) -> Vec<(usize, usize)> {
-    let n = t.nrows();
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < n {
-        if i + 1 < n && t[(i + 1, i)] != 0.0 {
-            out.push((i, 2));
-            i += 2;
-        } else {
-            out.push((i, 1));
-            i += 1;
-        }
-    }
-    out
-}
-
 /// Solve `(M - lambda I) x = r` for a 1x1 or 2x2 diagonal block `M`, perturbing
 /// an exactly singular pivot to `small`.
 fn block_solve(t: &DMatrix<f64>, (s, size): (usize, usize), lambda: C64, r: &[C64], small: f64) -> [C64; 2] {
@@ -163,7 +146,7 @@ fn block_solve(t: &DMatrix<f64>, (s, size): (usize, usize), lambda: C64, r: &[C6
 fn quasi_triangular_eigenvectors(t: &DMatrix<f64>, values: &[C64]) -> DMatrix<C64> {
     let n = t.nrows();
     let small = f64::EPSILON * t.amax().max(f64::MIN_POSITIVE);
-    let bl = blocks(t);
+    let bl = imita_core::linalg::schur_blocks(t.as_view());
     let mut out = DMatrix::<C64>::zeros(n, n);
     let mut col = 0;
     for (bi, &(s, size)) in bl.iter().enumerate() {

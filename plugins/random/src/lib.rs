@@ -139,15 +139,13 @@ fn make_spectral() -> Box<dyn Solver<RandomProblem>> {
 // `scripts/random_pick_bench.py` (two correlation-type forces, m = 44 to 1004, best of 3 to 9
 // processes on two cores, less the 2.4-3 ms every run spends outside the method), so that their
 // ratios, which decide the automatic choice before any record exists, are this machine's:
-// `modal` is the fastest from about m = 100, `correlation` only on the smallest models (where
-// every method takes the same 2-3 ms process). `lyapunov`'s was refitted when its Schur form
-// moved from nalgebra's to faer's (the vendored QR): to its time over `modal`'s, best of 7
-// interleaved processes at m = 44 to 504 and of 2 at 704 and 1004, which is 0.9-1.2 below
-// m = 250 (the Schur form is most of both there: the two are level within this host's
-// noise), 1.2-1.5 at m = 250 to 700 and 2.0 at m = 1004 (it had been 3.5). Refitted again
-// when its triangular solve became recursive (level 3): best of 7 interleaved processes at
-// m = 44 to 504 and of 3 at 704 and 1004, 0.88-1.0 below m = 250, 1.11-1.17 at 324-504 and
-// 1.28-1.31 at 704-1004 (the fit is within 7% of each).
+// at that fit `modal` was the fastest from about m = 100, `correlation` only on the smallest (where
+// every method takes the same 2-3 ms process). `lyapunov`'s is refitted whenever its cost
+// moves (faer's Schur form, then the recursive triangular solve; docs/dense-speed.md): to its
+// time over `modal`'s, best of 7 interleaved processes at m = 44 to 504 and of 3 at 704 and
+// 1004, which is 0.88-1.0 below m = 250 (the Schur form is most of both there: the two are
+// level within this host's noise), 1.11-1.17 at 324-504 and 1.28-1.31 at 704-1004 (the fit
+// is within 7% of each).
 
 /// The state order m = 2n + 2 n_h of the augmented system (bodies and shaping filters) and
 /// the fitted $a\,m + b\,m^2 + c\,m^3$ in it.

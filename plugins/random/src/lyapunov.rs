@@ -4,6 +4,7 @@
 //! $F = U T U^T$ of the balanced $F$ (the triangular equation in $T$ solved recursively,
 //! by matrix products: [`triangular_lyapunov`]).
 
+use imita_core::linalg::schur_blocks;
 use imita_core::random::{RandomProblem, RandomSolution};
 use imita_core::{AnalysisError, Context, Shaping, Solver, Unsupported};
 use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, Schur};
@@ -11,19 +12,6 @@ use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, Schur};
 /// The Lyapunov-equation method.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Lyapunov;
-
-/// The diagonal blocks of a quasi-triangular `t`: `(first row, order)`, order 1 or 2.
-fn blocks(t: &DMatrixView<'_, f64>) -> Vec<(usize, usize)> {
-    let n = t.nrows();
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < n {
-        let size = if i + 1 < n && t[(i + 1, i)] != 0.0 { 2 } else { 1 };
-        out.push((i, size));
-        i += size;
-    }
-    out
-}
 
 /// Below this order a triangular Sylvester or Lyapunov equation is solved block by block
 /// (block column by block column); above it, split in two ([`triangular_sylvester`]).
@@ -117,7 +105,7 @@ fn small_sylvester(
     mut y: DMatrixViewMut<'_, f64>,
 ) -> Result<(), AnalysisError> {
     let q_all = b.nrows();
-    let (bl_a, bl_b) = (blocks(&a), blocks(&b));
+    let (bl_a, bl_b) = (schur_blocks(a), schur_blocks(b));
     // a diagonal block as a 2x2 array
     let block = |t: &DMatrixView<'_, f64>, s0: usize, size: usize| {
         let mut out = [[0.0; 2]; 2];
@@ -237,8 +225,8 @@ pub fn lyapunov(f: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<DMatrix<f64>, Anal
 }
 
 /// [`lyapunov`] with the Schur form from `linalg` where it has one (faer's backend, the
-/// vendored QR; LAPACK's `dgees`), else nalgebra's, on the balanced $F_b = D^{-1} F D$ ($R_b = D^{-1} R D^{-1}$, $X = D X_b D$;
-/// unbalanced, the velocity dispersions of seeded chains of 10 to 25 bodies had come out
+/// vendored QR; LAPACK's `dgees`), else nalgebra's, on the balanced $F_b = D^{-1} F D$
+/// ($R_b = D^{-1} R D^{-1}$, $X = D X_b D$; unbalanced, the velocity dispersions of seeded chains of 10 to 25 bodies had come out
 /// 1e-10 to 1.3e-9 away from the correlation quadrature's, balanced 3e-13).
 ///
 /// With $F = U T U^T$ and $C = -U^T R U$, $T Y + Y T^T = C$ is solved for $Y$ by
